@@ -1,0 +1,10 @@
+# Every bench/*.cpp is its own benchmark executable (bench_<name>); `make bench` runs them.
+file(GLOB HWALL_CPP_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(bench_source ${HWALL_CPP_BENCHES})
+  get_filename_component(bench_name ${bench_source} NAME_WE)
+  add_executable(bench_${bench_name} ${bench_source})
+  target_link_libraries(bench_${bench_name} PRIVATE hwall_core)
+  target_compile_definitions(bench_${bench_name} PRIVATE HWALL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set_target_properties(bench_${bench_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+  hwall_set_warnings(bench_${bench_name})
+endforeach()

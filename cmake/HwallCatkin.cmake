@@ -1,0 +1,12 @@
+# ROS 1 package setup inside a plain CMake project: messages, services and the devel space.
+# Debian's ROS installs to /usr; catkin's CMake config is found there without setup.bash.
+find_package(catkin REQUIRED COMPONENTS
+  roscpp message_generation std_msgs geometry_msgs sensor_msgs visualization_msgs)
+
+add_message_files(DIRECTORY msg FILES
+  UserState.msg HapticTarget.msg HapticStatus.msg SimTruth.msg)
+add_service_files(DIRECTORY srv FILES QueryReachability.srv)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
+
+catkin_package(CATKIN_DEPENDS message_runtime roscpp std_msgs geometry_msgs sensor_msgs
+                              visualization_msgs)

@@ -1,0 +1,11 @@
+// One function per area of hwall_core; module.cpp calls each once.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace hwall::python {
+
+void bindMap(pybind11::module_& m);    // bind_map.cpp: map file reader, reachability lookup
+void bindModel(pybind11::module_& m);  // bind_model.cpp: robot model (KDL)
+
+}  // namespace hwall::python

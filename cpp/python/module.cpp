@@ -1,0 +1,9 @@
+// hwall_py._core: the compiled part of hwall_py. The bindings stay thin: every
+// algorithm lives in hwall_core, and Python-facing conveniences live in hwall_py.
+#include "bindings.hpp"
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "hwall core: reachability map lookup and robot model (C++)";
+  hwall::python::bindMap(m);
+  hwall::python::bindModel(m);
+}

@@ -1,0 +1,22 @@
+# Every tests/cpp/test_*.cpp is its own gtest executable, registered with ctest.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+# ROS's kdl_parser, only as the reference that test_urdf_to_kdl compares hwall's converter to.
+find_package(kdl_parser REQUIRED)
+
+file(GLOB HWALL_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/test_*.cpp)
+foreach(test_source ${HWALL_CPP_TESTS})
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE hwall_core GTest::gtest_main)
+  if(TARGET hwall_sim)
+    target_link_libraries(${test_name} PRIVATE hwall_sim)
+  endif()
+  if(test_name STREQUAL "test_urdf_to_kdl")
+    target_link_libraries(${test_name} PRIVATE ${kdl_parser_LIBRARIES})
+    target_include_directories(${test_name} SYSTEM PRIVATE ${kdl_parser_INCLUDE_DIRS})
+  endif()
+  target_compile_definitions(${test_name} PRIVATE HWALL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  hwall_set_warnings(${test_name})
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endforeach()
