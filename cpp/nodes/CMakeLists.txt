@@ -1,0 +1,9 @@
+# Thin roscpp nodes: parameters, topics, timing. No algorithms here.
+add_executable(hwall_map_node map_node.cpp)
+target_link_libraries(hwall_map_node PRIVATE hwall_core ${catkin_LIBRARIES})
+target_include_directories(hwall_map_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+add_dependencies(hwall_map_node ${PROJECT_NAME}_generate_messages_cpp)
+# roslaunch and rostest find a package's executables in <devel>/lib/<package>.
+set_target_properties(hwall_map_node PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+hwall_set_warnings(hwall_map_node)
