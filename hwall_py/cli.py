@@ -1,0 +1,77 @@
+"""The `hwall` command line. Each sub-command only parses arguments and calls the library.
+
+    hwall map info MAP                      what a map file holds
+    hwall map query MAP --yaw-deg Y X Y Z   one lookup, printed
+    hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+
+def _map_info(args: argparse.Namespace) -> int:
+    from hwall_py.maps.mapfile import read_map
+
+    contents = read_map(args.map)
+    print(contents.describe())
+    return 0
+
+
+def _map_query(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hwall_py.maps.reachability import ReachabilityMap
+
+    m = ReachabilityMap.load(args.map, margin_m=args.margin_m)
+    result = m.query(math.radians(args.yaw_deg), np.array([[args.x, args.y, args.z]]))
+    row = {name: value[0] for name, value in result.as_dict().items()}
+    for name, value in row.items():
+        print(f"{name}: {value}")
+    return 0 if row["reachable"] else 3
+
+
+def _urdf(argv: list[str]) -> int:
+    from hwall_py.description.__main__ import main as urdf_main
+
+    return urdf_main(argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="hwall", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    map_parser = commands.add_parser("map", help="reachability map files")
+    map_commands = map_parser.add_subparsers(dest="map_command", required=True)
+    info = map_commands.add_parser("info", help="print what a map file holds")
+    info.add_argument("map", help=".hwmap file")
+    info.set_defaults(run=_map_info)
+    query = map_commands.add_parser("query", help="look one panel position up (exit 3 if unreachable)")
+    query.add_argument("map", help=".hwmap file")
+    query.add_argument("--yaw-deg", type=float, required=True, help="wall yaw in the base frame, degrees")
+    query.add_argument("--margin-m", type=float, default=None, help="s-margin (default: the map's)")
+    query.add_argument("x", type=float, help="panel centre x in the base frame, m")
+    query.add_argument("y", type=float, help="panel centre y, m")
+    query.add_argument("z", type=float, help="panel centre z, m")
+    query.set_defaults(run=_map_query)
+
+    commands.add_parser("urdf", help="generate the rig's URDF (options: hwall urdf -h)", add_help=False)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["urdf"]:
+        return _urdf(argv[1:])
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (ValueError, OSError) as error:  # bad input: say what, never a traceback
+        print(f"hwall {args.command}: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

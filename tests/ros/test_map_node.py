@@ -1,0 +1,101 @@
+#!/usr/bin/python3
+"""rostest for hwall_map_node: its service must answer like the exact geometry of the
+synthetic ball map it serves (conservatively), publish the map on /hwall/markers, and refuse
+a corrupt map file with a message that names the problem."""
+import json
+import math
+import os
+import random
+import subprocess
+import sys
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import Point
+from roslib.packages import find_node
+from visualization_msgs.msg import MarkerArray
+
+from hwall.srv import QueryReachability, QueryReachabilityRequest, QueryReachabilityResponse
+
+SERVICE = "/map/query"
+
+
+class MapNodeTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("test_map_node")
+        cls.fixtures = rospy.get_param("~fixtures")
+        with open(os.path.join(cls.fixtures, "sphere.json")) as f:
+            cls.ball = json.load(f)
+        rospy.wait_for_service(SERVICE, timeout=30.0)
+        cls.query = rospy.ServiceProxy(SERVICE, QueryReachability)
+
+    def ask(self, yaw_rad, p):
+        return self.query(QueryReachabilityRequest(wall_yaw_rad=yaw_rad, point_m=Point(*p)))
+
+    def distance_to_centre(self, p):
+        return math.dist(p, self.ball["center_m"])
+
+    def test_deep_inside_is_reachable_and_outside_is_not(self):
+        c, r = self.ball["center_m"], self.ball["radius_m"]
+        rng = random.Random(3)
+        checked_inside = 0
+        for _ in range(300):
+            yaw = rng.choice(self.ball["yaw_samples_rad"])
+            p = [c[i] + rng.uniform(-r, r) for i in range(3)]
+            reply = self.ask(yaw, p)
+            distance = self.distance_to_centre(p)
+            if reply.reachable:
+                # Conservative: never reachable where the exact ball says no.
+                self.assertLessEqual(distance, r + 1e-9, f"reachable outside the ball at {p}")
+            if distance < r - 0.1:
+                checked_inside += 1
+                self.assertTrue(reply.reachable, f"deep inside the ball but unreachable at {p}")
+                self.assertEqual(reply.status, QueryReachabilityResponse.REACHABLE)
+            self.assertEqual(reply.reachable, reply.boundary_distance_m >= 0.0)
+        self.assertGreater(checked_inside, 20)
+        far = [c[0] + 2.0 * r, c[1], c[2]]
+        self.assertFalse(self.ask(0.0, far).reachable)
+
+    def test_snapping_and_redirection(self):
+        samples = self.ball["yaw_samples_rad"]
+        middle = len(samples) // 2
+        wall_yaw = samples[middle] + 0.05
+        reply = self.ask(wall_yaw, self.ball["center_m"])
+        self.assertEqual(reply.sample_index, middle)
+        self.assertAlmostEqual(reply.sample_yaw_rad, samples[middle], places=12)
+        self.assertAlmostEqual(reply.redirection_rad, -0.05, places=12)
+        n = (math.cos(samples[middle]), math.sin(samples[middle]), 0.0)
+        self.assertAlmostEqual(reply.d_m, sum(a * b for a, b in zip(n, self.ball["center_m"])), places=12)
+
+    def test_nan_input_is_invalid(self):
+        reply = self.ask(float("nan"), self.ball["center_m"])
+        self.assertFalse(reply.reachable)
+        self.assertEqual(reply.status, QueryReachabilityResponse.INVALID_INPUT)
+
+    def test_markers_show_the_map(self):
+        markers = rospy.wait_for_message("/hwall/markers", MarkerArray, timeout=30.0)
+        self.assertEqual(len(markers.markers), 1)
+        lines = markers.markers[0]
+        self.assertGreater(len(lines.points), 0)
+        c, r = self.ball["center_m"], self.ball["radius_m"]
+        for p in lines.points:  # every segment end lies on the ball's surface
+            self.assertAlmostEqual(self.distance_to_centre((p.x, p.y, p.z)), r, places=6)
+
+    def test_refuses_a_corrupt_map(self):
+        good = os.path.join(self.fixtures, "sphere.hwmap")
+        bad = os.path.join(self.fixtures, "corrupt.hwmap")
+        data = bytearray(open(good, "rb").read())
+        data[len(data) // 2] ^= 0xFF
+        open(bad, "wb").write(bytes(data))
+        node = find_node("hwall", "hwall_map_node")
+        self.assertTrue(node, "hwall_map_node not found in the package")
+        run = subprocess.run([node[0], "__name:=corrupt_map", f"_map_path:={bad}"],
+                             capture_output=True, text=True, timeout=60)
+        self.assertEqual(run.returncode, 1, run.stdout + run.stderr)
+        self.assertIn("checksum", (run.stdout + run.stderr).lower())
+
+
+if __name__ == "__main__":
+    rostest.rosrun("hwall", "map_node", MapNodeTest, sys.argv)
