@@ -56,7 +56,7 @@ class MapNode {
       : lookup_(map), margin_m_(margin_m) {}
 
   bool query(hwall::QueryReachability::Request& request,
-             hwall::QueryReachability::Response& response) const {
+             hwall::QueryReachability::Response& response) {  // roscpp wants non-const
     const Eigen::Vector3d p_BasePanel(request.point_m.x, request.point_m.y, request.point_m.z);
     const hwall::map::LookupResult result = lookup_.lookup(request.wall_yaw_rad, p_BasePanel, margin_m_);
     response.status = static_cast<std::uint8_t>(result.status);
