@@ -3,12 +3,15 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 # ROS's kdl_parser, only as the reference that test_urdf_to_kdl compares hwall's converter to.
 find_package(kdl_parser REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 file(GLOB HWALL_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/test_*.cpp)
 foreach(test_source ${HWALL_CPP_TESTS})
   get_filename_component(test_name ${test_source} NAME_WE)
   add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE hwall_core GTest::gtest_main)
+  target_link_libraries(${test_name} PRIVATE hwall_core GTest::gtest_main nlohmann_json::nlohmann_json)
+  # Out of catkin's devel/lib/hwall, where roslaunch looks for the package's executables.
+  set_target_properties(${test_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   if(TARGET hwall_sim)
     target_link_libraries(${test_name} PRIVATE hwall_sim)
   endif()
