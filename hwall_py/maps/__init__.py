@@ -1,0 +1,40 @@
+"""Reachability map files (.hwmap) and maps with known answers.
+
+mapfile: the file format (docs/map_format.md): MapContents, read_map, write_map, validation.
+synthetic: exact per-plane slices of balls, maps whose every interval is known analytically.
+"""
+
+from hwall_py.maps.mapfile import (
+    ERROR_CODES,
+    FORMAT_VERSION,
+    NO_URDF_SHA256,
+    Grid1D,
+    MapContents,
+    MapFileError,
+    RobotIdentity,
+    decode_map,
+    encode_map,
+    merge_intervals,
+    read_map,
+    validate_map_contents,
+    write_map,
+)
+from hwall_py.maps.synthetic import ball_chord, sphere_map
+
+__all__ = [
+    "ERROR_CODES",
+    "FORMAT_VERSION",
+    "NO_URDF_SHA256",
+    "Grid1D",
+    "MapContents",
+    "MapFileError",
+    "RobotIdentity",
+    "ball_chord",
+    "decode_map",
+    "encode_map",
+    "merge_intervals",
+    "read_map",
+    "sphere_map",
+    "validate_map_contents",
+    "write_map",
+]
