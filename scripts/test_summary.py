@@ -1,8 +1,10 @@
 """Counts test cases in the JUnit XML files of a test run and prints one summary line.
 
-Usage: test_summary.py RESULTS_DIR. rostest writes two files per launch (the launch-level
-rostest-*.xml and one per test node); only the per-node files are counted, so that no test
-case is counted twice.
+Usage: test_summary.py RESULTS_DIR. rostest writes two files per launch: the launch-level
+rostest-*.xml (one case per test node: "did the node produce results") and one file per
+test node (rosunit-<node>.xml, its real cases). The per-node files are counted; a failed
+launch-level case counts only when its node wrote no file (it crashed before reporting),
+so that nothing is counted twice and nothing is lost.
 """
 import sys
 import xml.etree.ElementTree as ET
@@ -21,11 +23,26 @@ def count(path: Path) -> tuple[int, int, int]:
     return passed, failed, skipped
 
 
+def crashed_test_nodes(launch_results: Path) -> list[str]:
+    """Test nodes of a rostest launch that failed without writing rosunit-<name>.xml."""
+    lost = []
+    for case in ET.parse(launch_results).getroot().iter("testcase"):
+        failed = case.find("failure") is not None or case.find("error") is not None
+        name = case.get("name", "").removeprefix("test")
+        if failed and not (launch_results.parent / f"rosunit-{name}.xml").exists():
+            lost.append(name)
+    return lost
+
+
 def main() -> int:
     results = Path(sys.argv[1])
     totals = [0, 0, 0]
     for path in sorted(results.rglob("*.xml")):
         if path.name.startswith("rostest-"):
+            lost = crashed_test_nodes(path)
+            for name in lost:
+                print(f"  {path.relative_to(results)}: test node {name} produced no results")
+            totals[1] += len(lost)
             continue
         try:
             numbers = count(path)
