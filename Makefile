@@ -31,14 +31,17 @@ $(APT_STAMP): deps/apt-packages.txt scripts/setup-apt
 $(VENV_STAMP): $(APT_STAMP) pyproject.toml
 	@test -x $(PY) || $(SYS_PY) -m venv --system-site-packages $(VENV)
 	@echo "setup: Python packages into $(VENV)"
-	@$(PY) -m pip install -q --disable-pip-version-check "scikit-build-core>=0.10" "pybind11>=2.10"
+	@$(PY) -m pip install -q --disable-pip-version-check "scikit-build-core>=0.10" "pybind11>=2.12"
 	@$(PY) -m pip install -q --disable-pip-version-check --no-build-isolation \
 	    --config-settings=wheel.cmake=false -e '.[dev]'
 	@touch $@
 
+# pybind11 comes from the venv (>= 2.12): Debian's 2.10 predates numpy 2, whose array
+# descriptors it misreads (item size 0) when the venv's numpy 2 is imported.
 build: $(VENV_STAMP)
 	@test -f $(BUILD)/CMakeCache.txt || cmake -S $(ROOT) -B $(BUILD) -DCMAKE_BUILD_TYPE=Release \
-	    -DPython3_EXECUTABLE=$(SYS_PY) -DPYTHON_EXECUTABLE=$(SYS_PY) > $(BUILD).configure.log \
+	    -DPython3_EXECUTABLE=$(SYS_PY) -DPYTHON_EXECUTABLE=$(SYS_PY) \
+	    -Dpybind11_DIR=$$($(PY) -m pybind11 --cmakedir) > $(BUILD).configure.log \
 	    || { cat $(BUILD).configure.log; exit 1; }
 	@cmake --build $(BUILD) -j $(JOBS) > $(BUILD)/build.log 2>&1 \
 	    || { grep -E "error|Error" -A3 $(BUILD)/build.log | head -n 80; echo "build failed: full log in $(BUILD)/build.log"; exit 1; }
