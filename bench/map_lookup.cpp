@@ -1,0 +1,247 @@
+// Single-query cost of the conservative reachability lookup (hwall/map/map_lookup.hpp),
+// against a naive lookup in the same run that searches the four corner nodes' intervals
+// at query time instead of reading one precomputed cell.
+//
+// Map: 7 yaw samples (-45..45 deg), 38 d planes x 31 heights at 50 mm (the size of the
+// H-Wall authors' maps), exact slices of two overlapping balls, so some lines hold two
+// intervals. Queries: 2^20 random wall yaws in [-60, 60] deg and random points whose plane
+// coordinates fall inside the grid (so many that the branch predictor cannot learn their
+// answers). Before any timing, both lookups and the batch must agree on every query (a fast
+// wrong answer is worthless).
+//
+// Prints (ns per query: the minimum over repeats of the mean over all queries):
+//   lookup_single_ns, lookup_single_naive_ns, lookup_batch_reachable_ns, speedup_vs_naive
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <random>
+#include <utility>
+#include <vector>
+
+#include "hwall/geometry/angles.hpp"
+#include "hwall/map/map_file.hpp"
+#include "hwall/map/map_lookup.hpp"
+
+namespace {
+
+using hwall::geometry::degToRad;
+using hwall::map::LookupResult;
+using hwall::map::MapData;
+using hwall::map::ReachabilityLookup;
+
+struct Ball {
+  Eigen::Vector3d center_m;
+  double radius_m;
+};
+
+MapData benchMap() {
+  MapData map;
+  map.format_version = hwall::map::kMapFormatVersion;
+  map.robot = {"bench_robot", "bench_tool", std::string(64, 'a'), "iiwa_link_0", "panel"};
+  for (int deg = -45; deg <= 45; deg += 15) map.yaw_samples_rad.push_back(degToRad(deg));
+  map.d_grid = {-0.8, 0.05, 38};
+  map.z_grid = {-0.5, 0.05, 31};
+  map.lookup_margin_m = 0.01;
+  map.build_settings_json = "{\"builder\":\"bench/map_lookup.cpp\"}";
+  const std::vector<Ball> balls = {{{0.1, 0.0, 0.34}, 0.8}, {{0.6, 0.9, 0.3}, 0.35}};
+  map.node_begin.push_back(0);
+  for (const double g : map.yaw_samples_rad) {
+    const Eigen::Vector3d n(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
+    for (std::int32_t j = 0; j < map.d_grid.count; ++j) {
+      for (std::int32_t k = 0; k < map.z_grid.count; ++k) {
+        std::vector<std::pair<double, double>> slices;
+        for (const Ball& ball : balls) {
+          const double dd = map.d_grid.node(j) - n.dot(ball.center_m);
+          const double dz = map.z_grid.node(k) - ball.center_m.z();
+          const double h2 = ball.radius_m * ball.radius_m - dd * dd - dz * dz;
+          if (h2 >= 0.0) {
+            const double sc = t.dot(ball.center_m), h = std::sqrt(h2);
+            slices.emplace_back(sc - h, sc + h);
+          }
+        }
+        std::sort(slices.begin(), slices.end());
+        std::vector<std::pair<double, double>> merged;
+        for (const auto& slice : slices) {
+          if (!merged.empty() && slice.first <= merged.back().second) {
+            merged.back().second = std::max(merged.back().second, slice.second);
+          } else {
+            merged.push_back(slice);
+          }
+        }
+        for (const auto& interval : merged) {
+          map.intervals_m.push_back(interval.first);
+          map.intervals_m.push_back(interval.second);
+        }
+        map.node_begin.push_back(static_cast<std::uint32_t>(map.intervals_m.size() / 2));
+      }
+    }
+  }
+  return map;
+}
+
+// The baseline: same snap and plane coordinates, then each of the four corner nodes'
+// interval lists is searched for s at query time.
+struct NaiveLookup {
+  const ReachabilityLookup& lookup;
+  const MapData& map;
+  std::vector<double> cos_yaw, sin_yaw;  // precomputed like the real lookup's
+
+  NaiveLookup(const ReachabilityLookup& l, const MapData& m) : lookup(l), map(m) {
+    for (const double g : map.yaw_samples_rad) {
+      cos_yaw.push_back(std::cos(g));
+      sin_yaw.push_back(std::sin(g));
+    }
+  }
+
+  bool reachable(double wall_yaw_rad, const Eigen::Vector3d& p, double margin_m,
+                 double* boundary_distance_m) const {
+    const auto snap = lookup.snap(wall_yaw_rad);
+    const std::size_t i = static_cast<std::size_t>(snap.sample_index);
+    const double c = cos_yaw[i], s = sin_yaw[i];
+    const double d_m = c * p.x() + s * p.y();
+    const double s_m = -s * p.x() + c * p.y();
+    const double z_m = p.z();
+    *boundary_distance_m = -std::numeric_limits<double>::infinity();
+    if (d_m < map.d_grid.node(0) || d_m > map.d_grid.last() || z_m < map.z_grid.node(0) ||
+        z_m > map.z_grid.last()) {
+      return false;
+    }
+    const std::int32_t j = std::min(
+        static_cast<std::int32_t>((d_m - map.d_grid.origin_m) / map.d_grid.spacing_m),
+        map.d_grid.count - 2);
+    const std::int32_t k = std::min(
+        static_cast<std::int32_t>((z_m - map.z_grid.origin_m) / map.z_grid.spacing_m),
+        map.z_grid.count - 2);
+    double distance = std::numeric_limits<double>::infinity();
+    for (const std::int32_t jj : {j, j + 1}) {
+      for (const std::int32_t kk : {k, k + 1}) {
+        const std::size_t node = map.node_index(i, jj, kk);
+        bool inside = false;
+        for (std::uint32_t m = map.node_begin[node]; m < map.node_begin[node + 1]; ++m) {
+          const double lo = map.intervals_m[2 * m] + margin_m;
+          const double hi = map.intervals_m[2 * m + 1] - margin_m;
+          if (lo <= s_m && s_m <= hi) {
+            inside = true;
+            distance = std::min(distance, std::min(s_m - lo, hi - s_m));
+            break;
+          }
+        }
+        if (!inside) return false;
+      }
+    }
+    *boundary_distance_m = distance;
+    return true;
+  }
+};
+
+template <typename F>
+double minMeanNs(int repeats, std::size_t count, F&& pass) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int r = 0; r < repeats; ++r) {
+    const auto start = std::chrono::steady_clock::now();
+    pass();
+    const auto stop = std::chrono::steady_clock::now();
+    const double ns = std::chrono::duration<double, std::nano>(stop - start).count();
+    best = std::min(best, ns / static_cast<double>(count));
+  }
+  return best;
+}
+
+}  // namespace
+
+int main() {
+  const MapData map = benchMap();
+  const ReachabilityLookup lookup(map);
+  const NaiveLookup naive(lookup, lookup.map());
+  const double margin_m = map.lookup_margin_m;
+
+  // A few thousand queries repeated would let the branch predictor learn their answers
+  // and hide what a real, unpredictable query costs. The inputs stream from memory in
+  // order (prefetched), so the timing is still the lookup's.
+  const std::size_t count = std::size_t{1} << 20;
+  std::mt19937_64 rng(42);
+  std::uniform_real_distribution<double> yaw(degToRad(-60.0), degToRad(60.0));
+  std::uniform_real_distribution<double> d(map.d_grid.node(0), map.d_grid.last());
+  std::uniform_real_distribution<double> s(-1.2, 1.4);
+  std::uniform_real_distribution<double> z(map.z_grid.node(0), map.z_grid.last());
+  std::vector<double> yaws(count);
+  std::vector<Eigen::Vector3d> points(count);
+  std::vector<double> points_xyz(3 * count);
+  for (std::size_t q = 0; q < count; ++q) {
+    yaws[q] = yaw(rng);
+    const double g = lookup.snap(yaws[q]).sample_yaw_rad;
+    const Eigen::Vector3d n(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
+    points[q] = d(rng) * n + s(rng) * t + Eigen::Vector3d(0.0, 0.0, z(rng));
+    for (int c = 0; c < 3; ++c) points_xyz[3 * q + c] = points[q][c];
+  }
+
+  // Correctness first: the fast lookup, the naive one and the batch agree on every query.
+  std::vector<std::uint8_t> batch_reachable(count);
+  hwall::map::LookupBatchOutput batch_out;
+  batch_out.reachable = batch_reachable.data();
+  lookup.lookupBatch(yaws.data(), 1, points_xyz.data(), count, margin_m, batch_out);
+  std::size_t reachable_count = 0, outside_count = 0;
+  for (std::size_t q = 0; q < count; ++q) {
+    const LookupResult fast = lookup.lookup(yaws[q], points[q], margin_m);
+    double naive_distance = 0.0;
+    const bool slow = naive.reachable(yaws[q], points[q], margin_m, &naive_distance);
+    const bool distance_ok = !fast.reachable || fast.boundary_distance_m == naive_distance;
+    if (fast.reachable != slow || !distance_ok || (batch_reachable[q] != 0) != fast.reachable ||
+        fast.reachable != (fast.boundary_distance_m >= 0.0)) {
+      std::fprintf(stderr,
+                   "map_lookup: query %zu disagrees (fast %d dist %.17g, naive %d dist %.17g, "
+                   "batch %d): not timing a wrong answer\n",
+                   q, fast.reachable, fast.boundary_distance_m, slow, naive_distance,
+                   batch_reachable[q]);
+      return 1;
+    }
+    reachable_count += fast.reachable ? 1 : 0;
+    outside_count += fast.status == hwall::map::LookupStatus::kOutsideGrid ? 1 : 0;
+  }
+  if (outside_count != 0 || reachable_count < count / 10 || reachable_count > count - count / 10) {
+    std::fprintf(stderr, "map_lookup: query mix is off (%zu reachable, %zu outside of %zu)\n",
+                 reachable_count, outside_count, count);
+    return 1;
+  }
+
+  const int repeats = 15;
+  volatile double sink = 0.0;
+  const double single_ns = minMeanNs(repeats, count, [&] {
+    // The harness adds no branch of its own on the answer (that would be mispredicted
+    // like one in the lookup): it counts and sums the finite coordinates.
+    std::size_t reachable_sum = 0;
+    double acc = 0.0;
+    for (std::size_t q = 0; q < count; ++q) {
+      const LookupResult r = lookup.lookup(yaws[q], points[q], margin_m);
+      reachable_sum += r.reachable ? 1u : 0u;
+      acc += r.s_m;
+    }
+    sink = sink + acc + static_cast<double>(reachable_sum);
+  });
+  const double naive_ns = minMeanNs(repeats, count, [&] {
+    std::size_t reachable_sum = 0;
+    double acc = 0.0;
+    for (std::size_t q = 0; q < count; ++q) {
+      double distance = 0.0;
+      reachable_sum += naive.reachable(yaws[q], points[q], margin_m, &distance) ? 1u : 0u;
+      acc += distance > 0.0 ? 0.0 : 1.0;
+    }
+    sink = sink + acc + static_cast<double>(reachable_sum);
+  });
+  const double batch_ns = minMeanNs(repeats, count, [&] {
+    lookup.lookupBatch(yaws.data(), 1, points_xyz.data(), count, margin_m, batch_out);
+    sink = sink + batch_reachable[count / 2];
+  });
+
+  std::printf("# queries: %zu (%zu reachable), repeats: %d, cells: %zu, cell pieces: %zu\n", count,
+              reachable_count, repeats, lookup.cellBegin().size() - 1,
+              lookup.cellIntervals().size() / 2);
+  std::printf("lookup_single_ns: %.2f\n", single_ns);
+  std::printf("lookup_single_naive_ns: %.2f\n", naive_ns);
+  std::printf("lookup_batch_reachable_ns: %.2f\n", batch_ns);
+  std::printf("speedup_vs_naive: %.2f\n", naive_ns / single_ns);
+  return 0;
+}

@@ -1,0 +1,205 @@
+// Conservative reachability lookup in a per-plane map (MapData), in tens of nanoseconds.
+//
+// The question: can the panel centre be placed at p_BasePanel with the board facing a
+// vertical wall of yaw wall_yaw_rad? The answer is conservative: a false "reachable"
+// would send the board where the arm cannot go, a false "unreachable" only loses a little
+// workspace, so every doubt answers "unreachable".
+//
+// Semantics, step by step (the tests check each):
+//
+// 1. Input. A wall yaw (rad, any finite real value; yaw = atan2(n_y, n_x) of the wall's
+//    outward normal, which is the board's normal) and a point p_BasePanel (m, in the map's
+//    base frame, MapData::robot.base_frame). Or a panel pose X_BasePanel whose z axis is the
+//    board normal: its yaw is atan2(n_y, n_x), and a normal that is not horizontal within
+//    kNormalHorizontalTolerance (|n_z| and |1 - |n||) is invalid input, since the map only
+//    holds vertical walls. The pose's roll about its normal is not looked at: the map says
+//    where the panel centre can go with that normal; on a roll-fixed map (roll_free false)
+//    the robot places it with the map's roll (panel x axis horizontal). A NaN or inf
+//    anywhere in the input, or a margin that is negative or not finite, gives
+//    kInvalidInput (unreachable, sample_index -1, the doubles NaN).
+//
+// 2. Snapping. The wall yaw snaps to the nearest yaw sample g_i by wrapped angular distance
+//    |wrap(g_i - wall_yaw)|, wrap into (-pi, pi] (hwall/geometry/angles.hpp), so samples
+//    {-170, 175} deg snap a query of -179 deg to 175 (6 deg away across the wrap, not 9).
+//    When the two nearest samples are at equal computed distance, the lower index wins.
+//    (A table over the circle answers most yaws in one load; near a region boundary, or if
+//    two samples lie within 1e-9 rad, the distances are compared. Same answer either way.)
+//    redirection_rad = wrap(g_i - wall_yaw), in (-pi, pi]: the rotation about world z to
+//    apply to the virtual scene (the avatar) so that the virtual wall's normal turns into
+//    the sample's normal n_i; the physical board is then placed with normal n_i.
+//
+// 3. Plane coordinates, on the snapped sample: n_i = (cos g, sin g, 0),
+//    t_i = (-sin g, cos g, 0); d = n_i . p, s = t_i . p, z = p.z. The point p itself is
+//    not rotated: the map is asked about the board at p with normal n_i.
+//
+// 4. Grid. If d is outside [d_grid.node(0), d_grid.last()] or z outside
+//    [z_grid.node(0), z_grid.last()] the answer is kOutsideGrid (unreachable): the map knows
+//    nothing there. Otherwise the query is in cell (j, k) between d nodes j, j+1 and z nodes
+//    k, k+1 (a query on the last node uses the last cell).
+//
+// 5. Rule. The query is reachable only if s lies in the intervals of ALL FOUR corner
+//    nodes (i, j|j+1, k|k+1), each interval shrunk by margin_m at both ends
+//    ([lo + margin, hi - margin]; an interval shorter than 2 margin vanishes). For this to
+//    be fast, the constructor intersects the four corner nodes' interval sets of each cell
+//    once (pieces [max lo, min hi] of every pair of overlapping intervals, kept apart, not
+//    merged), so that a query reads one cell. Shrinking each piece by the margin at query
+//    time gives exactly the rule above, for any margin: [a + m, b - m] and [c + m, e - m]
+//    intersect in [max(a, c) + m, min(b, e) - m].
+//    What this guarantees: never reachable where any corner node is not (with the margin).
+//    Between nodes it is exact-conservative when the true reachable slices change
+//    concavely across the cell (a ball's do: the half-width sqrt(r^2 - dd^2 - dz^2) is
+//    concave); a neck narrower mid-cell than at every corner (e.g. between two balls) is
+//    not seen, which the map builder's grid spacing and lookup margin must cover.
+//
+// 6. boundary_distance_m: the signed distance along s (the plane's horizontal only, not a
+//    3-D distance) to the nearest end of the cell's shrunk set: >= 0 exactly when
+//    reachable (the distance to the nearer end of the piece holding s), < 0 when s is
+//    outside every piece (minus the distance to the nearest piece end), -inf when the
+//    cell's shrunk set is empty, the query is outside the grid or the input is invalid.
+//    Invariant: reachable == (boundary_distance_m >= 0) == (status == kReachable).
+//
+// Cost: no allocation and no exceptions in the lookups; one snap-table and one cell read
+// per query, and no branch that depends on the answer, only on rare cases (outside the
+// grid, a yaw near a snap boundary). Random queries defeat a branch predictor; a benchmark
+// that repeats a few thousand queries hides that, so bench/map_lookup.cpp uses a million.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "hwall/map/map_data.hpp"
+
+namespace hwall::map {
+
+enum class LookupStatus : std::uint8_t {
+  kReachable = 0,    // s inside every corner node's shrunk intervals
+  kUnreachable = 1,  // in the grid, but outside (or the cell has no reachable s)
+  kOutsideGrid = 2,  // d or z outside the grid's node range: unknown, so unreachable
+  kInvalidInput = 3  // NaN/inf input, negative margin, or a pose normal not horizontal
+};
+
+const char* toString(LookupStatus status) noexcept;
+
+struct LookupResult {
+  LookupStatus status = LookupStatus::kInvalidInput;
+  bool reachable = false;
+  std::int32_t sample_index = -1;  // snapped yaw sample i, -1 on invalid input
+  double sample_yaw_rad = 0.0;     // g_i
+  double redirection_rad = 0.0;    // wrap(g_i - wall_yaw): turn the avatar by this about z
+  double d_m = 0.0;                // n_i . p
+  double s_m = 0.0;                // t_i . p
+  double z_m = 0.0;                // p.z
+  double boundary_distance_m = 0.0;  // see 6. above; >= 0 exactly when reachable
+};
+
+// Nearest yaw sample of a wall yaw (step 2 above).
+struct SnapResult {
+  std::int32_t sample_index = -1;  // -1 if the yaw is not finite
+  double sample_yaw_rad = 0.0;
+  double redirection_rad = 0.0;
+};
+
+// Structure-of-arrays outputs of the batch lookups. Each pointer is either null (that
+// field is not written) or points at `count` elements.
+struct LookupBatchOutput {
+  std::uint8_t* status = nullptr;     // static_cast<uint8_t>(LookupStatus)
+  std::uint8_t* reachable = nullptr;  // 0 or 1
+  std::int32_t* sample_index = nullptr;
+  double* sample_yaw_rad = nullptr;
+  double* redirection_rad = nullptr;
+  double* d_m = nullptr;
+  double* s_m = nullptr;
+  double* z_m = nullptr;
+  double* boundary_distance_m = nullptr;
+};
+
+class ReachabilityLookup {
+ public:
+  // Horizontal tolerance of a pose's normal (see 1. above): the normal may tilt by about
+  // 1e-6 rad (rounding in a rotation built from a scene), not more.
+  static constexpr double kNormalHorizontalTolerance = 1e-6;
+
+  // Validates the map (map_file.hpp's validateMapData: throws MapFileError naming the
+  // problem) and precomputes every cell's intersected intervals.
+  explicit ReachabilityLookup(MapData map);
+
+  const MapData& map() const noexcept { return map_; }
+  // The margin the lookups without a margin argument use: the map's lookup_margin_m.
+  double defaultMarginM() const noexcept { return map_.lookup_margin_m; }
+
+  SnapResult snap(double wall_yaw_rad) const noexcept;
+
+  LookupResult lookup(double wall_yaw_rad, const Eigen::Vector3d& p_BasePanel,
+                      double margin_m) const noexcept;
+  LookupResult lookup(double wall_yaw_rad, const Eigen::Vector3d& p_BasePanel) const noexcept {
+    return lookup(wall_yaw_rad, p_BasePanel, defaultMarginM());
+  }
+  // Pose variant: the yaw comes from X_BasePanel's z axis, the point from its translation.
+  LookupResult lookup(const Eigen::Isometry3d& X_BasePanel, double margin_m) const noexcept;
+  LookupResult lookup(const Eigen::Isometry3d& X_BasePanel) const noexcept {
+    return lookup(X_BasePanel, defaultMarginM());
+  }
+
+  // Batch over raw arrays (the Python binding's path). Query q has yaw
+  // wall_yaw_rad[q * wall_yaw_stride] (stride 0: one yaw for all queries) and point
+  // (p_BasePanel_xyz[3q], [3q+1], [3q+2]).
+  void lookupBatch(const double* wall_yaw_rad, std::size_t wall_yaw_stride,
+                   const double* p_BasePanel_xyz, std::size_t count, double margin_m,
+                   const LookupBatchOutput& out) const noexcept;
+  // Poses as row-major 4x4 homogeneous matrices, 16 doubles each; a bottom row other than
+  // (0, 0, 0, 1) (within kNormalHorizontalTolerance) is invalid input.
+  void lookupPoseBatch(const double* X_BasePanel_rowmajor, std::size_t count, double margin_m,
+                       const LookupBatchOutput& out) const noexcept;
+  void snapBatch(const double* wall_yaw_rad, std::size_t count, std::int32_t* sample_index,
+                 double* sample_yaw_rad, double* redirection_rad) const noexcept;
+
+  // The precomputed cell sets, for tests and plots: cell (i, j, k) with j < cellCountD(),
+  // k < cellCountZ() holds pieces [cellBegin(c), cellBegin(c + 1)) of cellIntervals().
+  std::int32_t cellCountD() const noexcept { return cells_d_; }
+  std::int32_t cellCountZ() const noexcept { return cells_z_; }
+  std::size_t cellIndex(std::size_t i, std::int32_t j, std::int32_t k) const noexcept {
+    return (i * static_cast<std::size_t>(cells_d_) + static_cast<std::size_t>(j)) *
+               static_cast<std::size_t>(cells_z_) +
+           static_cast<std::size_t>(k);
+  }
+  const std::vector<std::uint32_t>& cellBegin() const noexcept { return cell_begin_; }
+  const std::vector<double>& cellIntervals() const noexcept { return cell_intervals_m_; }
+  // Pieces per cell in the padded hot-path table (every cell padded to the map's largest
+  // piece count, at most kMaxPaddedSlots); 0 when some cell has more and the lookups read
+  // the CSR arrays above instead.
+  std::int32_t paddedSlots() const noexcept { return padded_slots_; }
+  static constexpr std::int32_t kMaxPaddedSlots = 4;
+
+ private:
+  // The whole lookup on unpacked inputs; defined always-inline in the .cpp, so that the
+  // batch loops inline it (and drop the fields they do not store).
+  LookupResult lookupImpl(double wall_yaw_rad, double px, double py, double pz,
+                          double margin_m) const noexcept;
+  SnapResult snapImpl(double wall_yaw_rad) const noexcept;  // finite yaw only
+
+  MapData map_;
+  std::vector<double> cos_yaw_;  // cos g_i, sin g_i: no trigonometry per query
+  std::vector<double> sin_yaw_;
+  // Snap table: the circle cut into kSnapBins equal bins; a bin well inside one sample's
+  // region holds that sample's index, a bin near a region boundary -1 (those queries take
+  // the exact comparison). Same answers as the comparison, in one load for most queries.
+  static constexpr std::int32_t kSnapBins = 4096;
+  std::vector<std::int16_t> snap_bins_;
+  std::int32_t cells_d_ = 0;
+  std::int32_t cells_z_ = 0;
+  double d_first_m_ = 0.0, d_last_m_ = 0.0, d_inv_spacing_ = 0.0;
+  double z_first_m_ = 0.0, z_last_m_ = 0.0, z_inv_spacing_ = 0.0;
+  std::vector<std::uint32_t> cell_begin_;  // size cell count + 1
+  std::vector<double> cell_intervals_m_;   // pairs [lo, hi]
+  // The same pieces, padded_slots_ per cell (unused slots [+inf, -inf]), so that a query
+  // reads one contiguous block and runs a loop of the same length for every cell: no
+  // data-dependent branch for the branch predictor to miss.
+  std::int32_t padded_slots_ = 0;
+  std::vector<double> cell_slots_m_;
+};
+
+}  // namespace hwall::map
