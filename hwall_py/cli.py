@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 
@@ -22,11 +23,12 @@ def _map_info(args: argparse.Namespace) -> int:
 def _map_query(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from hwall_py.maps.reachability import ReachabilityMap
+    from hwall_py.maps.reachability import LookupStatus, ReachabilityMap
 
     m = ReachabilityMap.load(args.map, margin_m=args.margin_m)
     result = m.query(math.radians(args.yaw_deg), np.array([[args.x, args.y, args.z]]))
-    row = {name: value[0] for name, value in result.as_dict().items()}
+    row = {field.name: getattr(result, field.name)[0] for field in dataclasses.fields(result)}
+    row["status"] = LookupStatus(int(row["status"])).name
     for name, value in row.items():
         print(f"{name}: {value}")
     return 0 if row["reachable"] else 3

@@ -1,0 +1,149 @@
+"""`make demo`: a tour of what hwall has so far.
+
+It loads the rig's robot description, prints its frames, limits and the panel's pose at the
+authors' home posture, then loads a reachability map and answers queries from it: a few
+named touches (snapping, redirection, reachable, distance to the boundary) and a batch of
+random points. A copy of what it prints goes to REPORT_DIR/summary.txt.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import hashlib
+import io
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hwall_py.description import DEFAULT_URDF_PATH, FLANGE_LINK, PANEL_LINK
+from hwall_py.maps.reachability import LookupStatus, ReachabilityMap
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_MAP = REPO / "maps" / "iiwa7_board_roll_fixed.hwmap"
+# The H-Wall authors' home posture (shared/reference/iiwa7_r800.md): the board upright,
+# facing straight ahead (+x of iiwa_link_0).
+HOME_POSTURE_DEG = (0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0)
+
+
+def _vec(v: np.ndarray, digits: int = 4) -> str:
+    return "(" + ", ".join(f"{x:+.{digits}f}" for x in v) + ")"
+
+
+def tour_rig(urdf_path: Path) -> np.ndarray:
+    """Prints the rig; returns X_BasePanel at the home posture."""
+    from hwall_py._core import RobotModel
+
+    text = urdf_path.read_bytes()
+    model = RobotModel(str(urdf_path))
+    print(f"== rig: {urdf_path.relative_to(REPO) if urdf_path.is_relative_to(REPO) else urdf_path}"
+          f" (sha256 {hashlib.sha256(text).hexdigest()[:16]}...)")
+    print(f"chain {model.base_frame} -> {model.tip_frame}: {model.num_joints} joints; frames "
+          + ", ".join(model.frame_names))
+    print(f"  {'joint':<14}{'lower deg':>10}{'upper deg':>10}{'speed deg/s':>13}{'torque Nm':>11}")
+    for name, lo, hi, v, t in zip(model.joint_names, model.lower_limits_rad, model.upper_limits_rad,
+                                  model.velocity_limits_rad_s, model.effort_limits_nm):
+        print(f"  {name:<14}{math.degrees(lo):>10.1f}{math.degrees(hi):>10.1f}"
+              f"{math.degrees(v):>13.1f}{t:>11.1f}")
+    zero = np.zeros(model.num_joints)
+    X_BaseFlange0 = model.fk(zero, frame=FLANGE_LINK)
+    print(f"flange ({FLANGE_LINK}) at q = 0: {X_BaseFlange0[2, 3]:.4f} m above {model.base_frame}")
+    q_home = np.radians(HOME_POSTURE_DEG)
+    X_BasePanel = model.fk(q_home, frame=PANEL_LINK)
+    n = X_BasePanel[:3, 2]
+    print(f"home posture q = {HOME_POSTURE_DEG} deg:")
+    print(f"  panel origin in {model.base_frame}: {_vec(X_BasePanel[:3, 3])} m")
+    print(f"  panel normal (z): {_vec(n)}, yaw {math.degrees(math.atan2(n[1], n[0])):+.2f} deg;"
+          f" panel x {_vec(X_BasePanel[:3, 0])}, y {_vec(X_BasePanel[:3, 1])}")
+    return X_BasePanel
+
+
+def tour_map(map_path: Path, X_BasePanel_home: np.ndarray, rng: np.random.Generator) -> None:
+    m = ReachabilityMap.load(map_path)
+    contents = m.contents()
+    print(f"== map: {map_path.relative_to(REPO) if map_path.is_relative_to(REPO) else map_path}")
+    print("  " + contents.describe().replace("\n", "\n  "))
+    p_home = X_BasePanel_home[:3, 3]
+    touches = [
+        ("home posture's panel, as a pose", None, p_home),
+        ("wall ahead at chest height", 0.0, np.array([0.65, 0.0, 0.45])),
+        ("wall turned 20 deg (snaps to 15)", 20.0, np.array([0.60, 0.15, 0.40])),
+        ("wall turned -52 deg (snaps to -45)", -52.0, np.array([0.55, -0.25, 0.35])),
+        ("wall beside the robot", 0.0, np.array([0.20, 0.70, 0.30])),
+        ("too far ahead", 0.0, np.array([1.40, 0.0, 0.40])),
+        ("above the arm's reach", 0.0, np.array([0.50, 0.0, 1.35])),
+        ("not a number", 0.0, np.array([math.nan, 0.0, 0.4])),
+    ]
+    print("== queries (panel centre in the base frame, wall yaw in degrees)")
+    print(f"  {'touch':<36}{'yaw':>6}  {'point m':<26}{'sample':>7}{'turn avatar':>12}  "
+          f"{'answer':<14}{'to boundary':>12}")
+    for label, yaw_deg, p in touches:
+        if yaw_deg is None:
+            r = m.query_pose(X_BasePanel_home)
+            yaw_deg = round(math.degrees(math.atan2(X_BasePanel_home[1, 2], X_BasePanel_home[0, 2])), 6) + 0.0
+        else:
+            r = m.query(math.radians(yaw_deg), p.reshape(1, 3))
+        i = int(r.sample_index[0])
+        sample = f"{math.degrees(m.yaw_samples_rad[i]):+.0f}" if i >= 0 else "-"
+        distance = float(r.boundary_distance_m[0])
+        turn = float(r.redirection_rad[0])
+        turn_text = f"{math.degrees(turn):+.1f} deg" if math.isfinite(turn) else "-"
+        print(f"  {label:<36}{yaw_deg:>+6.0f}  {_vec(p, 2):<26}{sample:>7}"
+              f"{turn_text:>12}  "
+              f"{LookupStatus(int(r.status[0])).name:<14}"
+              f"{(f'{distance * 1000:+.0f} mm' if math.isfinite(distance) else '-'):>12}")
+    count = 1_000_000
+    lo = np.array([contents.d_grid.origin_m, -1.2, contents.z_grid.origin_m])
+    hi = np.array([contents.d_grid.last(), 1.2, contents.z_grid.last()])
+    points = rng.uniform(lo, hi, size=(count, 3))
+    print(f"== batch: {count:,} random panel positions in the box {_vec(lo, 2)} .. {_vec(hi, 2)} m")
+    for i, yaw in enumerate(m.yaw_samples_rad):
+        share = float(np.mean(m.reachable(yaw, points)))
+        print(f"  yaw {math.degrees(yaw):+6.1f} deg: {100 * share:5.1f} % reachable;"
+              f" stored reachable volume {_reachable_volume_m3(contents, i):.3f} m^3")
+
+
+def _reachable_volume_m3(contents, sample_index: int) -> float:
+    """Volume of the panel-centre positions one orientation's stored intervals cover: the sum
+    of their lengths times the d and z spacings (a midpoint rule over the grid)."""
+    nodes_per_sample = contents.d_grid.count * contents.z_grid.count
+    begin = contents.node_begin[sample_index * nodes_per_sample]
+    end = contents.node_begin[(sample_index + 1) * nodes_per_sample]
+    lengths = contents.intervals_m[begin:end, 1] - contents.intervals_m[begin:end, 0]
+    return float(np.sum(lengths) * contents.z_grid.spacing_m * contents.d_grid.spacing_m)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--urdf", type=Path, default=DEFAULT_URDF_PATH, help="robot description")
+    parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="reachability map (.hwmap)")
+    parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where summary.txt goes")
+    parser.add_argument("--seed", type=int, default=1)
+    args = parser.parse_args(argv)
+    if not args.map.exists():
+        print(f"demo: no map at {args.map}; build one with `hwall map build -o {args.map}`", file=sys.stderr)
+        return 2
+    out = io.StringIO()
+    with contextlib.redirect_stdout(_Tee(sys.stdout, out)):
+        print("hwall demo: the rig's description and its reachability map")
+        X_BasePanel_home = tour_rig(Path(args.urdf))
+        tour_map(args.map, X_BasePanel_home, np.random.default_rng(args.seed))
+    args.report_dir.mkdir(parents=True, exist_ok=True)
+    (args.report_dir / "summary.txt").write_text(out.getvalue())
+    print(f"report: {args.report_dir / 'summary.txt'}")
+    return 0
+
+
+class _Tee(io.TextIOBase):
+    def __init__(self, *streams):
+        self._streams = streams
+
+    def write(self, text: str) -> int:
+        for stream in self._streams:
+            stream.write(text)
+        return len(text)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
