@@ -8,10 +8,9 @@ pybind11_add_module(_core ${HWALL_PY_SOURCES})
 target_link_libraries(_core PRIVATE hwall_core)
 hwall_set_warnings(_core)
 
+# The module always lands next to the Python sources: the Makefile's editable install in
+# .venv and scikit-build-core's in-place editable install both import it from there.
+set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_SOURCE_DIR}/hwall_py)
 if(SKBUILD)
-  install(TARGETS _core LIBRARY DESTINATION hwall_py)
-else()
-  # The Makefile's build drops the module next to the Python sources, so the editable
-  # install in .venv (and rostest scripts) import it from the source tree.
-  set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_SOURCE_DIR}/hwall_py)
+  install(TARGETS _core LIBRARY DESTINATION hwall_py)  # for a wheel (pip install .)
 endif()
