@@ -2,6 +2,7 @@
 
     hwall map info MAP                      what a map file holds
     hwall map query MAP --yaw-deg Y X Y Z   one lookup, printed
+    hwall map plot MAP [MAP ...] --out-dir DIR   PNG figures (docs/map_plots.md)
     hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
 """
 from __future__ import annotations
@@ -58,6 +59,12 @@ def build_parser() -> argparse.ArgumentParser:
     query.add_argument("y", type=float, help="panel centre y, m")
     query.add_argument("z", type=float, help="panel centre z, m")
     query.set_defaults(run=_map_query)
+
+    from hwall_py.mapplot import cli as plot_cli
+
+    plot = map_commands.add_parser("plot", help="PNG figures of one or more maps")
+    plot_cli.add_arguments(plot)
+    plot.set_defaults(run=plot_cli.run)
 
     commands.add_parser("urdf", help="generate the rig's URDF (options: hwall urdf -h)", add_help=False)
     return parser
