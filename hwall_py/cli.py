@@ -2,6 +2,8 @@
 
     hwall map info MAP                      what a map file holds
     hwall map query MAP --yaw-deg Y X Y Z   one lookup, printed
+    hwall map check MAP                     verify a map with independent IK (docs/map_check.md)
+    hwall map compare MAP                   against the H-Wall authors' maps
     hwall map plot MAP [MAP ...] --out-dir DIR   PNG figures (docs/map_plots.md)
     hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
 """
@@ -60,7 +62,15 @@ def build_parser() -> argparse.ArgumentParser:
     query.add_argument("z", type=float, help="panel centre z, m")
     query.set_defaults(run=_map_query)
 
+    from hwall_py.mapcheck import cli as check_cli
     from hwall_py.mapplot import cli as plot_cli
+
+    check = map_commands.add_parser("check", help="verify a map with independent IK (exit 1 if a target is missed)")
+    check_cli.add_check_arguments(check)
+    check.set_defaults(run=check_cli.run_check)
+    compare = map_commands.add_parser("compare", help="compare a map with the H-Wall authors' maps")
+    check_cli.add_compare_arguments(compare)
+    compare.set_defaults(run=check_cli.run_compare)
 
     plot = map_commands.add_parser("plot", help="PNG figures of one or more maps")
     plot_cli.add_arguments(plot)
