@@ -17,6 +17,8 @@
   <depend>geometry_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>visualization_msgs</depend>
+  <depend>rosgraph_msgs</depend>
+  <depend>tf2_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <test_depend>rostest</test_depend>
 </package>
