@@ -7,3 +7,14 @@ add_dependencies(hwall_map_node ${PROJECT_NAME}_generate_messages_cpp)
 set_target_properties(hwall_map_node PROPERTIES
   RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
 hwall_set_warnings(hwall_map_node)
+
+# The rig simulated in DART (hwall_sim), on its own /clock.
+if(TARGET hwall_sim)
+  add_executable(hwall_sim_node sim_node.cpp)
+  target_link_libraries(hwall_sim_node PRIVATE hwall_sim hwall_core ${catkin_LIBRARIES})
+  target_include_directories(hwall_sim_node SYSTEM PRIVATE ${catkin_INCLUDE_DIRS})
+  add_dependencies(hwall_sim_node ${PROJECT_NAME}_generate_messages_cpp)
+  set_target_properties(hwall_sim_node PROPERTIES
+    RUNTIME_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_PACKAGE_BIN_DESTINATION})
+  hwall_set_warnings(hwall_sim_node)
+endif()

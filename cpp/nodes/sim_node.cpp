@@ -1,0 +1,392 @@
+// hwall_sim_node: the rig simulated in DART (hwall::sim::RigWorld), driven like the real iiwa
+// in torque mode, on its own sim time.
+//   ~urdf_path (string, required)            the rig's URDF (description/hwall_rig.urdf)
+//   ~time_step_s (double, 0.001)             physics step = publishing period, sim time
+//   ~real_time_factor (double, 1.0)          sim seconds per wall second: 1 = locked to real
+//                                            time, 5 = five times faster; 0 = as fast as it can
+//   ~clock_period_s (double, time_step_s)    /clock at most this often (sim time): every step
+//                                            by default; coarser relieves every sim-time node
+//   ~tf_period_s (double, 0.01)              the rig's links on /tf at most this often (sim
+//                                            time; world -> cart -> ... -> panel); 0: off
+//   ~duration_s (double, 0)                  stop after this much sim time (0: run until
+//                                            shut down); logs the real-time factor reached
+//   ~q0_rad (7 doubles, zeros)               initial configuration, at rest
+//   ~joint_damping_Nm_s_rad (7 doubles, zeros), ~joint_coulomb_friction_Nm (7 doubles, zeros)
+//   ~link_mass_scale ({link: factor}, none), ~random_link_mass_error (double, 0)  model error
+//   ~command_timeout_s (double, 0.01)        older commands are stale: zero torque
+//   ~torque_sensor/noise_sigma_Nm, ~torque_sensor/resolution_Nm (double, 0),
+//   ~torque_sensor/bias_Nm (7 doubles, zeros)
+//   ~seed (int, 1), ~self_collision (bool, true), ~room (bool, true: floor and walls)
+//   ~scenario_path (string, "")              the simulated user's scenario (YAML,
+//                                            scenarios/*.yaml); empty: no user
+//   ~camera/enabled (bool, false)            the simulated Kinect; ~camera/rate_hz (30),
+//   ~camera/noise (bool, true), ~camera/seed (int, 1), ~camera/eye_m and ~camera/target_m
+//                                            (3 doubles each, world frame; default: the
+//                                            Kinect pose of hwall::sim::defaultKinectPose)
+// Subscribes /iiwa/command/joint_torque (std_msgs/Float64MultiArray, 7 values, N m; a wrong
+// length or a non-finite value is rejected with a throttled error and the arm gets zero
+// torque). Publishes /clock and /iiwa/joint_states (position, velocity, effort = torque
+// sensor reading) after every physics step, stamped with sim time; with a user, also
+// /hwall/sim/truth (hwall/SimTruth, evaluation only) every step; with the camera,
+// /camera/depth/points (organised PointCloud2 in camera_depth_optical_frame) at its rate and
+// the camera's pose on /tf_static (world -> camera_link -> camera_depth_optical_frame); the
+// rig's links on /tf.
+// Run with /use_sim_time true for every other node (launch_ros1/sim.launch sets it).
+// The node only wires parameters and topics: the physics lives in hwall_sim.
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <geometry_msgs/TransformStamped.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
+#include <sensor_msgs/JointState.h>
+#include <sensor_msgs/PointCloud2.h>
+#include <sensor_msgs/PointField.h>
+#include <std_msgs/Float64MultiArray.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <dart/dynamics/BodyNode.hpp>
+
+#include "hwall/SimTruth.h"
+#include "hwall/sim/depth_camera.hpp"
+#include "hwall/sim/rig_truth.hpp"
+#include "hwall/sim/rig_world.hpp"
+#include "hwall/sim/scenario.hpp"
+#include "hwall/sim/user.hpp"
+
+namespace {
+
+// Reads an optional list parameter into `out` (left empty when the parameter is absent).
+bool readVector(const ros::NodeHandle& pnh, const std::string& name, Eigen::VectorXd& out) {
+  if (!pnh.hasParam(name)) return true;
+  std::vector<double> values;
+  if (!pnh.getParam(name, values)) {
+    ROS_FATAL("hwall_sim_node: parameter ~%s must be a list of numbers (one per joint)", name.c_str());
+    return false;
+  }
+  out = Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
+  return true;
+}
+
+geometry_msgs::Pose toPose(const Eigen::Isometry3d& X) {
+  geometry_msgs::Pose pose;
+  pose.position.x = X.translation().x();
+  pose.position.y = X.translation().y();
+  pose.position.z = X.translation().z();
+  const Eigen::Quaterniond q(X.linear());
+  pose.orientation.x = q.x();
+  pose.orientation.y = q.y();
+  pose.orientation.z = q.z();
+  pose.orientation.w = q.w();
+  return pose;
+}
+
+geometry_msgs::TransformStamped toTransform(const Eigen::Isometry3d& X_ParentChild, const std::string& parent,
+                                            const std::string& child) {
+  geometry_msgs::TransformStamped msg;
+  msg.header.frame_id = parent;
+  msg.child_frame_id = child;
+  const geometry_msgs::Pose pose = toPose(X_ParentChild);
+  msg.transform.translation.x = pose.position.x;
+  msg.transform.translation.y = pose.position.y;
+  msg.transform.translation.z = pose.position.z;
+  msg.transform.rotation = pose.orientation;
+  return msg;
+}
+
+struct CameraOptions {
+  bool enabled = false;
+  double rate_hz = 30.0;
+  hwall::sim::DepthCameraParams params;
+  Eigen::Isometry3d X_WorldCamera = hwall::sim::defaultKinectPose();
+};
+
+class SimNode {
+ public:
+  SimNode(ros::NodeHandle& nh, const hwall::sim::RigWorldConfig& config, double real_time_factor,
+          double clock_period_s, double tf_period_s, double duration_s, const std::string& scenario_path,
+          const CameraOptions& camera)
+      : rig_(config),
+        real_time_factor_(real_time_factor),
+        clock_period_s_(clock_period_s),
+        tf_period_s_(tf_period_s),
+        duration_s_(duration_s) {
+    if (tf_period_s_ > 0.0) {
+      tf_pub_ = nh.advertise<tf2_msgs::TFMessage>("/tf", 100);
+      const dart::dynamics::SkeletonPtr& skeleton = rig_.skeleton();
+      for (std::size_t b = 0; b < skeleton->getNumBodyNodes(); ++b) {
+        const dart::dynamics::BodyNode* body = skeleton->getBodyNode(b);
+        const dart::dynamics::BodyNode* parent = body->getParentBodyNode();
+        tf_msg_.transforms.push_back(
+            toTransform(Eigen::Isometry3d::Identity(), parent ? parent->getName() : "world", body->getName()));
+      }
+    }
+    if (!scenario_path.empty()) {
+      user_ = std::make_unique<hwall::sim::SimulatedUser>(hwall::sim::parseScenarioFile(scenario_path));
+      user_->addTo(*rig_.world());
+      truth_pub_ = nh.advertise<hwall::SimTruth>("/hwall/sim/truth", 100);
+    }
+    if (camera.enabled) {
+      camera_ = std::make_unique<hwall::sim::DepthCamera>(camera.params, camera.X_WorldCamera);
+      camera_period_s_ = 1.0 / camera.rate_hz;
+      cloud_pub_ = nh.advertise<sensor_msgs::PointCloud2>("/camera/depth/points", 2);
+      tf_static_pub_ = nh.advertise<tf2_msgs::TFMessage>("/tf_static", 1, /*latch=*/true);
+      // The optical frame's pose, split ROS-style into camera_link (x forward, z up) and the
+      // fixed optical rotation (z forward, x right, y down).
+      Eigen::Isometry3d X_LinkOptical = Eigen::Isometry3d::Identity();
+      X_LinkOptical.linear() = hwall::sim::R_CameraLinkOptical();
+      tf2_msgs::TFMessage tf;
+      tf.transforms.push_back(toTransform(camera.X_WorldCamera * X_LinkOptical.inverse(), "world", "camera_link"));
+      tf.transforms.push_back(toTransform(X_LinkOptical, "camera_link", "camera_depth_optical_frame"));
+      tf_static_pub_.publish(tf);
+      makeCloudMessage(camera.params.width, camera.params.height);
+    }
+    clock_pub_ = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
+    joint_pub_ = nh.advertise<sensor_msgs::JointState>("/iiwa/joint_states", 100);
+    command_sub_ = nh.subscribe("/iiwa/command/joint_torque", 10, &SimNode::onCommand, this,
+                                ros::TransportHints().tcpNoDelay());
+    joint_msg_.name = rig_.jointNames();
+    joint_msg_.position.resize(rig_.numJoints());
+    joint_msg_.velocity.resize(rig_.numJoints());
+    joint_msg_.effort.resize(rig_.numJoints());
+    command_Nm_.resize(rig_.numJoints());
+  }
+
+  void run() {
+    publish(rig_.state());  // the initial state at t = 0, before the first step
+    const auto wall_start = std::chrono::steady_clock::now();
+    const double sim_start_s = rig_.time_s();
+    while (ros::ok() && !(duration_s_ > 0.0 && rig_.time_s() >= duration_s_ - 1e-9)) {
+      ros::spinOnce();  // deliver the commands that arrived since the last step
+      if (user_) user_->preStep(rig_.time_s());
+      const hwall::sim::RigState& state = rig_.step();
+      if (user_) user_->postStep(*rig_.world());
+      publish(state);
+      if (user_) publishTruth(state);
+      if (camera_ && state.time_s + 1e-9 >= next_frame_s_) {
+        next_frame_s_ += camera_period_s_;
+        publishCloud(state);
+      }
+      if (real_time_factor_ > 0.0) {
+        const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                          std::chrono::duration<double>((state.time_s - sim_start_s) /
+                                                                        real_time_factor_));
+        std::this_thread::sleep_until(due);
+      }
+    }
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    ROS_INFO("hwall_sim_node: simulated %.3f s in %.3f s of wall time (real-time factor %.2f)",
+             rig_.time_s() - sim_start_s, wall_s, (rig_.time_s() - sim_start_s) / wall_s);
+  }
+
+ private:
+  void onCommand(const std_msgs::Float64MultiArray::ConstPtr& msg) {
+    command_Nm_.resize(static_cast<Eigen::Index>(msg->data.size()));
+    for (std::size_t i = 0; i < msg->data.size(); ++i) command_Nm_[static_cast<Eigen::Index>(i)] = msg->data[i];
+    const hwall::sim::CommandResult result = rig_.setJointTorqueCommand(command_Nm_);
+    if (result != hwall::sim::CommandResult::kAccepted) {
+      // At most one error a second per kind of problem, on the wall clock (ROS_ERROR_THROTTLE
+      // follows ros::Time, i.e. this node's own /clock, which may run many times faster).
+      const auto now = std::chrono::steady_clock::now();
+      auto& last = last_error_[static_cast<std::size_t>(result)];
+      if (now - last >= std::chrono::seconds(1)) {
+        last = now;
+        ROS_ERROR("hwall_sim_node: rejected a joint torque command on /iiwa/command/joint_torque (%s: got %zu "
+                  "values, need %d finite torques in N m, order iiwa_joint_1..7); applying zero torque until "
+                  "a valid command arrives",
+                  hwall::sim::toString(result), msg->data.size(), rig_.numJoints());
+      }
+    }
+  }
+
+  void publish(const hwall::sim::RigState& state) {
+    const ros::Time stamp(state.time_s);
+    if (state.time_s + 1e-9 >= next_clock_s_) {
+      next_clock_s_ = state.time_s + clock_period_s_;
+      rosgraph_msgs::Clock clock;
+      clock.clock = stamp;
+      clock_pub_.publish(clock);
+    }
+    joint_msg_.header.stamp = stamp;
+    for (int j = 0; j < rig_.numJoints(); ++j) {
+      joint_msg_.position[j] = state.q_rad[j];
+      joint_msg_.velocity[j] = state.qdot_rad_s[j];
+      joint_msg_.effort[j] = state.tau_measured_Nm[j];
+    }
+    joint_pub_.publish(joint_msg_);
+    if (tf_period_s_ > 0.0 && state.time_s + 1e-9 >= next_tf_s_) {
+      next_tf_s_ = state.time_s + tf_period_s_;
+      const dart::dynamics::SkeletonPtr& skeleton = rig_.skeleton();
+      for (std::size_t b = 0; b < skeleton->getNumBodyNodes(); ++b) {
+        // Parent body -> body (the root's parent is the world).
+        const dart::dynamics::BodyNode* body = skeleton->getBodyNode(b);
+        geometry_msgs::TransformStamped& tf = tf_msg_.transforms[b];
+        const geometry_msgs::TransformStamped fresh =
+            toTransform(body->getRelativeTransform(), tf.header.frame_id, tf.child_frame_id);
+        tf.transform = fresh.transform;
+        tf.header.stamp = stamp;
+      }
+      tf_pub_.publish(tf_msg_);
+    }
+  }
+
+  void publishTruth(const hwall::sim::RigState& state) {
+    const hwall::sim::RigTruth truth = hwall::sim::rigTruth(rig_, user_->truth());
+    hwall::SimTruth msg;
+    msg.header.stamp = ros::Time(state.time_s);
+    msg.header.frame_id = "iiwa_link_0";
+    msg.head = toPose(truth.X_BaseHead);
+    msg.palm = toPose(truth.X_BasePalm);
+    msg.contact_wrench_panel.force.x = truth.f_Panel_N.x();
+    msg.contact_wrench_panel.force.y = truth.f_Panel_N.y();
+    msg.contact_wrench_panel.force.z = truth.f_Panel_N.z();
+    msg.contact_wrench_panel.torque.x = truth.tau_Panel_Nm.x();
+    msg.contact_wrench_panel.torque.y = truth.tau_Panel_Nm.y();
+    msg.contact_wrench_panel.torque.z = truth.tau_Panel_Nm.z();
+    msg.in_contact = truth.in_contact;
+    truth_pub_.publish(msg);
+  }
+
+  void makeCloudMessage(int width, int height) {
+    cloud_msg_.header.frame_id = "camera_depth_optical_frame";
+    cloud_msg_.width = static_cast<std::uint32_t>(width);
+    cloud_msg_.height = static_cast<std::uint32_t>(height);
+    for (const char* name : {"x", "y", "z"}) {
+      sensor_msgs::PointField field;
+      field.name = name;
+      field.offset = static_cast<std::uint32_t>(4 * cloud_msg_.fields.size());
+      field.datatype = sensor_msgs::PointField::FLOAT32;
+      field.count = 1;
+      cloud_msg_.fields.push_back(field);
+    }
+    cloud_msg_.is_bigendian = false;
+    cloud_msg_.point_step = 12;
+    cloud_msg_.row_step = cloud_msg_.point_step * cloud_msg_.width;
+    cloud_msg_.is_dense = false;  // NaN where the camera has no return
+    cloud_msg_.data.resize(static_cast<std::size_t>(cloud_msg_.row_step) * cloud_msg_.height);
+  }
+
+  void publishCloud(const hwall::sim::RigState& state) {
+    camera_->render(*rig_.world(), cloud_);
+    static_assert(sizeof(Eigen::Vector3f) == 12, "points are packed x, y, z floats");
+    std::memcpy(cloud_msg_.data.data(), cloud_.points.data(), cloud_msg_.data.size());
+    cloud_msg_.header.stamp = ros::Time(state.time_s);
+    cloud_pub_.publish(cloud_msg_);
+  }
+
+  hwall::sim::RigWorld rig_;
+  double real_time_factor_;
+  double clock_period_s_;
+  double tf_period_s_;
+  double duration_s_;
+  double next_clock_s_ = 0.0;
+  double next_tf_s_ = 0.0;
+  tf2_msgs::TFMessage tf_msg_;
+  ros::Publisher tf_pub_;
+  std::unique_ptr<hwall::sim::SimulatedUser> user_;
+  std::unique_ptr<hwall::sim::DepthCamera> camera_;
+  double camera_period_s_ = 1.0 / 30.0;
+  double next_frame_s_ = 0.0;
+  hwall::sim::DepthCloud cloud_;
+  sensor_msgs::PointCloud2 cloud_msg_;
+  ros::Publisher truth_pub_, cloud_pub_, tf_static_pub_;
+  ros::Publisher clock_pub_, joint_pub_;
+  ros::Subscriber command_sub_;
+  sensor_msgs::JointState joint_msg_;
+  Eigen::VectorXd command_Nm_;
+  std::array<std::chrono::steady_clock::time_point, 3> last_error_{};  // per CommandResult
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "hwall_sim_node");
+  ros::NodeHandle nh;
+  ros::NodeHandle pnh("~");
+
+  hwall::sim::RigWorldConfig config;
+  if (!pnh.getParam("urdf_path", config.urdf_path) || config.urdf_path.empty()) {
+    ROS_FATAL("hwall_sim_node: parameter ~urdf_path is not set; give the rig's URDF "
+              "(e.g. _urdf_path:=$(rospack find hwall)/description/hwall_rig.urdf)");
+    return EXIT_FAILURE;
+  }
+  config.time_step_s = pnh.param("time_step_s", config.time_step_s);
+  config.command_timeout_s = pnh.param("command_timeout_s", config.command_timeout_s);
+  config.random_link_mass_error = pnh.param("random_link_mass_error", config.random_link_mass_error);
+  config.self_collision = pnh.param("self_collision", config.self_collision);
+  config.room.enabled = pnh.param("room", config.room.enabled);
+  config.seed = static_cast<std::uint64_t>(pnh.param("seed", static_cast<int>(config.seed)));
+  config.torque_sensor.noise_sigma_Nm = pnh.param("torque_sensor/noise_sigma_Nm", 0.0);
+  config.torque_sensor.resolution_Nm = pnh.param("torque_sensor/resolution_Nm", 0.0);
+  if (!readVector(pnh, "q0_rad", config.q0_rad) ||
+      !readVector(pnh, "joint_damping_Nm_s_rad", config.joint_damping_Nm_s_rad) ||
+      !readVector(pnh, "joint_coulomb_friction_Nm", config.joint_coulomb_friction_Nm) ||
+      !readVector(pnh, "torque_sensor/bias_Nm", config.torque_sensor.bias_Nm)) {
+    return EXIT_FAILURE;
+  }
+  if (pnh.hasParam("link_mass_scale") && !pnh.getParam("link_mass_scale", config.link_mass_scale)) {
+    ROS_FATAL("hwall_sim_node: parameter ~link_mass_scale must be a map {link name: factor}, "
+              "e.g. {iiwa_link_4: 1.1}");
+    return EXIT_FAILURE;
+  }
+  const double real_time_factor = pnh.param("real_time_factor", 1.0);
+  if (!(std::isfinite(real_time_factor) && real_time_factor >= 0.0)) {
+    ROS_FATAL("hwall_sim_node: ~real_time_factor must be >= 0 (1 = real time, 0 = as fast as possible), got %g",
+              real_time_factor);
+    return EXIT_FAILURE;
+  }
+
+  const double clock_period_s = pnh.param("clock_period_s", config.time_step_s);
+  const double tf_period_s = pnh.param("tf_period_s", 0.01);
+  const double duration_s = pnh.param("duration_s", 0.0);
+  if (!(std::isfinite(clock_period_s) && clock_period_s >= 0.0) || !(std::isfinite(tf_period_s) && tf_period_s >= 0.0) ||
+      !(std::isfinite(duration_s) && duration_s >= 0.0)) {
+    ROS_FATAL("hwall_sim_node: ~clock_period_s, ~tf_period_s and ~duration_s must be >= 0 s, got %g, %g and %g",
+              clock_period_s, tf_period_s, duration_s);
+    return EXIT_FAILURE;
+  }
+  const std::string scenario_path = pnh.param("scenario_path", std::string());
+  CameraOptions camera;
+  camera.enabled = pnh.param("camera/enabled", false);
+  camera.rate_hz = pnh.param("camera/rate_hz", camera.rate_hz);
+  camera.params.noise = pnh.param("camera/noise", camera.params.noise);
+  camera.params.seed = static_cast<std::uint64_t>(pnh.param("camera/seed", 1));
+  if (!(std::isfinite(camera.rate_hz) && camera.rate_hz > 0.0)) {
+    ROS_FATAL("hwall_sim_node: ~camera/rate_hz must be > 0 (a Kinect runs at 30), got %g", camera.rate_hz);
+    return EXIT_FAILURE;
+  }
+  if (pnh.hasParam("camera/eye_m") || pnh.hasParam("camera/target_m")) {
+    Eigen::VectorXd eye, target;
+    if (!readVector(pnh, "camera/eye_m", eye) || !readVector(pnh, "camera/target_m", target)) return EXIT_FAILURE;
+    if (eye.size() != 3 || target.size() != 3 || (eye - target).norm() < 1e-3) {
+      ROS_FATAL("hwall_sim_node: give both ~camera/eye_m and ~camera/target_m as 3 numbers (world frame, m), "
+                "at distinct points");
+      return EXIT_FAILURE;
+    }
+    camera.X_WorldCamera = hwall::sim::cameraLookAt(eye, target);
+  }
+
+  std::unique_ptr<SimNode> node;
+  try {
+    node = std::make_unique<SimNode>(nh, config, real_time_factor, clock_period_s, tf_period_s, duration_s,
+                                     scenario_path, camera);
+  } catch (const std::exception& error) {
+    ROS_FATAL("hwall_sim_node: %s", error.what());
+    return EXIT_FAILURE;
+  }
+  ROS_INFO("hwall_sim_node: %s, step %.4f s, %s, user: %s, camera: %s", config.urdf_path.c_str(),
+           config.time_step_s,
+           real_time_factor > 0.0 ? ("real time x " + std::to_string(real_time_factor)).c_str()
+                                  : "as fast as possible",
+           scenario_path.empty() ? "none" : scenario_path.c_str(), camera.enabled ? "on" : "off");
+  node->run();
+  return EXIT_SUCCESS;
+}

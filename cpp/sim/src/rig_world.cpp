@@ -1,0 +1,317 @@
+#include "hwall/sim/rig_world.hpp"
+
+#include <dart/collision/CollisionFilter.hpp>
+#include <dart/constraint/ConstraintSolver.hpp>
+#include <dart/dynamics/BodyNode.hpp>
+#include <dart/dynamics/BoxShape.hpp>
+#include <dart/dynamics/DegreeOfFreedom.hpp>
+#include <dart/dynamics/Inertia.hpp>
+#include <dart/dynamics/Joint.hpp>
+#include <dart/dynamics/ShapeNode.hpp>
+#include <dart/dynamics/WeldJoint.hpp>
+
+#include <cmath>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "hwall/sim/rig_skeleton.hpp"
+
+namespace hwall::sim {
+namespace {
+
+constexpr int kArmJoints = 7;
+// Links lighter than this are frames (rig_skeleton gives them 1e-12 kg): never scaled.
+constexpr double kFrameMassBelow_kg = 1e-9;
+
+void checkPerJoint(const Eigen::VectorXd& values, const char* name, bool non_negative,
+                   std::vector<std::string>& problems) {
+  if (values.size() == 0) return;
+  if (values.size() != kArmJoints) {
+    problems.push_back(std::string(name) + " has " + std::to_string(values.size()) + " values; give " +
+                       std::to_string(kArmJoints) + " (one per joint, iiwa_joint_1..7) or none");
+    return;
+  }
+  for (Eigen::Index i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i]) || (non_negative && values[i] < 0.0)) {
+      problems.push_back(std::string(name) + "[" + std::to_string(i) + "] = " + std::to_string(values[i]) +
+                         (non_negative ? " must be finite and >= 0" : " must be finite"));
+    }
+  }
+}
+
+RigWorldConfig validated(const RigWorldConfig& config) {
+  const std::vector<std::string> problems = validateRigWorldConfig(config);
+  if (!problems.empty()) {
+    std::ostringstream message;
+    message << "RigWorld: bad config:";
+    for (const std::string& p : problems) message << "\n  " << p;
+    throw std::invalid_argument(message.str());
+  }
+  return config;
+}
+
+Eigen::VectorXd orZeros(const Eigen::VectorXd& values) {
+  return values.size() ? values : Eigen::VectorXd::Zero(kArmJoints);
+}
+
+void scaleMass(dart::dynamics::BodyNode* body, double factor) {
+  dart::dynamics::Inertia inertia = body->getInertia();
+  inertia.setMass(inertia.getMass() * factor);
+  inertia.setMoment(inertia.getMoment() * factor);  // same shape, denser material
+  body->setInertia(inertia);
+}
+
+// Floor and walls as boxes on one static body (one body: one collision filter entry).
+dart::dynamics::SkeletonPtr makeRoom(const RoomConfig& room) {
+  using namespace dart::dynamics;
+  SkeletonPtr skeleton = Skeleton::create("room");
+  BodyNode* body = skeleton->createJointAndBodyNodePair<WeldJoint>().second;
+  body->setName("room");
+  const double t = room.wall_thickness_m;
+  const double length = room.x_max_m - room.x_min_m, x_mid = 0.5 * (room.x_min_m + room.x_max_m);
+  auto add = [&](const char* name, const Eigen::Vector3d& size, const Eigen::Vector3d& centre) {
+    auto* node = body->createShapeNodeWith<VisualAspect, CollisionAspect, DynamicsAspect>(
+        std::make_shared<BoxShape>(size), std::string("room_") + name);
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.translation() = centre;
+    node->setRelativeTransform(X);
+    node->getVisualAspect()->setColor(Eigen::Vector3d(0.8, 0.8, 0.75));
+  };
+  add("floor", {length + 2 * t, 2 * room.y_half_m + 2 * t, t}, {x_mid, 0.0, -0.5 * t});
+  add("wall_back", {t, 2 * room.y_half_m, room.height_m}, {room.x_min_m - 0.5 * t, 0.0, 0.5 * room.height_m});
+  add("wall_front", {t, 2 * room.y_half_m, room.height_m}, {room.x_max_m + 0.5 * t, 0.0, 0.5 * room.height_m});
+  add("wall_left", {length, t, room.height_m}, {x_mid, room.y_half_m + 0.5 * t, 0.5 * room.height_m});
+  add("wall_right", {length, t, room.height_m}, {x_mid, -room.y_half_m - 0.5 * t, 0.5 * room.height_m});
+  skeleton->setMobile(false);
+  return skeleton;
+}
+
+}  // namespace
+
+std::vector<std::string> validateRigWorldConfig(const RigWorldConfig& config) {
+  std::vector<std::string> problems;
+  if (config.urdf_path.empty()) problems.push_back("urdf_path is empty; give the rig's URDF (description/hwall_rig.urdf)");
+  if (!(std::isfinite(config.time_step_s) && config.time_step_s > 0.0 && config.time_step_s <= 0.01)) {
+    problems.push_back("time_step_s must be in (0, 0.01] s, got " + std::to_string(config.time_step_s));
+  }
+  if (!config.gravity_World_m_s2.allFinite()) problems.push_back("gravity_World_m_s2 must be finite");
+  checkPerJoint(config.q0_rad, "q0_rad", false, problems);
+  checkPerJoint(config.joint_damping_Nm_s_rad, "joint_damping_Nm_s_rad", true, problems);
+  checkPerJoint(config.joint_coulomb_friction_Nm, "joint_coulomb_friction_Nm", true, problems);
+  for (const auto& [link, factor] : config.link_mass_scale) {
+    if (!(std::isfinite(factor) && factor > 0.0)) {
+      problems.push_back("link_mass_scale[" + link + "] = " + std::to_string(factor) + " must be finite and > 0");
+    }
+  }
+  if (!(std::isfinite(config.random_link_mass_error) && config.random_link_mass_error >= 0.0 &&
+        config.random_link_mass_error < 1.0)) {
+    problems.push_back("random_link_mass_error must be in [0, 1) (e.g. 0.1 for +-10 %), got " +
+                       std::to_string(config.random_link_mass_error));
+  }
+  if (!(std::isfinite(config.command_timeout_s) && config.command_timeout_s > 0.0)) {
+    problems.push_back("command_timeout_s must be finite and > 0, got " + std::to_string(config.command_timeout_s));
+  }
+  if (config.room.enabled) {
+    const RoomConfig& r = config.room;
+    if (!(std::isfinite(r.x_min_m) && std::isfinite(r.x_max_m) && r.x_min_m < -0.5 && r.x_max_m > 0.5)) {
+      problems.push_back("room: x_min_m must be < -0.5 m and x_max_m > 0.5 m (the robot stands at the origin)");
+    }
+    if (!(std::isfinite(r.y_half_m) && r.y_half_m > 0.5)) problems.push_back("room.y_half_m must be > 0.5 m");
+    if (!(std::isfinite(r.height_m) && r.height_m > 2.0)) problems.push_back("room.height_m must be > 2 m");
+    if (!(std::isfinite(r.wall_thickness_m) && r.wall_thickness_m > 0.0)) {
+      problems.push_back("room.wall_thickness_m must be > 0");
+    }
+  }
+  for (const std::string& p : validateTorqueSensorConfig(config.torque_sensor, kArmJoints)) {
+    problems.push_back("torque_sensor." + p);
+  }
+  return problems;
+}
+
+const char* toString(CommandResult result) {
+  switch (result) {
+    case CommandResult::kAccepted: return "accepted";
+    case CommandResult::kWrongSize: return "wrong number of joint torques";
+    case CommandResult::kNotFinite: return "a joint torque is NaN or infinite";
+  }
+  return "unknown";
+}
+
+RigWorld::RigWorld(const RigWorldConfig& config)
+    : config_(validated(config)),
+      world_(dart::simulation::World::create("hwall_rig")),
+      skeleton_(loadRigSkeleton(config.urdf_path)),
+      sensor_(config.torque_sensor, static_cast<int>(skeleton_->getNumDofs()), config.seed ^ 0x5e9507ULL) {
+  if (skeleton_->getNumDofs() != static_cast<std::size_t>(kArmJoints)) {
+    throw std::runtime_error("RigWorld: URDF '" + config_.urdf_path + "' has " +
+                             std::to_string(skeleton_->getNumDofs()) + " moving joints; the rig has " +
+                             std::to_string(kArmJoints) + " (iiwa_joint_1..7)");
+  }
+  for (std::size_t i = 0; i < skeleton_->getNumDofs(); ++i) {
+    const dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(i);
+    arm_dofs_.push_back(i);
+    joint_names_.push_back(dof->getJoint()->getName());
+  }
+  effort_limit_Nm_.resize(kArmJoints);
+  const Eigen::VectorXd damping = orZeros(config_.joint_damping_Nm_s_rad);
+  const Eigen::VectorXd friction = orZeros(config_.joint_coulomb_friction_Nm);
+  for (int j = 0; j < kArmJoints; ++j) {
+    dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
+    effort_limit_Nm_[j] = dof->getForceUpperLimit();
+    if (!(std::isfinite(effort_limit_Nm_[j]) && effort_limit_Nm_[j] > 0.0)) {
+      throw std::runtime_error("RigWorld: joint " + joint_names_[j] + " of '" + config_.urdf_path +
+                               "' has no finite effort limit; the URDF must give <limit effort=...>");
+    }
+    dof->setDampingCoefficient(damping[j]);
+    dof->setCoulombFriction(friction[j]);
+  }
+
+  for (const auto& [link, factor] : config_.link_mass_scale) {
+    dart::dynamics::BodyNode* body = skeleton_->getBodyNode(link);
+    if (body == nullptr) {
+      throw std::invalid_argument("RigWorld: link_mass_scale names link '" + link +
+                                  "', which the URDF does not have (links are e.g. iiwa_link_1..7, "
+                                  "tool_link, board_link)");
+    }
+    scaleMass(body, factor);
+  }
+  if (config_.random_link_mass_error > 0.0) {
+    std::mt19937_64 rng(config_.seed);
+    std::uniform_real_distribution<double> factor(1.0 - config_.random_link_mass_error,
+                                                  1.0 + config_.random_link_mass_error);
+    for (std::size_t b = 0; b < skeleton_->getNumBodyNodes(); ++b) {
+      dart::dynamics::BodyNode* body = skeleton_->getBodyNode(b);
+      if (body->getMass() > kFrameMassBelow_kg) scaleMass(body, factor(rng));
+    }
+  }
+
+  world_->setTimeStep(config_.time_step_s);
+  world_->setGravity(config_.gravity_World_m_s2);
+  skeleton_->setSelfCollisionCheck(config_.self_collision);
+  // Neighbouring links overlap at their joints by construction (docs/robot_description.md).
+  skeleton_->setAdjacentBodyCheck(false);
+  world_->addSkeleton(skeleton_);
+  auto filter = std::dynamic_pointer_cast<dart::collision::BodyNodeCollisionFilter>(
+      world_->getConstraintSolver()->getCollisionOption().collisionFilter);
+  if (!filter) {
+    filter = std::make_shared<dart::collision::BodyNodeCollisionFilter>();
+    world_->getConstraintSolver()->getCollisionOption().collisionFilter = filter;
+  }
+  // Link 7 and the tool touch at the flange but are not adjacent in the tree (the shape-less
+  // flange frame iiwa_link_ee lies between them).
+  filter->addBodyNodePairToBlackList(skeleton_->getBodyNode("iiwa_link_7"), skeleton_->getBodyNode("tool_link"));
+  if (config_.room.enabled) {
+    room_ = makeRoom(config_.room);
+    world_->addSkeleton(room_);
+    // The cart stands on the floor (and is welded to the world): their touching is no contact.
+    filter->addBodyNodePairToBlackList(skeleton_->getBodyNode("cart"), room_->getBodyNode(0));
+  }
+
+  command_Nm_ = Eigen::VectorXd::Zero(kArmJoints);
+  state_.q_rad = Eigen::VectorXd::Zero(kArmJoints);
+  state_.qdot_rad_s = Eigen::VectorXd::Zero(kArmJoints);
+  state_.tau_measured_Nm = Eigen::VectorXd::Zero(kArmJoints);
+  state_.tau_transmitted_Nm = Eigen::VectorXd::Zero(kArmJoints);
+  state_.tau_applied_Nm = Eigen::VectorXd::Zero(kArmJoints);
+  reset(orZeros(config_.q0_rad));
+}
+
+void RigWorld::reset(const Eigen::Ref<const Eigen::VectorXd>& q_rad) {
+  if (q_rad.size() != kArmJoints || !q_rad.allFinite()) {
+    throw std::invalid_argument("RigWorld::reset: give " + std::to_string(kArmJoints) +
+                                " finite joint positions, got " + std::to_string(q_rad.size()));
+  }
+  for (int j = 0; j < kArmJoints; ++j) {
+    const dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
+    if (q_rad[j] < dof->getPositionLowerLimit() || q_rad[j] > dof->getPositionUpperLimit()) {
+      throw std::invalid_argument("RigWorld::reset: q[" + std::to_string(j) + "] = " + std::to_string(q_rad[j]) +
+                                  " rad is outside the limits of " + joint_names_[j] + " [" +
+                                  std::to_string(dof->getPositionLowerLimit()) + ", " +
+                                  std::to_string(dof->getPositionUpperLimit()) + "]");
+    }
+  }
+  for (int j = 0; j < kArmJoints; ++j) {
+    skeleton_->setPosition(arm_dofs_[j], q_rad[j]);
+    skeleton_->setVelocity(arm_dofs_[j], 0.0);
+    skeleton_->setAcceleration(arm_dofs_[j], 0.0);
+  }
+  state_.time_s = world_->getTime();
+  state_.q_rad = q_rad;
+  state_.qdot_rad_s.setZero();
+  state_.tau_transmitted_Nm.setZero();
+  state_.tau_applied_Nm.setZero();
+  sensor_.measure(state_.tau_transmitted_Nm, state_.tau_measured_Nm);
+}
+
+CommandResult RigWorld::setJointTorqueCommand(const Eigen::Ref<const Eigen::VectorXd>& tau_Nm) {
+  command_time_s_ = world_->getTime();
+  has_command_ = true;
+  if (tau_Nm.size() != kArmJoints) {
+    command_Nm_.setZero();
+    return CommandResult::kWrongSize;
+  }
+  if (!tau_Nm.allFinite()) {
+    command_Nm_.setZero();
+    return CommandResult::kNotFinite;
+  }
+  command_Nm_ = tau_Nm;
+  return CommandResult::kAccepted;
+}
+
+void RigWorld::applyExternalForce(const std::string& body_name, const Eigen::Vector3d& f_World_N,
+                                  const Eigen::Vector3d& p_Body_m) {
+  dart::dynamics::BodyNode* body = skeleton_->getBodyNode(body_name);
+  if (body == nullptr) {
+    throw std::invalid_argument("RigWorld::applyExternalForce: the rig has no link '" + body_name +
+                                "' (e.g. board_link, panel, iiwa_link_1..7)");
+  }
+  body->addExtForce(f_World_N, p_Body_m, /*isForceLocal=*/false, /*isOffsetLocal=*/true);
+}
+
+const RigState& RigWorld::step() {
+  // The command is stale once its age reaches the timeout; a small epsilon keeps "age ==
+  // timeout" from flipping with rounding of the accumulated sim time.
+  const double age_s = world_->getTime() - command_time_s_;
+  state_.command_stale = !has_command_ || age_s > config_.command_timeout_s + 1e-9;
+  state_.command_clamped = false;
+  for (int j = 0; j < kArmJoints; ++j) {
+    double tau = state_.command_stale ? 0.0 : command_Nm_[j];
+    if (std::abs(tau) > effort_limit_Nm_[j]) {
+      tau = std::copysign(effort_limit_Nm_[j], tau);
+      state_.command_clamped = true;
+    }
+    state_.tau_applied_Nm[j] = tau;
+    skeleton_->setForce(arm_dofs_[j], tau);
+  }
+  world_->step(/*resetCommand=*/true);
+  computeTransmittedTorques();
+  sensor_.measure(state_.tau_transmitted_Nm, state_.tau_measured_Nm);
+  state_.time_s = world_->getTime();
+  for (int j = 0; j < kArmJoints; ++j) {
+    state_.q_rad[j] = skeleton_->getPosition(arm_dofs_[j]);
+    state_.qdot_rad_s[j] = skeleton_->getVelocity(arm_dofs_[j]);
+  }
+  return state_;
+}
+
+void RigWorld::computeTransmittedTorques() {
+  // Joint i's sensor sits between link i-1 and link i and measures the wrench the joint
+  // transmits to link i, projected on the joint axis. DART keeps exactly that wrench per body
+  // node (getBodyForce(): the spatial force from the parent through the parent joint, in the
+  // child's frame), updated during the step by the forward dynamics and then by the
+  // constraint impulses (contacts, joint limits, Coulomb friction). Projecting it on the
+  // joint's motion subspace (the relative Jacobian, in the same child frame) gives the
+  // torque about the axis: the motor torque minus damping and friction, plus any limit
+  // reaction. tests/cpp/test_rig_world.cpp checks it against M qdd + c + g - J^T f.
+  for (int j = 0; j < kArmJoints; ++j) {
+    const dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
+    const dart::dynamics::Joint* joint = dof->getJoint();
+    const dart::dynamics::BodyNode* child = joint->getChildBodyNode();
+    const Eigen::Vector6d axis = joint->getRelativeJacobian().col(static_cast<Eigen::Index>(dof->getIndexInJoint()));
+    state_.tau_transmitted_Nm[j] = axis.dot(child->getBodyForce());
+  }
+}
+
+}  // namespace hwall::sim

@@ -1,0 +1,25 @@
+<launch>
+  <!-- The simulated rig: hwall_sim_node publishes /clock, /iiwa/joint_states, /hwall/sim/truth
+       (with a user), /camera/depth/points and the camera's /tf_static (with the camera), and
+       takes /iiwa/command/joint_torque. Every node of this launch runs on its sim time.
+       Without a controller sending torques the arm gets zero torque and sags onto its
+       joint limits. Usage:
+         roslaunch hwall sim.launch                                  # real time, default scenario
+         roslaunch hwall sim.launch real_time_factor:=0              # as fast as the machine allows
+         roslaunch hwall sim.launch scenario:=$(rospack find hwall)/scenarios/push_door.yaml
+         roslaunch hwall sim.launch scenario:="" camera:=false       # the arm alone -->
+  <arg name="urdf" default="$(find hwall)/description/hwall_rig.urdf"/>
+  <arg name="config" default="$(find hwall)/launch_ros1/config/sim.yaml"/>
+  <arg name="scenario" default="$(find hwall)/scenarios/reach_and_push_wall.yaml"
+       doc="the simulated user's scenario file; empty for no user"/>
+  <arg name="camera" default="true" doc="simulate the depth camera"/>
+  <arg name="real_time_factor" default="1.0" doc="1 = real time, 0 = as fast as possible"/>
+  <param name="/use_sim_time" value="true"/>
+  <node pkg="hwall" type="hwall_sim_node" name="sim" output="screen" required="true">
+    <rosparam command="load" file="$(arg config)"/>
+    <param name="urdf_path" value="$(arg urdf)"/>
+    <param name="scenario_path" value="$(arg scenario)"/>
+    <param name="camera/enabled" value="$(arg camera)"/>
+    <param name="real_time_factor" value="$(arg real_time_factor)"/>
+  </node>
+</launch>
