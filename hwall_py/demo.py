@@ -67,16 +67,18 @@ def tour_map(map_path: Path, X_BasePanel_home: np.ndarray, rng: np.random.Genera
     p_home = X_BasePanel_home[:3, 3]
     touches = [
         ("home posture's panel, as a pose", None, p_home),
-        ("wall ahead at chest height", 0.0, np.array([0.65, 0.0, 0.45])),
-        ("wall turned 20 deg (snaps to 15)", 20.0, np.array([0.60, 0.15, 0.40])),
-        ("wall turned -52 deg (snaps to -45)", -52.0, np.array([0.55, -0.25, 0.35])),
+        ("wall ahead, at arm's length", 0.0, np.array([0.90, 0.0, 0.40])),
+        ("wall turned 20 deg (snaps to 15)", 20.0, np.array([0.85, 0.25, 0.50])),
+        ("wall turned -52 deg (snaps to -45)", -52.0, np.array([0.80, -0.40, 0.30])),
+        ("near the edge of the reach", -52.0, np.array([0.85, -0.55, 0.45])),
         ("wall beside the robot", 0.0, np.array([0.20, 0.70, 0.30])),
+        ("too close: the elbow cannot fold so far", 0.0, np.array([0.60, 0.0, 0.40])),
         ("too far ahead", 0.0, np.array([1.40, 0.0, 0.40])),
         ("above the arm's reach", 0.0, np.array([0.50, 0.0, 1.35])),
         ("not a number", 0.0, np.array([math.nan, 0.0, 0.4])),
     ]
     print("== queries (panel centre in the base frame, wall yaw in degrees)")
-    print(f"  {'touch':<36}{'yaw':>6}  {'point m':<26}{'sample':>7}{'turn avatar':>12}  "
+    print(f"  {'touch':<40}{'yaw':>6}  {'point m':<26}{'sample':>7}{'turn avatar':>12}  "
           f"{'answer':<14}{'to boundary':>12}")
     for label, yaw_deg, p in touches:
         if yaw_deg is None:
@@ -89,7 +91,7 @@ def tour_map(map_path: Path, X_BasePanel_home: np.ndarray, rng: np.random.Genera
         distance = float(r.boundary_distance_m[0])
         turn = float(r.redirection_rad[0])
         turn_text = f"{math.degrees(turn):+.1f} deg" if math.isfinite(turn) else "-"
-        print(f"  {label:<36}{yaw_deg:>+6.0f}  {_vec(p, 2):<26}{sample:>7}"
+        print(f"  {label:<40}{yaw_deg:>+6.0f}  {_vec(p, 2):<26}{sample:>7}"
               f"{turn_text:>12}  "
               f"{LookupStatus(int(r.status[0])).name:<14}"
               f"{(f'{distance * 1000:+.0f} mm' if math.isfinite(distance) else '-'):>12}")
