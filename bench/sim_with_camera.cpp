@@ -14,6 +14,7 @@
 #include <dart/dynamics/Skeleton.hpp>
 
 #include "hwall/sim/depth_camera.hpp"
+#include "bench_rig.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"
@@ -29,15 +30,7 @@ struct Run {
 };
 
 Run simulate(double sim_seconds, bool with_camera) {
-  hwall::sim::RigWorldConfig config;
-  config.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
-  config.time_step_s = 1e-3;
-  config.q0_rad = Eigen::VectorXd(7);
-  config.q0_rad << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
-  config.q0_rad *= M_PI / 180.0;
-  config.joint_damping_Nm_s_rad = Eigen::VectorXd::Constant(7, 0.5);
-  config.joint_coulomb_friction_Nm = Eigen::VectorXd::Constant(7, 0.2);
-  config.torque_sensor.noise_sigma_Nm = 0.05;
+  const hwall::sim::RigWorldConfig config = hwall::bench::benchmarkRigConfig();
   hwall::sim::RigWorld rig(config);
   hwall::sim::SimulatedUser user(hwall::sim::parseScenarioFile(
       std::string(HWALL_SOURCE_DIR) + "/scenarios/reach_and_push_wall.yaml"));
