@@ -1,15 +1,12 @@
-// Milliseconds per simulated Kinect frame (640 x 480, noise and dropouts on) in a realistic
-// scene: the rig (arm in the authors' home pose, cart, tool, board), the user reaching for the
-// board, the floor and the four walls of a 7 x 6 x 3 m room, seen from the default Kinect pose.
-// Each frame includes collecting the world's shapes. One thread. camera_ms_per_frame is the CPU
-// time of the rendering thread (median of 15 batches of 20 frames), so other processes on the
-// machine do not inflate it; camera_wall_ms_per_frame is the wall-clock time.
+// Milliseconds per simulated Kinect frame (640 x 480, noise and dropouts on) in the
+// simulator's own scene: RigWorld (arm in the authors' home pose held by gravity
+// compensation, cart, tool, board, floor and the four walls of the room), the user
+// reaching for the board, seen from the default Kinect pose. Each frame includes collecting
+// the world's shapes. One thread. camera_ms_per_frame is the CPU time of the rendering thread
+// (median of 15 batches of 20 frames), so other processes on the machine do not inflate it;
+// camera_wall_ms_per_frame is the wall-clock time.
 #include <dart/dynamics/BodyNode.hpp>
-#include <dart/dynamics/BoxShape.hpp>
-#include <dart/dynamics/Joint.hpp>
-#include <dart/dynamics/ShapeNode.hpp>
 #include <dart/dynamics/Skeleton.hpp>
-#include <dart/dynamics/WeldJoint.hpp>
 #include <dart/simulation/World.hpp>
 
 #include <algorithm>
@@ -19,41 +16,17 @@
 #include <string>
 #include <vector>
 
+#include "bench_rig.hpp"
 #include "hwall/sim/depth_camera.hpp"
-#include "hwall/sim/rig_skeleton.hpp"
+#include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"
 
 int main() {
-  constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  auto world = dart::simulation::World::create("bench");
-  world->setTimeStep(1e-3);
-  auto rig = hwall::sim::loadRigSkeleton(std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf");
-  const double home_deg[7] = {0, 30, 0, -90, 0, -30, 0};
-  for (int j = 0; j < 7; ++j) {
-    rig->getJoint("iiwa_joint_" + std::to_string(j + 1))->setPosition(0, home_deg[j] * kDeg);
-  }
-  rig->setMobile(false);  // the camera's cost does not depend on the arm moving
-  world->addSkeleton(rig);
+  hwall::sim::RigWorld rig(hwall::bench::benchmarkRigConfig());
+  dart::simulation::World& world = *rig.world();
 
-  auto room = dart::dynamics::Skeleton::create("room");
-  auto addBox = [&](const std::string& name, const Eigen::Vector3d& size, const Eigen::Vector3d& centre) {
-    auto pair = room->createJointAndBodyNodePair<dart::dynamics::WeldJoint>(nullptr);
-    pair.first->setName(name + "_joint");
-    pair.second->setName(name);
-    pair.second->createShapeNodeWith<dart::dynamics::VisualAspect>(std::make_shared<dart::dynamics::BoxShape>(size));
-    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-    X.translation() = centre;
-    pair.first->setTransformFromParentBodyNode(X);
-  };
-  addBox("floor", Eigen::Vector3d(7, 6, 0.1), Eigen::Vector3d(1.5, 0, -0.05));
-  addBox("wall_px", Eigen::Vector3d(0.1, 6, 3), Eigen::Vector3d(5.0, 0, 1.5));
-  addBox("wall_nx", Eigen::Vector3d(0.1, 6, 3), Eigen::Vector3d(-2.0, 0, 1.5));
-  addBox("wall_py", Eigen::Vector3d(7, 0.1, 3), Eigen::Vector3d(1.5, 3.0, 1.5));
-  addBox("wall_ny", Eigen::Vector3d(7, 0.1, 3), Eigen::Vector3d(1.5, -3.0, 1.5));
-  world->addSkeleton(room);
-
-  const Eigen::Vector3d p_board = rig->getBodyNode("panel")->getWorldTransform().translation();
+  const Eigen::Vector3d p_board = rig.skeleton()->getBodyNode("panel")->getWorldTransform().translation();
   char yaml[512];
   std::snprintf(yaml, sizeof yaml,
                 "start: {x_m: %.3f, y_m: %.3f, yaw_deg: 180}\nactions:\n  - stand: {duration_s: 0.2}\n"
@@ -61,16 +34,17 @@ int main() {
                 "  - hold: {duration_s: 1.0}\n",
                 p_board.x() + 0.55, p_board.y() - 0.15, p_board.x() + 0.02, p_board.y(), p_board.z());
   hwall::sim::SimulatedUser user(hwall::sim::parseScenarioString(yaml, "bench"));
-  user.addTo(*world);
-  while (world->getTime() < 0.6) {  // mid-reach: the arm of the user stretched out
-    user.preStep(world->getTime());
-    world->step();
-    user.postStep(*world);
+  user.addTo(world);
+  while (rig.time_s() < 0.6) {  // mid-reach: the arm of the user stretched out
+    rig.setJointTorqueCommand(rig.skeleton()->getGravityForces());
+    user.preStep(rig.time_s());
+    rig.step();
+    user.postStep(world);
   }
 
   hwall::sim::DepthCamera camera;
   hwall::sim::DepthCloud cloud;
-  for (int i = 0; i < 5; ++i) camera.render(*world, cloud);  // warm-up: buffers allocated
+  for (int i = 0; i < 5; ++i) camera.render(world, cloud);  // warm-up: buffers allocated
   // CPU time of this thread (what a frame costs on one core, whatever else the machine runs)
   // and wall-clock time.
   auto cpu_ms = [] {
@@ -84,7 +58,7 @@ int main() {
   for (int b = 0; b < batches; ++b) {
     const double c0 = cpu_ms();
     const auto t0 = std::chrono::steady_clock::now();
-    for (int i = 0; i < frames; ++i) camera.render(*world, cloud);
+    for (int i = 0; i < frames; ++i) camera.render(world, cloud);
     const auto t1 = std::chrono::steady_clock::now();
     cpu.push_back((cpu_ms() - c0) / frames);
     wall.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count() / frames);
