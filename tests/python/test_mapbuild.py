@@ -346,18 +346,23 @@ def test_default_grid_is_the_papers_placed_around_the_reach():
     assert fine_d.count == 93 and fine_z.count == 76
 
 
-def test_numpy_kinematics_and_ring_match_pinocchio_and_the_reference():
-    arm = ArmModel.from_urdf(URDF)
-    model = pin.buildModelFromUrdf(URDF)
+def assert_fk_matches_pinocchio(arm, urdf_path: str, seed: int, count: int) -> None:
+    """The builder's numpy kinematics give Pinocchio's X_BasePanel on random configurations."""
+    model = pin.buildModelFromUrdf(urdf_path)
     data = model.createData()
     base, panel = model.getFrameId("iiwa_link_0"), model.getFrameId("panel")
-    Q = np.random.default_rng(3).uniform(arm.lower_rad, arm.upper_rad, (50, 7))
+    Q = np.random.default_rng(seed).uniform(arm.lower_rad, arm.upper_rad, (count, 7))
     R, p = arm.fk_batch(Q)
     for q, R_q, p_q in zip(Q, R, p):
         pin.framesForwardKinematics(model, data, q)
         X = data.oMf[base].inverse() * data.oMf[panel]
         np.testing.assert_allclose(p_q, X.translation, atol=1e-12)
         np.testing.assert_allclose(R_q, X.rotation, atol=1e-12)
+
+
+def test_numpy_kinematics_and_ring_match_pinocchio_and_the_reference():
+    arm = ArmModel.from_urdf(URDF)
+    assert_fk_matches_pinocchio(arm, URDF, seed=3, count=50)
     ring = arm.ring_bound()
     assert ring is not None
     np.testing.assert_allclose(ring.shoulder_m, [0, 0, SHOULDER_Z_M], atol=1e-12)
@@ -413,13 +418,4 @@ def test_numpy_kinematics_with_general_axes_match_pinocchio(tmp_path):
     urdf = tmp_path / "axes.urdf"
     urdf.write_text(text)
     arm = ArmModel.from_urdf(str(urdf))
-    model = pin.buildModelFromUrdf(str(urdf))
-    data = model.createData()
-    base, panel = model.getFrameId("iiwa_link_0"), model.getFrameId("panel")
-    Q = np.random.default_rng(4).uniform(arm.lower_rad, arm.upper_rad, (20, 7))
-    R, p = arm.fk_batch(Q)
-    for q, R_q, p_q in zip(Q, R, p):
-        pin.framesForwardKinematics(model, data, q)
-        X = data.oMf[base].inverse() * data.oMf[panel]
-        np.testing.assert_allclose(p_q, X.translation, atol=1e-12)
-        np.testing.assert_allclose(R_q, X.rotation, atol=1e-12)
+    assert_fk_matches_pinocchio(arm, str(urdf), seed=4, count=20)
