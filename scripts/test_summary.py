@@ -11,11 +11,24 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 
+def failure_lines(case: ET.Element, max_lines: int = 12) -> list[str]:
+    """The failing case's name and the end of its message: CI logs show only the summary,
+    so this is what tells which assertion failed."""
+    problem = case.find("failure")
+    if problem is None:
+        problem = case.find("error")
+    text = (problem.get("message") or "") + "\n" + (problem.text or "")
+    lines = [line for line in text.strip().splitlines() if line.strip()]
+    name = f"{case.get('classname', '')}.{case.get('name', '')}".lstrip(".")
+    return [f"  FAILED {name}"] + [f"    {line}" for line in lines[-max_lines:]]
+
+
 def count(path: Path) -> tuple[int, int, int]:
     passed = failed = skipped = 0
     for case in ET.parse(path).getroot().iter("testcase"):
         if case.find("failure") is not None or case.find("error") is not None:
             failed += 1
+            print("\n".join(failure_lines(case)))
         elif case.find("skipped") is not None or case.get("status") in ("notrun", "disabled"):
             skipped += 1
         else:

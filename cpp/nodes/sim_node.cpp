@@ -149,7 +149,7 @@ class SimNode {
       tf_static_pub_.publish(tf);
       makeCloudMessage(camera.params.width, camera.params.height);
     }
-    clock_pub_ = nh.advertise<rosgraph_msgs::Clock>("/clock", 10);
+    clock_pub_ = nh.advertise<rosgraph_msgs::Clock>("/clock", 100);  // 0.2 s of steps: a subscriber that stalls briefly loses nothing
     joint_pub_ = nh.advertise<sensor_msgs::JointState>("/iiwa/joint_states", 100);
     command_sub_ = nh.subscribe("/iiwa/command/joint_torque", 10, &SimNode::onCommand, this,
                                 ros::TransportHints().tcpNoDelay());

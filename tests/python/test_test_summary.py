@@ -47,3 +47,14 @@ def test_no_test_at_all_is_a_failure(tmp_path):
 def test_all_passed_exits_0(tmp_path):
     write(tmp_path / "ctest.xml", '<testcase name="a"/><testcase name="b" status="run"/>')
     assert summarise(tmp_path).returncode == 0
+
+
+def test_failed_cases_are_named_with_their_message(tmp_path):
+    write(tmp_path / "rostest/hwall/rosunit-node.xml",
+          '<testcase classname="hwall.node" name="test_x"><failure message="x != y">Traceback\n'
+          'AssertionError: 3 not less than 2 : A1 motor torque</failure></testcase>'
+          '<testcase name="test_ok"/>')
+    run = summarise(tmp_path)
+    assert "FAILED hwall.node.test_x" in run.stdout
+    assert "AssertionError: 3 not less than 2 : A1 motor torque" in run.stdout
+    assert "test_ok" not in run.stdout

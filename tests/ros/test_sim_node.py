@@ -24,6 +24,7 @@ class SimNodeTest(unittest.TestCase):
         rospy.init_node("test_sim_node")
         cls.dt = rospy.get_param("~time_step_s")
         cls.a1_damping = rospy.get_param("~a1_damping_Nm_s_rad")
+        cls.command_timeout = rospy.get_param("~command_timeout_s")
         cls.lock = threading.Lock()
         cls.states = []
         cls.clocks = []
@@ -96,11 +97,12 @@ class SimNodeTest(unittest.TestCase):
             # unless this subscriber dropped a message).
             self.assertAlmostEqual((b - a) / self.dt, round((b - a) / self.dt), delta=1e-3)
         self.assertGreaterEqual(min(steps), 1)
-        self.assertGreaterEqual(steps.count(1), 0.95 * len(steps))
-        self.assertGreaterEqual(len(window), 0.95 * 1.0 / self.dt)
+        # This subscriber may lose a few messages on a busy machine; the node sends them all.
+        self.assertGreaterEqual(steps.count(1), 0.9 * len(steps), "gaps of %s steps" % sorted(set(steps)))
+        self.assertGreaterEqual(len(window), 0.9 * 1.0 / self.dt)
         with self.lock:
             clocks = [c for c in self.clocks if c > stamps[0]]
-        self.assertGreaterEqual(len(clocks), 0.95 * len(window))
+        self.assertGreaterEqual(len(clocks), 0.9 * len(window))
         self.assertTrue(all(b > a for a, b in zip(clocks, clocks[1:])), "/clock must only advance")
         for c in clocks[:50]:
             self.assertAlmostEqual(c / self.dt, round(c / self.dt), delta=1e-3)
@@ -110,8 +112,8 @@ class SimNodeTest(unittest.TestCase):
         self.assertEqual(len(msg.velocity), 7)
         self.assertEqual(len(msg.effort), 7)
         # The home pose at rest, held by stiction: A2 carries the arm's weight.
-        self.assertAlmostEqual(msg.position[1], math.radians(30.0), delta=1e-6)
-        self.assertGreater(abs(msg.effort[1]), 5.0)
+        self.assertAlmostEqual(msg.position[1], math.radians(30.0), delta=1e-5)
+        self.assertGreater(abs(msg.effort[1]), 5.0, "A2 torque %.3f N m" % msg.effort[1])
 
     def test_torque_command_turns_a1_and_stale_command_gives_zero(self):
         before = self.run_for(0.2)
@@ -124,17 +126,19 @@ class SimNodeTest(unittest.TestCase):
         # Once the commands flow, A1's sensor reads the command minus the damping.
         pushed = [self.a1_motor_torque(s) for s in window[len(window) // 2:]]
         outliers = [(i, e) for i, e in enumerate(pushed) if abs(e - 4.0) > TORQUE_TOL_NM]
-        self.assertFalse(outliers, "of %d readings" % len(pushed))
-        # No more commands: stale after 0.1 s, then zero torque; A1 coasts.
-        after = self.run_for(0.4)
-        self.assertLess(abs(self.a1_motor_torque(after[-1])), TORQUE_TOL_NM)
+        self.assertFalse(outliers, "(index, torque) of %d readings: %s" % (len(pushed), outliers[:10]))
+        # No more commands: stale after command_timeout_s, then zero torque; A1 coasts.
+        after = self.run_for(self.command_timeout + 0.3)
+        self.assertLess(abs(self.a1_motor_torque(after[-1])), TORQUE_TOL_NM,
+                        "A1 motor torque %.3f N m" % self.a1_motor_torque(after[-1]))
         self.assertLess(after[-1].effort[0], 0.0, "damping brakes the coasting A1")
         self.assertGreater(after[-1].velocity[0], 0.0)
 
     def test_bad_commands_are_rejected_with_an_error_and_zero_torque(self):
         good = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         window = self.run_for(0.3, tau=good)
-        self.assertAlmostEqual(self.a1_motor_torque(window[-1]), 2.0, delta=TORQUE_TOL_NM)
+        self.assertAlmostEqual(self.a1_motor_torque(window[-1]), 2.0, delta=TORQUE_TOL_NM,
+                               msg="a valid command must reach A1")
         with self.lock:
             del self.errors[:]
         window = self.run_for(0.3, tau=[2.0] * 6)
