@@ -83,6 +83,7 @@ class OrientationStats:
     probes_random: int = 0
     gap_candidates: int = 0
     gaps: int = 0
+    gaps_reopened: int = 0  # probes inside a first-look gap that a second, finer look reached
     seconds: dict = dataclasses.field(default_factory=dict)
 
     def as_dict(self) -> dict:
@@ -545,11 +546,12 @@ class OrientationBuilder:
                 holes.append((li, pi, float(s_k[w]), Q_k[w], float(s_k[w + 1]), Q_k[w + 1]))
         return holes
 
-    def _probe_holes(self, holes: list[tuple]):
-        """Probes at spacing <= h inside each hole: projected from the nearer side's point,
-        then from the other side's, then (still failing) from random starts. Adds every
-        feasible probe to its line's points. Returns (hole index, s, ok) of all probes."""
-        h = self.params.probe_spacing_m
+    def _probe_holes(self, holes: list[tuple], spacing_m: float | None = None):
+        """Probes at spacing <= spacing_m (default: the probe spacing h) inside each hole:
+        projected from the nearer side's point, then from the other side's, then (still
+        failing) from random starts. Adds every feasible probe to its line's points.
+        Returns (hole index, s, ok) of all probes."""
+        h = self.params.probe_spacing_m if spacing_m is None else spacing_m
         p_hole, p_s, p_near, p_far = [], [], [], []
         for m, (li, pi, sL, qL, sR, qR) in enumerate(holes):
             count = int(math.ceil((sR - sL) / h))
@@ -621,7 +623,7 @@ class OrientationBuilder:
         self._add_points(p_li, p_s, Qp, ok)
         return p_hole, p_s, ok
 
-    def _gaps(self, ends: list[_End]) -> dict[tuple[int, int], list[tuple[float, float]]]:
+    def _gaps(self, ends: list[_End], depth: int = 0) -> dict[tuple[int, int], list[tuple[float, float]]]:
         """Per (line, piece): the interval(s) after splitting at confirmed gaps.
 
         Coverage is certified at the probe spacing h: every hole in the known points gets
@@ -678,6 +680,7 @@ class OrientationBuilder:
         reachL, reachR = s_all[:n_h], s_all[n_h:]
         qL, qR = Q_all[:n_h], Q_all[n_h:]
         splits: dict[tuple[int, int], list[tuple[float, float]]] = {}
+        verify = []
         for m, (line, piece, *_rest) in enumerate(failed_runs):
             if reachL[m] >= reachR[m] - h / 4:
                 continue  # the marches met: covered at spacing h / 4
@@ -694,7 +697,17 @@ class OrientationBuilder:
             if gap_hi - gap_lo < self.params.min_gap_m:
                 continue
             splits.setdefault((line, piece), []).append((gap_lo, gap_hi))
-            self.stats.gaps += 1
+            verify.append((line, piece, gap_lo, qL[m], gap_hi, qR[m]))
+        # A gap is only as good as the probes that failed inside it: the first look may have
+        # put a single probe where the reachable set is pinched, beside a sliver of another
+        # branch of the arm. Probe every gap again at h / 4 before it is stored; if anything
+        # is reached, the new points split the gap and the whole look runs again.
+        if verify and depth < 2:
+            _, _, ok_v = self._probe_holes(verify, spacing_m=h / 4)
+            if np.any(ok_v):
+                self.stats.gaps_reopened += int(np.sum(ok_v))
+                return self._gaps(ends, depth + 1)
+        self.stats.gaps += sum(len(g) for g in splits.values())
         for key, gaps in splits.items():
             a, b = result[key][0]
             pieces = []
