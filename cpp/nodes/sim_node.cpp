@@ -8,6 +8,13 @@
 //                                            by default; coarser relieves every sim-time node
 //   ~tf_period_s (double, 0.01)              the rig's links on /tf at most this often (sim
 //                                            time; world -> cart -> ... -> panel); 0: off
+//   ~lockstep_timeout_s (double, 0)          > 0: lockstep with the controller: after each
+//                                            state, wait (wall time, at most this long) for
+//                                            the next torque command before stepping, so
+//                                            the loop has exactly one step of command delay
+//                                            however loaded the machine; with
+//                                            real_time_factor 0 it runs as fast as the
+//                                            controller answers. 0: free-running
 //   ~duration_s (double, 0)                  stop after this much sim time (0: run until
 //                                            shut down); logs the real-time factor reached
 //   ~q0_rad (7 doubles, zeros)               initial configuration, at rest
@@ -45,6 +52,7 @@
 #include <vector>
 
 #include <geometry_msgs/TransformStamped.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
 #include <sensor_msgs/JointState.h>
@@ -113,9 +121,10 @@ class SimNode {
  public:
   SimNode(ros::NodeHandle& nh, const hwall::sim::RigWorldConfig& config, double real_time_factor,
           double clock_period_s, double tf_period_s, double duration_s, const std::string& scenario_path,
-          const CameraOptions& camera)
+          const CameraOptions& camera, double lockstep_timeout_s)
       : rig_(config),
         real_time_factor_(real_time_factor),
+        lockstep_timeout_s_(lockstep_timeout_s),
         clock_period_s_(clock_period_s),
         tf_period_s_(tf_period_s),
         duration_s_(duration_s) {
@@ -175,6 +184,7 @@ class SimNode {
         next_frame_s_ += camera_period_s_;
         publishCloud(state);
       }
+      if (lockstep_timeout_s_ > 0.0) waitForCommand();
       if (real_time_factor_ > 0.0) {
         const auto due = wall_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                                           std::chrono::duration<double>((state.time_s - sim_start_s) /
@@ -188,7 +198,19 @@ class SimNode {
   }
 
  private:
+  // Lockstep: the command that answers the state just published, or the timeout (then the
+  // step goes ahead; a controller that stopped answering gets stale, i.e. zero, torque).
+  void waitForCommand() {
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(lockstep_timeout_s_));
+    const std::uint64_t before = commands_received_;
+    while (ros::ok() && commands_received_ == before && std::chrono::steady_clock::now() < deadline)
+      ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.0002));
+  }
+
   void onCommand(const std_msgs::Float64MultiArray::ConstPtr& msg) {
+    ++commands_received_;
     command_Nm_.resize(static_cast<Eigen::Index>(msg->data.size()));
     for (std::size_t i = 0; i < msg->data.size(); ++i) command_Nm_[static_cast<Eigen::Index>(i)] = msg->data[i];
     const hwall::sim::CommandResult result = rig_.setJointTorqueCommand(command_Nm_);
@@ -284,6 +306,8 @@ class SimNode {
 
   hwall::sim::RigWorld rig_;
   double real_time_factor_;
+  double lockstep_timeout_s_;
+  std::uint64_t commands_received_ = 0;
   double clock_period_s_;
   double tf_period_s_;
   double duration_s_;
@@ -353,6 +377,12 @@ int main(int argc, char** argv) {
               clock_period_s, tf_period_s, duration_s);
     return EXIT_FAILURE;
   }
+  const double lockstep_timeout_s = pnh.param("lockstep_timeout_s", 0.0);
+  if (!(std::isfinite(lockstep_timeout_s) && lockstep_timeout_s >= 0.0)) {
+    ROS_FATAL("hwall_sim_node: ~lockstep_timeout_s must be >= 0 s (0: free-running; e.g. 0.05 to wait for the "
+              "controller's command after every step), got %g", lockstep_timeout_s);
+    return EXIT_FAILURE;
+  }
   const std::string scenario_path = pnh.param("scenario_path", std::string());
   CameraOptions camera;
   camera.enabled = pnh.param("camera/enabled", false);
@@ -377,15 +407,16 @@ int main(int argc, char** argv) {
   std::unique_ptr<SimNode> node;
   try {
     node = std::make_unique<SimNode>(nh, config, real_time_factor, clock_period_s, tf_period_s, duration_s,
-                                     scenario_path, camera);
+                                     scenario_path, camera, lockstep_timeout_s);
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_sim_node: %s", error.what());
     return EXIT_FAILURE;
   }
-  ROS_INFO("hwall_sim_node: %s, step %.4f s, %s, user: %s, camera: %s", config.urdf_path.c_str(),
+  ROS_INFO("hwall_sim_node: %s, step %.4f s, %s, %s, user: %s, camera: %s", config.urdf_path.c_str(),
            config.time_step_s,
            real_time_factor > 0.0 ? ("real time x " + std::to_string(real_time_factor)).c_str()
                                   : "as fast as possible",
+           lockstep_timeout_s > 0.0 ? "lockstep with the torque commands" : "free-running",
            scenario_path.empty() ? "none" : scenario_path.c_str(), camera.enabled ? "on" : "off");
   node->run();
   return EXIT_SUCCESS;
