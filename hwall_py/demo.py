@@ -1,9 +1,16 @@
-"""`make demo`: a tour of what hwall has so far.
+"""`make demo`: one haptic session of the simulated rig, recorded and reported.
 
-It loads the rig's robot description, prints its frames, limits and the panel's pose at the
-authors' home posture, then loads a reachability map and answers queries from it: a few
-named touches (snapping, redirection, reachable, distance to the boundary) and a batch of
-random points. A copy of what it prints goes to REPORT_DIR/summary.txt.
+It says in two lines which rig and map it uses, then runs the session (default
+sessions/demo.yaml) through hwall_py.session.run: the DART simulator, the haptic controller
+and the scripted target source driven by the simulated user, in roslaunch on a private
+master, recorded by this process. It prints the per-touch summary table and writes the
+report (summary.txt, summary.json, plots, recording.npz) into REPORT_DIR, whose path it
+prints (docs/session_report.md). Needs the build's ROS environment (source
+build/devel/setup.bash, as `make demo` does).
+
+--tour prints the older tour instead (no ROS): the rig's frames, limits and home pose, and
+answers from the reachability map (named touches and a batch of random points), with a
+copy in REPORT_DIR/summary.txt.
 """
 from __future__ import annotations
 
@@ -116,16 +123,57 @@ def _reachable_volume_m3(contents, sample_index: int) -> float:
     return float(np.sum(lengths) * contents.z_grid.spacing_m * contents.d_grid.spacing_m)
 
 
+DEFAULT_SESSION = REPO / "sessions" / "demo.yaml"
+
+
+def describe_setup(urdf_path: Path, map_path: Path) -> None:
+    """Two lines: the rig's chain and the map's identity and samples."""
+    from hwall_py._core import RobotModel
+
+    model = RobotModel(str(urdf_path))
+    contents = ReachabilityMap.load(map_path).contents()
+    samples = ", ".join(f"{math.degrees(y):+.0f}" for y in contents.yaw_samples_rad)
+    print(f"rig: {_short(urdf_path)}: {model.base_frame} -> {model.tip_frame}, {model.num_joints} joints")
+    print(f"map: {_short(map_path)}: yaw samples {samples} deg; {contents.d_grid.count} planes of "
+          f"{contents.z_grid.count} heights each")
+
+
+def _short(path: Path) -> Path:
+    path = Path(path).resolve()
+    return path.relative_to(REPO) if path.is_relative_to(REPO) else path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--urdf", type=Path, default=DEFAULT_URDF_PATH, help="robot description")
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="reachability map (.hwmap)")
-    parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where summary.txt goes")
-    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where the report goes")
+    parser.add_argument("--session", type=Path, default=DEFAULT_SESSION, help="the session to run (sessions/*.yaml)")
+    parser.add_argument("--real-time-factor", type=float, default=1.0,
+                        help="simulation speed: 1 = real time, 0 = as fast as the machine allows")
+    parser.add_argument("--tour", action="store_true", help="the rig-and-map tour instead of a session (no ROS)")
+    parser.add_argument("--seed", type=int, default=1, help="--tour: seed of the random batch of points")
     args = parser.parse_args(argv)
     if not args.map.exists():
         print(f"demo: no map at {args.map}; build one with `hwall map build -o {args.map}`", file=sys.stderr)
         return 2
+    if args.tour:
+        return _tour(args)
+    from hwall_py.session.run import SessionError, run_session
+
+    print("hwall demo: one haptic session of the simulated rig")
+    describe_setup(Path(args.urdf), args.map)
+    try:
+        return run_session(args.session, args.report_dir, args.real_time_factor, args.map)
+    except SessionError as error:
+        print(error, file=sys.stderr)
+        return error.exit_code
+    except KeyboardInterrupt:
+        print("demo: interrupted; every child process was stopped", file=sys.stderr)
+        return 130
+
+
+def _tour(args) -> int:
     out = io.StringIO()
     with contextlib.redirect_stdout(_Tee(sys.stdout, out)):
         print("hwall demo: the rig's description and its reachability map")

@@ -69,7 +69,7 @@ def test_urdf_subcommand_forwards_to_the_generator(tmp_path):
 def test_demo_tours_rig_and_map(tmp_path, capsys):
     map_path = tmp_path / "ball.hwmap"
     write_map(map_path, demo_sphere_map())
-    assert demo.main(["--map", str(map_path), "--report-dir", str(tmp_path / "report")]) == 0
+    assert demo.main(["--tour", "--map", str(map_path), "--report-dir", str(tmp_path / "report")]) == 0
     out = capsys.readouterr().out
     assert "flange (iiwa_link_ee) at q = 0: 1.2660 m above iiwa_link_0" in out
     assert "wall turned 20 deg (snaps to 15)" in out
