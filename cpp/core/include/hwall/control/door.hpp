@@ -1,0 +1,74 @@
+// A virtual revolving door that the board renders: a vertical hinge axis, a spring that
+// closes it and a damper. The board sits on the door at the contact point; when the hand
+// pushes, the door turns so that the contact point's arc displacement dx obeys
+//   m * ddx + b * dx' + k * dx = f_perp        (the paper's equation 2 is the static part,
+//                                               f = k * dx)
+// integrated once per tick (implicit Euler: stable for any k, b >= 0 and tick, and it never
+// adds energy).
+// m is a small virtual mass (the door leaf as felt at the contact point) that keeps the
+// admittance stable; the door never opens toward the user (dx >= 0) nor past max_angle_rad.
+//
+// Geometry, base frame: hinge axis through p_BaseHinge (vertical), closed pose of the board
+// X_BasePanel_closed = boardPose(p_BaseContact, closed_yaw_rad). The door turns about the
+// hinge by angle theta in the sense that moves the contact point away from the user (along
+// -n of the closed door); radius r = horizontal distance hinge -> contact; dx = r * theta.
+// The board turns with the leaf: yaw = closed_yaw_rad +- theta, same sense.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <string>
+
+namespace hwall::control {
+
+struct DoorParams {
+  Eigen::Vector3d p_BaseHinge_m = Eigen::Vector3d::Zero();  // any point of the hinge axis
+  Eigen::Vector3d p_BaseContact_m = Eigen::Vector3d::Zero(); // panel centre, door closed
+  double closed_yaw_rad = 0.0;          // board normal (toward the user) of the closed door
+  double width_m = 0.8;                 // leaf width (the contact must lie within it)
+  double stiffness_N_per_m = 200.0;     // k at the contact point
+  double damping_Ns_per_m = 20.0;       // b at the contact point
+  double virtual_mass_kg = 1.0;         // m at the contact point
+  double max_angle_rad = 1.2;
+};
+
+// Empty when valid; otherwise one line per problem (non-finite values, width <= 0, k or b
+// negative, m <= 0, contact farther from the hinge than width_m or closer than 5 cm, hinge
+// more than 15 deg off the closed board's plane as seen from the contact, max angle outside
+// (0, pi/2]).
+std::string validateDoorParams(const DoorParams& params);
+
+struct DoorState {
+  double angle_rad = 0.0;
+  double rate_rad_s = 0.0;
+  double displacement_m = 0.0;  // dx = r * angle
+  double speed_mps = 0.0;
+  double spring_force_N = 0.0;  // k * dx
+};
+
+class DoorModel {
+ public:
+  // Throws std::invalid_argument with validateDoorParams' text.
+  explicit DoorModel(const DoorParams& params);
+  void reset();  // closed, at rest
+  // One tick: the hand's push f_perp (N, positive into the board; negative pushes are
+  // taken as 0: a door cannot be pulled by a flat palm). A tick with a non-finite push or a
+  // dt_s that is not finite and positive leaves the door as it is.
+  const DoorState& step(double dt_s, double f_perp_N);
+  const DoorState& state() const { return state_; }
+  // Where the board must be for the current angle (or any angle), and its normal yaw.
+  Eigen::Isometry3d X_BasePanel() const { return X_BasePanelAt(state_.angle_rad); }
+  Eigen::Isometry3d X_BasePanelAt(double angle_rad) const;
+  double yawAt(double angle_rad) const;
+  double radius_m() const { return radius_m_; }
+  const DoorParams& params() const { return params_; }
+
+ private:
+  DoorParams params_;
+  double radius_m_ = 0.0;
+  double sense_ = 1.0;  // +1 or -1: the sign of the rotation about +z that opens the door
+  DoorState state_;
+};
+
+}  // namespace hwall::control
