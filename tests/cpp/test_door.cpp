@@ -402,3 +402,31 @@ TEST(DoorValidation, SeveralProblemsGiveSeveralLines) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(DoorDynamics, TheCloserLimitsTheClosingSpeedOnly) {
+  DoorParams params = door();
+  params.damping_Ns_per_m = 0.0;  // the spring alone would slam it shut
+  params.max_closing_speed_mps = 0.1;
+  DoorModel model(params);
+  double fastest_opening_mps = 0.0;
+  for (int tick = 0; tick < 300; ++tick) {
+    fastest_opening_mps = std::max(fastest_opening_mps, model.step(kTick_s, 60.0).speed_mps);
+  }
+  EXPECT_GT(fastest_opening_mps, 0.1) << "the closer must not slow the hand's push";
+  double slowest_mps = 0.0;
+  const double x0_m = model.state().displacement_m;
+  int ticks = 0;
+  while (model.state().displacement_m > 0.0 && ticks < 100000) {
+    slowest_mps = std::min(slowest_mps, model.step(kTick_s, 0.0).speed_mps);
+    ++ticks;
+  }
+  EXPECT_GE(slowest_mps, -0.1 - 1e-12);
+  EXPECT_LT(slowest_mps, -0.09) << "the spring still closes it, at the closer's speed";
+  EXPECT_NEAR(ticks * kTick_s, x0_m / 0.1, 0.05 * x0_m / 0.1 + 0.05);
+  params.max_closing_speed_mps = 0.0;
+  EXPECT_NE(validateDoorParams(params).find("max_closing_speed_mps"), std::string::npos);
+}
+
+}  // namespace

@@ -67,6 +67,10 @@ std::string validateDoorParams(const DoorParams& params) {
     problem("DoorParams.virtual_mass_kg = " + std::to_string(params.virtual_mass_kg) +
             " must be finite and positive (about 1 kg keeps the admittance stable)");
   }
+  if (!std::isfinite(params.max_closing_speed_mps) || params.max_closing_speed_mps <= 0.0) {
+    problem("DoorParams.max_closing_speed_mps = " + std::to_string(params.max_closing_speed_mps) +
+            " must be finite and > 0 (m/s at the contact point; e.g. 0.15 for a door closer)");
+  }
   if (!std::isfinite(params.max_angle_rad) || params.max_angle_rad <= 0.0 ||
       params.max_angle_rad > geometry::kPi / 2.0) {
     problem("DoorParams.max_angle_rad = " + std::to_string(params.max_angle_rad) +
@@ -136,6 +140,7 @@ const DoorState& DoorModel::step(double dt_s, double f_perp_N) {
   // of critical, is small against b at 1 kHz.
   double v_next_mps =
       (v_mps + dt_s / m * (push_N - k * x_m)) / (1.0 + dt_s * b / m + dt_s * dt_s * k / m);
+  v_next_mps = std::max(v_next_mps, -params_.max_closing_speed_mps);
   double x_next_m = x_m + dt_s * v_next_mps;
   const double x_max_m = radius_m_ * params_.max_angle_rad;
   if (x_next_m <= 0.0) {

@@ -30,6 +30,10 @@ struct DoorParams {
   double stiffness_N_per_m = 200.0;     // k at the contact point
   double damping_Ns_per_m = 20.0;       // b at the contact point
   double virtual_mass_kg = 1.0;         // m at the contact point
+  // Like a door closer's regulating valve: the spring never closes the leaf faster than this
+  // at the contact point (the board follows the leaf, and an unregulated spring slams it
+  // shut at release faster than the arm's joints may move).
+  double max_closing_speed_mps = 0.15;
   double max_angle_rad = 1.2;
 };
 
