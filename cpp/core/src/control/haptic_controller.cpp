@@ -90,12 +90,18 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
   if (c.posture_q_rad.size() != 0 && !c.posture_q_rad.allFinite()) out << "posture_q_rad must be finite\n";
   checkNonNegative(out, "joint_damping_Nm_s_per_rad", c.joint_damping_Nm_s_per_rad);
   checkPositive(out, "joint_limit_zone_rad", c.joint_limit_zone_rad);
+  if (!(c.reference_joint_speed_fraction > 0.0 && c.reference_joint_speed_fraction < c.velocity_limit_fraction))
+    out << "reference_joint_speed_fraction must be in (0, velocity_limit_fraction) (got "
+        << c.reference_joint_speed_fraction << "): the reference must leave headroom below the safe stop\n";
   checkNonNegative(out, "joint_limit_stiffness_Nm_per_rad", c.joint_limit_stiffness_Nm_per_rad);
   if (!(c.velocity_limit_fraction > 0.0 && c.velocity_limit_fraction <= 1.0))
     out << "velocity_limit_fraction must be in (0, 1] (got " << c.velocity_limit_fraction << ")\n";
   if (!(c.torque_limit_fraction > 0.0 && c.torque_limit_fraction <= 1.0))
     out << "torque_limit_fraction must be in (0, 1] (got " << c.torque_limit_fraction << ")\n";
   checkPositive(out, "contact_threshold_N", c.contact_threshold_N);
+  if (!(std::isfinite(c.contact_threshold_moving_N) && c.contact_threshold_moving_N >= c.contact_threshold_N))
+    out << "contact_threshold_moving_N must be finite and >= contact_threshold_N (got " << c.contact_threshold_moving_N
+        << ")\n";
   checkPositive(out, "release_threshold_N", c.release_threshold_N);
   if (c.release_threshold_N >= c.contact_threshold_N)
     out << "release_threshold_N must be below contact_threshold_N (hysteresis; got " << c.release_threshold_N
@@ -107,6 +113,7 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
   checkPositive(out, "target_timeout_s", c.target_timeout_s);
   checkPositive(out, "max_target_distance_m", c.max_target_distance_m);
   checkPositive(out, "door_virtual_mass_kg", c.door_virtual_mass_kg);
+  checkPositive(out, "door_max_closing_speed_mps", c.door_max_closing_speed_mps);
   if (!(c.door_max_angle_rad > 0.0 && c.door_max_angle_rad <= geometry::kPi / 2.0))
     out << "door_max_angle_rad must be in (0, pi/2] (got " << c.door_max_angle_rad << ")\n";
   if (!std::isfinite(c.map_margin_m)) out << "map_margin_m must be finite (< 0: the map's own margin)\n";
@@ -156,6 +163,7 @@ struct HapticController::Impl {
     posture.setZero(n);
     tau_task.setZero(n);
     tau_null.setZero(n);
+    qdot_ref.setZero(n);
     jt_pinv.setZero(n, 6);
     null_projector.setZero(n, n);
     JJt.setZero();
@@ -286,6 +294,7 @@ struct HapticController::Impl {
       p.damping_Ns_per_m = t.door_damping_Ns_per_m;
       p.virtual_mass_kg = config.door_virtual_mass_kg;
       p.max_angle_rad = config.door_max_angle_rad;
+      p.max_closing_speed_mps = config.door_max_closing_speed_mps;
       if (!validateDoorParams(p).empty() || t.door_stiffness_N_per_m <= 0.0)
         return rejectTarget(Fault::kTargetBadDoor);
       DoorModel probe(p);
@@ -320,7 +329,8 @@ struct HapticController::Impl {
       following = false;
       return;
     }
-    if (is_door && (new_target || !door)) door = std::move(new_door);
+    // Until the hand first touches it, the closed door follows the predicted contact point.
+    if (is_door && (new_target || !door || !door_engaged)) door = std::move(new_door);
     if (!is_door) door.reset();
     mode = is_door ? Mode::kDoor : Mode::kApproach;
     following = true;
@@ -354,6 +364,12 @@ struct HapticController::Impl {
     const double f_perp = w.valid ? w.normal_force_N : 0.0;
     const Eigen::VectorXd& g = model::gravityTorques(model, dyn, s.q_rad);
     gravity_good = g;
+    // Damped pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1 (nullspace and joint speeds).
+    constexpr double kDampingSquared = 1e-4;
+    JJt.noalias() = J * J.transpose();
+    JJt.diagonal().array() += kDampingSquared;
+    JJt_llt.compute(JJt);
+    jt_pinv.transpose() = JJt_llt.solve(J);  // (J J^T)^-1 J, i.e. (J^+)^T
 
     if (mode == Mode::kSafeStop) {
       safeStopTorque(s, true);
@@ -373,12 +389,19 @@ struct HapticController::Impl {
     }
 
     // Contact: onset on the threshold, release after release_time_s below the lower one.
-    if (!in_contact && f_perp > config.contact_threshold_N && (mode == Mode::kApproach || mode == Mode::kDoor)) {
+    // While the reference moves, the observer's error from the arm's own dynamics (a model
+    // a few percent off) can pass the threshold without a hand: a higher one applies then.
+    const bool reference_moving = trajectory.state().vel.head<3>().norm() > 0.02;
+    const double threshold_N = reference_moving ? config.contact_threshold_moving_N : config.contact_threshold_N;
+    if (!in_contact && f_perp > threshold_N && (mode == Mode::kApproach || mode == Mode::kDoor)) {
       in_contact = true;
       status.contact_time_s = s.t_s;
       below_release_s = 0.0;
       if (mode == Mode::kApproach) {
-        holdHere();  // the wall stays where it is when the hand meets it
+        // The wall stays where the hand met it; a board still moving stops as fast as its
+        // jerk limit allows (freezing the reference at once would jerk the wrist).
+        if (trajectory.arrived()) holdHere();
+        else { trajectory.stop(); following = false; }
         mode = Mode::kHold;
       } else {
         door_engaged = true;
@@ -407,11 +430,22 @@ struct HapticController::Impl {
         door_engaged = false;
       }
     } else {
-      trajectory.step(config.tick_s);
+      // The path's Cartesian limits do not bound the joints' speeds (near a singularity or
+      // when the wrist turns the board, a joint turns several times faster than the board):
+      // the reference runs slower in time wherever it would ask a joint for more than
+      // reference_joint_speed_fraction of its limit. Slows at once, recovers in 0.2 s.
+      qdot_ref.noalias() = jt_pinv * trajectory.twist();
+      double ratio = 0.0;
+      for (int i = 0; i < qdot_ref.size(); ++i)
+        ratio = std::max(ratio, std::abs(qdot_ref[i]) /
+                                    (config.reference_joint_speed_fraction * model.limits().velocity_rad_s[i]));
+      const double wanted = ratio > 1.0 ? 1.0 / ratio : 1.0;
+      time_scale = std::min(wanted, time_scale + config.tick_s / 0.2);
+      trajectory.step(config.tick_s * time_scale);
     }
     X_ref = trajectory.pose();
-    Vector6d V_ref = trajectory.twist();
-    Vector6d A_ref = trajectory.accel();
+    Vector6d V_ref = trajectory.twist() * time_scale;
+    Vector6d A_ref = trajectory.accel() * (time_scale * time_scale);
     if (mode == Mode::kDoor && door && door_engaged) {
       // The board moves with the door: its reference velocity is the door leaf's at the
       // contact point (else the damping would resist the swing and the hand would feel it).
@@ -458,12 +492,7 @@ struct HapticController::Impl {
 
     tau_task.noalias() = J.transpose() * F;
 
-    // Nullspace posture: J^+ = J^T (J J^T + lambda^2 I)^-1; projector I - J^T (J^+)^T.
-    constexpr double kDampingSquared = 1e-4;
-    JJt.noalias() = J * J.transpose();
-    JJt.diagonal().array() += kDampingSquared;
-    JJt_llt.compute(JJt);
-    jt_pinv.transpose() = JJt_llt.solve(J);  // (J J^T)^-1 J, i.e. (J^+)^T
+    // Nullspace posture: projector I - J^T (J^+)^T.
     null_projector.setIdentity();
     null_projector.noalias() -= J.transpose() * jt_pinv.transpose();
     tau_null.noalias() = config.posture_stiffness_Nm_per_rad * (posture - s.q_rad) -
@@ -511,6 +540,7 @@ struct HapticController::Impl {
     status.door_displacement_m = door ? door->state().displacement_m : 0.0;
     status.board_arrived = trajectory.arrived() &&
                            (X_ref.translation() - X_BasePanel.translation()).norm() < 0.002 &&
+                           Eigen::AngleAxisd(X_ref.linear() * X_BasePanel.linear().transpose()).angle() < 0.01 &&
                            V.head<3>().norm() < 0.01 &&
                            (mode == Mode::kApproach || mode == Mode::kHold || mode == Mode::kDoor);
   }
@@ -588,13 +618,14 @@ struct HapticController::Impl {
   bool door_engaged = false;
   double below_release_s = 0.0;
   double yield_m = 0.0;
+  double time_scale = 1.0;  // reference time per real time (joint speed limit)
   double last_t_s = 0.0;
   double last_target_s = 0.0;
   HapticTarget target;
   ControllerStatus status;
 
   Eigen::Isometry3d X_ref = Eigen::Isometry3d::Identity();
-  Eigen::VectorXd tau, tau_limit, q_good, gravity_good, q_hold, posture, tau_task, tau_null;
+  Eigen::VectorXd tau, tau_limit, q_good, gravity_good, q_hold, posture, tau_task, tau_null, qdot_ref;
   Eigen::MatrixXd jt_pinv, null_projector;
   Matrix6d JJt;
   Eigen::LLT<Matrix6d> JJt_llt;

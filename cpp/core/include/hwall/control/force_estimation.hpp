@@ -44,7 +44,7 @@ double normalForce_N(const Eigen::Vector3d& f_Base_N, const Eigen::Isometry3d& X
 
 struct MomentumObserverConfig {
   double sample_frequency_Hz = 1000.0;  // the controller tick rate
-  double gain_per_s = 200.0;            // observer bandwidth: ~5 ms time constant
+  double gain_per_s = 400.0;            // observer bandwidth: ~2.5 ms time constant
   double filter_constant = 0.5;         // KDL's low-pass on its external torque estimate [0, 1)
   double pinv_eps = 1e-5;               // KDL's SVD threshold for the Jacobian inverse
   int pinv_max_iterations = 150;

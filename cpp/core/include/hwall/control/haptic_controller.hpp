@@ -109,7 +109,7 @@ struct ControllerStatus {
   Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();      // measured (FK)
   Eigen::Isometry3d X_BasePanelRef = Eigen::Isometry3d::Identity();   // the reference
   Eigen::Matrix<double, 6, 1> V_BasePanel = Eigen::Matrix<double, 6, 1>::Zero();  // measured twist
-  bool board_arrived = false;     // the reference is at its goal, the board within 2 mm of it and slower than 1 cm/s
+  bool board_arrived = false;     // the reference is at its goal, the board within 2 mm and 0.01 rad of it, slower than 1 cm/s
   double contact_time_s = -1.0;   // state time of the last contact onset
 };
 
@@ -130,16 +130,20 @@ struct ControllerConfig {
   double posture_stiffness_Nm_per_rad = 10.0;  // nullspace
   double posture_damping_Nm_s_per_rad = 2.0;
   Eigen::VectorXd posture_q_rad;         // empty: the posture at start()
-  double joint_damping_Nm_s_per_rad = 0.5;  // small joint damping always on
+  double joint_damping_Nm_s_per_rad = 2.0;  // joint damping always on (also damps the nullspace)
   // Joint limits: repulsion within joint_limit_zone_rad of a position limit; SAFE_STOP past
   // it, or past velocity_limit_fraction of a velocity limit; torque commands clamped to
   // torque_limit_fraction of the URDF's effort limits.
   double joint_limit_zone_rad = 0.09;
   double joint_limit_stiffness_Nm_per_rad = 300.0;
   double velocity_limit_fraction = 0.9;
+  // The board's path runs slower wherever it would ask a joint for more than this fraction
+  // of its velocity limit (the Cartesian limits in `motion` do not bound joint speeds).
+  double reference_joint_speed_fraction = 0.5;
   double torque_limit_fraction = 0.95;
   // Contact.
   double contact_threshold_N = 3.0;
+  double contact_threshold_moving_N = 8.0;  // while the reference moves faster than 2 cm/s
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;
   double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
@@ -149,6 +153,7 @@ struct ControllerConfig {
   double max_target_distance_m = 1.6;
   double door_virtual_mass_kg = 1.0;
   double door_max_angle_rad = 1.2;
+  double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   MomentumObserverConfig observer;
   BoardMotionLimits motion;
