@@ -16,3 +16,11 @@ geometry_msgs/Wrench wrench_panel     # estimated external wrench on the board, 
 float64 normal_force_n                # f_perp: push along the board normal, positive into the board
 float64 door_angle_rad
 string fault                          # empty when healthy; otherwise what is wrong and why the arm holds
+float64 normal_force_static_n         # f_perp from the baseline static estimator, for comparison
+bool in_contact                       # f_perp passed the contact threshold (until release)
+bool board_arrived                    # the board is at rest at its goal (within 2 mm)
+geometry_msgs/Pose panel_pose         # measured pose of the panel (forward kinematics), base frame
+geometry_msgs/Pose panel_reference    # where the controller wants the panel, base frame
+float64 panel_speed_mps               # measured speed of the panel centre
+float64 door_displacement_m           # dx: arc displacement of the door at the contact point
+float64 contact_time                  # state time (s) of the last contact onset; -1 if none

@@ -1,0 +1,76 @@
+# Parameters of hwall_controller_node (launch_ros1/session.launch): every field of
+# hwall::control::ControllerConfig (cpp/core/include/hwall/control/haptic_controller.hpp),
+# units in the names. A field left out keeps the header's default; the values below are
+# those defaults unless a comment says otherwise. Bad values stop the node at start with a
+# message naming the parameter.
+# urdf_path and map_path (required) come from the launch file's args.
+status_rate_hz: 100.0               # /hwall/status at most this often (state time)
+
+tick_s: 0.001                       # the robot's state period: one update per state message (1 kHz)
+
+# Cartesian impedance of the panel frame (origin: centre of the touch surface; axes: base).
+approach_stiffness_N_per_m: 3000.0        # while moving to and waiting at the contact point
+approach_rot_stiffness_Nm_per_rad: 100.0
+hold_stiffness_N_per_m: 20000.0           # static wall in contact: 30 N deflect it 1.5 mm
+hold_rot_stiffness_Nm_per_rad: 300.0
+damping_ratio: 0.8                        # of critical, for the effective mass and inertia below
+effective_mass_kg: 4.0                    # the arm's apparent mass at the panel (for the damping)
+effective_inertia_kg_m2: 0.15
+integral_gain_per_s: 4.0                  # free-motion integral that removes the gravity model's
+integral_limit_N: 30.0                    #   static error before contact (frozen in contact), and its bounds
+integral_limit_Nm: 3.0                    #   (the rotational part: joint friction holds the yaw back)
+posture_stiffness_Nm_per_rad: 10.0        # nullspace posture: keeps the elbow where it was
+posture_damping_Nm_s_per_rad: 2.0
+# posture_q_rad: [0.0, 0.52, 0.0, -1.57, 0.0, -0.52, 0.0]   # 7 joint angles; left out: the posture at start
+joint_damping_Nm_s_per_rad: 2.0           # joint damping, always on (it also damps the elbow's self-motion)
+
+# Joint limits (the URDF's): repulsion this close to a position limit, SAFE_STOP past it or
+# above this fraction of a velocity limit; torques clamped to this fraction of the effort limits.
+joint_limit_zone_rad: 0.09
+joint_limit_stiffness_Nm_per_rad: 300.0
+velocity_limit_fraction: 0.9
+reference_joint_speed_fraction: 0.5 # the board's path slows down wherever it would ask a joint for more than this
+torque_limit_fraction: 0.95
+
+# Contact: f_perp (the push along the board normal, estimated from the joint torques).
+contact_threshold_N: 3.0            # above: in contact (HOLD for a wall)
+contact_threshold_moving_N: 8.0     # the threshold while the board's reference moves (> 2 cm/s): dynamic model error
+release_threshold_N: 1.5            # below it for release_time_s: released (back to APPROACH)
+release_time_s: 0.25
+force_limit_N: 140.0                # ISO/TS 15066 quasi-static limit for the hand/palm: past it the board yields
+yield_rate_per_s: 50.0              # how fast the reference backs off along the normal past the limit
+
+# Targets (/hwall/target).
+target_timeout_s: 0.5               # no target message for this long: stale, the board holds
+max_target_distance_m: 1.6          # contact points farther from the base are rejected
+door_virtual_mass_kg: 1.0           # the door leaf as felt at the contact point
+door_contact_threshold_N: 2.0       # f_perp that starts the door's swing (lower than a wall's: a door yields anyway)
+door_max_angle_rad: 1.2             # the door opens at most this far (and only where the map says the board can follow)
+door_max_closing_speed_mps: 0.15    # the door closer: after release the spring shuts the door no faster than this
+map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
+
+# Momentum observer (KDL::ChainExternalWrenchEstimator): the main force estimate.
+observer:
+  sample_frequency_Hz: 1000.0       # must be 1 / tick_s
+  gain_per_s: 400.0                 # bandwidth: about a 2.5 ms time constant
+  filter_constant: 0.5              # KDL's low-pass on the measured torques (0..1)
+  pinv_eps: 1.0e-5                  # SVD threshold of the Jacobian pseudo-inverse
+  pinv_max_iterations: 150
+  g_Base_m_s2: [0.0, 0.0, -9.81]    # gravity in the base frame (the base stands upright)
+
+# Board motion to the contact point: jerk-limited, per axis of the panel centre and its yaw.
+# Slower than the header's 1 m/s per axis: a diagonal move at that speed (1.2 m/s in the
+# short session's first touch) drives A2 past 90 % of its 1.71 rad/s limit (a SAFE_STOP),
+# and so does 0.6 m/s per axis (0.8 m/s along the diagonal). The yaw rate is lower than the
+# header's 1.5 rad/s too: in the demo's turn from -30 to 0 deg A5 turns about three times as
+# fast as the board (2.2 rad/s, 90 % of its limit, at 0.7 rad/s). Acceleration and jerk keep
+# the header's values: short moves are limited by them, and they do not load the joints.
+motion:
+  speed_mps: 0.45
+  accel_mps2: 5.0
+  jerk_mps3: 50.0
+  yaw_rate_rad_s: 0.5
+  yaw_accel_rad_s2: 8.0
+  yaw_jerk_rad_s3: 80.0
+  replan_tolerance_m: 5.0e-4        # goal moves smaller than these are ignored while moving
+  replan_tolerance_rad: 1.0e-3
