@@ -40,6 +40,9 @@ DEFAULT_CONTACT_THRESHOLD_N = 3.0
 # Door samples count as "the swing" once the door has opened this far at the contact point:
 # before, the hand is still pressing the door's closed rest (no k*dx to compare with).
 DOOR_SWING_MIN_DX_M = 1e-3
+# Closing faster than this (m/s at the contact point) is the closer's work after release,
+# not the door's law under the hand.
+DOOR_CLOSING_RATE_MPS = 0.01
 # The door target's tolerance (issue 5): |f - k dx| within 5 % of k dx, or 0.5 N.
 DOOR_TOLERANCE_FRACTION = 0.05
 DOOR_TOLERANCE_N = 0.5
@@ -83,7 +86,7 @@ class Touch:
     door_stiffness_n_per_m: float = math.nan
     door_final_deg: float = math.nan   # at the end of the last true contact
     door_max_deg: float = math.nan
-    door_error_max_n: float = math.nan  # max |f_true - k dx| across the swing
+    door_error_max_n: float = math.nan  # max |f_true - (k dx + b dx')| across the swing
     door_error_pct: float = math.nan   # that error in % of k dx (where 5 % of k dx > 0.5 N)
     door_within_tolerance: bool | None = None
     notes: list[str] = field(default_factory=list)
@@ -314,15 +317,30 @@ def analyse_touch(recording: Recording, window: tuple[int, int, float, float], t
         fit = stiffness_samples(recording, c_idx, f_at, threshold_n)
         touch.stiffness_n_per_m = _fit_stiffness_n_per_m(f_at[fit], d_m[fit])
     else:
-        _door_figures(touch, recording, tg["door_k_n_per_m"][in_tg], c_idx, f_at)
+        _door_figures(touch, recording, tg["door_k_n_per_m"][in_tg], tg["door_b_n_s_per_m"][in_tg], c_idx, f_true)
     return touch
 
 
-def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, c_idx: np.ndarray,
-                  f_n: np.ndarray) -> None:
+def _window_mean_at(t_s: np.ndarray, values: np.ndarray, at_s: np.ndarray, half_window_s: float) -> np.ndarray:
+    """Mean of values over [at - half_window, at + half_window] for each time in at_s."""
+    cumulative = np.concatenate([[0.0], np.cumsum(values)])
+    lo = np.searchsorted(t_s, at_s - half_window_s, side="left")
+    hi = np.searchsorted(t_s, at_s + half_window_s, side="right")
+    count = np.maximum(hi - lo, 1)
+    return (cumulative[hi] - cumulative[lo]) / count
+
+
+def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, b_values: np.ndarray,
+                  c_idx: np.ndarray, f_true: np.ndarray) -> None:
+    """The door's law is f = k dx + b dx' (the paper's f = k dx plus the door's damper),
+    compared over the swing: while the door opens or rests under the hand, not while the
+    closer shuts it after the hand lets go (the closer, not the law, sets that speed). The
+    true force is its 10 ms mean: DART's palm contact alternates between zero and double
+    impulses from one step to the next, which averages out over a few steps."""
     st = recording.status
     if len(k_values):
         touch.door_stiffness_n_per_m = float(np.median(k_values))
+    damping = float(np.median(b_values)) if len(b_values) else 0.0
     if len(c_idx):
         touch.door_final_deg = math.degrees(float(st["door_angle_rad"][c_idx[-1]]))
         touch.door_max_deg = math.degrees(float(np.max(st["door_angle_rad"][c_idx])))
@@ -331,8 +349,16 @@ def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, c_id
     if not np.any(swing):
         touch.notes.append("the door did not swing while touched")
         return
+    t_s = st["t_s"][c_idx]
+    rate_mps = np.gradient(dx, t_s) if len(dx) > 1 else np.zeros_like(dx)
+    swing &= rate_mps > -DOOR_CLOSING_RATE_MPS
+    if not np.any(swing):
+        touch.notes.append("the door did not open while touched")
+        return
+    f_n = _window_mean_at(recording.truth["t_s"], f_true, t_s, 0.005)
     spring_n = touch.door_stiffness_n_per_m * dx[swing]
-    error_n = np.abs(f_n[swing] - spring_n)
+    law_n = spring_n + damping * rate_mps[swing]
+    error_n = np.abs(f_n[swing] - law_n)
     touch.door_error_max_n = float(np.max(error_n))
     relative = spring_n * DOOR_TOLERANCE_FRACTION > DOOR_TOLERANCE_N
     if np.any(relative):
@@ -454,7 +480,7 @@ def format_summary(summary: SessionSummary) -> str:
     ]
     doors = [t for t in touches if t.door_within_tolerance is not None]
     if doors:
-        lines.append("door within 5 % (or 0.5 N) of k*dx across the swing: "
+        lines.append("door within 5 % (or 0.5 N) of k dx + b dx' across the swing: "
                      + ", ".join(f"touch {t.target_id} {_yes(t.door_within_tolerance)}" for t in doors))
     for t in touches:
         for note in t.notes:

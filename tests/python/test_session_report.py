@@ -114,7 +114,7 @@ def synthetic_session(threshold_n=3.0, door_offset_n=1.0, meta_threshold=True, i
     target_rows = []
     for t in np.round(np.arange(0.0, END_S + 1e-9, 0.01), 6):
         target_id, kind, yaw, point = _target_at(t)
-        door = (DOOR_K_N_PER_M, 20.0) if kind == 2 else (0.0, 0.0)
+        door = (DOOR_K_N_PER_M, 0.0) if kind == 2 else (0.0, 0.0)  # undamped: the law is k dx
         target_rows.append((t, 0, kind, target_id, yaw, -1, *point, 0.85, -0.4, 0.45, 0.8, *door))
     meta = {"session": "synthetic", "faults": [[3.0, "target stale"], [3.5, ""]]}
     if meta_threshold:

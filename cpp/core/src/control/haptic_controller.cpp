@@ -113,6 +113,9 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
   checkPositive(out, "target_timeout_s", c.target_timeout_s);
   checkPositive(out, "max_target_distance_m", c.max_target_distance_m);
   checkPositive(out, "door_virtual_mass_kg", c.door_virtual_mass_kg);
+  if (!(c.door_contact_threshold_N > c.release_threshold_N && std::isfinite(c.door_contact_threshold_N)))
+    out << "door_contact_threshold_N must be finite and above release_threshold_N (got " << c.door_contact_threshold_N
+        << ")\n";
   checkPositive(out, "door_max_closing_speed_mps", c.door_max_closing_speed_mps);
   if (!(c.door_max_angle_rad > 0.0 && c.door_max_angle_rad <= geometry::kPi / 2.0))
     out << "door_max_angle_rad must be in (0, pi/2] (got " << c.door_max_angle_rad << ")\n";
@@ -392,7 +395,11 @@ struct HapticController::Impl {
     // While the reference moves, the observer's error from the arm's own dynamics (a model
     // a few percent off) can pass the threshold without a hand: a higher one applies then.
     const bool reference_moving = trajectory.state().vel.head<3>().norm() > 0.02;
-    const double threshold_N = reference_moving ? config.contact_threshold_moving_N : config.contact_threshold_N;
+    // A door is compliant anyway: a lower threshold lets it start opening sooner, so the
+    // hand does not first push a closed door (a breakaway force the door law does not have).
+    const double threshold_N = reference_moving    ? config.contact_threshold_moving_N
+                               : mode == Mode::kDoor ? config.door_contact_threshold_N
+                                                     : config.contact_threshold_N;
     if (!in_contact && f_perp > threshold_N && (mode == Mode::kApproach || mode == Mode::kDoor)) {
       in_contact = true;
       status.contact_time_s = s.t_s;

@@ -152,6 +152,7 @@ struct ControllerConfig {
   double target_timeout_s = 0.5;
   double max_target_distance_m = 1.6;
   double door_virtual_mass_kg = 1.0;
+  double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
   double door_max_angle_rad = 1.2;
   double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
