@@ -24,9 +24,8 @@ targets:
      point_m: [1.05, -0.20, 1.25], width_m: 0.6, height_range_m: [1.0, 1.5]}
   # The revolving door, from the walk up to it through the walk through and the release to
   # the lowered hand (the spring closes the door meanwhile).
-  # A door closer's damping, 100 N s/m at the contact point: with 20 or 40 the spring swings
-  # the leaf shut so fast when the hand lets go that a joint passes 90 % of its velocity
-  # limit (SAFE_STOP).
+  # Light damping (10 N s/m at the contact point): the controller's door closer
+  # (door_max_closing_speed_mps) keeps the spring from slamming the door shut at release.
   - {id: 6, kind: door, actions: [44, 45, 46, 47, 48, 49, 50, 51], yaw_deg: 0,
      point_m: [0.85, 0.10, 1.20], hinge_m: [0.85, -0.25], width_m: 0.8,
      stiffness_N_per_m: 150.0, damping_Ns_per_m: 10.0, height_range_m: [0.9, 1.6]}
