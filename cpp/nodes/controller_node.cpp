@@ -97,6 +97,7 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   p.read("joint_damping_Nm_s_per_rad", c.joint_damping_Nm_s_per_rad);
   p.read("joint_limit_zone_rad", c.joint_limit_zone_rad);
   p.read("joint_limit_stiffness_Nm_per_rad", c.joint_limit_stiffness_Nm_per_rad);
+  p.read("joint_limit_damping_Nm_s_per_rad", c.joint_limit_damping_Nm_s_per_rad);
   p.read("velocity_limit_fraction", c.velocity_limit_fraction);
   p.read("reference_joint_speed_fraction", c.reference_joint_speed_fraction);
   p.read("torque_limit_fraction", c.torque_limit_fraction);

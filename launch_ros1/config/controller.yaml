@@ -26,8 +26,9 @@ joint_damping_Nm_s_per_rad: 2.0           # joint damping, always on (it also da
 
 # Joint limits (the URDF's): repulsion this close to a position limit, SAFE_STOP past it or
 # above this fraction of a velocity limit; torques clamped to this fraction of the effort limits.
-joint_limit_zone_rad: 0.09
+joint_limit_zone_rad: 0.15
 joint_limit_stiffness_Nm_per_rad: 300.0
+joint_limit_damping_Nm_s_per_rad: 50.0    # in the zone, braking a joint that still moves toward its limit
 velocity_limit_fraction: 0.9
 reference_joint_speed_fraction: 0.5 # the board's path slows down wherever it would ask a joint for more than this
 torque_limit_fraction: 0.95

@@ -94,6 +94,7 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
     out << "reference_joint_speed_fraction must be in (0, velocity_limit_fraction) (got "
         << c.reference_joint_speed_fraction << "): the reference must leave headroom below the safe stop\n";
   checkNonNegative(out, "joint_limit_stiffness_Nm_per_rad", c.joint_limit_stiffness_Nm_per_rad);
+  checkNonNegative(out, "joint_limit_damping_Nm_s_per_rad", c.joint_limit_damping_Nm_s_per_rad);
   if (!(c.velocity_limit_fraction > 0.0 && c.velocity_limit_fraction <= 1.0))
     out << "velocity_limit_fraction must be in (0, 1] (got " << c.velocity_limit_fraction << ")\n";
   if (!(c.torque_limit_fraction > 0.0 && c.torque_limit_fraction <= 1.0))
@@ -509,15 +510,21 @@ struct HapticController::Impl {
     tau += tau_task + g + model::coriolisTorques(model, dyn, s.q_rad, s.qdot_rad_s);
     tau.noalias() -= config.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
 
-    // Joint limits: a spring pushes a joint back out of the zone next to its limit.
+    // Joint limits: in the zone next to a limit a spring pushes the joint back out, and a
+    // damper brakes it while it still moves toward the limit (the spring alone lets a joint
+    // that arrives fast, pulled by the Cartesian reference, run past its limit).
     const model::JointLimits& lim = model.limits();
     for (int i = 0; i < model.numJoints(); ++i) {
       const double to_lower = s.q_rad[i] - lim.lower_rad[i];
       const double to_upper = lim.upper_rad[i] - s.q_rad[i];
-      if (to_lower < config.joint_limit_zone_rad)
+      if (to_lower < config.joint_limit_zone_rad) {
         tau[i] += config.joint_limit_stiffness_Nm_per_rad * (config.joint_limit_zone_rad - to_lower);
-      if (to_upper < config.joint_limit_zone_rad)
+        if (s.qdot_rad_s[i] < 0.0) tau[i] -= config.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
+      }
+      if (to_upper < config.joint_limit_zone_rad) {
         tau[i] -= config.joint_limit_stiffness_Nm_per_rad * (config.joint_limit_zone_rad - to_upper);
+        if (s.qdot_rad_s[i] > 0.0) tau[i] -= config.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
+      }
     }
     const bool clamped = clampTorque();
     if (clamped && fault == Fault::kNone) fault = Fault::kTorqueClamped;

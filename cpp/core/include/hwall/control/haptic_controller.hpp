@@ -134,8 +134,9 @@ struct ControllerConfig {
   // Joint limits: repulsion within joint_limit_zone_rad of a position limit; SAFE_STOP past
   // it, or past velocity_limit_fraction of a velocity limit; torque commands clamped to
   // torque_limit_fraction of the URDF's effort limits.
-  double joint_limit_zone_rad = 0.09;
+  double joint_limit_zone_rad = 0.15;
   double joint_limit_stiffness_Nm_per_rad = 300.0;
+  double joint_limit_damping_Nm_s_per_rad = 50.0;  // in the zone, while moving toward the limit
   double velocity_limit_fraction = 0.9;
   // The board's path runs slower wherever it would ask a joint for more than this fraction
   // of its velocity limit (the Cartesian limits in `motion` do not bound joint speeds).
