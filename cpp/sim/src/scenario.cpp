@@ -1,5 +1,7 @@
 #include "hwall/sim/scenario.hpp"
 
+#include "yaml_fields.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -15,108 +17,9 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-int lineOf(const YAML::Node& node) { return node.Mark().is_null() ? 0 : node.Mark().line + 1; }
-
-// Reads one mapping, remembering which keys were used so that typos are reported.
-class Fields {
- public:
-  Fields(const YAML::Node& map, std::string file, std::string what)
-      : map_(map), file_(std::move(file)), what_(std::move(what)) {
-    if (!map_.IsMap()) fail(map_, what_ + " must be a mapping of key: value");
-  }
-
-  [[noreturn]] void fail(const YAML::Node& at, const std::string& problem) const {
-    throw ScenarioError(file_, lineOf(at), problem);
-  }
-
-  bool has(const std::string& key) const { return static_cast<bool>(map_[key]); }
-
-  double number(const std::string& key) {
-    used_.insert(key);
-    const YAML::Node node = map_[key];
-    if (!node) fail(map_, what_ + ": missing field '" + key + "'");
-    return toNumber(node, key);
-  }
-  double number(const std::string& key, double fallback) {
-    return has(key) ? number(key) : (used_.insert(key), fallback);
-  }
-  bool flag(const std::string& key, bool fallback) {
-    used_.insert(key);
-    const YAML::Node node = map_[key];
-    if (!node) return fallback;
-    try {
-      return node.as<bool>();
-    } catch (const YAML::Exception&) {
-      fail(node, what_ + ": '" + key + "' must be true or false");
-    }
-  }
-  // A list of 2 or 3 numbers; a 2-list gets z = fallback_z.
-  Eigen::Vector3d vector(const std::string& key, int min_size, double fallback_z = 0.0) {
-    used_.insert(key);
-    const YAML::Node node = map_[key];
-    if (!node) fail(map_, what_ + ": missing field '" + key + "'");
-    return toVector(node, key, min_size, fallback_z);
-  }
-  Eigen::Vector3d unitVector(const std::string& key) {
-    const Eigen::Vector3d v = vector(key, 3);
-    if (v.norm() < 1e-9) fail(map_[key], what_ + ": '" + key + "' must not be the zero vector");
-    return v.normalized();
-  }
-  const YAML::Node node(const std::string& key) {
-    used_.insert(key);
-    return map_[key];
-  }
-  void positive(const std::string& key, double value) const {
-    if (!(value > 0.0)) fail(map_[key] ? map_[key] : map_, what_ + ": '" + key + "' must be > 0 (got " + str(value) + ")");
-  }
-  void nonNegative(const std::string& key, double value) const {
-    if (value < 0.0) fail(map_[key] ? map_[key] : map_, what_ + ": '" + key + "' must be >= 0 (got " + str(value) + ")");
-  }
-  // Every key of the mapping must have been read.
-  void checkNoUnknown() const {
-    for (const auto& kv : map_) {
-      const std::string key = kv.first.as<std::string>();
-      if (!used_.count(key)) {
-        std::string known;
-        for (const std::string& k : used_) known += (known.empty() ? "" : ", ") + k;
-        fail(kv.first, what_ + ": unknown field '" + key + "' (known: " + known + ")");
-      }
-    }
-  }
-
-  double toNumber(const YAML::Node& node, const std::string& key) const {
-    if (!node.IsScalar()) fail(node, what_ + ": '" + key + "' must be a number");
-    double value = 0.0;
-    try {
-      value = node.as<double>();
-    } catch (const YAML::Exception&) {
-      fail(node, what_ + ": '" + key + "' must be a number (got '" + node.Scalar() + "')");
-    }
-    if (!std::isfinite(value)) fail(node, what_ + ": '" + key + "' must be a finite number (got '" + node.Scalar() + "')");
-    return value;
-  }
-  Eigen::Vector3d toVector(const YAML::Node& node, const std::string& key, int min_size, double fallback_z) const {
-    if (!node.IsSequence() || static_cast<int>(node.size()) < min_size || node.size() > 3) {
-      fail(node, what_ + ": '" + key + "' must be a list of " + (min_size == 3 ? "3" : "2 or 3") + " numbers [x, y" +
-                     (min_size == 3 ? ", z]" : "(, z)]"));
-    }
-    Eigen::Vector3d v(0.0, 0.0, fallback_z);
-    for (std::size_t i = 0; i < node.size(); ++i) v[static_cast<int>(i)] = toNumber(node[i], key);
-    return v;
-  }
-
-  static std::string str(double v) {
-    std::ostringstream s;
-    s << v;
-    return s.str();
-  }
-
- private:
-  YAML::Node map_;
-  std::string file_;
-  std::string what_;
-  std::set<std::string> used_;
-};
+using detail::lineOf;
+using detail::str;
+using Fields = detail::YamlFields<ScenarioError>;
 
 void parseBody(const YAML::Node& node, const std::string& file, UserBodyParams& b) {
   Fields f(node, file, "body");
@@ -130,7 +33,7 @@ void parseBody(const YAML::Node& node, const std::string& file, UserBodyParams& 
       {"palm_mass_kg", &b.palm_mass_kg}};
   for (const auto& [key, dst] : entries) {
     *dst = f.number(key, *dst);
-    f.positive(key, *dst);
+    f.checkPositive(key, *dst);
   }
   f.checkNoUnknown();
   if (b.height_m < 1.0 || b.height_m > 2.3) {
@@ -148,7 +51,7 @@ void parsePalm(const YAML::Node& node, const std::string& file, PalmDriveParams&
       {"max_force_N", &p.max_force_N}};
   for (const auto& [key, dst] : entries) {
     *dst = f.number(key, *dst);
-    f.positive(key, *dst);
+    f.checkPositive(key, *dst);
   }
   f.checkNoUnknown();
 }
@@ -193,7 +96,7 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
   Fields f(body.IsNull() ? YAML::Node(YAML::NodeType::Map) : body, file, "action '" + name + "'");
   auto duration = [&](const char* key = "duration_s") {
     const double d = f.number(key);
-    f.positive(key, d);
+    f.checkPositive(key, d);
     return d;
   };
   switch (a.kind) {
@@ -203,9 +106,9 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
       a.duration_s = duration();
       break;
     case UserAction::Kind::Walk: {
-      a.to_m = f.vector("to", 2);
+      a.to_m = f.point("to", 2);
       a.speed_mps = f.number("speed_mps", 1.4);
-      f.positive("speed_mps", a.speed_mps);
+      f.checkPositive("speed_mps", a.speed_mps);
       if (a.speed_mps > 2.5) f.fail(body["speed_mps"], "action 'walk': 'speed_mps' above 2.5 m/s is running, not walking");
       const double distance = (a.to_m.head<2>() - state.pelvis_xy).norm();
       // Minimum-jerk walk: mean speed = distance / duration; peak = 1.875 * mean.
@@ -218,17 +121,17 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
       a.duration_s = duration();
       break;
     case UserAction::Kind::Look:
-      a.to_m = f.vector("at", 3);
+      a.to_m = f.point("at", 3);
       a.duration_s = duration();
       break;
     case UserAction::Kind::Reach: {
-      a.to_m = f.vector("to", 3);
+      a.to_m = f.point("to", 3);
       a.palm_normal = f.has("palm_normal") ? f.unitVector("palm_normal") : Eigen::Vector3d(-1.0, 0.0, 0.0);
       f.node("palm_normal");
       a.duration_s = duration();
       const bool any = f.flag("allow_any_duration", false);
       if (!any && (a.duration_s < kHumanReachMin_s || a.duration_s > kHumanReachMax_s)) {
-        f.fail(body["duration_s"], "action 'reach': duration_s " + Fields::str(a.duration_s) +
+        f.fail(body["duration_s"], "action 'reach': duration_s " + str(a.duration_s) +
                                         " s is outside a human reach's 0.4-1.0 s (set 'allow_any_duration: true' "
                                         "to override)");
       }
@@ -245,7 +148,7 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
         f.fail(body, "action 'push': no 'direction' and no earlier reach whose palm_normal it could use");
       }
       a.max_travel_m = f.number("max_travel_m", a.max_travel_m);
-      f.positive("max_travel_m", a.max_travel_m);
+      f.checkPositive("max_travel_m", a.max_travel_m);
       const YAML::Node force = f.node("force_N");
       if (!force) f.fail(body, "action 'push': missing field 'force_N' (a number, or a profile [[t_s, N], ...])");
       if (force.IsSequence()) {
@@ -254,7 +157,7 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
         for (const YAML::Node& point : force) {
           const Eigen::Vector3d tp = f.toVector(point, "force_N", 2, 0.0);
           if (point.size() != 2) f.fail(point, "action 'push': each force_N point must be [t_s, N]");
-          if (tp.x() < 0.0) f.fail(point, "action 'push': force profile time must be >= 0 (got " + Fields::str(tp.x()) + ")");
+          if (tp.x() < 0.0) f.fail(point, "action 'push': force profile time must be >= 0 (got " + str(tp.x()) + ")");
           if (tp.x() <= last_t) f.fail(point, "action 'push': force profile times must increase");
           if (tp.y() < 0.0) f.fail(point, "action 'push': force must be >= 0 N (a hand pushes, it does not pull)");
           last_t = tp.x();
@@ -269,7 +172,7 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
         a.duration_s = duration();
         // A step of force would ring the palm against the board: ramp up over 0.2 s (or less).
         const double ramp_s = std::min(f.number("ramp_s", 0.2), a.duration_s);
-        f.nonNegative("ramp_s", ramp_s);
+        f.checkNonNegative("ramp_s", ramp_s);
         a.force_profile = {{0.0, 0.0}, {ramp_s, force_N}, {a.duration_s, force_N}};
         if (ramp_s == 0.0) a.force_profile.erase(a.force_profile.begin());
         if (ramp_s == a.duration_s) a.force_profile.pop_back();
@@ -282,15 +185,15 @@ UserAction parseAction(const YAML::Node& item, const std::string& file, Timeline
     case UserAction::Kind::Release:
       a.duration_s = duration();
       a.distance_m = f.number("distance_m", a.distance_m);
-      f.nonNegative("distance_m", a.distance_m);
+      f.checkNonNegative("distance_m", a.distance_m);
       a.direction = state.palm_normal;
       break;
     case UserAction::Kind::PushDoor: {
-      a.hinge_m = f.vector("hinge", 2);
+      a.hinge_m = f.point("hinge", 2);
       a.sweep_rad = f.number("sweep_deg") * kDeg;
       if (std::abs(a.sweep_rad) > 120.0 * kDeg) f.fail(body["sweep_deg"], "action 'push_door': |sweep_deg| must be <= 120");
       a.force_N = f.number("force_N");
-      f.nonNegative("force_N", a.force_N);
+      f.checkNonNegative("force_N", a.force_N);
       a.duration_s = duration();
       break;
     }

@@ -1,5 +1,7 @@
 #include "hwall/sim/scripted_targets.hpp"
 
+#include "yaml_fields.hpp"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -20,94 +22,9 @@ constexpr double kDeg = geometry::kPi / 180.0;
 // A hinge farther than this from the door's plane is a typo, not a design.
 constexpr double kHingeOnPlaneTolerance_m = 0.01;
 
-int lineOf(const YAML::Node& node) { return node.Mark().is_null() ? 0 : node.Mark().line + 1; }
-
-std::string str(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
-
-// One mapping of the session file; remembers the keys read so that typos are reported.
-class Fields {
- public:
-  Fields(const YAML::Node& map, std::string file, std::string what)
-      : map_(map), file_(std::move(file)), what_(std::move(what)) {
-    if (!map_.IsMap()) fail(map_, what_ + " must be a mapping of key: value");
-  }
-
-  [[noreturn]] void fail(const YAML::Node& at, const std::string& problem) const {
-    throw SessionError(file_, lineOf(at), problem);
-  }
-  const YAML::Node& map() const { return map_; }
-  bool has(const std::string& key) const { return static_cast<bool>(map_[key]); }
-  YAML::Node node(const std::string& key) {
-    used_.insert(key);
-    return map_[key];
-  }
-  YAML::Node at(const std::string& key) const { return map_[key] ? map_[key] : map_; }
-
-  double number(const std::string& key) {
-    const YAML::Node n = node(key);
-    if (!n) fail(map_, what_ + ": missing field '" + key + "'");
-    return toNumber(n, key);
-  }
-  double number(const std::string& key, double fallback) { return has(key) ? number(key) : (node(key), fallback); }
-  double positive(const std::string& key) {
-    const double v = number(key);
-    if (!(v > 0.0)) fail(map_[key], what_ + ": '" + key + "' must be > 0 (got " + str(v) + ")");
-    return v;
-  }
-  double positive(const std::string& key, double fallback) { return has(key) ? positive(key) : (node(key), fallback); }
-  double nonNegative(const std::string& key, double fallback) {
-    const double v = number(key, fallback);
-    if (v < 0.0) fail(map_[key], what_ + ": '" + key + "' must be >= 0 (got " + str(v) + ")");
-    return v;
-  }
-  std::string text(const std::string& key) {
-    const YAML::Node n = node(key);
-    if (!n) fail(map_, what_ + ": missing field '" + key + "'");
-    if (!n.IsScalar()) fail(n, what_ + ": '" + key + "' must be a string");
-    return n.Scalar();
-  }
-  // A list of exactly `size` finite numbers (size 2 or 3), or 2-3 when size is 0.
-  Eigen::Vector3d vector(const std::string& key, int size, const char* shape) {
-    const YAML::Node n = node(key);
-    if (!n) fail(map_, what_ + ": missing field '" + key + "' (" + shape + ")");
-    const int got = n.IsSequence() ? static_cast<int>(n.size()) : -1;
-    if (size > 0 ? got != size : (got < 2 || got > 3)) fail(n, what_ + ": '" + key + "' must be " + shape);
-    Eigen::Vector3d v = Eigen::Vector3d::Zero();
-    for (int i = 0; i < got; ++i) v[i] = toNumber(n[static_cast<std::size_t>(i)], key);
-    return v;
-  }
-  void checkNoUnknown() const {
-    for (const auto& kv : map_) {
-      const std::string key = kv.first.as<std::string>();
-      if (!used_.count(key)) {
-        std::string known;
-        for (const std::string& k : used_) known += (known.empty() ? "" : ", ") + k;
-        fail(kv.first, what_ + ": unknown field '" + key + "' (known: " + known + ")");
-      }
-    }
-  }
-  double toNumber(const YAML::Node& n, const std::string& key) const {
-    if (!n.IsScalar()) fail(n, what_ + ": '" + key + "' must be a number");
-    double value = 0.0;
-    try {
-      value = n.as<double>();
-    } catch (const YAML::Exception&) {
-      fail(n, what_ + ": '" + key + "' must be a number (got '" + n.Scalar() + "')");
-    }
-    if (!std::isfinite(value)) fail(n, what_ + ": '" + key + "' must be a finite number (got '" + n.Scalar() + "')");
-    return value;
-  }
-
- private:
-  YAML::Node map_;
-  std::string file_;
-  std::string what_;
-  std::set<std::string> used_;
-};
+using detail::lineOf;
+using detail::str;
+using Fields = detail::YamlFields<SessionError>;
 
 void parsePrediction(const YAML::Node& node, const std::string& file, PredictionParams& p) {
   Fields f(node, file, "prediction");
@@ -166,7 +83,7 @@ SessionTarget parseTarget(const YAML::Node& node, const std::string& file, const
   const Eigen::Vector3d tangent(-std::sin(t.yaw_rad), std::cos(t.yaw_rad), 0.0);
   const bool has_point = f.has("point_m");
   Eigen::Vector3d p_BasePoint = Eigen::Vector3d::Zero();
-  if (has_point) p_BasePoint = f.vector("point_m", 3, "a list of 3 numbers [x, y, z], world frame, m") - p_WorldBase_m;
+  if (has_point) p_BasePoint = f.list("point_m", 3, "a list of 3 numbers [x, y, z], world frame, m") - p_WorldBase_m;
   if (f.has("d_m")) {
     if (has_point) f.fail(f.at("d_m"), what + ": give the plane either by 'point_m' or by 'd_m', not both");
     t.d_m = f.number("d_m");
@@ -178,7 +95,7 @@ SessionTarget parseTarget(const YAML::Node& node, const std::string& file, const
   }
 
   if (f.has("height_range_m")) {
-    const Eigen::Vector3d z = f.vector("height_range_m", 2, "a list [z_bottom, z_top] of world heights, m");
+    const Eigen::Vector3d z = f.list("height_range_m", 2, "a list [z_bottom, z_top] of world heights, m");
     if (!(z.y() > z.x())) f.fail(f.at("height_range_m"), what + ": 'height_range_m' must be [bottom, top] with top > bottom");
     t.z_min_m = z.x() - p_WorldBase_m.z();
     t.z_max_m = z.y() - p_WorldBase_m.z();
@@ -200,7 +117,7 @@ SessionTarget parseTarget(const YAML::Node& node, const std::string& file, const
       f.fail(node, what + ": a door needs 'point_m', a point on its closed leaf (world frame): the leaf runs "
                           "from the hinge through it");
     }
-    Eigen::Vector3d hinge = f.vector("hinge_m", 0, "a list [x, y] (or [x, y, z]) of the vertical hinge axis, world frame, m");
+    Eigen::Vector3d hinge = f.list("hinge_m", 0, "a list [x, y] (or [x, y, z]) of the vertical hinge axis, world frame, m");
     hinge.z() = 0.0;  // a vertical axis: only x, y matter
     t.p_BaseHinge_m = hinge - Eigen::Vector3d(p_WorldBase_m.x(), p_WorldBase_m.y(), 0.0);
     const double off_plane_m = n.dot(t.p_BaseHinge_m) - t.d_m;
@@ -242,7 +159,7 @@ Session parseRoot(const YAML::Node& root, const std::string& file, const std::st
   if (!base_dir.empty() && !s.scenario_path.empty() && std::filesystem::path(s.scenario_path).is_relative()) {
     s.scenario_path = (std::filesystem::path(base_dir) / s.scenario_path).lexically_normal().string();
   }
-  if (top.has("base_in_world_m")) s.p_WorldBase_m = top.vector("base_in_world_m", 3, "a list of 3 numbers [x, y, z], m");
+  if (top.has("base_in_world_m")) s.p_WorldBase_m = top.list("base_in_world_m", 3, "a list of 3 numbers [x, y, z], m");
   s.end_margin_s = top.number("end_margin_s", s.end_margin_s);
   if (s.end_margin_s < 0.0) top.fail(top.at("end_margin_s"), "session: 'end_margin_s' must be >= 0 s");
   if (const YAML::Node p = top.node("prediction")) parsePrediction(p, file, s.prediction);
