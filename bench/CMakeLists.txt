@@ -7,6 +7,8 @@ foreach(bench_source ${HWALL_CPP_BENCHES})
   if(TARGET hwall_sim)
     target_link_libraries(bench_${bench_name} PRIVATE hwall_sim)
   endif()
+  # Test support shared by tests and benchmarks (hwall/testing/...).
+  target_include_directories(bench_${bench_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/testing)
   target_compile_definitions(bench_${bench_name} PRIVATE HWALL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(bench_${bench_name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
   hwall_set_warnings(bench_${bench_name})

@@ -33,17 +33,8 @@
 #include "hwall/model/robot_model.hpp"
 #include "hwall/sim/rig_world.hpp"
 
-// Counts heap allocations while g_count_allocations is set: glibc lets a program interpose
-// malloc, and Eigen and KDL allocate through it.
-namespace {
-bool g_count_allocations = false;
-long g_allocations = 0;
-}  // namespace
-extern "C" void* __libc_malloc(std::size_t size);
-extern "C" void* malloc(std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  return __libc_malloc(size);
-}
+// Heap allocations are counted while g_count_allocations is set.
+#include "hwall/testing/count_allocations.hpp"
 
 namespace {
 

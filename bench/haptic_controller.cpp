@@ -65,43 +65,7 @@
 // Heap allocations inside HapticController::update() (the project's rule: none per tick) are
 // counted in the replay by interposing malloc and friends (glibc's own entry points do the
 // work); counting is on only around the replayed update() calls.
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* ptr, std::size_t size);
-void* __libc_memalign(std::size_t alignment, std::size_t size);
-}
-namespace {
-bool g_count_allocations = false;
-std::size_t g_allocations = 0;
-}  // namespace
-extern "C" {
-void* malloc(std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  return __libc_calloc(count, size);
-}
-void* realloc(void* ptr, std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  return __libc_realloc(ptr, size);
-}
-void* memalign(std::size_t alignment, std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  return __libc_memalign(alignment, size);
-}
-int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  *out = __libc_memalign(alignment, size);
-  return *out ? 0 : ENOMEM;
-}
-void* aligned_alloc(std::size_t alignment, std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  return __libc_memalign(alignment, size);
-}
-}
+#include "hwall/testing/count_allocations.hpp"
 
 namespace {
 
@@ -601,7 +565,7 @@ std::vector<double> replayControllerInputs(const ControllerRigConfig& config, co
   us.reserve(in.states.size());
   *max_diff_Nm = 0.0;
   *allocating_ticks = 0;
-  const std::size_t allocations_at_start = g_allocations;
+  const long allocations_at_start = g_allocations;
   std::size_t next = 0;
   std::size_t next_reset = 0;
   for (std::size_t k = 0; k < in.states.size(); ++k) {
@@ -609,7 +573,7 @@ std::vector<double> replayControllerInputs(const ControllerRigConfig& config, co
       controller.setTarget(in.targets[next].second, in.states[k].t_s);
       ++next;
     }
-    const std::size_t allocations_before = g_allocations;
+    const long allocations_before = g_allocations;
     g_count_allocations = true;
     const auto begin = std::chrono::steady_clock::now();
     const Eigen::VectorXd& tau = controller.update(in.states[k]);
@@ -623,7 +587,7 @@ std::vector<double> replayControllerInputs(const ControllerRigConfig& config, co
       ++next_reset;
     }
   }
-  *allocations = g_allocations - allocations_at_start;
+  *allocations = static_cast<std::size_t>(g_allocations - allocations_at_start);
   return us;
 }
 

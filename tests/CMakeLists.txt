@@ -19,6 +19,8 @@ foreach(test_source ${HWALL_CPP_TESTS})
     target_link_libraries(${test_name} PRIVATE ${kdl_parser_LIBRARIES})
     target_include_directories(${test_name} SYSTEM PRIVATE ${kdl_parser_INCLUDE_DIRS})
   endif()
+  # Test support shared by tests and benchmarks (hwall/testing/...).
+  target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/testing)
   target_compile_definitions(${test_name} PRIVATE HWALL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   hwall_set_warnings(${test_name})
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
