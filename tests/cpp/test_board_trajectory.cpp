@@ -106,6 +106,22 @@ class LimitMonitor {
   BoardState previous_;
 };
 
+// From rest at the origin, heads for x = 2 m (speed-limited: full speed in the middle) and
+// steps, checking every tick, to half the move's duration; returns whether every tick kept
+// the limits. The reference then cruises at the speed limit.
+::testing::AssertionResult runToMidCruise(BoardTrajectory& trajectory, LimitMonitor& monitor) {
+  trajectory.reset({0.0, 0.0, 0.0}, 0.0);
+  trajectory.setGoal({2.0, 0.0, 0.0}, 0.0);
+  const int half_ticks = static_cast<int>(std::lround(trajectory.remainingTime_s() / kTick_s)) / 2;
+  monitor.start(trajectory.state());
+  for (int tick = 0; tick < half_ticks; ++tick) {
+    trajectory.step(kTick_s);
+    ::testing::AssertionResult ok = monitor.next(trajectory.state(), kTick_s);
+    if (!ok) return ok << " (tick " << tick << ")";
+  }
+  return ::testing::AssertionSuccess();
+}
+
 // Steps until the reference arrives (at most max_s), checking every tick; returns the ticks.
 int runToArrival(BoardTrajectory& trajectory, LimitMonitor& monitor, double max_s = 60.0) {
   int ticks = 0;
@@ -389,15 +405,8 @@ TEST(BoardTrajectory, GoalJumpingBehindAFastBoardStillKeepsTheLimits) {
 TEST(BoardTrajectory, ReversalAtFullSpeedStopsFirstAndGoesFromRest) {
   const BoardMotionLimits limits;
   BoardTrajectory trajectory(limits);
-  trajectory.reset({0.0, 0.0, 0.0}, 0.0);
-  trajectory.setGoal({2.0, 0.0, 0.0}, 0.0);
-  const int half_ticks = static_cast<int>(std::lround(trajectory.remainingTime_s() / kTick_s)) / 2;
   LimitMonitor monitor(limits);
-  monitor.start(trajectory.state());
-  for (int tick = 0; tick < half_ticks; ++tick) {
-    trajectory.step(kTick_s);
-    ASSERT_TRUE(monitor.next(trajectory.state(), kTick_s));
-  }
+  ASSERT_TRUE(runToMidCruise(trajectory, monitor));
   const BoardState cruise = trajectory.state();
   ASSERT_NEAR(cruise.vel[0], limits.speed_mps, 1e-3);
   // Back to the start: a single quintic would swing far out and crawl back.
@@ -540,16 +549,8 @@ TEST(BoardTrajectory, BadTimeStepIsRejectedAndChangesNothing) {
 TEST(BoardTrajectory, StopFromCruiseBrakesAsFastAsTheLimitsAllow) {
   const BoardMotionLimits limits;
   BoardTrajectory trajectory(limits);
-  trajectory.reset({0.0, 0.0, 0.0}, 0.0);
-  trajectory.setGoal({2.0, 0.0, 0.0}, 0.0);  // speed-limited: full speed at the middle
-  const double duration_s = trajectory.remainingTime_s();
-  const int half_ticks = static_cast<int>(std::lround(duration_s / kTick_s)) / 2;
   LimitMonitor monitor(limits);
-  monitor.start(trajectory.state());
-  for (int tick = 0; tick < half_ticks; ++tick) {
-    trajectory.step(kTick_s);
-    ASSERT_TRUE(monitor.next(trajectory.state(), kTick_s));
-  }
+  ASSERT_TRUE(runToMidCruise(trajectory, monitor));
   const BoardState cruise = trajectory.state();
   ASSERT_NEAR(cruise.vel[0], limits.speed_mps, 1e-3);
   ASSERT_NEAR(cruise.acc[0], 0.0, 1e-2);
