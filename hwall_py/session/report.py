@@ -596,7 +596,10 @@ def plot_door(recording: Recording, summary: SessionSummary, path: Path) -> None
         if not len(c_idx):
             continue
         dx = recording.status["door_displacement_m"][c_idx]
-        points = ax.plot(1e3 * dx, f, ".", ms=3, label=f"door {t.target_id}: true force")
+        # The same 10 ms mean as the door's figures (_door_figures): no contact flicker.
+        f = _window_mean_at(recording.truth["t_s"], true_normal_force_n(recording),
+                            recording.status["t_s"][c_idx], 0.005)
+        points = ax.plot(1e3 * dx, f, ".", ms=3, label=f"door {t.target_id}: true force (10 ms mean)")
         if math.isfinite(t.door_stiffness_n_per_m):
             line = np.array([0.0, max(dx.max(), 0.0)])
             ax.plot(1e3 * line, t.door_stiffness_n_per_m * line, color=points[0].get_color(), lw=1.0,
