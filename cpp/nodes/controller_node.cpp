@@ -69,6 +69,14 @@ class ParamReader {
     if (v.size() != 3) return bad("a list of 3 numbers", name);
     value = v;
   }
+  void read(const std::string& name, hwall::control::BoardPath& value) {
+    if (!pnh_.hasParam(name)) return;
+    std::string text;
+    if (!pnh_.getParam(name, text)) return bad("\"cylindrical\" or \"cartesian\"", name);
+    if (text == "cylindrical") value = hwall::control::BoardPath::kCylindrical;
+    else if (text == "cartesian") value = hwall::control::BoardPath::kCartesian;
+    else bad("\"cylindrical\" or \"cartesian\"", name);
+  }
   const std::string& errors() const { return errors_; }
 
  private:
@@ -122,6 +130,7 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   p.read("observer/pinv_eps", c.observer.pinv_eps);
   p.read("observer/pinv_max_iterations", c.observer.pinv_max_iterations);
   p.read("observer/g_Base_m_s2", c.observer.g_Base_m_s2);
+  p.read("motion/path", c.motion.path);
   p.read("motion/speed_mps", c.motion.speed_mps);
   p.read("motion/accel_mps2", c.motion.accel_mps2);
   p.read("motion/jerk_mps3", c.motion.jerk_mps3);

@@ -7,6 +7,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -16,6 +17,7 @@ namespace {
 
 using hwall::control::boardPose;
 using hwall::control::BoardMotionLimits;
+using hwall::control::BoardPath;
 using hwall::control::BoardState;
 using hwall::control::BoardTrajectory;
 using hwall::control::TrajectoryResult;
@@ -616,3 +618,99 @@ TEST(BoardTrajectory, StopAtRestStaysAndDropsTheGoal) {
 }
 
 }  // namespace
+
+// ---- cylindrical path coordinates (r, azimuth, z about the base's z axis) ----------------
+
+BoardMotionLimits cylindricalLimits() {
+  BoardMotionLimits limits;
+  limits.path = BoardPath::kCylindrical;
+  return limits;
+}
+
+TEST(BoardTrajectoryCylindrical, GoesRoundOnTheArcAndArrivesExactlyAtRest) {
+  // Two points 0.8 m from the axis, 90 deg apart: the chord between them passes 0.566 m from
+  // the axis, the arc never comes nearer than 0.8 m.
+  BoardTrajectory trajectory(cylindricalLimits());
+  const Eigen::Vector3d p_start(0.8 * std::cos(0.8), 0.8 * std::sin(0.8), 0.3);
+  const Eigen::Vector3d p_goal(0.8 * std::cos(-0.77), 0.8 * std::sin(-0.77), 0.1);
+  trajectory.reset(p_start, 0.5);
+  trajectory.setGoal(p_goal, -0.4);
+  double min_radius = 1e9, max_radius = 0.0;
+  int ticks = 0;
+  while (!trajectory.arrived() && ticks < 20000) {
+    trajectory.step(kTick_s);
+    const double r = trajectory.state().pos.head<2>().norm();
+    min_radius = std::min(min_radius, r);
+    max_radius = std::max(max_radius, r);
+    ++ticks;
+  }
+  ASSERT_TRUE(trajectory.arrived());
+  EXPECT_NEAR(min_radius, 0.8, 1e-9);
+  EXPECT_NEAR(max_radius, 0.8, 1e-9);
+  EXPECT_LT((trajectory.state().pos.head<3>() - p_goal).norm(), 1e-12);
+  EXPECT_NEAR(trajectory.state().pos[3], -0.4, 1e-12);
+  EXPECT_EQ(trajectory.state().vel, Eigen::Vector4d::Zero());
+  EXPECT_EQ(trajectory.state().acc, Eigen::Vector4d::Zero());
+  EXPECT_LT((trajectory.goal().head<3>() - p_goal).norm(), 1e-12);
+  // The azimuth's limit is 1 rad/s (speed_mps at 1 m): 1.57 rad take more than 1.57 s.
+  EXPECT_GT(ticks * kTick_s, 1.57);
+}
+
+TEST(BoardTrajectoryCylindrical, CartesianVelocityAndAccelerationAreThePoseDerivatives) {
+  BoardTrajectory trajectory(cylindricalLimits());
+  trajectory.reset({0.5, 0.4, 0.3}, 0.2);
+  trajectory.setGoal({0.7, -0.5, 0.0}, -0.6);
+  // Central differences of the Cartesian state over +-1 ms at several instants of the move.
+  constexpr double h = kTick_s;
+  std::vector<BoardState> states;
+  while (!trajectory.arrived()) {
+    trajectory.step(h);
+    states.push_back(trajectory.state());
+  }
+  ASSERT_GT(states.size(), 400u);
+  double max_vel_error = 0.0, max_acc_error = 0.0, peak_acc = 0.0;
+  for (std::size_t k = 1; k + 1 < states.size(); k += 37) {
+    const Eigen::Vector4d vel_fd = (states[k + 1].pos - states[k - 1].pos) / (2.0 * h);
+    const Eigen::Vector4d acc_fd = (states[k + 1].vel - states[k - 1].vel) / (2.0 * h);
+    max_vel_error = std::max(max_vel_error, (vel_fd - states[k].vel).cwiseAbs().maxCoeff());
+    max_acc_error = std::max(max_acc_error, (acc_fd - states[k].acc).cwiseAbs().maxCoeff());
+    peak_acc = std::max(peak_acc, states[k].acc.head<3>().norm());
+  }
+  EXPECT_LT(max_vel_error, 1e-4);   // m/s: O(h^2 jerk)
+  EXPECT_LT(max_acc_error, 0.05);   // m/s^2: O(h^2 snap), against peaks of several m/s^2
+  EXPECT_GT(peak_acc, 1.0);
+  const BoardState& s = states[states.size() / 2];
+  EXPECT_EQ(trajectory.twist().head<3>(), trajectory.state().vel.head<3>());
+  EXPECT_GT(s.vel.head<3>().norm(), 0.1);
+}
+
+TEST(BoardTrajectoryCylindrical, AzimuthTakesTheShortWayAcrossPi) {
+  // From behind-left to behind-right of the axis (azimuth 170 deg -> -170 deg): 20 deg round
+  // the back, not 340 deg round the front.
+  BoardTrajectory trajectory(cylindricalLimits());
+  const double deg = kPi / 180.0;
+  trajectory.reset({0.8 * std::cos(170 * deg), 0.8 * std::sin(170 * deg), 0.2}, 0.0);
+  trajectory.setGoal({0.8 * std::cos(-170 * deg), 0.8 * std::sin(-170 * deg), 0.2}, 0.0);
+  double min_x = 1e9, max_x = -1e9;
+  while (!trajectory.arrived()) {
+    trajectory.step(kTick_s);
+    min_x = std::min(min_x, trajectory.state().pos.x());
+    max_x = std::max(max_x, trajectory.state().pos.x());
+  }
+  EXPECT_LT(max_x, -0.78);
+  EXPECT_NEAR(min_x, -0.8, 1e-6);  // passes azimuth 180 deg between two 1 ms samples
+  EXPECT_NEAR(trajectory.state().pos.y(), 0.8 * std::sin(-170 * deg), 1e-12);
+}
+
+TEST(BoardTrajectoryCylindrical, StopEndsAtRestOnTheArc) {
+  BoardTrajectory trajectory(cylindricalLimits());
+  trajectory.reset({0.0, 0.9, 0.2}, 0.0);
+  trajectory.setGoal({0.9, 0.0, 0.2}, 0.0);
+  for (int tick = 0; tick < 500; ++tick) trajectory.step(kTick_s);
+  ASSERT_FALSE(trajectory.arrived());
+  trajectory.stop();
+  while (!trajectory.arrived()) trajectory.step(kTick_s);
+  EXPECT_NEAR(trajectory.state().pos.head<2>().norm(), 0.9, 1e-9);
+  EXPECT_EQ(trajectory.state().vel, Eigen::Vector4d::Zero());
+  EXPECT_LT((trajectory.goal() - trajectory.state().pos).norm(), 1e-12);
+}

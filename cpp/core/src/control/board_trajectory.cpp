@@ -406,23 +406,24 @@ void BoardTrajectory::reset(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad
     throw std::invalid_argument(
         "BoardTrajectory::reset: the pose is not finite; reset to a measured board pose");
   }
-  state_ = BoardState{};
-  state_.pos << p_BasePanel_m, yaw_rad;
-  goal_ = state_.pos;
-  plan_end_ = state_.pos;
+  path_ = BoardState{};
+  path_.pos = toPath(p_BasePanel_m, yaw_rad, 0.0);
+  goal_ = path_.pos;
+  plan_end_ = path_.pos;
   coeff_.setZero();
   duration_s_ = 0.0;
   elapsed_s_ = 0.0;
   moving_ = false;
   goal_pending_ = false;
+  updateCartesian();
 }
 
 TrajectoryResult BoardTrajectory::setGoal(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) {
   if (!p_BasePanel_m.allFinite() || !std::isfinite(yaw_rad)) {
     return TrajectoryResult::kInvalidInput;
   }
-  Eigen::Vector4d goal;
-  goal << p_BasePanel_m, state_.pos[3] + geometry::angleDifference(yaw_rad, state_.pos[3]);
+  const Eigen::Vector4d goal = toPath(p_BasePanel_m, path_.pos[3] + geometry::angleDifference(yaw_rad, path_.pos[3]),
+                                     path_.pos[1]);
   const double moved_m = (goal.head<3>() - goal_.head<3>()).norm();
   const double turned_rad = std::fabs(geometry::angleDifference(goal[3], goal_[3]));
   const bool unchanged = moving_ ? (moved_m <= limits_.replan_tolerance_m &&
@@ -431,6 +432,7 @@ TrajectoryResult BoardTrajectory::setGoal(const Eigen::Vector3d& p_BasePanel_m, 
   if (!unchanged) {
     goal_ = goal;
     plan();
+    updateCartesian();
   }
   return moving_ ? TrajectoryResult::kMoving : TrajectoryResult::kArrived;
 }
@@ -442,13 +444,13 @@ int BoardTrajectory::remainingWholeMs() const {
 void BoardTrajectory::plan() {
   goal_pending_ = false;
   if (!moving_) {
-    if (goal_ == state_.pos) {
+    if (goal_ == path_.pos) {
       return;
     }
     // From rest the search finds the exact minimum; only a goal too far to reach in
     // kMaxDuration_ms is not found, and then the board stays.
     const Quintics direct =
-        directQuintics(limits_, state_, goal_, static_cast<int>(kMaxDuration_ms));
+        directQuintics(limits_, path_, goal_, static_cast<int>(kMaxDuration_ms));
     if (direct.found) {
       follow(direct.coeff, direct.duration_s, direct.end);
     }
@@ -458,12 +460,12 @@ void BoardTrajectory::plan() {
   // slow (after a reversal it swings out and back); stopping first and going from rest may
   // arrive sooner. The stop is a brake, or the rest of the current quintic if that ends sooner.
   const int remaining_ms = remainingWholeMs();
-  const Quintics brake = brakeQuintics(limits_, state_, remaining_ms - 1);
+  const Quintics brake = brakeQuintics(limits_, path_, remaining_ms - 1);
   const int stop_ms = brake.found ? brake.duration_ms : remaining_ms;
   const Eigen::Vector4d& stop_end = brake.found ? brake.end : plan_end_;
   const int via_rest_ms = stop_ms + restToRest_ms(limits_, stop_end, goal_);
   // Going straight is worth it only if it is not later.
-  const Quintics direct = directQuintics(limits_, state_, goal_, via_rest_ms);
+  const Quintics direct = directQuintics(limits_, path_, goal_, via_rest_ms);
   if (direct.found) {
     follow(direct.coeff, direct.duration_s, direct.end);
     return;
@@ -486,15 +488,17 @@ void BoardTrajectory::follow(const Eigen::Matrix<double, 4, 6>& coeff, double du
 void BoardTrajectory::stop() {
   goal_pending_ = false;
   if (!moving_) {
-    goal_ = state_.pos;
+    goal_ = path_.pos;
+    updateCartesian();
     return;
   }
   // A brake that does not end sooner than the current quintic is no better than it.
-  const Quintics brake = brakeQuintics(limits_, state_, remainingWholeMs() - 1);
+  const Quintics brake = brakeQuintics(limits_, path_, remainingWholeMs() - 1);
   if (brake.found) {
     follow(brake.coeff, brake.duration_s, brake.end);
   }
   goal_ = plan_end_;
+  updateCartesian();
 }
 
 TrajectoryResult BoardTrajectory::step(double dt_s) {
@@ -506,9 +510,9 @@ TrajectoryResult BoardTrajectory::step(double dt_s) {
     // Durations are whole milliseconds and steps usually are too: the sum of steps may land
     // a rounding error short of the end, which is the end.
     if (elapsed_s_ >= duration_s_ - 1e-9) {
-      state_.pos = plan_end_;
-      state_.vel.setZero();
-      state_.acc.setZero();
+      path_.pos = plan_end_;
+      path_.vel.setZero();
+      path_.acc.setZero();
       moving_ = false;
       elapsed_s_ = duration_s_;
       if (goal_pending_) {
@@ -518,12 +522,13 @@ TrajectoryResult BoardTrajectory::step(double dt_s) {
       const double t = elapsed_s_;
       for (int i = 0; i < kAxes; ++i) {
         const auto c = coeff_.row(i);
-        state_.pos[i] = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
-        state_.vel[i] =
+        path_.pos[i] = c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * (c[4] + t * c[5]))));
+        path_.vel[i] =
             c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * (4.0 * c[4] + t * 5.0 * c[5])));
-        state_.acc[i] = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
+        path_.acc[i] = 2.0 * c[2] + t * (6.0 * c[3] + t * (12.0 * c[4] + t * 20.0 * c[5]));
       }
     }
+    updateCartesian();
   }
   return moving_ ? TrajectoryResult::kMoving : TrajectoryResult::kArrived;
 }
@@ -538,6 +543,40 @@ Eigen::Matrix<double, 6, 1> BoardTrajectory::accel() const {
   Eigen::Matrix<double, 6, 1> A;
   A << state_.acc.head<3>(), 0.0, 0.0, state_.acc[3];
   return A;
+}
+
+Eigen::Vector4d BoardTrajectory::toPath(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad,
+                                        double near_azimuth_rad) const {
+  Eigen::Vector4d path;
+  if (limits_.path == BoardPath::kCartesian) {
+    path << p_BasePanel_m, yaw_rad;
+    return path;
+  }
+  // The azimuth is taken next to near_azimuth_rad, so the board goes round the short way.
+  const double azimuth = std::atan2(p_BasePanel_m.y(), p_BasePanel_m.x());
+  path << std::hypot(p_BasePanel_m.x(), p_BasePanel_m.y()),
+      near_azimuth_rad + geometry::angleDifference(azimuth, near_azimuth_rad), p_BasePanel_m.z(), yaw_rad;
+  return path;
+}
+
+void BoardTrajectory::updateCartesian() {
+  if (limits_.path == BoardPath::kCartesian) {
+    state_ = path_;
+    goal_cartesian_ = goal_;
+    return;
+  }
+  // p = r e_r + z e_z with e_r = (cos a, sin a, 0), e_a = (-sin a, cos a, 0):
+  //   p'  = r' e_r + r a' e_a + z' e_z
+  //   p'' = (r'' - r a'^2) e_r + (r a'' + 2 r' a') e_a + z'' e_z
+  const double r = path_.pos[0], a = path_.pos[1];
+  const double rd = path_.vel[0], ad = path_.vel[1];
+  const double rdd = path_.acc[0], add = path_.acc[1];
+  const Eigen::Vector3d e_r(std::cos(a), std::sin(a), 0.0), e_a(-std::sin(a), std::cos(a), 0.0);
+  state_.pos << r * e_r + Eigen::Vector3d(0.0, 0.0, path_.pos[2]), path_.pos[3];
+  state_.vel << rd * e_r + (r * ad) * e_a + Eigen::Vector3d(0.0, 0.0, path_.vel[2]), path_.vel[3];
+  state_.acc << (rdd - r * ad * ad) * e_r + (r * add + 2.0 * rd * ad) * e_a + Eigen::Vector3d(0.0, 0.0, path_.acc[2]),
+      path_.acc[3];
+  goal_cartesian_ << goal_[0] * std::cos(goal_[1]), goal_[0] * std::sin(goal_[1]), goal_[2], goal_[3];
 }
 
 }  // namespace hwall::control

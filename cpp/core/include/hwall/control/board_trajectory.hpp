@@ -5,7 +5,11 @@
 // The board is always vertical (a wall or a door), so its pose is four numbers: the panel
 // centre p_BasePanel (m) and the yaw of the board normal (rad; panel z axis =
 // (cos yaw, sin yaw, 0), x axis horizontal, y up: the map's roll-fixed wall pose, see
-// boardPose()). Each of the four coordinates follows a quintic from the current reference
+// boardPose()). The path is planned in four path coordinates (BoardPath): either the centre's
+// x, y, z, or its distance r from the base's vertical axis, its azimuth a about that axis and
+// z (cylindrical: the board goes round the robot on an arc instead of cutting the chord
+// through the inner edge of the workspace, where the elbow runs into its limit), and the yaw.
+// Each of the four coordinates follows a quintic from the current reference
 // state (position, velocity, acceleration) to the goal at rest; the four share one duration,
 // the shortest (to 1 ms) for which every coordinate stays within its limits, so the board
 // moves along a smooth curve and arrives with zero velocity and acceleration. setGoal()
@@ -20,14 +24,24 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <cstdint>
+
 namespace hwall::control {
 
 // Vertical board pose from its centre and normal yaw: columns of the rotation are
 // t = (-sin yaw, cos yaw, 0), up = (0, 0, 1), n = (cos yaw, sin yaw, 0).
 Eigen::Isometry3d boardPose(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad);
 
+enum class BoardPath : std::uint8_t {
+  kCartesian,    // x, y, z: straight lines
+  kCylindrical,  // r, azimuth, z about the base's z axis: arcs round the robot
+};
+
 struct BoardMotionLimits {
-  double speed_mps = 1.0;          // of the panel centre, per axis
+  BoardPath path = BoardPath::kCartesian;
+  // Of the panel centre, per path coordinate. Cylindrical: the azimuth's limits are these
+  // numbers in rad/s, rad/s^2, rad/s^3, i.e. the arc's at 1 m from the axis (slower nearer).
+  double speed_mps = 1.0;
   double accel_mps2 = 5.0;
   double jerk_mps3 = 50.0;
   double yaw_rate_rad_s = 1.5;
@@ -37,7 +51,8 @@ struct BoardMotionLimits {
   double replan_tolerance_rad = 1e-3;
 };
 
-// Reference state: coordinates (x, y, z, yaw) and their first and second time derivatives.
+// Reference state: coordinates (x, y, z, yaw) and their first and second time derivatives
+// (Cartesian whatever the path coordinates).
 struct BoardState {
   Eigen::Vector4d pos = Eigen::Vector4d::Zero();  // m, m, m, rad
   Eigen::Vector4d vel = Eigen::Vector4d::Zero();
@@ -72,7 +87,7 @@ class BoardTrajectory {
   // Linear (0-2) and angular (3-5) velocity and acceleration of the reference, base frame.
   Eigen::Matrix<double, 6, 1> twist() const;
   Eigen::Matrix<double, 6, 1> accel() const;
-  const Eigen::Vector4d& goal() const { return goal_; }
+  const Eigen::Vector4d& goal() const { return goal_cartesian_; }  // x, y, z, yaw
   bool arrived() const { return !moving_; }
   // The board first comes to rest (see plan()), then goes to goal() from there.
   bool goalPending() const { return goal_pending_; }
@@ -91,9 +106,15 @@ class BoardTrajectory {
   void follow(const Eigen::Matrix<double, 4, 6>& coeff, double duration_s,
               const Eigen::Vector4d& end);
   int remainingWholeMs() const;  // of the current quintic
+  // Path coordinates of a pose (azimuth next to near_azimuth_rad), and the Cartesian view of
+  // the path state (state_, goal_cartesian_) after every change of it.
+  Eigen::Vector4d toPath(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad, double near_azimuth_rad) const;
+  void updateCartesian();
   BoardMotionLimits limits_;
-  BoardState state_;
-  Eigen::Vector4d goal_ = Eigen::Vector4d::Zero();
+  BoardState path_;   // in path coordinates: what the quintics move
+  BoardState state_;  // Cartesian
+  Eigen::Vector4d goal_ = Eigen::Vector4d::Zero();  // path coordinates, like plan_end_
+  Eigen::Vector4d goal_cartesian_ = Eigen::Vector4d::Zero();
   Eigen::Vector4d plan_end_ = Eigen::Vector4d::Zero();  // where coeff_ ends (goal_ unless pending)
   Eigen::Matrix<double, 4, 6> coeff_ = Eigen::Matrix<double, 4, 6>::Zero();  // quintic per axis,
                                                                               // in t - start (s)
