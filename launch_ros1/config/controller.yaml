@@ -9,8 +9,8 @@ status_rate_hz: 100.0               # /hwall/status at most this often (state ti
 tick_s: 0.001                       # the robot's state period: one update per state message (1 kHz)
 
 # Cartesian impedance of the panel frame (origin: centre of the touch surface; axes: base).
-approach_stiffness_N_per_m: 3000.0        # while moving to and waiting at the contact point
-approach_rot_stiffness_Nm_per_rad: 100.0
+approach_stiffness_N_per_m: 6000.0        # while moving to and waiting at the contact point
+approach_rot_stiffness_Nm_per_rad: 300.0  #   (softer left the board still settling when the hand came)
 hold_stiffness_N_per_m: 20000.0           # static wall in contact: 30 N deflect it 1.5 mm
 hold_rot_stiffness_Nm_per_rad: 300.0
 damping_ratio: 0.8                        # of critical, for the effective mass and inertia below
@@ -67,7 +67,10 @@ observer:
 # fast as the board (2.2 rad/s, 90 % of its limit, at 0.7 rad/s). Acceleration and jerk keep
 # the header's values: short moves are limited by them, and they do not load the joints.
 motion:
-  speed_mps: 0.45
+  path: cylindrical                 # r, azimuth, z about the base axis: arcs round the robot
+                                    #   (cartesian: straight chords, which cut the workspace's inner
+                                    #   edge between far apart touches and run the elbow into its limit)
+  speed_mps: 0.45                   # cylindrical: the azimuth's limit is this in rad/s (the arc at 1 m)
   accel_mps2: 5.0
   jerk_mps3: 50.0
   yaw_rate_rad_s: 0.5

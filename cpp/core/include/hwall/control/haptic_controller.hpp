@@ -117,8 +117,11 @@ struct ControllerConfig {
   double tick_s = 1e-3;
   // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
   // N m/rad; damping as ratio of critical for an effective mass / inertia.
-  double approach_stiffness_N_per_m = 3000.0;
-  double approach_rot_stiffness_Nm_per_rad = 100.0;
+  // Approach: stiff enough that the board has settled at the contact point before the hand
+  // comes (3000 N/m and 100 N m/rad left it still converging in 24 of 60 benchmark touches;
+  // the yaw was the slow part).
+  double approach_stiffness_N_per_m = 6000.0;
+  double approach_rot_stiffness_Nm_per_rad = 300.0;
   double hold_stiffness_N_per_m = 20000.0;
   double hold_rot_stiffness_Nm_per_rad = 300.0;
   double damping_ratio = 0.8;
@@ -158,7 +161,9 @@ struct ControllerConfig {
   double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   MomentumObserverConfig observer;
-  BoardMotionLimits motion;
+  // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
+  // apart touch points cuts the inner edge of the workspace, where the elbow meets its limit.
+  BoardMotionLimits motion{BoardPath::kCylindrical};
 };
 
 // Every problem of the config, one line each (names the parameter); empty when valid.
