@@ -225,6 +225,7 @@ struct TouchResult {
   int controller_onsets = 0;          // onsets the controller reported in this touch's window
   Mode mode_at_onset = Mode::kIdle;   // the controller's mode at the true onset
   double lead_s = kNaN;               // status().board_arrived held this long before the palm's first touch
+  double ref_lead_s = kNaN;           // the reference stood at the contact point this long before it (path vs. convergence)
   double speed_before_mps = kNaN;     // DART panel frame speed the tick before the palm's first touch
   double speed_true_mps = kNaN;       // DART panel frame speed at the true onset
   double speed_ctrl_mps = kNaN;       // status().V_BasePanel linear norm at the true onset
@@ -317,6 +318,10 @@ double* configField(hwall::control::ControllerConfig& c, const std::string& name
       {"hold_stiffness_N_per_m", &c.hold_stiffness_N_per_m},
       {"damping_ratio", &c.damping_ratio},
       {"effective_mass_kg", &c.effective_mass_kg},
+      {"effective_inertia_kg_m2", &c.effective_inertia_kg_m2},
+      {"approach_rot_stiffness_Nm_per_rad", &c.approach_rot_stiffness_Nm_per_rad},
+      {"hold_rot_stiffness_Nm_per_rad", &c.hold_rot_stiffness_Nm_per_rad},
+      {"integral_limit_Nm", &c.integral_limit_Nm},
       {"integral_gain_per_s", &c.integral_gain_per_s},
       {"posture_stiffness_Nm_per_rad", &c.posture_stiffness_Nm_per_rad},
       {"posture_damping_Nm_s_per_rad", &c.posture_damping_Nm_s_per_rad},
@@ -361,12 +366,20 @@ void traceStatus(const char* run, const ControllerRig& loop, Mode last_mode, hwa
   const Eigen::VectorXd& qdot = loop.state().qdot_rad_s;
   const Eigen::VectorXd qdot_task = J.completeOrthogonalDecomposition().solve(J * qdot);
   const Eigen::VectorXd qdot_null = qdot - qdot_task;
+  // The joint nearest a position limit (the other SAFE_STOP cause), in degrees from it.
+  const hwall::model::JointLimits& lim = loop.model().limits();
+  const Eigen::VectorXd& q = loop.state().q_rad;
+  const Eigen::VectorXd room = (q - lim.lower_rad).cwiseMin(lim.upper_rad - q);
+  Eigen::Index near = 0;
+  room.minCoeff(&near);
   std::printf("# trace %s t %.3f: %s -> %s, fault '%s', f_true %.2f N, f_est %.2f N, panel %s, board %.3f m/s, "
-              "joint %d at %.0f %% of its velocity limit (its self-motion part %.2f rad/s of %.2f)\n",
+              "joint %d at %.0f %% of its velocity limit (its self-motion part %.2f rad/s of %.2f), "
+              "joint %d %.1f deg inside a position limit (q %s deg)\n",
               run, truth.t_s, hwall::control::toString(last_mode), hwall::control::toString(st.mode),
               hwall::control::toString(st.fault), truth.f_perp_N, st.wrench.normal_force_N,
               vec(truth.X_BasePanel.translation()).c_str(), truth.v_BasePanel_mps.norm(), static_cast<int>(joint) + 1,
-              100.0 * ratio[joint], qdot_null[joint], qdot[joint]);
+              100.0 * ratio[joint], qdot_null[joint], qdot[joint], static_cast<int>(near) + 1, room[near] / kDeg,
+              vec(q / kDeg).c_str());
   last_fault = st.fault;
 }
 
@@ -407,6 +420,7 @@ struct TickSnapshot {
   hwall::bench::LoopTruth truth;
   Mode mode = Mode::kIdle;
   double arrived_since_s = kNaN;  // status().board_arrived continuously since then
+  double ref_since_prev_s = kNaN;  // the reference within 0.5 mm of the touch's contact point since then, the tick before
   double speed_ctrl_mps = 0.0;
   double speed_prev_mps = 0.0;    // true board speed the tick before
   double arrived_since_prev_s = kNaN;  // arrived_since_s the tick before
@@ -442,6 +456,7 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
       r.first_touch_col_mm = 1e3 * (p - touch.p_BaseContact_m).norm();
       // The touch itself moves the board: judge the board as it was the tick before.
       r.lead_s = std::isfinite(snap.arrived_since_prev_s) ? t - snap.arrived_since_prev_s : kNaN;
+      r.ref_lead_s = std::isfinite(snap.ref_since_prev_s) ? t - snap.ref_since_prev_s : kNaN;
       r.speed_before_mps = snap.speed_prev_mps;
     }
     if (t <= touch.release_s) r.peak_f_N = std::max(r.peak_f_N, f_N);
@@ -472,6 +487,7 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
   bool sent = false;
   double last_onset_s = loop.status().contact_time_s;
   double arrived_since_s = kNaN;
+  double ref_since_s = kNaN;
   double speed_prev_mps = 0.0;
   Mode last_mode = loop.status().mode;
   hwall::control::Fault last_fault = loop.status().fault;
@@ -507,6 +523,12 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
     if (st.mode == Mode::kUnreachable) ++out.unexpected_modes;
     if (st.fault == hwall::control::Fault::kTorqueClamped) ++out.clamped_ticks;
     const double arrived_since_prev_s = arrived_since_s;
+    const double ref_since_prev_s = ref_since_s;
+    if ((st.X_BasePanelRef.translation() - touches[current].p_BaseContact_m).norm() < 5e-4) {
+      if (!std::isfinite(ref_since_s)) ref_since_s = truth.t_s;
+    } else {
+      ref_since_s = kNaN;
+    }
     if (st.board_arrived) {
       if (!std::isfinite(arrived_since_s)) arrived_since_s = truth.t_s;
     } else {
@@ -528,6 +550,7 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
     snap.mode = st.mode;
     snap.arrived_since_s = arrived_since_s;
     snap.arrived_since_prev_s = arrived_since_prev_s;
+    snap.ref_since_prev_s = ref_since_prev_s;
     snap.speed_prev_mps = speed_prev_mps;
     speed_prev_mps = truth.v_BasePanel_mps.norm();
     snap.speed_ctrl_mps = st.V_BasePanel.head<3>().norm();
@@ -752,17 +775,17 @@ void printConfig(const hwall::control::ControllerConfig& c, const hwall::sim::Ri
 }
 
 void printTouchTable(const std::vector<Touch>& touches, const SessionResult& res) {
-  std::printf("# per touch: lead_s = board_arrived before the palm's first touch; v0 = true board speed the tick "
+  std::printf("# per touch: lead_s = board_arrived before the palm's first touch (ref_s: the reference at the contact point before it); v0 = true board speed the tick "
               "before it; at the true onset (force > threshold): mode, detect (controller onset - true onset), v (true), "
               "vctl (status), col_n / col_t / col (panel origin - contact point: along n, in-plane, 3-D), col1st (3-D at "
               "the first touch); k, d30 (hold fit and deflection at 30 N); onsets (controller's, this touch)\n");
-  std::printf("#  id yaw_deg  x_m    y_m    z_m   lead_s v0_mm_s mode_at_onset detect_ms v_mm_s vctl_mm_s col_n_mm col_t_mm "
+  std::printf("#  id yaw_deg  x_m    y_m    z_m   lead_s  ref_s v0_mm_s mode_at_onset detect_ms v_mm_s vctl_mm_s col_n_mm col_t_mm "
               "col_mm col1st_mm k_N_per_m d30_mm f_peak_N onsets safe_stop\n");
   for (std::size_t i = 0; i < touches.size(); ++i) {
     const Touch& t = touches[i];
     const TouchResult& r = res.touches[i];
-    std::printf("# %3d %6.1f %6.3f %6.3f %6.3f %7.3f %7.2f %-11s %8.2f %7.2f %8.2f %8.3f %8.3f %6.3f %8.3f %9.0f %6.3f %7.1f %3d %s\n",
-                t.id, t.yaw_rad / kDeg, t.p_BaseContact_m.x(), t.p_BaseContact_m.y(), t.p_BaseContact_m.z(), r.lead_s,
+    std::printf("# %3d %6.1f %6.3f %6.3f %6.3f %7.3f %6.3f %7.2f %-11s %8.2f %7.2f %8.2f %8.3f %8.3f %6.3f %8.3f %9.0f %6.3f %7.1f %3d %s\n",
+                t.id, t.yaw_rad / kDeg, t.p_BaseContact_m.x(), t.p_BaseContact_m.y(), t.p_BaseContact_m.z(), r.lead_s, r.ref_lead_s,
                 1e3 * r.speed_before_mps, hwall::control::toString(r.mode_at_onset), 1e3 * (r.detect_s - r.onset_s), 1e3 * r.speed_true_mps,
                 1e3 * r.speed_ctrl_mps, r.col_normal_mm, r.col_plane_mm, r.col_mm, r.first_touch_col_mm,
                 r.stiffness_N_per_m, r.defl30_mm, r.peak_f_N, r.controller_onsets, r.safe_stop ? "yes" : "no");
