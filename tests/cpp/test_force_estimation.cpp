@@ -426,6 +426,37 @@ TEST(ForceEstimation, ConfigErrorsNameTheParameter) {
   EXPECT_EQ(message(MomentumObserverConfig{}), "no exception");
 }
 
+TEST(ForceEstimation, StaticEstimateFromAControllersPiecesEqualsTheOneFromQ) {
+  // The controller hands in J, the panel pose and g(q) it has already computed; the estimate
+  // must be the one the estimator computes itself, and bad pieces must flag it invalid.
+  const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
+  hwall::model::RobotData kinematics(model);
+  hwall::model::DynamicsData dynamics(model);
+  StaticWrenchEstimator from_q(model), from_pieces(model);
+  Eigen::VectorXd q = homePosture();
+  q[0] = 0.3;
+  q[3] -= 0.2;
+  Vector6d F;
+  F << -12.0, 4.0, 6.0, 0.3, -0.2, 0.1;
+  const Eigen::MatrixXd J = hwall::model::tipJacobian(model, kinematics, q);
+  const Eigen::Isometry3d X = hwall::model::forwardKinematics(model, kinematics, q);
+  const Eigen::VectorXd g = hwall::model::gravityTorques(model, dynamics, q);
+  const Eigen::VectorXd tau = g - J.transpose() * F;
+  const WrenchEstimate a = from_q.update(q, tau);
+  const WrenchEstimate& b = from_pieces.update(J, X, g, tau);
+  ASSERT_TRUE(a.valid);
+  ASSERT_TRUE(b.valid);
+  EXPECT_LT((a.F_Base - b.F_Base).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(a.normal_force_N, b.normal_force_N);
+  EXPECT_LT((b.F_Base - F).cwiseAbs().maxCoeff(), 1e-6);
+
+  Eigen::VectorXd g_bad = g;
+  g_bad[4] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(from_pieces.update(J, X, g_bad, tau).valid);
+  EXPECT_FALSE(from_pieces.update(J.leftCols(6), X, g.head(6), tau.head(6)).valid);
+  EXPECT_TRUE(from_pieces.update(J, X, g, tau).valid);
+}
+
 TEST(ForceEstimation, UpdatesDoNotAllocateBeyondKdlsOwnObserver) {
   const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
   MomentumObserver observer(model, MomentumObserverConfig{});

@@ -210,9 +210,24 @@ const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen
     d.estimate.valid = false;  // the last estimate's numbers stay, flagged
     return d.estimate;
   }
-  // J^T F_env = g(q) - tau_measured at rest (see the sign derivation at the top).
-  d.tau_ext_Nm = hwall::model::gravityTorques(d.model, d.dynamics, q_rad) - tau_measured_Nm;
   const Eigen::Matrix<double, 6, Eigen::Dynamic>& J = hwall::model::tipJacobian(d.model, d.kinematics, q_rad);
+  const Eigen::Isometry3d X_BasePanel = hwall::model::forwardKinematics(d.model, d.kinematics, q_rad);
+  return update(J, X_BasePanel, hwall::model::gravityTorques(d.model, d.dynamics, q_rad), tau_measured_Nm);
+}
+
+const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen::Matrix<double, 6, Eigen::Dynamic>>& J,
+                                                    const Eigen::Isometry3d& X_BasePanel,
+                                                    const Eigen::Ref<const Eigen::VectorXd>& gravity_Nm,
+                                                    const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm) {
+  Impl& d = *impl_;
+  const int n = d.model.numJoints();
+  if (J.cols() != n || !hasSize(gravity_Nm, n) || !hasSize(tau_measured_Nm, n) || !J.allFinite() ||
+      !gravity_Nm.allFinite() || !tau_measured_Nm.allFinite() || !X_BasePanel.matrix().allFinite()) {
+    d.estimate.valid = false;
+    return d.estimate;
+  }
+  // J^T F_env = g(q) - tau_measured at rest (see the sign derivation at the top).
+  d.tau_ext_Nm = gravity_Nm - tau_measured_Nm;
   // With J = U S V^T: J J^T = U S^2 U^T and pinv(J^T) = U S^-2 U^T J, so
   // F = U diag(1 / (sigma^2 + damping^2)) U^T (J tau_ext).
   Eigen::Matrix<double, 6, 6> JJt;
@@ -229,8 +244,6 @@ const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen
     coefficients[i] /= sigma2 + damping2;  // damping2 > 0 whenever sigma2 < kDampBelow2: never 0 / 0
   }
   d.estimate.F_Base.noalias() = d.eigen_JJt.eigenvectors() * coefficients;
-
-  const Eigen::Isometry3d X_BasePanel = hwall::model::forwardKinematics(d.model, d.kinematics, q_rad);
   d.estimate.normal_force_N = normalForce_N(d.estimate.F_Base.head<3>(), X_BasePanel);
   d.estimate.valid = true;
   return d.estimate;

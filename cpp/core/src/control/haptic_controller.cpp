@@ -363,11 +363,11 @@ struct HapticController::Impl {
     const Matrix6Xd& J = model::tipJacobian(model, kin, s.q_rad);
     const Vector6d V = J * s.qdot_rad_s;
     const WrenchEstimate& w = observer.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
-    status.wrench_static = static_estimator.update(s.q_rad, s.tau_measured_Nm);
     status.wrench = w;
     const double f_perp = w.valid ? w.normal_force_N : 0.0;
     const Eigen::VectorXd& g = model::gravityTorques(model, dyn, s.q_rad);
     gravity_good = g;
+    status.wrench_static = static_estimator.update(J, X_BasePanel, g, s.tau_measured_Nm);
     // Damped pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1 (nullspace and joint speeds).
     constexpr double kDampingSquared = 1e-4;
     JJt.noalias() = J * J.transpose();

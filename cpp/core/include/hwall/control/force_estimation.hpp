@@ -81,6 +81,13 @@ class StaticWrenchEstimator {
 
   const WrenchEstimate& update(const Eigen::Ref<const Eigen::VectorXd>& q_rad,
                                const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm);
+  // The same from the pieces a controller has already computed at this q: the panel
+  // Jacobian J (base frame, panel origin), the panel pose and the gravity torques g(q). Saves
+  // their second evaluation per tick; the result equals update(q, tau) for those pieces.
+  const WrenchEstimate& update(const Eigen::Ref<const Eigen::Matrix<double, 6, Eigen::Dynamic>>& J,
+                               const Eigen::Isometry3d& X_BasePanel,
+                               const Eigen::Ref<const Eigen::VectorXd>& gravity_Nm,
+                               const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm);
 
  private:
   struct Impl;
