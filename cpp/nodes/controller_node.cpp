@@ -36,6 +36,7 @@
 #include "hwall/map/map_file.hpp"
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_model.hpp"
+#include "pose_msg.hpp"
 
 namespace {
 
@@ -141,17 +142,6 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   p.read("motion/replan_tolerance_rad", c.motion.replan_tolerance_rad);
   errors = p.errors();
   return c;
-}
-
-void toPose(const Eigen::Isometry3d& X, geometry_msgs::Pose& pose) {
-  pose.position.x = X.translation().x();
-  pose.position.y = X.translation().y();
-  pose.position.z = X.translation().z();
-  const Eigen::Quaterniond q(X.linear());
-  pose.orientation.x = q.x();
-  pose.orientation.y = q.y();
-  pose.orientation.z = q.z();
-  pose.orientation.w = q.w();
 }
 
 // At most one message a second per kind, on the wall clock: ROS_*_THROTTLE follows
@@ -383,8 +373,8 @@ class ControllerNode {
     m.door_displacement_m = status.door_displacement_m;
     m.in_contact = status.in_contact;
     m.board_arrived = status.board_arrived;
-    toPose(status.X_BasePanel, m.panel_pose);
-    toPose(status.X_BasePanelRef, m.panel_reference);
+    hwall::nodes::toPoseMsg(status.X_BasePanel, m.panel_pose);
+    hwall::nodes::toPoseMsg(status.X_BasePanelRef, m.panel_reference);
     m.panel_speed_mps = status.V_BasePanel.head<3>().norm();
     m.contact_time = status.contact_time_s;
     // The controller's fault, then the node's own (a target it did not pass on).

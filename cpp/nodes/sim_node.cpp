@@ -69,6 +69,7 @@
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"
+#include "pose_msg.hpp"
 
 namespace {
 
@@ -84,25 +85,14 @@ bool readVector(const ros::NodeHandle& pnh, const std::string& name, Eigen::Vect
   return true;
 }
 
-geometry_msgs::Pose toPose(const Eigen::Isometry3d& X) {
-  geometry_msgs::Pose pose;
-  pose.position.x = X.translation().x();
-  pose.position.y = X.translation().y();
-  pose.position.z = X.translation().z();
-  const Eigen::Quaterniond q(X.linear());
-  pose.orientation.x = q.x();
-  pose.orientation.y = q.y();
-  pose.orientation.z = q.z();
-  pose.orientation.w = q.w();
-  return pose;
-}
 
 geometry_msgs::TransformStamped toTransform(const Eigen::Isometry3d& X_ParentChild, const std::string& parent,
                                             const std::string& child) {
   geometry_msgs::TransformStamped msg;
   msg.header.frame_id = parent;
   msg.child_frame_id = child;
-  const geometry_msgs::Pose pose = toPose(X_ParentChild);
+  geometry_msgs::Pose pose;
+  hwall::nodes::toPoseMsg(X_ParentChild, pose);
   msg.transform.translation.x = pose.position.x;
   msg.transform.translation.y = pose.position.y;
   msg.transform.translation.z = pose.position.z;
@@ -265,8 +255,8 @@ class SimNode {
     hwall::SimTruth msg;
     msg.header.stamp = ros::Time(state.time_s);
     msg.header.frame_id = "iiwa_link_0";
-    msg.head = toPose(truth.X_BaseHead);
-    msg.palm = toPose(truth.X_BasePalm);
+    hwall::nodes::toPoseMsg(truth.X_BaseHead, msg.head);
+    hwall::nodes::toPoseMsg(truth.X_BasePalm, msg.palm);
     msg.contact_wrench_panel.force.x = truth.f_Panel_N.x();
     msg.contact_wrench_panel.force.y = truth.f_Panel_N.y();
     msg.contact_wrench_panel.force.z = truth.f_Panel_N.z();
