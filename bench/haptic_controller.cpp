@@ -331,6 +331,7 @@ double* configField(hwall::control::ControllerConfig& c, const std::string& name
       {"velocity_limit_fraction", &c.velocity_limit_fraction},
       {"reference_joint_speed_fraction", &c.reference_joint_speed_fraction},
       {"contact_threshold_moving_N", &c.contact_threshold_moving_N},
+      {"contact_moving_speed_mps", &c.contact_moving_speed_mps},
       {"door_virtual_mass_kg", &c.door_virtual_mass_kg},
       {"observer.gain_per_s", &c.observer.gain_per_s},
       {"observer.filter_constant", &c.observer.filter_constant},

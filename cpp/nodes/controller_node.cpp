@@ -112,6 +112,7 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   p.read("torque_limit_fraction", c.torque_limit_fraction);
   p.read("contact_threshold_N", c.contact_threshold_N);
   p.read("contact_threshold_moving_N", c.contact_threshold_moving_N);
+  p.read("contact_moving_speed_mps", c.contact_moving_speed_mps);
   p.read("release_threshold_N", c.release_threshold_N);
   p.read("release_time_s", c.release_time_s);
   p.read("force_limit_N", c.force_limit_N);

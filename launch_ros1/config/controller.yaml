@@ -22,7 +22,7 @@ integral_limit_Nm: 3.0                    #   (the rotational part: joint fricti
 posture_stiffness_Nm_per_rad: 10.0        # nullspace posture: keeps the elbow where it was
 posture_damping_Nm_s_per_rad: 2.0
 # posture_q_rad: [0.0, 0.52, 0.0, -1.57, 0.0, -0.52, 0.0]   # 7 joint angles; left out: the posture at start
-joint_damping_Nm_s_per_rad: 2.0           # joint damping, always on (it also damps the elbow's self-motion)
+joint_damping_Nm_s_per_rad: 5.0           # joint damping, always on (it also damps the elbow's self-motion)
 
 # Joint limits (the URDF's): repulsion this close to a position limit, SAFE_STOP past it or
 # above this fraction of a velocity limit; torques clamped to this fraction of the effort limits.
@@ -30,12 +30,13 @@ joint_limit_zone_rad: 0.15
 joint_limit_stiffness_Nm_per_rad: 300.0
 joint_limit_damping_Nm_s_per_rad: 50.0    # in the zone, braking a joint that still moves toward its limit
 velocity_limit_fraction: 0.9
-reference_joint_speed_fraction: 0.5 # the board's path slows down wherever it would ask a joint for more than this
+reference_joint_speed_fraction: 0.6 # the board's path slows down wherever it would ask a joint for more than this
 torque_limit_fraction: 0.95
 
 # Contact: f_perp (the push along the board normal, estimated from the joint torques).
 contact_threshold_N: 3.0            # above: in contact (HOLD for a wall)
-contact_threshold_moving_N: 8.0     # the threshold while the board's reference moves (> 2 cm/s): dynamic model error
+contact_threshold_moving_N: 8.0     # the threshold while the board's reference moves: dynamic model error
+contact_moving_speed_mps: 0.05      #   "moves": faster than this (a board that still slows to a halt counts as still)
 release_threshold_N: 1.5            # below it for release_time_s: released (back to APPROACH)
 release_time_s: 0.25
 force_limit_N: 140.0                # ISO/TS 15066 quasi-static limit for the hand/palm: past it the board yields

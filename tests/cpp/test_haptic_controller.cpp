@@ -948,6 +948,7 @@ TEST(HapticControllerConfig, ValidationNamesEachBadParameter) {
       {"posture_q_rad", [](ControllerConfig& c) { c.posture_q_rad = Eigen::VectorXd::Zero(3); }},
       {"posture_q_rad", [](ControllerConfig& c) { c.posture_q_rad = Eigen::VectorXd::Constant(7, kNaN); }},
       {"joint_damping_Nm_s_per_rad", [](ControllerConfig& c) { c.joint_damping_Nm_s_per_rad = -0.5; }},
+      {"contact_moving_speed_mps", [](ControllerConfig& c) { c.contact_moving_speed_mps = kNaN; }},
       {"joint_limit_zone_rad", [](ControllerConfig& c) { c.joint_limit_zone_rad = -0.1; }},
       {"joint_limit_stiffness_Nm_per_rad", [](ControllerConfig& c) { c.joint_limit_stiffness_Nm_per_rad = kNaN; }},
       {"velocity_limit_fraction", [](ControllerConfig& c) { c.velocity_limit_fraction = 0.0; }},

@@ -100,6 +100,7 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
   if (!(c.torque_limit_fraction > 0.0 && c.torque_limit_fraction <= 1.0))
     out << "torque_limit_fraction must be in (0, 1] (got " << c.torque_limit_fraction << ")\n";
   checkPositive(out, "contact_threshold_N", c.contact_threshold_N);
+  checkNonNegative(out, "contact_moving_speed_mps", c.contact_moving_speed_mps);
   if (!(std::isfinite(c.contact_threshold_moving_N) && c.contact_threshold_moving_N >= c.contact_threshold_N))
     out << "contact_threshold_moving_N must be finite and >= contact_threshold_N (got " << c.contact_threshold_moving_N
         << ")\n";
@@ -395,7 +396,7 @@ struct HapticController::Impl {
     // Contact: onset on the threshold, release after release_time_s below the lower one.
     // While the reference moves, the observer's error from the arm's own dynamics (a model
     // a few percent off) can pass the threshold without a hand: a higher one applies then.
-    const bool reference_moving = trajectory.state().vel.head<3>().norm() > 0.02;
+    const bool reference_moving = trajectory.state().vel.head<3>().norm() > config.contact_moving_speed_mps;
     // A door is compliant anyway: a lower threshold lets it start opening sooner, so the
     // hand does not first push a closed door (a breakaway force the door law does not have).
     const double threshold_N = reference_moving    ? config.contact_threshold_moving_N

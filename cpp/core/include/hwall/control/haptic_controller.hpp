@@ -133,7 +133,11 @@ struct ControllerConfig {
   double posture_stiffness_Nm_per_rad = 10.0;  // nullspace
   double posture_damping_Nm_s_per_rad = 2.0;
   Eigen::VectorXd posture_q_rad;         // empty: the posture at start()
-  double joint_damping_Nm_s_per_rad = 2.0;  // joint damping always on (also damps the nullspace)
+  // Joint damping, always on. It also damps the elbow's self-motion: at 2 N m s/rad that
+  // self-motion took A4 to 90 % of its speed limit on the rig with 5 % mass error once the
+  // path ran at 0.6 of the joint speed limits (posture damping, through the projector, went
+  // unstable instead).
+  double joint_damping_Nm_s_per_rad = 5.0;
   // Joint limits: repulsion within joint_limit_zone_rad of a position limit; SAFE_STOP past
   // it, or past velocity_limit_fraction of a velocity limit; torque commands clamped to
   // torque_limit_fraction of the URDF's effort limits.
@@ -143,11 +147,15 @@ struct ControllerConfig {
   double velocity_limit_fraction = 0.9;
   // The board's path runs slower wherever it would ask a joint for more than this fraction
   // of its velocity limit (the Cartesian limits in `motion` do not bound joint speeds).
-  double reference_joint_speed_fraction = 0.5;
+  double reference_joint_speed_fraction = 0.6;
   double torque_limit_fraction = 0.95;
   // Contact.
   double contact_threshold_N = 3.0;
-  double contact_threshold_moving_N = 8.0;  // while the reference moves faster than 2 cm/s
+  // While the reference moves faster than contact_moving_speed_mps (the observer then carries
+  // the dynamic model's error). Not from 2 cm/s: a board met while it still slows to a halt
+  // (at 4..5 cm/s) was detected only 180 ms after the true force passed 3 N.
+  double contact_threshold_moving_N = 8.0;
+  double contact_moving_speed_mps = 0.05;
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;
   double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
