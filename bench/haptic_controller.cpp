@@ -333,6 +333,7 @@ double* configField(hwall::control::ControllerConfig& c, const std::string& name
       {"contact_threshold_moving_N", &c.contact_threshold_moving_N},
       {"contact_moving_speed_mps", &c.contact_moving_speed_mps},
       {"door_virtual_mass_kg", &c.door_virtual_mass_kg},
+      {"door_contact_threshold_N", &c.door_contact_threshold_N},
       {"observer.gain_per_s", &c.observer.gain_per_s},
       {"observer.filter_constant", &c.observer.filter_constant},
       {"motion.speed_mps", &c.motion.speed_mps},
