@@ -32,11 +32,13 @@
 //    +-5 % (RigWorldConfig::random_link_mass_error = 0.05): colocation_mm_mass_error.
 // 3. Door: a revolving door target (hinge, width, k 150 N/m, damping 5 N s/m) that the user
 //    swings open with a push_door action (30 deg in 3 s, quasi-static). Per tick of the swing
-//    the true normal force is compared with the door law k dx + b dx' evaluated on the TRUE
-//    board motion (dx = r * angle of the panel origin about the hinge, dx' its rate).
+//    the true normal force (through a +-10 ms triangular window, see kDoorHalfWindowTicks) is
+//    compared with the door law k dx + b dx' evaluated on the TRUE board motion (dx = r * angle
+//    of the panel origin about the hinge, dx' its rate), and with m ddx + b dx' + k dx (m the
+//    controller's virtual door mass). --door-only runs this part alone.
 //
 //   build-*/bench/bench_haptic_controller [--touches N] [--trace] [--set FIELD=VALUE]...
-//                                         [--tick-csv FILE] [--door-csv FILE]
+//                                         [--tick-csv FILE] [--door-csv FILE] [--door-only]
 // --set changes a ControllerConfig field for an investigation and says so in the output; the
 // figures that count are those of the shipped default (no --set).
 #include <Eigen/Core>
@@ -876,10 +878,99 @@ void writeDoorCsv(const std::string& path, const std::vector<DoorSample>& sample
   std::fclose(f);
 }
 
+// The door run's settings and outcome, and its samples into --door-csv if asked.
+void printDoorRun(const DoorSettings& door, const DoorResult& door_run) {
+  std::printf("# door: contact %s, hinge %s (base), width %.2f m, k %.0f N/m, b %.1f N s/m, user push_door %.0f deg "
+              "in %.1f s pressing %.0f N; %.1f s sim in %.1f s wall; %d SAFE_STOPs (first at %.3f s; swing %.3f..%.3f s)\n",
+              vec(door.p_BaseContact_m).c_str(), vec(door.p_BaseHinge_m).c_str(), door.width_m,
+              door.stiffness_N_per_m, door.damping_Ns_per_m, door.sweep_rad / kDeg, door.sweep_s, door.press_N,
+              door_run.sim_s, door_run.wall_s, door_run.safe_stops, door_run.first_safe_stop_s,
+              door_run.swing_begin_s, door_run.swing_end_s);
+  if (!g_door_csv.empty()) writeDoorCsv(g_door_csv, door_run.samples);
+}
+
+// The door's true force is judged through a triangular window of 2 * kDoorHalfWindowTicks + 1
+// ticks (two centred 11-tick means in cascade, +-10 ms). DART's palm-board contact flickers: a
+// contact point drops out for a step or two and comes back with the force it missed (17, 17,
+// 0, 46 N around 20 N). A mean keeps that impulse, where a median reads 17 N; and the
+// triangle's small weights at its ends keep an event that the window only half covers from
+// moving the result by more than a few tenths of a newton (a flat 11-tick mean moves by 2 N).
+constexpr std::size_t kDoorHalfWindowTicks = 10;
+
+// Triangular-window means of `values` (per sample; NaN where the window is not complete or
+// the samples are not contiguous in time).
+std::vector<double> triangularMeans(const std::vector<DoorSample>& ds, double DoorSample::*field, double tick_s) {
+  std::vector<double> out(ds.size(), kNaN);
+  const std::size_t h = kDoorHalfWindowTicks;
+  for (std::size_t i = h; i + h < ds.size(); ++i) {
+    if (ds[i + h].t_s - ds[i - h].t_s > (2 * h + 0.5) * tick_s) continue;
+    double sum = 0.0, weights = 0.0;
+    for (std::size_t j = i - h; j <= i + h; ++j) {
+      const double w = static_cast<double>(h + 1) - std::abs(static_cast<double>(j) - static_cast<double>(i));
+      sum += w * (ds[j].*field);
+      weights += w;
+    }
+    out[i] = sum / weights;
+  }
+  return out;
+}
+
+// Door: error of the true force against the door law on the true board motion. The law is
+// the one the target gives, k dx + b dx'; the door also has the controller's virtual mass m
+// (door_virtual_mass_kg), so the error is printed against m ddx + b dx' + k dx too: the two
+// differ where the door accelerates (a tap, the door swinging back into the hand).
+void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, const ControllerRigConfig& config) {
+  const double dt_s = config.rig.time_step_s;
+  const std::vector<DoorSample>& ds = door_run.samples;
+  const std::vector<double> f_N = triangularMeans(ds, &DoorSample::f_true_N, dt_s);
+  const std::vector<double> v_mps = triangularMeans(ds, &DoorSample::dxdot_mps, dt_s);
+  const double k = door.stiffness_N_per_m, b = door.damping_Ns_per_m, m = config.controller.door_virtual_mass_kg;
+  std::vector<double> rel_kb, rel_k, abs_kb_low, rel_model, rel_raw, rel_mass, abs_mass_low;
+  double f_max = 0.0;
+  for (std::size_t i = 1; i + 1 < ds.size(); ++i) {
+    if (!std::isfinite(f_N[i])) continue;
+    const DoorSample& s = ds[i];
+    const double kdx = k * s.dx_m;
+    const double law = kdx + b * s.dxdot_mps;
+    f_max = std::max(f_max, f_N[i]);
+    const bool accel_known = std::isfinite(v_mps[i - 1]) && std::isfinite(v_mps[i + 1]);
+    const double law_mass = accel_known ? law + m * (v_mps[i + 1] - v_mps[i - 1]) / (2.0 * dt_s) : kNaN;
+    if (kdx >= 10.0) {
+      rel_kb.push_back(100.0 * std::abs(f_N[i] - law) / kdx);
+      rel_k.push_back(100.0 * std::abs(f_N[i] - kdx) / kdx);
+      rel_raw.push_back(100.0 * std::abs(s.f_true_N - law) / kdx);
+      if (accel_known) rel_mass.push_back(100.0 * std::abs(f_N[i] - law_mass) / kdx);
+    } else {
+      abs_kb_low.push_back(std::abs(f_N[i] - law));
+      if (accel_known) abs_mass_low.push_back(std::abs(f_N[i] - law_mass));
+    }
+    const double kdx_model = k * s.dx_model_m;
+    if (kdx_model >= 10.0) rel_model.push_back(100.0 * std::abs(f_N[i] - kdx_model - b * s.dxdot_mps) / kdx_model);
+  }
+  std::printf("door_swing_samples: %zu (k*dx >= 10 N: %zu)\n", door_run.samples.size(), rel_kb.size());
+  std::printf("door_max_angle_deg: %.1f   (true board; controller's door state %.1f)\n", door_run.max_angle_rad / kDeg,
+              door_run.model_max_angle_rad / kDeg);
+  std::printf("door_peak_force_n: %.2f\n", f_max);
+  std::printf("door_force_error_p95_pct: %.2f   (|f_true - (k dx + b dx')| / (k dx), k dx >= 10 N)\n", percentile(rel_kb, 0.95));
+  std::printf("door_force_error_k_only_max_pct: %.2f   (against k dx alone)\n", maxOf(rel_k));
+  std::printf("door_force_error_raw_max_pct: %.2f   (per-tick true force, contact flicker included)\n", maxOf(rel_raw));
+  std::printf("door_force_error_model_state_max_pct: %.2f   (dx from the controller's door state, not the true board)\n",
+              maxOf(rel_model));
+  std::printf("door_force_error_low_p95_n: %.3f   (absolute, k dx < 10 N)\n", percentile(abs_kb_low, 0.95));
+  std::printf("door_force_error_low_max_n: %.3f\n", maxOf(abs_kb_low));
+  std::printf("door_force_error_with_mass_max_pct: %.2f   (against m ddx + b dx' + k dx, m = %.2f kg, k dx >= 10 N)\n",
+              maxOf(rel_mass), m);
+  std::printf("door_force_error_with_mass_low_p95_n: %.3f   (k dx < 10 N)\n", percentile(abs_mass_low, 0.95));
+  std::printf("door_force_error_with_mass_low_max_n: %.3f\n", maxOf(abs_mass_low));
+  std::printf("door_force_error_pct: %.2f   (max over the swing, k dx >= 10 N, against k dx + b dx' on the true board)\n",
+              maxOf(rel_kb));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int max_touches = -1;
+  bool door_only = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--touches") == 0 && i + 1 < argc) {
       max_touches = std::atoi(argv[++i]);
@@ -891,12 +982,15 @@ int main(int argc, char** argv) {
       g_tick_csv = argv[++i];
     } else if (std::strcmp(argv[i], "--door-csv") == 0 && i + 1 < argc) {
       g_door_csv = argv[++i];
+    } else if (std::strcmp(argv[i], "--door-only") == 0) {
+      door_only = true;
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE]\n"
+                   "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only]\n"
                    "  --touches N: only the first N touches; --trace: print the controller's mode and fault changes;\n"
                    "  --set: change a ControllerConfig field (investigations only; the default is what counts);\n"
-                   "  --tick-csv / --door-csv: write the update() times / the door swing's samples\n",
+                   "  --tick-csv / --door-csv: write the update() times / the door swing's samples\n"
+                   "  --door-only: run the door alone and print its figures (no touch sessions)\n",
                    argv[0]);
       return 2;
     }
@@ -915,6 +1009,15 @@ int main(int argc, char** argv) {
     const TouchScript script;
     printLoadAverage("at start");
     printConfig(config.controller, config.rig, !g_overrides.empty());
+    const DoorSettings door;
+    if (door_only) {
+      const DoorResult door_run = runDoor(config, door, script);
+      printDoorRun(door, door_run);
+      std::printf("# --- figures (door only) ---\n");
+      printTicks("door_", door_run.update_us, door_run.update_cpu_us);
+      printDoorFigures(door, door_run, config);
+      return 0;
+    }
 
     std::vector<Touch> touches;
     int unreachable = 0;
@@ -964,15 +1067,8 @@ int main(int argc, char** argv) {
     printTouchTable(subset, mass_run);
 
     // 3. Door.
-    const DoorSettings door;
     const DoorResult door_run = runDoor(config, door, script);
-    std::printf("# door: contact %s, hinge %s (base), width %.2f m, k %.0f N/m, b %.1f N s/m, user push_door %.0f deg "
-                "in %.1f s pressing %.0f N; %.1f s sim in %.1f s wall; %d SAFE_STOPs (first at %.3f s; swing %.3f..%.3f s)\n",
-                vec(door.p_BaseContact_m).c_str(), vec(door.p_BaseHinge_m).c_str(), door.width_m,
-                door.stiffness_N_per_m, door.damping_Ns_per_m, door.sweep_rad / kDeg, door.sweep_s, door.press_N,
-                door_run.sim_s, door_run.wall_s, door_run.safe_stops, door_run.first_safe_stop_s,
-                door_run.swing_begin_s, door_run.swing_end_s);
-    if (!g_door_csv.empty()) writeDoorCsv(g_door_csv, door_run.samples);
+    printDoorRun(door, door_run);
 
     // ---- figures ----
     std::printf("# --- figures ---\n");
@@ -997,46 +1093,7 @@ int main(int argc, char** argv) {
     printTouchFigures(mass_run, "_mass_error", false);
     printTouchFigures(mass_run, "_mass_error_clean", true);
 
-    // Door: error of the true force against the door law on the true board motion.
-    // The true force as in the touch session: centred median over kSmoothTicks consecutive
-    // ticks (DART's contact flicker); the raw per-tick error is printed too.
-    std::vector<double> rel_kb, rel_k, abs_kb_low, rel_model, rel_raw;
-    double f_max = 0.0;
-    const std::vector<DoorSample>& ds = door_run.samples;
-    for (std::size_t i = kSmoothTicks / 2; i + kSmoothTicks / 2 < ds.size(); ++i) {
-      const std::size_t first = i - kSmoothTicks / 2;
-      const std::size_t last = i + kSmoothTicks / 2;
-      if (ds[last].t_s - ds[first].t_s > (kSmoothTicks - 0.5) * config.rig.time_step_s) continue;  // not contiguous
-      double window[kSmoothTicks];
-      for (std::size_t j = first; j <= last; ++j) window[j - first] = ds[j].f_true_N;
-      const double f_N = median(window, kSmoothTicks);
-      const DoorSample& s = ds[i];
-      const double kdx = door.stiffness_N_per_m * s.dx_m;
-      const double law = kdx + door.damping_Ns_per_m * s.dxdot_mps;
-      f_max = std::max(f_max, f_N);
-      if (kdx >= 10.0) {
-        rel_kb.push_back(100.0 * std::abs(f_N - law) / kdx);
-        rel_k.push_back(100.0 * std::abs(f_N - kdx) / kdx);
-        rel_raw.push_back(100.0 * std::abs(s.f_true_N - law) / kdx);
-      } else {
-        abs_kb_low.push_back(std::abs(f_N - law));
-      }
-      const double kdx_model = door.stiffness_N_per_m * s.dx_model_m;
-      if (kdx_model >= 10.0) rel_model.push_back(100.0 * std::abs(f_N - kdx_model - door.damping_Ns_per_m * s.dxdot_mps) / kdx_model);
-    }
-    std::printf("door_swing_samples: %zu (k*dx >= 10 N: %zu)\n", door_run.samples.size(), rel_kb.size());
-    std::printf("door_max_angle_deg: %.1f   (true board; controller's door state %.1f)\n", door_run.max_angle_rad / kDeg,
-                door_run.model_max_angle_rad / kDeg);
-    std::printf("door_peak_force_n: %.2f\n", f_max);
-    std::printf("door_force_error_p95_pct: %.2f   (|f_true - (k dx + b dx')| / (k dx), k dx >= 10 N)\n", percentile(rel_kb, 0.95));
-    std::printf("door_force_error_k_only_max_pct: %.2f   (against k dx alone)\n", maxOf(rel_k));
-    std::printf("door_force_error_raw_max_pct: %.2f   (per-tick true force, contact flicker included)\n", maxOf(rel_raw));
-    std::printf("door_force_error_model_state_max_pct: %.2f   (dx from the controller's door state, not the true board)\n",
-                maxOf(rel_model));
-    std::printf("door_force_error_low_p95_n: %.3f   (absolute, k dx < 10 N)\n", percentile(abs_kb_low, 0.95));
-    std::printf("door_force_error_low_max_n: %.3f\n", maxOf(abs_kb_low));
-    std::printf("door_force_error_pct: %.2f   (max over the swing, k dx >= 10 N, against k dx + b dx' on the true board)\n",
-                maxOf(rel_kb));
+    printDoorFigures(door, door_run, config);
     printLoadAverage("at end");
     std::printf("bench_wall_s: %.1f\n",
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_begin).count());
