@@ -336,6 +336,8 @@ double* configField(hwall::control::ControllerConfig& c, const std::string& name
       {"contact_moving_speed_mps", &c.contact_moving_speed_mps},
       {"door_virtual_mass_kg", &c.door_virtual_mass_kg},
       {"door_contact_threshold_N", &c.door_contact_threshold_N},
+      {"door_impact_damping_Ns_per_m", &c.door_impact_damping_Ns_per_m},
+      {"door_impact_damping_time_s", &c.door_impact_damping_time_s},
       {"observer.gain_per_s", &c.observer.gain_per_s},
       {"observer.filter_constant", &c.observer.filter_constant},
       {"motion.speed_mps", &c.motion.speed_mps},

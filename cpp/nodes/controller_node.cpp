@@ -122,6 +122,8 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   p.read("door_virtual_mass_kg", c.door_virtual_mass_kg);
   p.read("door_max_angle_rad", c.door_max_angle_rad);
   p.read("door_max_closing_speed_mps", c.door_max_closing_speed_mps);
+  p.read("door_impact_damping_Ns_per_m", c.door_impact_damping_Ns_per_m);
+  p.read("door_impact_damping_time_s", c.door_impact_damping_time_s);
   p.read("door_contact_threshold_N", c.door_contact_threshold_N);
   p.read("map_margin_m", c.map_margin_m);
   // The observer runs at the tick rate unless told otherwise.

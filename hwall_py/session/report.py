@@ -46,6 +46,9 @@ DOOR_CLOSING_RATE_MPS = 0.01
 # The door target's tolerance (issue 5): |f - k dx| within 5 % of k dx, or 0.5 N.
 DOOR_TOLERANCE_FRACTION = 0.05
 DOOR_TOLERANCE_N = 0.5
+# The true force beside the door law: its triangular-window mean over +-10 ms (as in
+# bench_haptic_controller's door figures).
+DOOR_FORCE_HALF_WINDOW_S = 0.010
 # Quasi-static pushes for the estimators' force RMS (issue 5: 2 to 40 N, board nearly still).
 QUASI_STATIC_FORCE_RANGE_N = (2.0, 40.0)
 QUASI_STATIC_SPEED_MPS = 0.01
@@ -321,13 +324,22 @@ def analyse_touch(recording: Recording, window: tuple[int, int, float, float], t
     return touch
 
 
-def _window_mean_at(t_s: np.ndarray, values: np.ndarray, at_s: np.ndarray, half_window_s: float) -> np.ndarray:
-    """Mean of values over [at - half_window, at + half_window] for each time in at_s."""
-    cumulative = np.concatenate([[0.0], np.cumsum(values)])
+def _window_triangular_at(t_s: np.ndarray, values: np.ndarray, at_s: np.ndarray, half_window_s: float) -> np.ndarray:
+    """Triangular-window mean of values about each time in at_s: weight 1 - |t - at| /
+    (half_window_s + one sample) within half_window_s. Like a mean it keeps the impulse of
+    DART's contact flicker; its small end weights keep an event the window only half covers
+    from moving the result (bench_haptic_controller's door figures use the same window)."""
+    step_s = float(np.median(np.diff(t_s))) if len(t_s) > 1 else 1.0
+    out = np.empty(len(at_s))
     lo = np.searchsorted(t_s, at_s - half_window_s, side="left")
     hi = np.searchsorted(t_s, at_s + half_window_s, side="right")
-    count = np.maximum(hi - lo, 1)
-    return (cumulative[hi] - cumulative[lo]) / count
+    for i, (a, b) in enumerate(zip(lo, hi)):
+        if b <= a:
+            out[i] = np.nan
+            continue
+        w = 1.0 - np.abs(t_s[a:b] - at_s[i]) / (half_window_s + step_s)
+        out[i] = float(np.dot(w, values[a:b]) / np.sum(w))
+    return out
 
 
 def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, b_values: np.ndarray,
@@ -335,8 +347,8 @@ def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, b_va
     """The door's law is f = k dx + b dx' (the paper's f = k dx plus the door's damper),
     compared over the swing: while the door opens or rests under the hand, not while the
     closer shuts it after the hand lets go (the closer, not the law, sets that speed). The
-    true force is its 10 ms mean: DART's palm contact alternates between zero and double
-    impulses from one step to the next, which averages out over a few steps."""
+    true force is its triangular-window mean over +-10 ms: DART's palm contact alternates
+    between zero and double impulses from one step to the next, which averages out."""
     st = recording.status
     if len(k_values):
         touch.door_stiffness_n_per_m = float(np.median(k_values))
@@ -355,7 +367,7 @@ def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, b_va
     if not np.any(swing):
         touch.notes.append("the door did not open while touched")
         return
-    f_n = _window_mean_at(recording.truth["t_s"], f_true, t_s, 0.005)
+    f_n = _window_triangular_at(recording.truth["t_s"], f_true, t_s, DOOR_FORCE_HALF_WINDOW_S)
     spring_n = touch.door_stiffness_n_per_m * dx[swing]
     law_n = spring_n + damping * rate_mps[swing]
     error_n = np.abs(f_n[swing] - law_n)
@@ -596,10 +608,10 @@ def plot_door(recording: Recording, summary: SessionSummary, path: Path) -> None
         if not len(c_idx):
             continue
         dx = recording.status["door_displacement_m"][c_idx]
-        # The same 10 ms mean as the door's figures (_door_figures): no contact flicker.
-        f = _window_mean_at(recording.truth["t_s"], true_normal_force_n(recording),
-                            recording.status["t_s"][c_idx], 0.005)
-        points = ax.plot(1e3 * dx, f, ".", ms=3, label=f"door {t.target_id}: true force (10 ms mean)")
+        # The same window as the door's figures (_door_figures): no contact flicker.
+        f = _window_triangular_at(recording.truth["t_s"], true_normal_force_n(recording),
+                                  recording.status["t_s"][c_idx], DOOR_FORCE_HALF_WINDOW_S)
+        points = ax.plot(1e3 * dx, f, ".", ms=3, label=f"door {t.target_id}: true force (+-10 ms triangular mean)")
         if math.isfinite(t.door_stiffness_n_per_m):
             line = np.array([0.0, max(dx.max(), 0.0)])
             ax.plot(1e3 * line, t.door_stiffness_n_per_m * line, color=points[0].get_color(), lw=1.0,

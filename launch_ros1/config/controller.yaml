@@ -49,6 +49,8 @@ door_virtual_mass_kg: 1.0           # the door leaf as felt at the contact point
 door_contact_threshold_N: 2.0       # f_perp that starts the door's swing (lower than a wall's: a door yields anyway)
 door_max_angle_rad: 1.2             # the door opens at most this far (and only where the map says the board can follow)
 door_max_closing_speed_mps: 0.15    # the door closer: after release the spring shuts the door no faster than this
+door_impact_damping_Ns_per_m: 40.0  # extra door damping as the door leaves its frame (a tap does not swing it back into the hand) ...
+door_impact_damping_time_s: 0.05    # ... decaying with this time constant
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
 
 # Momentum observer (KDL::ChainExternalWrenchEstimator): the main force estimate.

@@ -429,4 +429,48 @@ TEST(DoorDynamics, TheCloserLimitsTheClosingSpeedOnly) {
   EXPECT_NE(validateDoorParams(params).find("max_closing_speed_mps"), std::string::npos);
 }
 
+// A tap on the closed door (3 N for 20 ms, then nothing): with impact damping the leaf
+// travels much less far and is back in its frame sooner; a long steady push ends where the
+// plain door's does, since the extra damping has decayed by then.
+TEST(DoorDynamics, ImpactDampingTakesUpATapButNotAPush) {
+  DoorParams plain = door();
+  plain.damping_Ns_per_m = 5.0;
+  plain.impact_damping_Ns_per_m = 0.0;
+  DoorParams damped = plain;
+  damped.impact_damping_Ns_per_m = 40.0;
+  damped.impact_damping_time_s = 0.05;
+  auto tapTravel = [](const DoorParams& params) {
+    DoorModel model(params);
+    double farthest_m = 0.0;
+    for (int tick = 0; tick < 500; ++tick) {
+      farthest_m = std::max(farthest_m, model.step(kTick_s, tick < 20 ? 3.0 : 0.0).displacement_m);
+    }
+    return farthest_m;
+  };
+  const double plain_m = tapTravel(plain);
+  const double damped_m = tapTravel(damped);
+  EXPECT_GT(plain_m, 1e-3);
+  EXPECT_LT(damped_m, 0.6 * plain_m) << "plain " << plain_m << " m, damped " << damped_m << " m";
+
+  DoorModel a(plain), b(damped);
+  for (int tick = 0; tick < 3000; ++tick) {
+    a.step(kTick_s, 12.0);
+    b.step(kTick_s, 12.0);
+  }
+  const double x_eq_m = 12.0 / plain.stiffness_N_per_m;
+  EXPECT_NEAR(a.state().displacement_m, x_eq_m, 2e-5);
+  EXPECT_NEAR(b.state().displacement_m, x_eq_m, 2e-5);
+  EXPECT_NEAR(b.state().open_time_s, 3.0, 1e-9);
+
+  // The clock restarts each time the door leaves its frame.
+  while (b.state().displacement_m > 0.0) b.step(kTick_s, 0.0);
+  EXPECT_EQ(b.state().open_time_s, 0.0);
+
+  damped.impact_damping_Ns_per_m = -1.0;
+  EXPECT_NE(validateDoorParams(damped).find("impact_damping_Ns_per_m"), std::string::npos);
+  damped.impact_damping_Ns_per_m = 40.0;
+  damped.impact_damping_time_s = 0.0;
+  EXPECT_NE(validateDoorParams(damped).find("impact_damping_time_s"), std::string::npos);
+}
+
 }  // namespace

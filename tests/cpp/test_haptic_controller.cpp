@@ -965,6 +965,8 @@ TEST(HapticControllerConfig, ValidationNamesEachBadParameter) {
       {"target_timeout_s", [](ControllerConfig& c) { c.target_timeout_s = -1.0; }},
       {"max_target_distance_m", [](ControllerConfig& c) { c.max_target_distance_m = 0.0; }},
       {"door_virtual_mass_kg", [](ControllerConfig& c) { c.door_virtual_mass_kg = 0.0; }},
+      {"door_impact_damping_Ns_per_m", [](ControllerConfig& c) { c.door_impact_damping_Ns_per_m = -1.0; }},
+      {"door_impact_damping_time_s", [](ControllerConfig& c) { c.door_impact_damping_time_s = 0.0; }},
       {"door_max_angle_rad", [](ControllerConfig& c) { c.door_max_angle_rad = 0.0; }},
       {"door_max_angle_rad", [](ControllerConfig& c) { c.door_max_angle_rad = 2.0; }},
       {"map_margin_m", [](ControllerConfig& c) { c.map_margin_m = kNaN; }},

@@ -71,6 +71,14 @@ std::string validateDoorParams(const DoorParams& params) {
     problem("DoorParams.max_closing_speed_mps = " + std::to_string(params.max_closing_speed_mps) +
             " must be finite and > 0 (m/s at the contact point; e.g. 0.15 for a door closer)");
   }
+  if (!std::isfinite(params.impact_damping_Ns_per_m) || params.impact_damping_Ns_per_m < 0.0) {
+    problem("DoorParams.impact_damping_Ns_per_m = " + std::to_string(params.impact_damping_Ns_per_m) +
+            " must be finite and >= 0 (0: no extra damping when the door leaves its frame)");
+  }
+  if (!std::isfinite(params.impact_damping_time_s) || params.impact_damping_time_s <= 0.0) {
+    problem("DoorParams.impact_damping_time_s = " + std::to_string(params.impact_damping_time_s) +
+            " must be finite and > 0 (s; e.g. 0.05)");
+  }
   if (!std::isfinite(params.max_angle_rad) || params.max_angle_rad <= 0.0 ||
       params.max_angle_rad > geometry::kPi / 2.0) {
     problem("DoorParams.max_angle_rad = " + std::to_string(params.max_angle_rad) +
@@ -130,7 +138,8 @@ const DoorState& DoorModel::step(double dt_s, double f_perp_N) {
   }
   const double push_N = std::max(0.0, f_perp_N);
   const double m = params_.virtual_mass_kg;
-  const double b = params_.damping_Ns_per_m;
+  const double b = params_.damping_Ns_per_m +
+                   params_.impact_damping_Ns_per_m * std::exp(-state_.open_time_s / params_.impact_damping_time_s);
   const double k = params_.stiffness_N_per_m;
   const double x_m = state_.displacement_m;
   const double v_mps = state_.speed_mps;
@@ -155,6 +164,7 @@ const DoorState& DoorModel::step(double dt_s, double f_perp_N) {
   state_.angle_rad = x_next_m / radius_m_;
   state_.rate_rad_s = v_next_mps / radius_m_;
   state_.spring_force_N = k * x_next_m;
+  state_.open_time_s = x_next_m > 0.0 ? state_.open_time_s + dt_s : 0.0;
   return state_;
 }
 

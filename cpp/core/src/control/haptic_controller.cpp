@@ -119,6 +119,10 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
     out << "door_contact_threshold_N must be finite and above release_threshold_N (got " << c.door_contact_threshold_N
         << ")\n";
   checkPositive(out, "door_max_closing_speed_mps", c.door_max_closing_speed_mps);
+  if (!(std::isfinite(c.door_impact_damping_Ns_per_m) && c.door_impact_damping_Ns_per_m >= 0.0))
+    out << "door_impact_damping_Ns_per_m must be finite and >= 0 (0 turns it off; got " << c.door_impact_damping_Ns_per_m
+        << ")\n";
+  checkPositive(out, "door_impact_damping_time_s", c.door_impact_damping_time_s);
   if (!(c.door_max_angle_rad > 0.0 && c.door_max_angle_rad <= geometry::kPi / 2.0))
     out << "door_max_angle_rad must be in (0, pi/2] (got " << c.door_max_angle_rad << ")\n";
   if (!std::isfinite(c.map_margin_m)) out << "map_margin_m must be finite (< 0: the map's own margin)\n";
@@ -300,6 +304,8 @@ struct HapticController::Impl {
       p.virtual_mass_kg = config.door_virtual_mass_kg;
       p.max_angle_rad = config.door_max_angle_rad;
       p.max_closing_speed_mps = config.door_max_closing_speed_mps;
+      p.impact_damping_Ns_per_m = config.door_impact_damping_Ns_per_m;
+      p.impact_damping_time_s = config.door_impact_damping_time_s;
       if (!validateDoorParams(p).empty() || t.door_stiffness_N_per_m <= 0.0)
         return rejectTarget(Fault::kTargetBadDoor);
       DoorModel probe(p);

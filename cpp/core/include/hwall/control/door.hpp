@@ -35,10 +35,18 @@ struct DoorParams {
   // shut at release faster than the arm's joints may move).
   double max_closing_speed_mps = 0.15;
   double max_angle_rad = 1.2;
+  // Impact damping: when the door leaves its frame, its damping is b + b_i exp(-t / t_i),
+  // t the time since it left. A hand that taps the closed door and stops at its surface would
+  // send the light leaf away; the spring swings it back into the still hand, which then meets
+  // the arm's own inertia (about 4 kg at the board), not the leaf's: a knock of 3 to 5 N. The
+  // extra damping takes up the tap's momentum within a few t_i; after that the door is the
+  // plain m, b, k door. 0 turns it off.
+  double impact_damping_Ns_per_m = 0.0;
+  double impact_damping_time_s = 0.05;
 };
 
-// Empty when valid; otherwise one line per problem (non-finite values, width <= 0, k or b
-// negative, m <= 0, contact farther from the hinge than width_m or closer than 5 cm, hinge
+// Empty when valid; otherwise one line per problem (non-finite values, width <= 0, k, b or
+// b_i negative, m <= 0, t_i <= 0, contact farther from the hinge than width_m or closer than 5 cm, hinge
 // more than 15 deg off the closed board's plane as seen from the contact, max angle outside
 // (0, pi/2]).
 std::string validateDoorParams(const DoorParams& params);
@@ -49,6 +57,7 @@ struct DoorState {
   double displacement_m = 0.0;  // dx = r * angle
   double speed_mps = 0.0;
   double spring_force_N = 0.0;  // k * dx
+  double open_time_s = 0.0;     // since the door last left its frame (0 while closed)
 };
 
 class DoorModel {

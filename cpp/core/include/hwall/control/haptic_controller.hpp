@@ -167,6 +167,11 @@ struct ControllerConfig {
   double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
   double door_max_angle_rad = 1.2;
   double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
+  // Extra door damping when the leaf leaves its frame, decaying over door_impact_damping_time_s
+  // (DoorParams::impact_damping_Ns_per_m: a tap does not send the light leaf swinging back into
+  // the hand).
+  double door_impact_damping_Ns_per_m = 40.0;
+  double door_impact_damping_time_s = 0.05;
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   MomentumObserverConfig observer;
   // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
