@@ -39,6 +39,7 @@
 //
 //   build-*/bench/bench_haptic_controller [--touches N] [--trace] [--set FIELD=VALUE]...
 //                                         [--tick-csv FILE] [--door-csv FILE] [--door-only]
+//                                         [--palm STIFFNESS,DAMPING]
 // --set changes a ControllerConfig field for an investigation and says so in the output; the
 // figures that count are those of the shipped default (no --set).
 #include <Eigen/Core>
@@ -105,6 +106,10 @@ Eigen::Vector3d normalOf(double yaw_rad) { return {std::cos(yaw_rad), std::sin(y
 Eigen::Vector3d worldOf(const Eigen::Vector3d& p_Base_m) { return p_Base_m + Eigen::Vector3d(0.0, 0.0, kBaseHeight_m); }
 
 // How the simulated user touches a wall (printed with the results).
+// --palm K,B: the simulated hand's drive stiffness (N/m) and damping (N s/m) instead of the
+// scenario default (600, 40): how stiff a hand the door and the hold stay stable against.
+std::string g_palm_yaml;
+
 struct TouchScript {
   double stand_off_m = 0.45;     // pelvis in front of the contact point, along n
   double walk_speed_mps = 1.0;
@@ -180,7 +185,7 @@ hwall::sim::Scenario touchScenario(std::vector<Touch>& touches, const TouchScrip
   std::vector<int> walk_index, reach_index, release_index;
   const auto spot = [&](const Touch& t) { return Eigen::Vector3d(worldOf(t.p_BaseContact_m) + s.stand_off_m * normalOf(t.yaw_rad)); };
   const Eigen::Vector3d start = spot(touches.front());
-  y << "name: bench_haptic_controller_touches\n";
+  y << "name: bench_haptic_controller_touches\n" << g_palm_yaml;
   y << "start: {x_m: " << start.x() << ", y_m: " << start.y() << ", yaw_deg: " << (touches.front().yaw_rad / kDeg + 180.0)
     << "}\n";
   y << "actions:\n";
@@ -660,7 +665,7 @@ DoorResult runDoor(const ControllerRigConfig& config, const DoorSettings& door, 
   const Eigen::Vector3d spot = p_World + s.stand_off_m * n;
   const Eigen::Vector3d hinge_World = worldOf(door.p_BaseHinge_m);
   std::ostringstream y;
-  y << "name: bench_haptic_controller_door\n";
+  y << "name: bench_haptic_controller_door\n" << g_palm_yaml;
   y << "start: {x_m: " << spot.x() + 0.6 << ", y_m: " << spot.y() << ", yaw_deg: 180}\n";
   y << "actions:\n";
   y << "  - stand: {duration_s: " << s.first_stand_s << "}\n";
@@ -927,7 +932,7 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
   const std::vector<double> f_N = triangularMeans(ds, &DoorSample::f_true_N, dt_s);
   const std::vector<double> v_mps = triangularMeans(ds, &DoorSample::dxdot_mps, dt_s);
   const double k = door.stiffness_N_per_m, b = door.damping_Ns_per_m, m = config.controller.door_virtual_mass_kg;
-  std::vector<double> rel_kb, rel_k, abs_kb_low, rel_model, rel_raw, rel_mass, abs_mass_low;
+  std::vector<double> rel_kb, rel_k, abs_kb_low, rel_model, rel_raw, rel_mass, abs_mass_low, of_tolerance;
   double f_max = 0.0;
   for (std::size_t i = 1; i + 1 < ds.size(); ++i) {
     if (!std::isfinite(f_N[i])) continue;
@@ -935,6 +940,7 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
     const double kdx = k * s.dx_m;
     const double law = kdx + b * s.dxdot_mps;
     f_max = std::max(f_max, f_N[i]);
+    of_tolerance.push_back(std::abs(f_N[i] - law) / std::max(0.05 * kdx, 0.5));
     const bool accel_known = std::isfinite(v_mps[i - 1]) && std::isfinite(v_mps[i + 1]);
     const double law_mass = accel_known ? law + m * (v_mps[i + 1] - v_mps[i - 1]) / (2.0 * dt_s) : kNaN;
     if (kdx >= 10.0) {
@@ -966,6 +972,9 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
   std::printf("door_force_error_with_mass_low_max_n: %.3f\n", maxOf(abs_mass_low));
   std::printf("door_force_error_pct: %.2f   (max over the swing, k dx >= 10 N, against k dx + b dx' on the true board)\n",
               maxOf(rel_kb));
+  std::printf("door_force_error_of_tolerance: %.2f   (max over the swing of |f_true - (k dx + b dx')| / max(5 %% of k dx, "
+              "0.5 N): <= 1 is within the target)\n",
+              maxOf(of_tolerance));
 }
 
 }  // namespace
@@ -986,13 +995,25 @@ int main(int argc, char** argv) {
       g_door_csv = argv[++i];
     } else if (std::strcmp(argv[i], "--door-only") == 0) {
       door_only = true;
+    } else if (std::strcmp(argv[i], "--palm") == 0 && i + 1 < argc) {
+      double k = 0.0, b = 0.0;
+      if (std::sscanf(argv[++i], "%lf,%lf", &k, &b) != 2 || !(k > 0.0) || !(b >= 0.0)) {
+        std::fprintf(stderr, "--palm wants STIFFNESS,DAMPING (N/m, N s/m; e.g. 3000,40), got '%s'\n", argv[i]);
+        return 2;
+      }
+      std::ostringstream palm;
+      palm << "palm: {stiffness_N_per_m: " << k << ", damping_Ns_per_m: " << b << "}\n";
+      g_palm_yaml = palm.str();
+      std::printf("# MODIFIED hand: palm drive %g N/m, %g N s/m (scenario default 600, 40)\n", k, b);
     } else {
       std::fprintf(stderr,
                    "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only]\n"
+                   "          [--palm STIFFNESS,DAMPING]\n"
                    "  --touches N: only the first N touches; --trace: print the controller's mode and fault changes;\n"
                    "  --set: change a ControllerConfig field (investigations only; the default is what counts);\n"
                    "  --tick-csv / --door-csv: write the update() times / the door swing's samples\n"
-                   "  --door-only: run the door alone and print its figures (no touch sessions)\n",
+                   "  --door-only: run the door alone and print its figures (no touch sessions)\n"
+                   "  --palm: the simulated hand's drive stiffness and damping (N/m, N s/m)\n",
                    argv[0]);
       return 2;
     }

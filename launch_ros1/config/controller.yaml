@@ -45,7 +45,7 @@ yield_rate_per_s: 50.0              # how fast the reference backs off along the
 # Targets (/hwall/target).
 target_timeout_s: 0.5               # no target message for this long: stale, the board holds
 max_target_distance_m: 1.6          # contact points farther from the base are rejected
-door_virtual_mass_kg: 1.0           # the door leaf as felt at the contact point
+door_virtual_mass_kg: 0.2           # the door leaf as felt at the contact point (its inertia m ddx is felt beside k dx)
 door_contact_threshold_N: 2.0       # f_perp that starts the door's swing (lower than a wall's: a door yields anyway)
 door_max_angle_rad: 1.2             # the door opens at most this far (and only where the map says the board can follow)
 door_max_closing_speed_mps: 0.15    # the door closer: after release the spring shuts the door no faster than this

@@ -65,7 +65,8 @@ std::string validateDoorParams(const DoorParams& params) {
   }
   if (!std::isfinite(params.virtual_mass_kg) || params.virtual_mass_kg <= 0.0) {
     problem("DoorParams.virtual_mass_kg = " + std::to_string(params.virtual_mass_kg) +
-            " must be finite and positive (about 1 kg keeps the admittance stable)");
+            " must be finite and positive (the controller uses 0.2 kg: lighter, the hand feels less of "
+            "it; too light, the admittance rings)");
   }
   if (!std::isfinite(params.max_closing_speed_mps) || params.max_closing_speed_mps <= 0.0) {
     problem("DoorParams.max_closing_speed_mps = " + std::to_string(params.max_closing_speed_mps) +

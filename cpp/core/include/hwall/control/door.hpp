@@ -5,8 +5,10 @@
 //                                               f = k * dx)
 // integrated once per tick (implicit Euler: stable for any k, b >= 0 and tick, and it never
 // adds energy).
-// m is a small virtual mass (the door leaf as felt at the contact point) that keeps the
-// admittance stable; the door never opens toward the user (dx >= 0) nor past max_angle_rad.
+// m is a small virtual mass (the door leaf as felt at the contact point): the admittance
+// needs one (without, the board would have to jump with every change of the force), and the
+// hand feels m ddx beside k dx, so it is kept small (the controller's 0.2 kg: 0.1 N at
+// 0.5 m/s^2). The door never opens toward the user (dx >= 0) nor past max_angle_rad.
 //
 // Geometry, base frame: hinge axis through p_BaseHinge (vertical), closed pose of the board
 // X_BasePanel_closed = boardPose(p_BaseContact, closed_yaw_rad). The door turns about the

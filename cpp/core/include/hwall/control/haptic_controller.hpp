@@ -163,7 +163,7 @@ struct ControllerConfig {
   // Targets.
   double target_timeout_s = 0.5;
   double max_target_distance_m = 1.6;
-  double door_virtual_mass_kg = 1.0;
+  double door_virtual_mass_kg = 0.2;         // m ddx is felt beside k dx: 1 kg gave 0.5 N at a hand's 0.5 m/s^2
   double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
   double door_max_angle_rad = 1.2;
   double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
