@@ -227,6 +227,7 @@ hwall::sim::Scenario touchScenario(std::vector<Touch>& touches, const TouchScrip
 struct TouchResult {
   double first_touch_s = kNaN;        // the palm first touches the board (any force)
   double first_touch_col_mm = kNaN;   // |panel origin - contact point| then
+  double first_touch_tilt_deg = kNaN; // angle between the true board normal and the wall's then
   double onset_s = kNaN;              // TRUE force first above the controller's threshold
   double detect_s = kNaN;             // the controller's first onset after the reach started
   int controller_onsets = 0;          // onsets the controller reported in this touch's window
@@ -333,6 +334,8 @@ double* configField(hwall::control::ControllerConfig& c, const std::string& name
       {"posture_stiffness_Nm_per_rad", &c.posture_stiffness_Nm_per_rad},
       {"posture_damping_Nm_s_per_rad", &c.posture_damping_Nm_s_per_rad},
       {"joint_damping_Nm_s_per_rad", &c.joint_damping_Nm_s_per_rad},
+      {"joint_speed_brake_fraction", &c.joint_speed_brake_fraction},
+      {"joint_speed_brake_Nm_s_per_rad", &c.joint_speed_brake_Nm_s_per_rad},
       {"contact_threshold_N", &c.contact_threshold_N},
       {"release_threshold_N", &c.release_threshold_N},
       {"velocity_limit_fraction", &c.velocity_limit_fraction},
@@ -465,6 +468,8 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
     if (!std::isfinite(r.first_touch_s) && snap.truth.palm_on_board) {
       r.first_touch_s = t;
       r.first_touch_col_mm = 1e3 * (p - touch.p_BaseContact_m).norm();
+      r.first_touch_tilt_deg =
+          std::acos(std::clamp(snap.truth.X_BasePanel.linear().col(2).dot(n_target), -1.0, 1.0)) / kDeg;
       // The touch itself moves the board: judge the board as it was the tick before.
       r.lead_s = std::isfinite(snap.arrived_since_prev_s) ? t - snap.arrived_since_prev_s : kNaN;
       r.ref_lead_s = std::isfinite(snap.ref_since_prev_s) ? t - snap.ref_since_prev_s : kNaN;
@@ -789,17 +794,17 @@ void printTouchTable(const std::vector<Touch>& touches, const SessionResult& res
   std::printf("# per touch: lead_s = board_arrived before the palm's first touch (ref_s: the reference at the contact point before it); v0 = true board speed the tick "
               "before it; at the true onset (force > threshold): mode, detect (controller onset - true onset), v (true), "
               "vctl (status), col_n / col_t / col (panel origin - contact point: along n, in-plane, 3-D), col1st (3-D at "
-              "the first touch); k, d30 (hold fit and deflection at 30 N); onsets (controller's, this touch)\n");
+              "the first touch), tilt1st (board normal vs. the wall's at the first touch); k, d30 (hold fit and deflection at 30 N); onsets (controller's, this touch)\n");
   std::printf("#  id yaw_deg  x_m    y_m    z_m   lead_s  ref_s v0_mm_s mode_at_onset detect_ms v_mm_s vctl_mm_s col_n_mm col_t_mm "
-              "col_mm col1st_mm k_N_per_m d30_mm f_peak_N onsets safe_stop\n");
+              "col_mm col1st_mm tilt1st_deg k_N_per_m d30_mm f_peak_N onsets safe_stop\n");
   for (std::size_t i = 0; i < touches.size(); ++i) {
     const Touch& t = touches[i];
     const TouchResult& r = res.touches[i];
-    std::printf("# %3d %6.1f %6.3f %6.3f %6.3f %7.3f %6.3f %7.2f %-11s %8.2f %7.2f %8.2f %8.3f %8.3f %6.3f %8.3f %9.0f %6.3f %7.1f %3d %s\n",
+    std::printf("# %3d %6.1f %6.3f %6.3f %6.3f %7.3f %6.3f %7.2f %-11s %8.2f %7.2f %8.2f %8.3f %8.3f %6.3f %8.3f %11.2f %9.0f %6.3f %7.1f %3d %s\n",
                 t.id, t.yaw_rad / kDeg, t.p_BaseContact_m.x(), t.p_BaseContact_m.y(), t.p_BaseContact_m.z(), r.lead_s, r.ref_lead_s,
                 1e3 * r.speed_before_mps, hwall::control::toString(r.mode_at_onset), 1e3 * (r.detect_s - r.onset_s), 1e3 * r.speed_true_mps,
                 1e3 * r.speed_ctrl_mps, r.col_normal_mm, r.col_plane_mm, r.col_mm, r.first_touch_col_mm,
-                r.stiffness_N_per_m, r.defl30_mm, r.peak_f_N, r.controller_onsets, r.safe_stop ? "yes" : "no");
+                r.first_touch_tilt_deg, r.stiffness_N_per_m, r.defl30_mm, r.peak_f_N, r.controller_onsets, r.safe_stop ? "yes" : "no");
   }
 }
 
@@ -873,6 +878,9 @@ void printTouchFigures(const SessionResult& run, const char* suffix, bool clean_
   std::printf("colocation_p50_mm%s: %.3f\n", x, percentile(col, 0.50));
   std::printf("colocation_p99_mm%s: %.3f\n", x, percentile(col, 0.99));
   std::printf("colocation_first_touch_max_mm%s: %.3f   (3-D, when the palm first touches)\n", x, maxOf(col1));
+  const std::vector<double> tilt1 = collect(sel, [](const TouchResult& r) { return r.first_touch_tilt_deg; });
+  std::printf("tilt_first_touch_deg%s: p50 %.2f, max %.2f   (the board normal against the wall's, when the palm first touches)\n", x,
+              percentile(tilt1, 0.5), maxOf(tilt1));
   std::printf("colocation_mm%s: %.3f   (max over touches, 3-D, at the true onset)\n", x, maxOf(col));
 }
 

@@ -104,6 +104,8 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   p.read("posture_damping_Nm_s_per_rad", c.posture_damping_Nm_s_per_rad);
   p.read("posture_q_rad", c.posture_q_rad);
   p.read("joint_damping_Nm_s_per_rad", c.joint_damping_Nm_s_per_rad);
+  p.read("joint_speed_brake_fraction", c.joint_speed_brake_fraction);
+  p.read("joint_speed_brake_Nm_s_per_rad", c.joint_speed_brake_Nm_s_per_rad);
   p.read("joint_limit_zone_rad", c.joint_limit_zone_rad);
   p.read("joint_limit_stiffness_Nm_per_rad", c.joint_limit_stiffness_Nm_per_rad);
   p.read("joint_limit_damping_Nm_s_per_rad", c.joint_limit_damping_Nm_s_per_rad);

@@ -22,7 +22,9 @@ integral_limit_Nm: 3.0                    #   (the rotational part: joint fricti
 posture_stiffness_Nm_per_rad: 10.0        # nullspace posture: keeps the elbow where it was
 posture_damping_Nm_s_per_rad: 2.0
 # posture_q_rad: [0.0, 0.52, 0.0, -1.57, 0.0, -0.52, 0.0]   # 7 joint angles; left out: the posture at start
-joint_damping_Nm_s_per_rad: 5.0           # joint damping, always on (it also damps the elbow's self-motion)
+joint_damping_Nm_s_per_rad: 5.0           # joint damping: in contact on every joint, in free motion its nullspace part only
+joint_speed_brake_fraction: 0.7           # a joint faster than this fraction of its speed limit is braked ...
+joint_speed_brake_Nm_s_per_rad: 20.0      # ... with this per rad/s above it
 
 # Joint limits (the URDF's): repulsion this close to a position limit, SAFE_STOP past it or
 # above this fraction of a velocity limit; torques clamped to this fraction of the effort limits.

@@ -924,6 +924,73 @@ struct BadParameter {
   std::function<void(ControllerConfig&)> edit;
 };
 
+// One update of two controllers that differ in one setting, from the same start and state:
+// the torque difference is what that setting adds. IDLE is free motion.
+Eigen::VectorXd torqueAdded(const ControllerConfig& with, const ControllerConfig& without, const RobotState& moving) {
+  RobotState start = moving;
+  start.t_s = 0.0;
+  start.qdot_rad_s.setZero();
+  HapticController a(rigModel(), rigMap(), with);
+  HapticController b(rigModel(), rigMap(), without);
+  a.start(start);
+  b.start(start);
+  const Eigen::VectorXd tau_a = a.update(moving);
+  const Eigen::VectorXd tau_b = b.update(moving);
+  EXPECT_EQ(a.status().mode, Mode::kIdle) << hwall::control::toString(a.status().fault);
+  EXPECT_EQ(a.status().fault, Fault::kNone) << hwall::control::toString(a.status().fault);
+  EXPECT_EQ(b.status().mode, Mode::kIdle) << hwall::control::toString(b.status().fault);
+  return tau_a - tau_b;
+}
+
+RobotState movingState(const Eigen::VectorXd& qdot_rad_s) {
+  RobotState s;
+  s.t_s = kTick_s;
+  s.q_rad = rigConfig().q0_rad;
+  s.qdot_rad_s = qdot_rad_s;
+  s.tau_measured_Nm = Eigen::VectorXd::Zero(7);
+  return s;
+}
+
+// In free motion the joint damping must not drag the board: its torque has no part that
+// the task would feel (J^T+ tau = 0), yet it damps the self-motion.
+TEST(HapticController, InFreeMotionJointDampingActsInTheNullspaceOnly) {
+  ControllerConfig damped, undamped;
+  damped.joint_damping_Nm_s_per_rad = 5.0;
+  undamped.joint_damping_Nm_s_per_rad = 0.0;
+  const Eigen::VectorXd qdot = (Eigen::VectorXd(7) << 0.1, -0.2, 0.15, 0.1, -0.3, 0.2, 0.25).finished();
+  const RobotState moving = movingState(qdot);
+  const Eigen::VectorXd added = torqueAdded(damped, undamped, moving);
+  hwall::model::RobotData data(rigModel());
+  const Eigen::MatrixXd J = hwall::model::tipJacobian(rigModel(), data, moving.q_rad);
+  const Eigen::VectorXd wrench = (J * J.transpose()).ldlt().solve(J * added);  // (J^T)^+ tau
+  // Unprojected, the same damping would push the board with (J^T)^+ (-D qdot); through the
+  // controller's damped pseudo-inverse a trace of that remains.
+  const Eigen::VectorXd unprojected = (J * J.transpose()).ldlt().solve(J * (-5.0 * qdot));
+  EXPECT_LT(wrench.norm(), 0.01 * unprojected.norm())
+      << "the joint damping pushes the board with " << wrench.transpose() << " (unprojected " << unprojected.transpose() << ")";
+  EXPECT_GT(added.norm(), 0.1) << "the joint damping does nothing to the self-motion";
+  EXPECT_LT(qdot.dot(added), 0.0) << "the damping adds energy";
+}
+
+TEST(HapticController, AJointFasterThanTheBrakeFractionIsBraked) {
+  // Soft Cartesian gains: their damping of so fast a joint would otherwise saturate it.
+  ControllerConfig soft;
+  soft.approach_stiffness_N_per_m = 50.0;
+  soft.approach_rot_stiffness_Nm_per_rad = 2.0;
+  ControllerConfig braked = soft, unbraked = soft;
+  braked.joint_speed_brake_Nm_s_per_rad = 20.0;
+  braked.joint_speed_brake_fraction = 0.7;
+  unbraked.joint_speed_brake_Nm_s_per_rad = 0.0;
+  const double v_limit = rigModel().limits().velocity_rad_s[3];
+  Eigen::VectorXd qdot = Eigen::VectorXd::Zero(7);
+  qdot[3] = -0.85 * v_limit;  // past the brake's 0.7, below the safe stop's 0.9
+  qdot[1] = 0.65 * rigModel().limits().velocity_rad_s[1];  // below the brake: untouched
+  const Eigen::VectorXd added = torqueAdded(braked, unbraked, movingState(qdot));
+  Eigen::VectorXd expected = Eigen::VectorXd::Zero(7);
+  expected[3] = 20.0 * (0.85 - 0.7) * v_limit;  // against the motion
+  EXPECT_LT((added - expected).cwiseAbs().maxCoeff(), 1e-9) << added.transpose();
+}
+
 TEST(HapticControllerConfig, DefaultIsValid) {
   EXPECT_EQ(hwall::control::validateControllerConfig(ControllerConfig{}, 7), "");
   ControllerConfig with_posture;
@@ -948,6 +1015,9 @@ TEST(HapticControllerConfig, ValidationNamesEachBadParameter) {
       {"posture_q_rad", [](ControllerConfig& c) { c.posture_q_rad = Eigen::VectorXd::Zero(3); }},
       {"posture_q_rad", [](ControllerConfig& c) { c.posture_q_rad = Eigen::VectorXd::Constant(7, kNaN); }},
       {"joint_damping_Nm_s_per_rad", [](ControllerConfig& c) { c.joint_damping_Nm_s_per_rad = -0.5; }},
+      {"joint_speed_brake_fraction", [](ControllerConfig& c) { c.joint_speed_brake_fraction = 0.5 * c.reference_joint_speed_fraction; }},
+      {"joint_speed_brake_fraction", [](ControllerConfig& c) { c.joint_speed_brake_fraction = c.velocity_limit_fraction; }},
+      {"joint_speed_brake_Nm_s_per_rad", [](ControllerConfig& c) { c.joint_speed_brake_Nm_s_per_rad = kNaN; }},
       {"contact_moving_speed_mps", [](ControllerConfig& c) { c.contact_moving_speed_mps = kNaN; }},
       {"joint_limit_zone_rad", [](ControllerConfig& c) { c.joint_limit_zone_rad = -0.1; }},
       {"joint_limit_stiffness_Nm_per_rad", [](ControllerConfig& c) { c.joint_limit_stiffness_Nm_per_rad = kNaN; }},

@@ -89,6 +89,12 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
     out << "posture_q_rad must be empty or have " << num_joints << " values (got " << c.posture_q_rad.size() << ")\n";
   if (c.posture_q_rad.size() != 0 && !c.posture_q_rad.allFinite()) out << "posture_q_rad must be finite\n";
   checkNonNegative(out, "joint_damping_Nm_s_per_rad", c.joint_damping_Nm_s_per_rad);
+  checkNonNegative(out, "joint_speed_brake_Nm_s_per_rad", c.joint_speed_brake_Nm_s_per_rad);
+  if (!(c.joint_speed_brake_fraction >= c.reference_joint_speed_fraction &&
+        c.joint_speed_brake_fraction < c.velocity_limit_fraction))
+    out << "joint_speed_brake_fraction must be in [reference_joint_speed_fraction, velocity_limit_fraction): the brake "
+           "must not fight the path and must act before the safe stop (got "
+        << c.joint_speed_brake_fraction << ")\n";
   checkPositive(out, "joint_limit_zone_rad", c.joint_limit_zone_rad);
   if (!(c.reference_joint_speed_fraction > 0.0 && c.reference_joint_speed_fraction < c.velocity_limit_fraction))
     out << "reference_joint_speed_fraction must be in (0, velocity_limit_fraction) (got "
@@ -512,16 +518,24 @@ struct HapticController::Impl {
     null_projector.noalias() -= J.transpose() * jt_pinv.transpose();
     tau_null.noalias() = config.posture_stiffness_Nm_per_rad * (posture - s.q_rad) -
                          config.posture_damping_Nm_s_per_rad * s.qdot_rad_s;
+    // Joint damping: in free motion its nullspace part only (it would drag the board off
+    // its path), in contact on every joint (it damps the hand's impact).
+    const bool damp_all = stiff || mode == Mode::kDoor;
+    if (!damp_all) tau_null.noalias() -= config.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
     tau.noalias() = null_projector * tau_null;
 
     tau += tau_task + g + model::coriolisTorques(model, dyn, s.q_rad, s.qdot_rad_s);
-    tau.noalias() -= config.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
+    if (damp_all) tau.noalias() -= config.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
 
-    // Joint limits: in the zone next to a limit a spring pushes the joint back out, and a
-    // damper brakes it while it still moves toward the limit (the spring alone lets a joint
-    // that arrives fast, pulled by the Cartesian reference, run past its limit).
+    // Joint limits: a joint past joint_speed_brake_fraction of its speed limit is braked. In
+    // the zone next to a position limit a spring pushes the joint back out, and a damper
+    // brakes it while it still moves toward the limit (the spring alone lets a joint that
+    // arrives fast, pulled by the Cartesian reference, run past its limit).
     const model::JointLimits& lim = model.limits();
     for (int i = 0; i < model.numJoints(); ++i) {
+      const double too_fast_rad_s = std::abs(s.qdot_rad_s[i]) - config.joint_speed_brake_fraction * lim.velocity_rad_s[i];
+      if (too_fast_rad_s > 0.0)
+        tau[i] -= std::copysign(config.joint_speed_brake_Nm_s_per_rad * too_fast_rad_s, s.qdot_rad_s[i]);
       const double to_lower = s.q_rad[i] - lim.lower_rad[i];
       const double to_upper = lim.upper_rad[i] - s.q_rad[i];
       if (to_lower < config.joint_limit_zone_rad) {
@@ -559,10 +573,14 @@ struct HapticController::Impl {
     status.V_BasePanel = V;
     status.door_angle_rad = door ? door->state().angle_rad : 0.0;
     status.door_displacement_m = door ? door->state().displacement_m : 0.0;
+    // Arrived within 2 mm, 0.01 rad and 1 cm/s; it stays arrived until the board is 3 mm,
+    // 0.015 rad off or faster than 2.5 cm/s (half the contact speed target): a board settling
+    // at its goal crosses 1 cm/s more than once.
+    const bool was = status.board_arrived;
     status.board_arrived = trajectory.arrived() &&
-                           (X_ref.translation() - X_BasePanel.translation()).norm() < 0.002 &&
-                           Eigen::AngleAxisd(X_ref.linear() * X_BasePanel.linear().transpose()).angle() < 0.01 &&
-                           V.head<3>().norm() < 0.01 &&
+                           (X_ref.translation() - X_BasePanel.translation()).norm() < (was ? 0.003 : 0.002) &&
+                           Eigen::AngleAxisd(X_ref.linear() * X_BasePanel.linear().transpose()).angle() < (was ? 0.015 : 0.01) &&
+                           V.head<3>().norm() < (was ? 0.025 : 0.01) &&
                            (mode == Mode::kApproach || mode == Mode::kHold || mode == Mode::kDoor);
   }
 

@@ -110,6 +110,7 @@ struct ControllerStatus {
   Eigen::Isometry3d X_BasePanelRef = Eigen::Isometry3d::Identity();   // the reference
   Eigen::Matrix<double, 6, 1> V_BasePanel = Eigen::Matrix<double, 6, 1>::Zero();  // measured twist
   bool board_arrived = false;     // the reference is at its goal, the board within 2 mm and 0.01 rad of it, slower than 1 cm/s
+                                  // (it stays true until 3 mm, 0.015 rad or 2.5 cm/s)
   double contact_time_s = -1.0;   // state time of the last contact onset
 };
 
@@ -133,11 +134,20 @@ struct ControllerConfig {
   double posture_stiffness_Nm_per_rad = 10.0;  // nullspace
   double posture_damping_Nm_s_per_rad = 2.0;
   Eigen::VectorXd posture_q_rad;         // empty: the posture at start()
-  // Joint damping, always on. It also damps the elbow's self-motion: at 2 N m s/rad that
-  // self-motion took A4 to 90 % of its speed limit on the rig with 5 % mass error once the
-  // path ran at 0.6 of the joint speed limits (posture damping, through the projector, went
-  // unstable instead).
+  // Joint damping. In contact (HOLD, an engaged DOOR) it acts on every joint and damps the
+  // hand's impact; in free motion only its nullspace part acts (through the posture's
+  // projector): it damps the elbow's self-motion (at 2 N m s/rad that took A4 to 90 % of its
+  // speed limit on the rig with 5 % mass error) without dragging the board off its path
+  // (on every joint it held the board's orientation up to 7 deg behind the reference, and
+  // the board then settled with a time constant of about 1 s).
   double joint_damping_Nm_s_per_rad = 5.0;
+  // Joint speed brake: a joint faster than joint_speed_brake_fraction of its velocity limit
+  // gets joint_speed_brake_Nm_s_per_rad per rad/s above it against its motion (in free motion
+  // no joint damping holds a fast joint back any more). Between the path's
+  // reference_joint_speed_fraction, which it must not fight, and the safe stop's
+  // velocity_limit_fraction.
+  double joint_speed_brake_fraction = 0.7;
+  double joint_speed_brake_Nm_s_per_rad = 20.0;
   // Joint limits: repulsion within joint_limit_zone_rad of a position limit; SAFE_STOP past
   // it, or past velocity_limit_fraction of a velocity limit; torque commands clamped to
   // torque_limit_fraction of the URDF's effort limits.
