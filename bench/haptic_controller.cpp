@@ -271,6 +271,7 @@ struct SessionResult {
   int arm_moves = 0;          // the operator moved the arm back inside its limits
   int clamped_ticks = 0;
   int unexpected_modes = 0;   // ticks in UNREACHABLE (all targets are reachable)
+  double board_speed_max_mps = 0.0;  // true board (panel origin) speed, whole session
   int false_onsets = 0;       // controller onsets before the reach of their touch started
   double sim_s = 0.0;
   double wall_s = 0.0;
@@ -537,6 +538,7 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
     // The replay cannot move the arm: it ends where the session's arm was moved.
     if (out.arm_moves != arm_moves_before) replay_open = false;
     if (st.mode == Mode::kUnreachable) ++out.unexpected_modes;
+    out.board_speed_max_mps = std::max(out.board_speed_max_mps, truth.v_BasePanel_mps.norm());
     if (st.fault == hwall::control::Fault::kTorqueClamped) ++out.clamped_ticks;
     const double arrived_since_prev_s = arrived_since_s;
     const double ref_since_prev_s = ref_since_s;
@@ -837,6 +839,7 @@ void printTouchFigures(const SessionResult& run, const char* suffix, bool clean_
   const std::vector<double> first = collect(sel, [](const TouchResult& r) { return r.first_touch_s; });
   std::printf("touches%s: %zu; palm touched the board in %zu, true force passed the threshold in %zu\n", x,
               sel.touches.size(), countFinite(first), countFinite(onset));
+  if (!clean_only) std::printf("board_speed_max_mps%s: %.3f   (true board, whole session)\n", x, run.board_speed_max_mps);
   const std::vector<double> lead = collect(sel, [](const TouchResult& r) { return r.lead_s; });
   std::printf("board_arrived_before_hand%s: %zu of %zu   (status().board_arrived before the palm's first touch; min lead "
               "%.3f s, p50 %.3f s)\n",

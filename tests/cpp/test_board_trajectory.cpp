@@ -635,13 +635,14 @@ TEST(BoardTrajectoryCylindrical, GoesRoundOnTheArcAndArrivesExactlyAtRest) {
   const Eigen::Vector3d p_goal(0.8 * std::cos(-0.77), 0.8 * std::sin(-0.77), 0.1);
   trajectory.reset(p_start, 0.5);
   trajectory.setGoal(p_goal, -0.4);
-  double min_radius = 1e9, max_radius = 0.0;
+  double min_radius = 1e9, max_radius = 0.0, max_arc_speed_mps = 0.0;
   int ticks = 0;
   while (!trajectory.arrived() && ticks < 20000) {
     trajectory.step(kTick_s);
     const double r = trajectory.state().pos.head<2>().norm();
     min_radius = std::min(min_radius, r);
     max_radius = std::max(max_radius, r);
+    max_arc_speed_mps = std::max(max_arc_speed_mps, trajectory.state().vel.head<2>().norm());  // r is constant
     ++ticks;
   }
   ASSERT_TRUE(trajectory.arrived());
@@ -652,8 +653,11 @@ TEST(BoardTrajectoryCylindrical, GoesRoundOnTheArcAndArrivesExactlyAtRest) {
   EXPECT_EQ(trajectory.state().vel, Eigen::Vector4d::Zero());
   EXPECT_EQ(trajectory.state().acc, Eigen::Vector4d::Zero());
   EXPECT_LT((trajectory.goal().head<3>() - p_goal).norm(), 1e-12);
-  // The azimuth's limit is 1 rad/s (speed_mps at 1 m): 1.57 rad take more than 1.57 s.
-  EXPECT_GT(ticks * kTick_s, 1.57);
+  // The azimuth's limits are the linear ones along the arc at its radius: the board moves
+  // round at up to speed_mps (1 m/s), 1.25 rad/s at 0.8 m, not at 1 rad/s.
+  const double speed_mps = cylindricalLimits().speed_mps;
+  EXPECT_LE(max_arc_speed_mps, speed_mps * (1.0 + 1e-9));
+  EXPECT_GT(max_arc_speed_mps, 0.95 * speed_mps);
 }
 
 TEST(BoardTrajectoryCylindrical, CartesianVelocityAndAccelerationAreThePoseDerivatives) {

@@ -22,6 +22,9 @@ constexpr double kFeasibleRatio = 1.0 + 1e-9;
 constexpr double kScanFactor = 1.15;
 // No duration is searched beyond this (11.6 days; keeps the millisecond count an int).
 constexpr double kMaxDuration_ms = 1e9;
+// Nearer the axis than this the azimuth's limits stay those at this radius (2.5 rad/s for
+// 1 m/s): the joints' speed limits, not the arc, bound a board that close.
+constexpr double kMinArcRadius_m = 0.4;
 
 struct AxisLimits {
   double speed;
@@ -246,13 +249,18 @@ DurationSearch shortestWithinLimits(const QuinticOf& quintic_of, const AxisLimit
 // The limits a plan from `state` must keep, per coordinate. A limit the state already exceeds
 // (only by rounding: every quintic followed keeps the limits) cannot be undone at once; the
 // plan then only must not exceed it further.
-void planningLimits(const BoardMotionLimits& limits, const BoardState& state,
+// Cylindrical paths: the azimuth's limits are the board's along the arc at radius_m (the
+// farthest from the axis that the move goes), so the arc keeps the linear limits.
+void planningLimits(const BoardMotionLimits& limits, const BoardState& state, double radius_m,
                     AxisLimits (&out)[kAxes]) {
+  const double arc_scale =
+      limits.path == BoardPath::kCylindrical ? 1.0 / std::max(radius_m, kMinArcRadius_m) : 1.0;
   for (int i = 0; i < kAxes; ++i) {
     const bool yaw = i == 3;
-    out[i] = {std::max(yaw ? limits.yaw_rate_rad_s : limits.speed_mps, std::fabs(state.vel[i])),
-              std::max(yaw ? limits.yaw_accel_rad_s2 : limits.accel_mps2, std::fabs(state.acc[i])),
-              yaw ? limits.yaw_jerk_rad_s3 : limits.jerk_mps3};
+    const double scale = i == 1 ? arc_scale : 1.0;
+    out[i] = {std::max(yaw ? limits.yaw_rate_rad_s : scale * limits.speed_mps, std::fabs(state.vel[i])),
+              std::max(yaw ? limits.yaw_accel_rad_s2 : scale * limits.accel_mps2, std::fabs(state.acc[i])),
+              yaw ? limits.yaw_jerk_rad_s3 : scale * limits.jerk_mps3};
   }
 }
 
@@ -290,7 +298,7 @@ struct Quintics {
 int restToRest_ms(const BoardMotionLimits& limits, const Eigen::Vector4d& from,
                   const Eigen::Vector4d& to) {
   AxisLimits axis_limits[kAxes];
-  planningLimits(limits, BoardState{}, axis_limits);
+  planningLimits(limits, BoardState{}, std::max(from[0], to[0]), axis_limits);
   int duration_ms = 0;
   for (int i = 0; i < kAxes; ++i) {
     duration_ms =
@@ -304,7 +312,7 @@ int restToRest_ms(const BoardMotionLimits& limits, const Eigen::Vector4d& from,
 Quintics directQuintics(const BoardMotionLimits& limits, const BoardState& state,
                         const Eigen::Vector4d& goal, int max_ms) {
   AxisLimits axis_limits[kAxes];
-  planningLimits(limits, state, axis_limits);
+  planningLimits(limits, state, std::max(state.pos[0], goal[0]), axis_limits);
   const Eigen::Vector4d h = goal - state.pos;
   // Exact from rest; from motion only where the search starts.
   int guess_ms = 1;
@@ -337,7 +345,8 @@ Quintics brakeQuintics(const BoardMotionLimits& limits, const BoardState& state,
     return quintics;
   }
   AxisLimits axis_limits[kAxes];
-  planningLimits(limits, state, axis_limits);
+  // A brake hardly changes r: the arc's limits at the present radius.
+  planningLimits(limits, state, state.pos[0], axis_limits);
   double guess_s = kDurationStep_s;
   for (int i = 0; i < kAxes; ++i) {
     // The brake's own peaks when it starts at constant speed v: 1.5 v / T and 6 v / T^2.

@@ -40,7 +40,8 @@ enum class BoardPath : std::uint8_t {
 struct BoardMotionLimits {
   BoardPath path = BoardPath::kCartesian;
   // Of the panel centre, per path coordinate. Cylindrical: the azimuth's limits are these
-  // numbers in rad/s, rad/s^2, rad/s^3, i.e. the arc's at 1 m from the axis (slower nearer).
+  // along the arc at the move's largest radius (at least 0.4 m), so the board goes round no
+  // faster than it goes out or up.
   double speed_mps = 1.0;
   double accel_mps2 = 5.0;
   double jerk_mps3 = 50.0;
