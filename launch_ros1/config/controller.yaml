@@ -64,21 +64,20 @@ observer:
   pinv_max_iterations: 150
   g_Base_m_s2: [0.0, 0.0, -9.81]    # gravity in the base frame (the base stands upright)
 
-# Board motion to the contact point: jerk-limited, per axis of the panel centre and its yaw.
-# Slower than the header's 1 m/s per axis: a diagonal move at that speed (1.2 m/s in the
-# short session's first touch) drives A2 past 90 % of its 1.71 rad/s limit (a SAFE_STOP),
-# and so does 0.6 m/s per axis (0.8 m/s along the diagonal). The yaw rate is lower than the
-# header's 1.5 rad/s too: in the demo's turn from -30 to 0 deg A5 turns about three times as
-# fast as the board (2.2 rad/s, 90 % of its limit, at 0.7 rad/s). Acceleration and jerk keep
-# the header's values: short moves are limited by them, and they do not load the joints.
+# Board motion to the contact point: jerk-limited, per path coordinate of the panel centre
+# and its yaw; the header's values, which bench_haptic_controller measures. These were 0.45
+# m/s and 0.5 rad/s while nothing else bounded the joints (a diagonal move at 1 m/s drove A2
+# past 90 % of its limit, a SAFE_STOP); the path now runs slower wherever a joint would pass
+# reference_joint_speed_fraction of its limit, and the joint speed brake acts past
+# joint_speed_brake_fraction. On the real robot near people, lower speed_mps first.
 motion:
   path: cylindrical                 # r, azimuth, z about the base axis: arcs round the robot
                                     #   (cartesian: straight chords, which cut the workspace's inner
                                     #   edge between far apart touches and run the elbow into its limit)
-  speed_mps: 0.45                   # cylindrical: the azimuth's limit is this in rad/s (the arc at 1 m)
+  speed_mps: 1.0                    # cylindrical: the azimuth's too, along the arc at the move's radius
   accel_mps2: 5.0
   jerk_mps3: 50.0
-  yaw_rate_rad_s: 0.5
+  yaw_rate_rad_s: 1.5
   yaw_accel_rad_s2: 8.0
   yaw_jerk_rad_s3: 80.0
   replan_tolerance_m: 5.0e-4        # goal moves smaller than these are ignored while moving
