@@ -910,9 +910,10 @@ void printDoorRun(const DoorSettings& door, const DoorResult& door_run) {
 // The door's true force is judged through a triangular window of 2 * kDoorHalfWindowTicks + 1
 // ticks (two centred 11-tick means in cascade, +-10 ms). DART's palm-board contact flickers: a
 // contact point drops out for a step or two and comes back with the force it missed (17, 17,
-// 0, 46 N around 20 N). A mean keeps that impulse, where a median reads 17 N; and the
-// triangle's small weights at its ends keep an event that the window only half covers from
-// moving the result by more than a few tenths of a newton (a flat 11-tick mean moves by 2 N).
+// 0, 46 N around 20 N). A mean keeps that impulse, where a 5-tick median reads up to 3 N off;
+// and the triangle's small weights at its ends keep an event that the window only half covers
+// from moving the result by more than 0.5 N (a flat 11-tick mean: 2.4 N; see
+// test_session_report.py, whose report uses the same window).
 constexpr std::size_t kDoorHalfWindowTicks = 10;
 
 // Triangular-window means of `values` (per sample; NaN where the window is not complete or

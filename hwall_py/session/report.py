@@ -331,13 +331,15 @@ def _window_triangular_at(t_s: np.ndarray, values: np.ndarray, at_s: np.ndarray,
     from moving the result (bench_haptic_controller's door figures use the same window)."""
     step_s = float(np.median(np.diff(t_s))) if len(t_s) > 1 else 1.0
     out = np.empty(len(at_s))
-    lo = np.searchsorted(t_s, at_s - half_window_s, side="left")
-    hi = np.searchsorted(t_s, at_s + half_window_s, side="right")
+    # Edges half a sample wide of the window, so that rounding of the sample times does not
+    # take a sample on one side and drop its mirror on the other.
+    lo = np.searchsorted(t_s, at_s - half_window_s - 0.5 * step_s, side="left")
+    hi = np.searchsorted(t_s, at_s + half_window_s + 0.5 * step_s, side="right")
     for i, (a, b) in enumerate(zip(lo, hi)):
         if b <= a:
             out[i] = np.nan
             continue
-        w = 1.0 - np.abs(t_s[a:b] - at_s[i]) / (half_window_s + step_s)
+        w = np.clip(1.0 - np.abs(t_s[a:b] - at_s[i]) / (half_window_s + step_s), 0.0, None)
         out[i] = float(np.dot(w, values[a:b]) / np.sum(w))
     return out
 
@@ -368,6 +370,13 @@ def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, b_va
         touch.notes.append("the door did not open while touched")
         return
     f_n = _window_triangular_at(recording.truth["t_s"], f_true, t_s, DOOR_FORCE_HALF_WINDOW_S)
+    no_truth = swing & ~np.isfinite(f_n)
+    if np.any(no_truth):
+        touch.notes.append(f"{int(np.sum(no_truth))} door swing statuses had no truth samples within "
+                           f"{1e3 * DOOR_FORCE_HALF_WINDOW_S:g} ms and were left out")
+        swing &= np.isfinite(f_n)
+        if not np.any(swing):
+            return
     spring_n = touch.door_stiffness_n_per_m * dx[swing]
     law_n = spring_n + damping * rate_mps[swing]
     error_n = np.abs(f_n[swing] - law_n)

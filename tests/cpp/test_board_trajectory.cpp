@@ -660,6 +660,24 @@ TEST(BoardTrajectoryCylindrical, GoesRoundOnTheArcAndArrivesExactlyAtRest) {
   EXPECT_GT(max_arc_speed_mps, 0.95 * speed_mps);
 }
 
+// Nearer the axis than 0.4 m the azimuth keeps the limits it has at 0.4 m (2.5 rad/s for
+// 1 m/s) instead of speeding up without bound: at 0.2 m the board goes round at 0.5 m/s.
+TEST(BoardTrajectoryCylindrical, NearTheAxisTheAzimuthRateStopsGrowing) {
+  BoardTrajectory trajectory(cylindricalLimits());
+  trajectory.reset({0.2, 0.0, 0.3}, 0.0);
+  trajectory.setGoal({0.2 * std::cos(2.5), 0.2 * std::sin(2.5), 0.3}, 0.0);
+  double max_rate_rad_s = 0.0;
+  while (!trajectory.arrived()) {
+    trajectory.step(kTick_s);
+    const Eigen::Vector4d& p = trajectory.state().pos;
+    const Eigen::Vector4d& v = trajectory.state().vel;
+    max_rate_rad_s = std::max(max_rate_rad_s, std::abs(p.x() * v.y() - p.y() * v.x()) / p.head<2>().squaredNorm());
+  }
+  const double limit_rad_s = cylindricalLimits().speed_mps / 0.4;
+  EXPECT_LE(max_rate_rad_s, limit_rad_s * (1.0 + 1e-6));
+  EXPECT_GT(max_rate_rad_s, 0.95 * limit_rad_s);
+}
+
 TEST(BoardTrajectoryCylindrical, CartesianVelocityAndAccelerationAreThePoseDerivatives) {
   BoardTrajectory trajectory(cylindricalLimits());
   trajectory.reset({0.5, 0.4, 0.3}, 0.2);

@@ -924,21 +924,27 @@ struct BadParameter {
   std::function<void(ControllerConfig&)> edit;
 };
 
-// One update of two controllers that differ in one setting, from the same start and state:
-// the torque difference is what that setting adds. IDLE is free motion.
-Eigen::VectorXd torqueAdded(const ControllerConfig& with, const ControllerConfig& without, const RobotState& moving) {
+// One update of two controllers that differ in one setting, from the same start and state
+// (and target, if any): the torque difference is what that setting adds. Without a target
+// the mode is IDLE, free motion.
+Eigen::VectorXd torqueAdded(const ControllerConfig& with, const ControllerConfig& without, const RobotState& moving,
+                            const HapticTarget* target = nullptr, Mode expected_mode = Mode::kIdle) {
+  // Already moving at start: the momentum observer sees no impulse, so no contact.
   RobotState start = moving;
   start.t_s = 0.0;
-  start.qdot_rad_s.setZero();
   HapticController a(rigModel(), rigMap(), with);
   HapticController b(rigModel(), rigMap(), without);
   a.start(start);
   b.start(start);
+  if (target != nullptr) {
+    a.setTarget(*target, start.t_s);
+    b.setTarget(*target, start.t_s);
+  }
   const Eigen::VectorXd tau_a = a.update(moving);
   const Eigen::VectorXd tau_b = b.update(moving);
-  EXPECT_EQ(a.status().mode, Mode::kIdle) << hwall::control::toString(a.status().fault);
+  EXPECT_EQ(a.status().mode, expected_mode) << hwall::control::toString(a.status().fault);
   EXPECT_EQ(a.status().fault, Fault::kNone) << hwall::control::toString(a.status().fault);
-  EXPECT_EQ(b.status().mode, Mode::kIdle) << hwall::control::toString(b.status().fault);
+  EXPECT_EQ(b.status().mode, expected_mode) << hwall::control::toString(b.status().fault);
   return tau_a - tau_b;
 }
 
@@ -947,7 +953,9 @@ RobotState movingState(const Eigen::VectorXd& qdot_rad_s) {
   s.t_s = kTick_s;
   s.q_rad = rigConfig().q0_rad;
   s.qdot_rad_s = qdot_rad_s;
-  s.tau_measured_Nm = Eigen::VectorXd::Zero(7);
+  // The sensors read gravity alone: no hand on the board.
+  hwall::model::DynamicsData dynamics(rigModel());
+  s.tau_measured_Nm = hwall::model::gravityTorques(rigModel(), dynamics, s.q_rad);
   return s;
 }
 
@@ -970,6 +978,17 @@ TEST(HapticController, InFreeMotionJointDampingActsInTheNullspaceOnly) {
       << "the joint damping pushes the board with " << wrench.transpose() << " (unprojected " << unprojected.transpose() << ")";
   EXPECT_GT(added.norm(), 0.1) << "the joint damping does nothing to the self-motion";
   EXPECT_LT(qdot.dot(added), 0.0) << "the damping adds energy";
+
+  // At a door it acts on every joint: the hand's first tap meets the closed door. (Soft
+  // Cartesian gains: the closed door is far from the start pose, and the approach gains'
+  // pull there would saturate joints.)
+  for (ControllerConfig* c : {&damped, &undamped}) {
+    c->approach_stiffness_N_per_m = 50.0;
+    c->approach_rot_stiffness_Nm_per_rad = 2.0;
+  }
+  const HapticTarget door = doorTarget();
+  const Eigen::VectorXd added_door = torqueAdded(damped, undamped, moving, &door, Mode::kDoor);
+  EXPECT_LT((added_door + 5.0 * qdot).cwiseAbs().maxCoeff(), 1e-9) << added_door.transpose();
 }
 
 TEST(HapticController, AJointFasterThanTheBrakeFractionIsBraked) {

@@ -27,6 +27,9 @@ STRUCTS = {"": "ControllerConfig", "observer": "MomentumObserverConfig", "motion
 NODE_ONLY = {"status_rate_hz"}
 # Fields whose header default is not a number literal; the YAML documents them in comments.
 NOT_NUMERIC = {"posture_q_rad", "g_Base_m_s2", "path"}
+# Keys whose YAML value may differ from the header's default, each with the reason (which the
+# YAML's own comment must give too). None at present: the benchmarks measure what the nodes run.
+DIFFERS: dict[str, str] = {}
 NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 
@@ -67,10 +70,10 @@ def test_every_yaml_key_is_a_field_with_that_default(group, key, value):
     assert key in defaults, (
         f"{YAML_PATH.name}: '{where}' is not a field of {STRUCTS[group]}; the node would ignore it "
         f"(fields: {', '.join(sorted(defaults))})")
-    if key in NOT_NUMERIC:
+    if key in NOT_NUMERIC or where in DIFFERS:
         return
     default = defaults[key]
     assert NUMBER.match(default), f"{STRUCTS[group]}.{key} = {default}: add it to NOT_NUMERIC"
     assert float(value) == pytest.approx(float(default), rel=1e-12, abs=0.0), (
         f"{YAML_PATH.name}: {where} = {value}, but the header's default is {default}: the benchmarks "
-        "measure the default; change both, or say in both why they differ")
+        "measure the default; change both, or enter the key in DIFFERS with the reason and say it in the YAML")

@@ -229,6 +229,34 @@ def test_unreachable_touch_has_no_contact_figures(summary):
     assert touch.palm_to_contact_point_mm == pytest.approx(100.0)
 
 
+def test_door_force_window_keeps_the_impulse_of_contact_flicker():
+    # 20 N at 1 kHz, with DART's flicker: a contact point drops out for two steps and the
+    # third makes up for it (17, 17, 0, 46 N: the same impulse). A flat 11-sample mean that
+    # only half covers the event reads up to 2.4 N off (a 5-sample median 3 N); the triangular
+    # window 0.51 N at most.
+    t_s = np.arange(0.0, 0.2, 0.001)
+    f_n = np.full(len(t_s), 20.0)
+    f_n[100:104] = [17.0, 17.0, 0.0, 46.0]
+    at_s = t_s[60:140]
+    tri = rp._window_triangular_at(t_s, f_n, at_s, 0.010)
+    assert np.max(np.abs(tri - 20.0)) < 0.6
+    flat = np.array([f_n[(t_s >= a - 0.005 - 1e-9) & (t_s <= a + 0.005 + 1e-9)].mean() for a in at_s])
+    assert np.max(np.abs(flat - 20.0)) > 2.0  # what the triangle is for
+    # A ramp passes unchanged (the window is symmetric), and the weights are the triangle's.
+    ramp = rp._window_triangular_at(t_s, 3.0 * t_s, at_s, 0.010)
+    np.testing.assert_allclose(ramp, 3.0 * at_s, atol=1e-12)
+    one = np.zeros(len(t_s))
+    one[100] = 1.0
+    weights = rp._window_triangular_at(t_s, one, np.array([t_s[100], t_s[105], t_s[110], t_s[111]]), 0.010)
+    np.testing.assert_allclose(weights, np.array([11.0, 6.0, 1.0, 0.0]) / 121.0, atol=1e-12)
+
+
+def test_door_force_window_without_truth_is_nan():
+    t_s = np.arange(0.0, 0.1, 0.001)
+    out = rp._window_triangular_at(t_s, np.ones(len(t_s)), np.array([0.05, 0.5]), 0.010)
+    assert out[0] == pytest.approx(1.0) and math.isnan(out[1])
+
+
 @pytest.mark.parametrize("offset_n", [1.0, 0.2])
 def test_door_error_against_k_dx(offset_n):
     recording = synthetic_session(door_offset_n=offset_n)

@@ -518,8 +518,10 @@ struct HapticController::Impl {
     null_projector.noalias() -= J.transpose() * jt_pinv.transpose();
     tau_null.noalias() = config.posture_stiffness_Nm_per_rad * (posture - s.q_rad) -
                          config.posture_damping_Nm_s_per_rad * s.qdot_rad_s;
-    // Joint damping: in free motion its nullspace part only (it would drag the board off
-    // its path), in contact on every joint (it damps the hand's impact).
+    // Joint damping: in IDLE and APPROACH its nullspace part only (it would drag the board
+    // off its path); in contact, HOLD and DOOR on every joint (it damps the hand's impact; a
+    // door's first tap comes before the door is engaged, and without it the tap's knock-back
+    // reached 0.76 N against the door law on the bench, 0.47 N with it).
     const bool damp_all = stiff || mode == Mode::kDoor;
     if (!damp_all) tau_null.noalias() -= config.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
     tau.noalias() = null_projector * tau_null;

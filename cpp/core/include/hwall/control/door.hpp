@@ -40,9 +40,10 @@ struct DoorParams {
   // Impact damping: when the door leaves its frame, its damping is b + b_i exp(-t / t_i),
   // t the time since it left. A hand that taps the closed door and stops at its surface would
   // send the light leaf away; the spring swings it back into the still hand, which then meets
-  // the arm's own inertia (about 4 kg at the board), not the leaf's: a knock of 3 to 5 N. The
-  // extra damping takes up the tap's momentum within a few t_i; after that the door is the
-  // plain m, b, k door. 0 turns it off.
+  // the arm's own inertia (about 4 kg at the board), not the leaf's: a knock (on the bench 2.3
+  // N above k dx + b dx' at 0.2 kg, 3.4 N at 1 kg). The extra damping takes up the tap's
+  // momentum within a few t_i; after that the door is the plain m, b, k door. The price: a
+  // push that opens the door feels b_i exp(-t / t_i) dx' more at its start. 0 turns it off.
   double impact_damping_Ns_per_m = 0.0;
   double impact_damping_time_s = 0.05;
 };

@@ -134,8 +134,9 @@ struct ControllerConfig {
   double posture_stiffness_Nm_per_rad = 10.0;  // nullspace
   double posture_damping_Nm_s_per_rad = 2.0;
   Eigen::VectorXd posture_q_rad;         // empty: the posture at start()
-  // Joint damping. In contact (HOLD, an engaged DOOR) it acts on every joint and damps the
-  // hand's impact; in free motion only its nullspace part acts (through the posture's
+  // Joint damping. In contact and in HOLD and DOOR (a door from its target on: the hand's
+  // first tap meets the closed light door) it acts on every joint and damps the hand's
+  // impact; in IDLE and APPROACH only its nullspace part acts (through the posture's
   // projector): it damps the elbow's self-motion (at 2 N m s/rad that took A4 to 90 % of its
   // speed limit on the rig with 5 % mass error) without dragging the board off its path
   // (on every joint it held the board's orientation up to 7 deg behind the reference, and
