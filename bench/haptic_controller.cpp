@@ -13,7 +13,10 @@
 //    - tick_*_us: wall time of HapticController::update() per tick (steady_clock) over the
 //      whole session, physics excluded; also its thread CPU time, and a replay of the
 //      session's controller inputs into a fresh controller back to back (no physics between
-//      the calls), which also counts heap allocations inside update();
+//      the calls), which also counts heap allocations inside update(); tick_work_*_us: per
+//      input the fastest of 5 such replays, the work without the machine's interference
+//      (on this shared 2-core VM the wall p99 moves between 40 and 80 us from run to run,
+//      the same binary alike);
 //    - contact_detect_ms: controller onset (status().contact_time_s) minus the sim time at
 //      which the TRUE normal force (the palm's force on the board from DART's contacts, along
 //      -n of the true board normal) first passes contact_threshold_N;
@@ -590,6 +593,8 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
   return out;
 }
 
+constexpr int kReplayRepeats = 5;
+
 // The recorded inputs fed to a fresh controller back to back (no physics, no simulated user
 // between the calls): update()'s own cost without the cache and branch-predictor state that
 // DART's step leaves behind. Returns the wall times; *max_diff_Nm is the largest difference
@@ -1120,6 +1125,22 @@ int main(int argc, char** argv) {
                   percentile(replay_us, 0.99), replay_us.size(), max_diff_Nm);
       std::printf("tick_replay_max_us: %.2f\n", maxOf(replay_us));
       std::printf("update_heap_allocations: %zu in %zu of %zu calls\n", allocations, allocating_ticks, replay_us.size());
+      // The work per tick without the machine's interference: each input's fastest of
+      // kReplayRepeats replays (a shared VM's other tenants and interrupts only ever add
+      // time; the work itself is the same every repeat, the torques identical).
+      std::vector<double> fastest_us = replay_us;
+      for (int repeat = 1; repeat < kReplayRepeats; ++repeat) {
+        double diff_Nm = 0.0;
+        std::size_t repeat_allocations = 0, repeat_allocating = 0;
+        const std::vector<double> again_us =
+            replayControllerInputs(config, main_run.inputs, &diff_Nm, &repeat_allocations, &repeat_allocating);
+        for (std::size_t k = 0; k < fastest_us.size(); ++k) fastest_us[k] = std::min(fastest_us[k], again_us[k]);
+      }
+      std::printf("tick_work_p50_us: %.2f\n", percentile(fastest_us, 0.50));
+      std::printf("tick_work_p99_us: %.2f   (per input the fastest of %d back-to-back replays: update()'s work without "
+                  "the machine's interference)\n",
+                  percentile(fastest_us, 0.99), kReplayRepeats);
+      std::printf("tick_work_max_us: %.2f\n", maxOf(fastest_us));
     }
     printTicks("door_", door_run.update_us, door_run.update_cpu_us);
 
