@@ -125,9 +125,7 @@ std::string validateControllerConfig(const ControllerConfig& c, int num_joints) 
     out << "door_contact_threshold_N must be finite and above release_threshold_N (got " << c.door_contact_threshold_N
         << ")\n";
   checkPositive(out, "door_max_closing_speed_mps", c.door_max_closing_speed_mps);
-  if (!(std::isfinite(c.door_impact_damping_Ns_per_m) && c.door_impact_damping_Ns_per_m >= 0.0))
-    out << "door_impact_damping_Ns_per_m must be finite and >= 0 (0 turns it off; got " << c.door_impact_damping_Ns_per_m
-        << ")\n";
+  checkNonNegative(out, "door_impact_damping_Ns_per_m", c.door_impact_damping_Ns_per_m);  // 0 turns it off
   checkPositive(out, "door_impact_damping_time_s", c.door_impact_damping_time_s);
   if (!(c.door_max_angle_rad > 0.0 && c.door_max_angle_rad <= geometry::kPi / 2.0))
     out << "door_max_angle_rad must be in (0, pi/2] (got " << c.door_max_angle_rad << ")\n";
