@@ -168,7 +168,7 @@ std::string pathString(const py::handle& path) {
 }
 
 // MapFileError reaches Python as hwall_py.maps.mapfile.MapFileError (a ValueError with
-// .code and .path, the class the pure-Python reader raises too), message unchanged.
+// .code and .path, the exception type the Python callers catch), message unchanged.
 void translateMapFileError(const map::MapFileError& error) {
   py::object path = error.path().empty() ? py::object(py::none()) : py::object(py::str(error.path()));
   py::object cls;
@@ -183,25 +183,31 @@ void translateMapFileError(const map::MapFileError& error) {
   PyErr_SetObject(cls.ptr(), instance.ptr());
 }
 
+// What the array setters say when Python hands them an array MapData cannot hold; the same
+// MapFileError (and fix) as the validator's, since for a caller it is the same mistake.
+[[noreturn]] void failData(map::MapFileErrorCode code, const std::string& problem) {
+  throw map::MapFileError(code, "", "map data: " + problem + "; fix the code that built the MapData / MapContents");
+}
+
 std::vector<std::uint32_t> nodeBeginFrom(py::handle value) {
   py::object array = numpy().attr("asarray")(value);
   const std::string kind = array.attr("dtype").attr("kind").cast<std::string>();
   const auto size = array.attr("size").cast<py::ssize_t>();
   if (size > 0 && kind != "i" && kind != "u") {
-    throw py::value_error("node_begin must hold integers, not dtype " +
-                          py::str(array.attr("dtype")).cast<std::string>());
+    failData(map::MapFileErrorCode::kBadNodeBegin,
+             "node_begin must hold integers, not dtype " + py::str(array.attr("dtype")).cast<std::string>());
+  }
+  if (kind == "u" && size > 0 && array.attr("max")().cast<std::uint64_t>() > 0xFFFFFFFFull) {
+    failData(map::MapFileErrorCode::kBadNodeBegin, "node_begin holds values above 2^32 - 1");
   }
   py::object as_int64 = numpy().attr("ascontiguousarray")(array.attr("reshape")(-1), py::arg("dtype") = "int64");
-  if (kind == "u" && size > 0 && array.attr("max")().cast<std::uint64_t>() > 0xFFFFFFFFull) {
-    throw py::value_error("node_begin holds values above 2^32 - 1");
-  }
   const py::buffer_info info = py::reinterpret_borrow<py::buffer>(as_int64).request();
   const auto* data = static_cast<const std::int64_t*>(info.ptr);
   std::vector<std::uint32_t> node_begin(static_cast<std::size_t>(size));
   for (py::ssize_t n = 0; n < size; ++n) {
     if (data[n] < 0 || data[n] > 0xFFFFFFFFll) {
-      throw py::value_error("node_begin[" + std::to_string(n) + "] = " + std::to_string(data[n]) +
-                            " is outside 0 .. 2^32 - 1");
+      failData(map::MapFileErrorCode::kBadNodeBegin, "node_begin[" + std::to_string(n) + "] = " +
+                                                         std::to_string(data[n]) + " is outside 0 .. 2^32 - 1");
     }
     node_begin[static_cast<std::size_t>(n)] = static_cast<std::uint32_t>(data[n]);
   }
@@ -280,7 +286,8 @@ void bindMap(py::module_& m) {
           [](MapData& d, py::handle value) {
             const Float64Input input = asFloat64(value, "yaw_samples_rad");
             if (input.shape.size() != 1) {
-              throw py::value_error("yaw_samples_rad must be 1-D, got shape " + shapeText(input.shape));
+              failData(map::MapFileErrorCode::kCountMismatch,
+                       "yaw_samples_rad must be 1-D, got shape " + shapeText(input.shape));
             }
             d.yaw_samples_rad.assign(input.data, input.data + input.size());
           })
@@ -301,8 +308,8 @@ void bindMap(py::module_& m) {
             const Float64Input input = asFloat64(value, "intervals_m");
             const bool empty = input.size() == 0;
             if (!empty && (input.shape.size() != 2 || input.shape[1] != 2)) {
-              throw py::value_error("intervals_m must have shape (M, 2) (rows lo, hi), got shape " +
-                                    shapeText(input.shape));
+              failData(map::MapFileErrorCode::kCountMismatch,
+                       "intervals_m has shape " + shapeText(input.shape) + "; it must be (interval_count, 2)");
             }
             d.intervals_m.assign(input.data, input.data + input.size());
           })
@@ -317,6 +324,21 @@ void bindMap(py::module_& m) {
         return text.str();
       });
 
+  m.attr("MAP_FORMAT_VERSION") = map::kMapFormatVersion;
+  m.def(
+      "map_file_error_codes",
+      [] {
+        std::vector<std::string> names;
+        // The enum is contiguous from kFileNotFound to kWriteFailed (map_file.hpp).
+        for (int c = static_cast<int>(map::MapFileErrorCode::kFileNotFound);
+             c <= static_cast<int>(map::MapFileErrorCode::kWriteFailed); ++c) {
+          names.emplace_back(map::toString(static_cast<map::MapFileErrorCode>(c)));
+        }
+        return names;
+      },
+      "Every MapFileError code name (hwall::map::toString), in enum order.");
+  m.def("canonical_map_json", &map::canonicalMapJson, py::arg("json_text"),
+        "The canonical form a map header stores this JSON in (docs/map_format.md); raises MapFileError.");
   m.def(
       "read_map_file", [](py::handle path) { return map::readMapFile(pathString(path)); }, py::arg("path"),
       "Reads and validates a .hwmap file; raises hwall_py.maps.MapFileError naming the problem.");

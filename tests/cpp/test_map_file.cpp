@@ -1,7 +1,7 @@
 // Tests of the .hwmap reader, writer and validation (hwall/map/map_file.hpp,
-// docs/map_format.md): the golden file shared with tests/python/test_mapfile.py (so the C++
-// and Python writers produce the same bytes), round trips, every refusal rule, and atomic
-// writes. The Python tests also drive this reader on the same corrupt files.
+// docs/map_format.md), the format's one implementation: the golden file (the bytes every
+// map written so far has in its form; tests/python/test_mapfile.py holds the same one and
+// drives this code through the bindings), round trips, every refusal rule, and atomic writes.
 #include "hwall/map/map_file.hpp"
 
 #include <stdlib.h>
@@ -43,7 +43,7 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kPi = 3.141592653589793;  // the double nearest pi (just below it)
 
-// ---- the golden map: the same map and bytes as tests/python/test_mapfile.py -------------
+// ---- the golden map: the same map and bytes as tests/python/test_mapfile.py --------------
 
 const char* const kGoldenBuildJson =
     R"({ "solver": "ipopt", "seed": 7, "w": ")"
@@ -292,7 +292,7 @@ std::string replaced(std::string text, const std::string& from, const std::strin
 
 // ---- golden file and round trips -----------------------------------------------------
 
-TEST(MapFile, WriterProducesTheGoldenBytesOfThePythonWriter) {
+TEST(MapFile, WriterProducesTheGoldenBytes) {
   EXPECT_EQ(encodeMapFile(goldenMap()), golden());
 }
 
@@ -310,6 +310,19 @@ TEST(MapFile, GoldenFileDecodesToTheGoldenMap) {
   expected.build_settings_json = decoded.build_settings_json;
   expectSameMap(decoded, expected);
   EXPECT_TRUE(std::signbit(decoded.intervals_m[2]));  // -0.0 survives
+}
+
+TEST(MapFile, CanonicalMapJsonIsTheHeadersForm) {
+  // Sorted keys, no spaces, repr-like floats (fixed for exponents -4 .. 15), ASCII escapes.
+  EXPECT_EQ(hwall::map::canonicalMapJson(R"({ "b": 100.0, "a": [1e15, 1e16, 1e-5, 0.0001, -0.0, 7], "c": "\u00fc\n" })"),
+            R"({"a":[1000000000000000.0,1e+16,1e-05,0.0001,-0.0,7],"b":100.0,"c":"\u00fc\n"})");
+  // The form decodeMapFile returns for build_settings_json.
+  const MapData decoded = decodeMapFile(golden(), "golden.hwmap");
+  EXPECT_EQ(hwall::map::canonicalMapJson(kGoldenBuildJson), decoded.build_settings_json);
+  EXPECT_EQ(hwall::map::canonicalMapJson(decoded.build_settings_json), decoded.build_settings_json);
+  EXPECT_EQ(errorCode([] { hwall::map::canonicalMapJson("{'a': 1}"); }), Code::kHeaderNotJson);
+  EXPECT_EQ(errorCode([] { hwall::map::canonicalMapJson(R"({"a": 1, "a": 2})"); }), Code::kHeaderNotJson);
+  EXPECT_EQ(errorCode([] { hwall::map::canonicalMapJson(R"({"a": 1e999})"); }), Code::kNonFinite);
 }
 
 TEST(MapFile, ChecksumIsCrc32IsoHdlc) {

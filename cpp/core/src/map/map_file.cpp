@@ -1,7 +1,6 @@
-// .hwmap reader, writer and validation (docs/map_format.md). The order of the checks in
-// decodeImpl() and validate*() is the documented order; the Python reader
-// (hwall_py/maps/mapfile.py) applies the same checks in the same order, so that a bad file
-// gets the same error code from both.
+// .hwmap reader, writer and validation (docs/map_format.md), the format's one
+// implementation (Python calls it through hwall_py._core). The order of the checks in
+// decodeImpl() and validate*() is the documented order.
 #include "hwall/map/map_file.hpp"
 
 #include <fcntl.h>
@@ -106,8 +105,12 @@ struct Context {
 
 // ---- numbers ----------------------------------------------------------------------------
 
-// Shortest round-trip decimal, laid out exactly like Python's repr(float): the header
-// must be byte-identical whichever language wrote it. Finite input only.
+// Shortest round-trip decimal, laid out exactly like Python's repr(float) (fixed notation
+// for exponents -4 .. 15, else d.ddde+XX): the canonical number form of the header. The
+// first writers were Python's, so every map written so far, shipped ones included, holds
+// numbers in this form; keeping it keeps a read/re-write of those files byte-identical.
+// (std::to_chars' own shortest form and nlohmann's dump differ, e.g. "100" and "1e+15".)
+// Finite input only.
 std::string formatDouble(double x) {
   if (x == 0.0) return std::signbit(x) ? "-0.0" : "0.0";
   char buffer[64];
@@ -255,7 +258,8 @@ void appendEscape(std::string& out, std::uint32_t unit) {
   out += buffer;
 }
 
-// Python's json.dumps(..., ensure_ascii=True) escaping: the header is pure ASCII.
+// JSON string escaping of the canonical form (that of Python's json.dumps(..., ensure_ascii=True),
+// which wrote the first maps): the header is pure ASCII.
 void appendJsonString(const std::string& s, std::string& out) {
   out += '"';
   std::size_t pos = 0;
@@ -558,7 +562,7 @@ void validateHeaderFields(const MapData& data, const Context& context) {
     fail(Code::kUnknownVersion, context,
          "format_version is " + std::to_string(data.format_version) + "; this code knows version " +
              std::to_string(kMapFormatVersion) +
-             " only (set MapData::format_version = hwall::map::kMapFormatVersion)");
+             " only (set format_version to " + std::to_string(kMapFormatVersion) + ")");
   }
   checkName(data.robot.robot_name, "robot.name", context);
   checkName(data.robot.tool_name, "robot.tool", context);
@@ -959,7 +963,7 @@ Context fileContext(const std::string& path) {
   return Context{path, "map file '" + path + "'", kRebuildFix};
 }
 
-const char* const kDataFix = "fix the code that built the MapData";
+const char* const kDataFix = "fix the code that built the MapData / MapContents";
 
 // ---- atomic write ------------------------------------------------------------------------
 
@@ -1071,6 +1075,17 @@ std::vector<std::uint8_t> readWholeFile(const std::string& path) {
 }
 
 }  // namespace
+
+std::string canonicalMapJson(const std::string& json_text) {
+  const Context context{"", "build settings JSON",
+                        "give strict JSON (what json.dumps or nlohmann::json::dump write)"};
+  const Json value = parseJsonStrict(json_text, context, "the text", context.fix);
+  std::string where;
+  if (findNonFinite(value, where, "value")) {
+    fail(Code::kNonFinite, context, where + " is not a finite number; " + context.fix);
+  }
+  return canonicalJson(value);
+}
 
 void validateMapData(const MapData& data) {
   validateImpl(data, Context{"", "map data", kDataFix});

@@ -6,9 +6,9 @@
 // unsorted intervals, ...) with a MapFileError naming the file, the problem and the fix:
 // a map that reads garbage silently would send the board where the arm cannot go.
 //
-// The writers are canonical: one MapData has exactly one encoding, byte for byte the same
-// as the Python writer's (hwall_py.maps.mapfile), so a read/re-write round trip is
-// byte-identical and files can be compared with cmp.
+// The writer is canonical: one MapData has exactly one encoding, so a read/re-write round
+// trip is byte-identical and files can be compared with cmp. This is the format's only
+// implementation: Python (hwall_py.maps) calls it through the bindings (cpp/python/bind_map.cpp).
 #pragma once
 
 #include <cstdint>
@@ -24,7 +24,8 @@ namespace hwall::map {
 inline constexpr std::uint32_t kMapFormatVersion = 1;
 
 // Why a map file or a MapData was refused. toString() gives the stable snake_case name,
-// the same string the Python reader puts in MapFileError.code.
+// the string Python's hwall_py.maps.MapFileError carries as .code. The values are
+// contiguous from kFileNotFound to kWriteFailed (the bindings list them by that range).
 enum class MapFileErrorCode {
   kFileNotFound,       // "file_not_found": no file at the path
   kIoError,            // "io_error": the file exists but cannot be read (directory, permissions)
@@ -84,5 +85,11 @@ void validateMapData(const MapData& data);
 // `source_name` names the bytes in error messages (e.g. a file name or "<buffer>").
 std::vector<std::uint8_t> encodeMapFile(const MapData& data);
 MapData decodeMapFile(const std::vector<std::uint8_t>& bytes, const std::string& source_name);
+
+// The canonical text (docs/map_format.md, "Canonical form") of the JSON value `json_text`
+// holds: the form the header and MapData::build_settings_json are stored and read back in,
+// for code that makes a build_settings_json. Throws MapFileError (header_not_json, or
+// non_finite for a number beyond the double range) if the text is not strict JSON.
+std::string canonicalMapJson(const std::string& json_text);
 
 }  // namespace hwall::map
