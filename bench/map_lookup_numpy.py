@@ -1,5 +1,6 @@
 """Batched reachability queries through ReachabilityMap.reachable (C++ via hwall_py._core),
-against the same rule written in plain vectorised numpy (reachability.reference_reachable).
+against the same rule written in plain vectorised numpy (reference_reachable, the tests' oracle
+in tests/python/oracles.py).
 
 Map: the two-ball synthetic map on the paper's 7 yaw samples and 38 x 31 nodes at 50 mm (the
 size of the H-Wall authors' maps), margin 1 cm. Queries: 1e6 random wall yaws in [-60, 60] deg
@@ -22,11 +23,18 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 from hwall_py.maps import Grid1D, sphere_map  # noqa: E402
-from hwall_py.maps.reachability import ReachabilityMap, reference_reachable  # noqa: E402
+from hwall_py.maps.reachability import ReachabilityMap  # noqa: E402
+
+# The numpy baseline is the tests' oracle of the lookup rule: a test helper, not production
+# code, so it lives in tests/python/oracles.py; this benchmark times that same function
+# rather than a copy of it.
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
+from oracles import reference_reachable  # noqa: E402
 
 QUERY_COUNT = 1_000_000
 MARGIN_M = 0.01

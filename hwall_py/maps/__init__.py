@@ -1,6 +1,8 @@
 """Reachability map files (.hwmap) and maps with known answers.
 
-mapfile: the file format (docs/map_format.md): MapContents, read_map, write_map, validation.
+mapfile: the file format (docs/map_format.md), implemented in C++ (hwall/map/map_file.hpp) and
+  wrapped for Python: MapContents, read_map, write_map, validation.
+reachability: the conservative lookup (C++ ReachabilityLookup) over numpy arrays.
 synthetic: exact per-plane slices of balls, maps whose every interval is known analytically.
 """
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from hwall_py import _core
-from hwall_py.maps.mapfile import Grid1D, MapContents, RobotIdentity
+from hwall_py.maps.mapfile import Grid1D, MapContents, RobotIdentity, contents_from_core, contents_to_core
 
 
 class LookupStatus(enum.IntEnum):
@@ -81,24 +81,6 @@ def _grid(g: Any) -> Grid1D:
     return Grid1D(float(g.origin_m), float(g.spacing_m), int(g.count))
 
 
-def _map_data_from_contents(contents: MapContents) -> Any:
-    """The C++ MapData holding `contents` (not validated here: the lookup does that)."""
-    data = _core.MapData()
-    data.format_version = int(contents.format_version)
-    r = contents.robot
-    data.robot = _core.RobotIdentity(r.robot_name, r.tool_name, r.urdf_sha256, r.base_frame, r.panel_frame)
-    data.yaw_samples_rad = contents.yaw_samples_rad
-    data.d_grid = _core.Grid1D(float(contents.d_grid.origin_m), float(contents.d_grid.spacing_m), int(contents.d_grid.count))
-    data.z_grid = _core.Grid1D(float(contents.z_grid.origin_m), float(contents.z_grid.spacing_m), int(contents.z_grid.count))
-    data.roll_free = bool(contents.roll_free)
-    data.lookup_margin_m = float(contents.lookup_margin_m)
-    data.joint_limit_margin_rad = float(contents.joint_limit_margin_rad)
-    data.build_settings_json = contents.build_settings_json
-    data.node_begin = contents.node_begin
-    data.intervals_m = contents.intervals_m
-    return data
-
-
 class ReachabilityMap:
     """A validated map and its conservative lookup. Thread-safe for queries."""
 
@@ -128,7 +110,7 @@ class ReachabilityMap:
     def from_contents(cls, contents: MapContents, margin_m: float | None = None) -> "ReachabilityMap":
         """A map from in-memory contents (e.g. a builder's or synthetic.sphere_map's), validated by
         the same C++ rules as a file (raises MapFileError)."""
-        return cls(_core.ReachabilityLookup(_map_data_from_contents(contents)), margin_m, source="<contents>")
+        return cls(_core.ReachabilityLookup(contents_to_core(contents)), margin_m, source="<contents>")
 
     # ---- properties --------------------------------------------------------------------
 
@@ -175,20 +157,7 @@ class ReachabilityMap:
 
     def contents(self) -> MapContents:
         """A MapContents copy of the map (e.g. to write it with mapfile.write_map)."""
-        d = self._data
-        return MapContents(
-            robot=self.robot,
-            yaw_samples_rad=d.yaw_samples_rad,
-            d_grid=self.d_grid,
-            z_grid=self.z_grid,
-            roll_free=bool(d.roll_free),
-            lookup_margin_m=float(d.lookup_margin_m),
-            joint_limit_margin_rad=float(d.joint_limit_margin_rad),
-            build_settings_json=d.build_settings_json,
-            node_begin=d.node_begin,
-            intervals_m=d.intervals_m,
-            format_version=int(d.format_version),
-        )
+        return contents_from_core(self._data)
 
     # ---- queries -----------------------------------------------------------------------
 
@@ -224,56 +193,4 @@ class ReachabilityMap:
         )
 
 
-def _wrap_to_pi(angle_rad: np.ndarray) -> np.ndarray:
-    """Angles into (-pi, pi], like hwall::geometry::wrapToPi (in-range values unchanged)."""
-    a = np.asarray(angle_rad, dtype=np.float64)
-    two_pi = 2.0 * math.pi
-    wrapped = a - two_pi * np.rint(a / two_pi)
-    wrapped = np.where(wrapped <= -math.pi, wrapped + two_pi, wrapped)
-    return np.where((a > -math.pi) & (a <= math.pi), a, wrapped)
-
-
-def reference_reachable(contents: MapContents, yaw_rad: Any, points: Any, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """The lookup rule in plain vectorised numpy, straight from the nodes (no precomputed
-    cells): an independent reference for tests and the benchmark baseline. Returns
-    (reachable bool (N,), sample_index int (N,), -1 where the input is not finite)."""
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f"points must have shape (N, 3), got {pts.shape}")
-    n = pts.shape[0]
-    yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=np.float64), (n,))
-    x, y, z = pts[:, 0], pts[:, 1], pts[:, 2]
-    finite = np.isfinite(yaw) & np.isfinite(pts).all(axis=1) & math.isfinite(margin_m) & (margin_m >= 0.0)
-    g = np.asarray(contents.yaw_samples_rad, dtype=np.float64)
-    query = _wrap_to_pi(np.where(finite, yaw, 0.0))
-    distance = np.abs(_wrap_to_pi(g[None, :] - query[:, None]))
-    sample = np.argmin(distance, axis=1)  # the first minimum: ties go to the lower index
-    cos_g, sin_g = np.cos(g)[sample], np.sin(g)[sample]
-    d = cos_g * x + sin_g * y
-    s = -sin_g * x + cos_g * y
-    dg, zg = contents.d_grid, contents.z_grid
-    with np.errstate(invalid="ignore"):
-        in_grid = finite & (d >= dg.node(0)) & (d <= dg.last()) & (z >= zg.node(0)) & (z <= zg.last())
-    d_safe = np.where(in_grid, d, dg.origin_m)
-    z_safe = np.where(in_grid, z, zg.origin_m)
-    j = np.minimum(((d_safe - dg.origin_m) * (1.0 / dg.spacing_m)).astype(np.int64), dg.count - 2)
-    k = np.minimum(((z_safe - zg.origin_m) * (1.0 / zg.spacing_m)).astype(np.int64), zg.count - 2)
-    node_begin = np.asarray(contents.node_begin, dtype=np.int64)
-    intervals = np.asarray(contents.intervals_m, dtype=np.float64).reshape(-1, 2)
-    most = int(np.diff(node_begin).max(initial=0))
-    reachable = in_grid.copy()
-    for dj in (0, 1):
-        for dk in (0, 1):
-            node = (sample * dg.count + j + dj) * zg.count + k + dk
-            begin = node_begin[node]
-            count = node_begin[node + 1] - begin
-            inside = np.zeros(n, dtype=bool)
-            for m in range(most):
-                has = m < count
-                row = np.where(has, begin + m, 0)
-                inside |= has & (intervals[row, 0] + margin_m <= s) & (s <= intervals[row, 1] - margin_m)
-            reachable &= inside
-    return reachable, np.where(finite, sample, -1)
-
-
-__all__ = ["LookupStatus", "QueryResult", "ReachabilityMap", "SnapResult", "reference_reachable"]
+__all__ = ["LookupStatus", "QueryResult", "ReachabilityMap", "SnapResult"]

@@ -1,16 +1,15 @@
-"""Tests of the .hwmap format (docs/map_format.md): Python round trips, the golden file
-shared with tests/cpp/test_map_file.cpp, every refusal rule, atomic writes, the synthetic
-ball maps, and Python <-> C++ agreement through a small C++ tool compiled from
-cpp/core/src/map/map_file.cpp."""
+"""Tests of the .hwmap format (docs/map_format.md) as Python sees it: the one implementation
+(C++, hwall/map/map_file.hpp) through hwall_py.maps and the bindings. The golden file shared
+with tests/cpp/test_map_file.cpp, round trips (the shipped maps too), every refusal rule,
+every byte flip and truncation, the canonical header against its definition (oracles.py),
+atomic writes, the MapContents helpers and the synthetic ball maps."""
 
 from __future__ import annotations
 
 import json
 import math
 import os
-import shutil
 import struct
-import subprocess
 import zlib
 from pathlib import Path
 
@@ -34,6 +33,7 @@ from hwall_py.maps import (
     write_map,
 )
 from hwall_py.maps import mapfile
+from oracles import reference_canonical_json  # tests/python/oracles.py (pytest puts tests/python on sys.path)
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -128,7 +128,7 @@ def test_golden_file_decodes_to_the_golden_map():
 # ---- round trips ---------------------------------------------------------------------------
 
 
-def test_python_round_trip_is_exact_and_byte_identical(tmp_path, two_ball_map, two_ball_map_path):
+def test_round_trip_is_exact_and_byte_identical(tmp_path, two_ball_map, two_ball_map_path):
     read_back = read_map(two_ball_map_path)
     assert read_back == two_ball_map
     rewritten = tmp_path / "again.hwmap"
@@ -588,9 +588,13 @@ def test_set_and_get_intervals():
     contents.set_intervals(0, 1, 0, [])
     assert contents.intervals(0, 1, 0).shape == (0, 2)
     contents.validate()
+    contents.set_intervals(0, 0, 0, [[0.0, 1.0], [1.0, 2.0]])  # touching: the validator's job
     with pytest.raises(MapFileError) as error:
-        contents.set_intervals(0, 0, 0, [[0.0, 1.0], [1.0, 2.0]])
-    assert error.value.code == "unsorted_intervals"
+        contents.validate()
+    assert error.value.code == "unsorted_intervals" and "node (i, j, k) = (0, 0, 0)" in str(error.value)
+    with pytest.raises(MapFileError) as error:
+        contents.set_intervals(0, 0, 0, [0.0, 1.0])
+    assert error.value.code == "count_mismatch"
     with pytest.raises(MapFileError) as error:
         contents.set_all_intervals([[]] * 17)
     assert error.value.code == "count_mismatch"
@@ -626,63 +630,6 @@ def test_invalid_map_leaves_the_target_untouched(tmp_path, two_ball_map):
         write_map(target, two_ball_map)
     assert error.value.code == "non_finite" and "nothing was written" in str(error.value)
     assert target.read_bytes() == b"previous contents"
-    assert _dir_listing(tmp_path) == ["map.hwmap"]
-
-
-@pytest.mark.parametrize("failing", ["replace", "fsync", "write"])
-@pytest.mark.parametrize("existing", [True, False])
-def test_failed_write_leaves_the_target_untouched(tmp_path, monkeypatch, two_ball_map, failing, existing):
-    target = tmp_path / "map.hwmap"
-    if existing:
-        write_map(target, golden_map())
-    before = _dir_listing(tmp_path)
-
-    def fail(*args, **kwargs):
-        raise OSError(28, "No space left on device")
-
-    if failing == "replace":
-        monkeypatch.setattr(mapfile.os, "replace", fail)
-    elif failing == "fsync":
-        monkeypatch.setattr(mapfile.os, "fsync", fail)
-    else:
-        real_fdopen = os.fdopen
-
-        class HalfWriter:
-            def __init__(self, f):
-                self.f = f
-
-            def __enter__(self):
-                return self
-
-            def __exit__(self, *exc):
-                self.f.close()
-
-            def write(self, data):
-                self.f.write(data[: len(data) // 2])
-                self.f.flush()
-                fail()
-
-        monkeypatch.setattr(mapfile.os, "fdopen", lambda fd, mode: HalfWriter(real_fdopen(fd, mode)))
-    with pytest.raises(MapFileError) as error:
-        write_map(target, two_ball_map)
-    assert error.value.code == "write_failed"
-    assert "No space left" in str(error.value) and str(target) in str(error.value)
-    assert _dir_listing(tmp_path) == before  # no temporary left behind
-    if existing:
-        assert target.read_bytes() == GOLDEN
-
-
-def test_interrupted_write_leaves_the_target_untouched(tmp_path, monkeypatch, two_ball_map):
-    target = tmp_path / "map.hwmap"
-    write_map(target, golden_map())
-
-    def interrupt(*args):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr(mapfile.os, "fsync", interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        write_map(target, two_ball_map)
-    assert target.read_bytes() == GOLDEN
     assert _dir_listing(tmp_path) == ["map.hwmap"]
 
 
@@ -799,119 +746,7 @@ def test_synthetic_map_refuses_bad_input():
     assert error.value.code == "bad_yaw_samples"
 
 
-# ---- Python <-> C++ --------------------------------------------------------------------------
-
-CPP_TOOL = r"""
-// Built by tests/python/test_mapfile.py: drives hwall's C++ map reader and writer.
-#include <cstdlib>
-#include <fstream>
-#include <iostream>
-#include <string>
-#include <nlohmann/json.hpp>
-#include "hwall/map/map_file.hpp"
-using hwall::map::MapData;
-static double hexFloat(const nlohmann::json& v) { return std::strtod(v.get<std::string>().c_str(), nullptr); }
-static MapData fromSpec(const std::string& path) {
-  std::ifstream in(path);
-  const nlohmann::json s = nlohmann::json::parse(in);
-  MapData d;
-  d.format_version = s["format_version"].get<std::uint32_t>();
-  d.robot.robot_name = s["robot"][0]; d.robot.tool_name = s["robot"][1]; d.robot.urdf_sha256 = s["robot"][2];
-  d.robot.base_frame = s["robot"][3]; d.robot.panel_frame = s["robot"][4];
-  for (const auto& y : s["yaw"]) d.yaw_samples_rad.push_back(hexFloat(y));
-  d.d_grid.origin_m = hexFloat(s["d"][0]); d.d_grid.spacing_m = hexFloat(s["d"][1]); d.d_grid.count = s["d"][2];
-  d.z_grid.origin_m = hexFloat(s["z"][0]); d.z_grid.spacing_m = hexFloat(s["z"][1]); d.z_grid.count = s["z"][2];
-  d.roll_free = s["roll_free"];
-  d.lookup_margin_m = hexFloat(s["margins"][0]); d.joint_limit_margin_rad = hexFloat(s["margins"][1]);
-  d.build_settings_json = s["build"];
-  for (const auto& b : s["node_begin"]) d.node_begin.push_back(b.get<std::uint32_t>());
-  for (const auto& v : s["intervals"]) d.intervals_m.push_back(hexFloat(v));
-  return d;
-}
-int main(int argc, char** argv) {
-  const std::string command = argc > 1 ? argv[1] : "";
-  try {
-    if (command == "read" && argc >= 3) {
-      for (int a = 2; a < argc; ++a) {  // one line per file: "ok" or "error <code>"
-        try { hwall::map::readMapFile(argv[a]); std::cout << "ok\n"; }
-        catch (const hwall::map::MapFileError& e) { std::cout << "error " << hwall::map::toString(e.code()) << "\n"; }
-      }
-      return 0;
-    }
-    if (command == "rewrite" && argc == 4) hwall::map::writeMapFile(argv[3], hwall::map::readMapFile(argv[2]));
-    else if (command == "build" && argc == 4) hwall::map::writeMapFile(argv[3], fromSpec(argv[2]));
-    else if (command == "validate" && argc == 3) hwall::map::validateMapData(fromSpec(argv[2]));
-    else { std::cerr << "usage: read FILE... | rewrite IN OUT | build SPEC OUT | validate SPEC\n"; return 64; }
-  } catch (const hwall::map::MapFileError& e) {
-    std::cout << "error " << hwall::map::toString(e.code()) << "\n" << e.what() << "\n";
-    return 2;
-  }
-  std::cout << "ok\n";
-  return 0;
-}
-"""
-
-
-@pytest.fixture(scope="module")
-def cpp_tool(tmp_path_factory) -> Path:
-    compiler = shutil.which("g++")
-    if compiler is None or not Path("/usr/include/nlohmann/json.hpp").exists():
-        pytest.skip("needs g++ and nlohmann-json3-dev to build the C++ map tool")
-    directory = tmp_path_factory.mktemp("cpp_tool")
-    source = directory / "map_tool.cpp"
-    source.write_text(CPP_TOOL)
-    binary = directory / "map_tool"
-    subprocess.run(
-        [
-            compiler, "-std=c++17", "-O1", f"-I{REPO / 'cpp/core/include'}", str(source),
-            str(REPO / "cpp/core/src/map/map_file.cpp"), "-lz", "-o", str(binary),
-        ],
-        check=True, capture_output=True, timeout=300,
-    )  # fmt: skip
-    return binary
-
-
-def _run(tool: Path, *args) -> subprocess.CompletedProcess:
-    return subprocess.run([str(tool), *map(str, args)], capture_output=True, text=True, timeout=120)
-
-
-def _spec(contents: MapContents) -> dict:
-    """MapContents as the C++ tool's spec (floats as exact hex strings)."""
-    hexes = lambda values: [float(v).hex() for v in np.asarray(values, dtype=np.float64).reshape(-1)]  # noqa: E731
-    r = contents.robot
-    return {
-        "format_version": contents.format_version,
-        "robot": [r.robot_name, r.tool_name, r.urdf_sha256, r.base_frame, r.panel_frame],
-        "yaw": hexes(contents.yaw_samples_rad),
-        "d": [float(contents.d_grid.origin_m).hex(), float(contents.d_grid.spacing_m).hex(), contents.d_grid.count],
-        "z": [float(contents.z_grid.origin_m).hex(), float(contents.z_grid.spacing_m).hex(), contents.z_grid.count],
-        "roll_free": bool(contents.roll_free),
-        "margins": [float(contents.lookup_margin_m).hex(), float(contents.joint_limit_margin_rad).hex()],
-        "build": contents.build_settings_json,
-        "node_begin": [int(v) for v in contents.node_begin],
-        "intervals": hexes(contents.intervals_m),
-    }
-
-
-def test_python_file_reads_in_cpp_and_cpp_rewrite_is_byte_identical(cpp_tool, tmp_path, two_ball_map_path):
-    for source in (two_ball_map_path, tmp_path / "golden.hwmap"):
-        if not source.exists():
-            source.write_bytes(GOLDEN)
-        out = tmp_path / f"cpp_{source.name}"
-        result = _run(cpp_tool, "rewrite", source, out)
-        assert result.returncode == 0, result.stdout + result.stderr
-        assert out.read_bytes() == source.read_bytes()
-        assert read_map(out) == read_map(source)
-
-
-def test_cpp_writes_the_golden_bytes(cpp_tool, tmp_path):
-    spec = tmp_path / "golden.json"
-    spec.write_text(json.dumps(_spec(golden_map())))
-    out = tmp_path / "golden_cpp.hwmap"
-    result = _run(cpp_tool, "build", spec, out)
-    assert result.returncode == 0, result.stdout + result.stderr
-    assert out.read_bytes() == GOLDEN
-
+# ---- the canonical header, against its definition ---------------------------------------
 
 def _random_unicode(rng: np.random.Generator, length: int) -> str:
     pools = [(0x00, 0x7F), (0x80, 0x7FF), (0x800, 0xD7FF), (0xE000, 0xFFFF), (0x10000, 0x10FFFF)]
@@ -958,68 +793,67 @@ def _random_map(rng: np.random.Generator) -> MapContents:
     return contents
 
 
-def test_cpp_and_python_write_identical_bytes_for_random_maps(cpp_tool, tmp_path):
+def _expected_header(c: MapContents) -> dict:
+    """The header docs/map_format.md says a file of `c` holds."""
+    r = c.robot
+    grid = lambda g: {"origin_m": float(g.origin_m), "spacing_m": float(g.spacing_m), "count": int(g.count)}  # noqa: E731
+    return {
+        "robot": {"name": r.robot_name, "tool": r.tool_name, "urdf_sha256": r.urdf_sha256,
+                  "base_frame": r.base_frame, "panel_frame": r.panel_frame},
+        "yaw_samples_rad": [float(y) for y in c.yaw_samples_rad],
+        "grid": {"d": grid(c.d_grid), "z": grid(c.z_grid)},
+        "roll_free": bool(c.roll_free),
+        "margins": {"lookup_margin_m": float(c.lookup_margin_m),
+                    "joint_limit_margin_rad": float(c.joint_limit_margin_rad)},
+        "node_count": c.node_count,
+        "interval_count": c.interval_count,
+        "build": json.loads(c.build_settings_json),
+    }  # fmt: skip
+
+
+def test_written_header_is_the_documented_canonical_json_for_random_maps():
+    # The C++ writer's number and string forms (repr-like floats, ASCII escapes, sorted keys)
+    # against the definition, over edge-case doubles, wide random ones and random Unicode.
     rng = np.random.default_rng(2024)
     for trial in range(25):
         contents = _random_map(rng)
-        spec = tmp_path / f"spec{trial}.json"
-        spec.write_text(json.dumps(_spec(contents)))
-        out = tmp_path / f"random{trial}.hwmap"
-        result = _run(cpp_tool, "build", spec, out)
-        assert result.returncode == 0, result.stdout + result.stderr
-        assert out.read_bytes() == encode_map(contents), f"trial {trial}"
-        assert read_map(out) == decode_map(encode_map(contents))
+        data = encode_map(contents)
+        (header_length,) = struct.unpack_from("<I", data, 12)
+        header = data[24 : 24 + header_length].decode("ascii")
+        assert header == reference_canonical_json(_expected_header(contents)), f"trial {trial}"
+        assert decode_map(data) == contents, f"trial {trial}"
+        assert encode_map(decode_map(data)) == data
 
 
-def test_cpp_reader_gives_the_same_error_code_for_every_bad_file(cpp_tool, tmp_path):
-    files = []
-    for name, data, _ in CASES:
-        path = tmp_path / f"{name}.hwmap"
-        path.write_bytes(data)
-        files.append(path)
-    for size in list(range(0, 40)) + list(range(40, len(GOLDEN), 37)):
-        path = tmp_path / f"cut{size}.hwmap"
-        path.write_bytes(GOLDEN[:size])
-        files.append(path)
-    files += [tmp_path / "does_not_exist.hwmap", tmp_path]
-    result = _run(cpp_tool, "read", *files)
-    assert result.returncode == 0, result.stderr
-    cpp_codes = result.stdout.split("\n")[: len(files)]
-    assert len(cpp_codes) == len(files)
-    mismatches = []
-    for path, cpp in zip(files, cpp_codes):
-        try:
-            read_map(path)
-            python = "ok"
-        except MapFileError as error:
-            python = f"error {error.code}"
-        if cpp != python:
-            mismatches.append((path.name, cpp, python))
-    assert not mismatches
+def test_canonical_json_is_the_form_a_file_reads_back_in():
+    value = {"b": [1.0, 1e16, 1e-05, -0.0, 2**64 - 1], "a": "\u00fc\U0001f600", "c": {"y": None, "x": True}}
+    assert mapfile.canonical_json(value) == reference_canonical_json(value)
+    with pytest.raises(MapFileError) as error:
+        mapfile.canonical_json({"x": math.nan})
+    assert error.value.code == "non_finite"
+    with pytest.raises(MapFileError) as error:
+        deep: list = []
+        for _ in range(70):
+            deep = [deep]
+        mapfile.canonical_json({"deep": deep})
+    assert error.value.code == "header_not_json" and "64" in str(error.value)
 
 
-@pytest.mark.parametrize("name,mutate,code", DATA_CASES, ids=[c[0] for c in DATA_CASES])
-def test_cpp_validate_gives_the_same_error_code(cpp_tool, tmp_path, name, mutate, code):
-    if name in ("intervals_shape", "surrogate_name"):
-        pytest.skip("not expressible in a C++ MapData (flat vector; std::string holds bytes)")
-    spec = _spec(_mutated(mutate))
-    path = tmp_path / "spec.json"
-    path.write_text(json.dumps(spec))
-    result = _run(cpp_tool, "validate", path)
-    assert result.stdout.split("\n")[0] == f"error {code}", result.stdout + result.stderr
-    assert "map data" in result.stdout
+# ---- the shipped maps ----------------------------------------------------------------------
+
+SHIPPED_MAPS = sorted((REPO / "maps").glob("*.hwmap"))
 
 
-def test_compiled_module_agrees_with_the_python_reader_and_writer():
-    core = pytest.importorskip("hwall_py._core", reason="hwall_py._core not built (make build)")
-    assert core.encode_map_file(core.decode_map_file(GOLDEN, "golden")) == GOLDEN
-    mismatches = []
-    for name, data, code in CASES:
-        try:
-            core.decode_map_file(data, name)
-            got = "ok"
-        except MapFileError as error:
-            got = error.code
-        if got != code:
-            mismatches.append((name, got, code))
-    assert not mismatches
+def test_maps_are_shipped():
+    assert len(SHIPPED_MAPS) >= 2, "maps/*.hwmap missing"
+
+
+@pytest.mark.parametrize("path", SHIPPED_MAPS, ids=[p.name for p in SHIPPED_MAPS])
+def test_shipped_map_reads_and_rewrites_to_identical_bytes(tmp_path, path):
+    contents = read_map(path)
+    contents.validate()
+    assert contents.interval_count > 0 and contents.robot.urdf_sha256 != NO_URDF_SHA256
+    assert encode_map(contents) == path.read_bytes()
+    rewritten = tmp_path / path.name
+    write_map(rewritten, contents)
+    assert rewritten.read_bytes() == path.read_bytes()

@@ -9,7 +9,8 @@ import pytest
 
 from hwall_py import _core
 from hwall_py.maps import Grid1D, MapContents, MapFileError, sphere_map, write_map
-from hwall_py.maps.reachability import LookupStatus, QueryResult, ReachabilityMap, reference_reachable
+from hwall_py.maps.reachability import LookupStatus, QueryResult, ReachabilityMap
+from oracles import reference_reachable  # tests/python/oracles.py (pytest puts tests/python on sys.path)
 
 PAPER_YAWS = np.radians(np.arange(-45.0, 46.0, 15.0))
 BALL1 = (np.array([0.45, -0.25, 0.30]), 0.45)
