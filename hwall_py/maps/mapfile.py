@@ -308,7 +308,8 @@ def _grid_to_core(grid: Grid1D, name: str) -> Any:
     origin = _real(grid.origin_m, f"{name} grid origin_m")
     spacing = _real(grid.spacing_m, f"{name} grid spacing_m")
     count = grid.count
-    if isinstance(count, (bool, np.bool_)) or not isinstance(count, (int, np.integer)) or not _I32_MIN <= count <= _I32_MAX:
+    is_int = isinstance(count, (int, np.integer)) and not isinstance(count, (bool, np.bool_))
+    if not is_int or not _I32_MIN <= count <= _I32_MAX:
         raise _data_error("bad_grid", f"{name} grid count {count!r} is not a 32-bit integer")
     return _core.Grid1D(origin, spacing, int(count))
 
@@ -316,15 +317,19 @@ def _grid_to_core(grid: Grid1D, name: str) -> Any:
 def contents_to_core(contents: MapContents) -> Any:
     """The _core.MapData holding `contents` (not validated here: the C++ callee does that)."""
     c = contents
-    if isinstance(c.format_version, (bool, np.bool_)) or not isinstance(c.format_version, (int, np.integer)):
-        raise _data_error("bad_value", f"format_version must be an int, not {type(c.format_version).__name__}")
+    version = c.format_version
+    is_int = isinstance(version, (int, np.integer)) and not isinstance(version, (bool, np.bool_))
+    if not is_int or not 0 <= version < 2**32:
+        raise _data_error(
+            "unknown_version", f"format_version {version!r} is not a format version; this code knows {FORMAT_VERSION}"
+        )
     if not isinstance(c.roll_free, (bool, np.bool_)):
         raise _data_error("bad_value", f"roll_free must be a bool, not {type(c.roll_free).__name__}")
     if not isinstance(c.build_settings_json, str):
         raise _data_error("header_wrong_type", "build_settings_json must be a str holding a JSON object")
     r = c.robot
     data = _core.MapData()
-    data.format_version = int(c.format_version) if 0 <= c.format_version <= 2**32 - 1 else 0
+    data.format_version = int(version)
     data.robot = _core.RobotIdentity(
         _string(r.robot_name, "robot.name"),
         _string(r.tool_name, "robot.tool"),

@@ -500,6 +500,7 @@ def _mutated(mutate) -> MapContents:
 
 DATA_CASES = [
     ("format_version", lambda c: setattr(c, "format_version", 0), "unknown_version"),
+    ("format_version_negative", lambda c: setattr(c, "format_version", -1), "unknown_version"),
     ("empty_name", lambda c: setattr(c.robot, "robot_name", ""), "bad_value"),
     ("surrogate_name", lambda c: setattr(c.robot, "base_frame", "a\udc80"), "bad_value"),
     ("sha", lambda c: setattr(c.robot, "urdf_sha256", "xyz"), "bad_value"),
@@ -796,7 +797,9 @@ def _random_map(rng: np.random.Generator) -> MapContents:
 def _expected_header(c: MapContents) -> dict:
     """The header docs/map_format.md says a file of `c` holds."""
     r = c.robot
-    grid = lambda g: {"origin_m": float(g.origin_m), "spacing_m": float(g.spacing_m), "count": int(g.count)}  # noqa: E731
+    def grid(g: Grid1D) -> dict:
+        return {"origin_m": float(g.origin_m), "spacing_m": float(g.spacing_m), "count": int(g.count)}
+
     return {
         "robot": {"name": r.robot_name, "tool": r.tool_name, "urdf_sha256": r.urdf_sha256,
                   "base_frame": r.base_frame, "panel_frame": r.panel_frame},

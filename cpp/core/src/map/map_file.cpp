@@ -252,43 +252,13 @@ bool isValidUtf8(const std::string& s) {
   return true;
 }
 
-void appendEscape(std::string& out, std::uint32_t unit) {
-  char buffer[16];
-  std::snprintf(buffer, sizeof(buffer), "\\u%04x", unit);
-  out += buffer;
-}
-
-// JSON string escaping of the canonical form (that of Python's json.dumps(..., ensure_ascii=True),
-// which wrote the first maps): the header is pure ASCII.
+// A JSON string in the canonical form's escaping, that of Python's json.dumps(...,
+// ensure_ascii=True), which wrote the first maps: the header is pure ASCII. nlohmann's dump
+// with ensure_ascii escapes the same characters (", \\, control characters, and everything
+// from U+007F up, astral ones as surrogate pairs) the same way (\b \f \n \r \t, else
+// lowercase \uXXXX). The string is valid UTF-8 (validated before).
 void appendJsonString(const std::string& s, std::string& out) {
-  out += '"';
-  std::size_t pos = 0;
-  while (pos < s.size()) {
-    std::uint32_t c;
-    if (!decodeUtf8(s, pos, c)) {
-      throw std::invalid_argument("string is not valid UTF-8");  // validated before
-    }
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\b': out += "\\b"; break;
-      case '\f': out += "\\f"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (c >= 0x20 && c <= 0x7E) {
-          out += static_cast<char>(c);
-        } else if (c < 0x10000) {
-          appendEscape(out, c);
-        } else {
-          const std::uint32_t v = c - 0x10000;
-          appendEscape(out, 0xD800 + (v >> 10));
-          appendEscape(out, 0xDC00 + (v & 0x3FF));
-        }
-    }
-  }
-  out += '"';
+  out += Json(s).dump(-1, ' ', /*ensure_ascii=*/true);
 }
 
 // Canonical JSON, identical to Python's json.dumps(value, sort_keys=True,
@@ -562,7 +532,8 @@ void validateHeaderFields(const MapData& data, const Context& context) {
     fail(Code::kUnknownVersion, context,
          "format_version is " + std::to_string(data.format_version) + "; this code knows version " +
              std::to_string(kMapFormatVersion) +
-             " only (set format_version to " + std::to_string(kMapFormatVersion) + ")");
+             " only (set format_version to hwall::map::kMapFormatVersion; in Python "
+             "hwall_py.maps.FORMAT_VERSION)");
   }
   checkName(data.robot.robot_name, "robot.name", context);
   checkName(data.robot.tool_name, "robot.tool", context);
