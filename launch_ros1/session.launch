@@ -7,12 +7,10 @@
          roslaunch hwall session.launch                                   # the demo session
          roslaunch hwall session.launch session:=$(rospack find hwall)/sessions/short.yaml
          roslaunch hwall session.launch real_time_factor:=0               # as fast as it goes
-       The session file names the user's scenario; the simulator must run the same one. By
-       default it is scenarios/session_<name>.yaml beside sessions/<name>.yaml (what the
-       shipped sessions name); the target source refuses to start on a mismatch. -->
-  <arg name="session" default="$(find hwall)/sessions/demo.yaml" doc="the session file"/>
-  <arg name="scenario" default="$(eval arg('session').replace('/sessions/', '/scenarios/session_'))"
-       doc="the simulated user's scenario: the one the session file names"/>
+         roslaunch hwall session.launch session:=/any/folder/my_session.yaml
+       The session file alone names the user's scenario (its `scenario:`, relative to the
+       session file): the simulator and the target source both read it from there. -->
+  <arg name="session" default="$(find hwall)/sessions/demo.yaml" doc="the session file (it names its scenario)"/>
   <arg name="map" default="$(find hwall)/maps/iiwa7_board_roll_fixed.hwmap" doc="the reachability map"/>
   <arg name="urdf" default="$(find hwall)/description/hwall_rig.urdf"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 0 = as fast as possible"/>
@@ -28,7 +26,7 @@
   <node pkg="hwall" type="hwall_sim_node" name="sim" output="screen" required="true">
     <rosparam command="load" file="$(arg sim_config)"/>
     <param name="urdf_path" value="$(arg urdf)"/>
-    <param name="scenario_path" value="$(arg scenario)"/>
+    <param name="session_path" value="$(arg session)"/>
     <param name="camera/enabled" value="$(arg camera)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="time_step_s" value="$(arg time_step_s)"/>
@@ -51,6 +49,5 @@
   <node pkg="hwall" type="hwall_target_source_node" name="target_source" output="screen"
         required="$(arg required)">
     <param name="session_path" value="$(arg session)"/>
-    <param name="sim_scenario_path" value="$(arg scenario)"/>
   </node>
 </launch>

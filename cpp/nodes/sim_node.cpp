@@ -26,6 +26,8 @@
 //   ~seed (int, 1), ~self_collision (bool, true), ~room (bool, true: floor and walls)
 //   ~scenario_path (string, "")              the simulated user's scenario (YAML,
 //                                            scenarios/*.yaml); empty: no user
+//   ~session_path (string, "")               instead: a session file (sessions/*.yaml), whose
+//                                            `scenario:` is the user's (session.launch)
 //   ~camera/enabled (bool, false)            the simulated Kinect; ~camera/rate_hz (30),
 //   ~camera/noise (bool, true), ~camera/seed (int, 1), ~camera/eye_m and ~camera/target_m
 //                                            (3 doubles each, world frame; default: the
@@ -68,6 +70,7 @@
 #include "hwall/sim/rig_truth.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"
+#include "hwall/sim/scripted_targets.hpp"
 #include "hwall/sim/user.hpp"
 #include "pose_msg.hpp"
 
@@ -373,7 +376,22 @@ int main(int argc, char** argv) {
               "controller's command after every step), got %g", lockstep_timeout_s);
     return EXIT_FAILURE;
   }
-  const std::string scenario_path = pnh.param("scenario_path", std::string());
+  std::string scenario_path = pnh.param("scenario_path", std::string());
+  // A session names its scenario (the one place): read it with the target source's parser.
+  const std::string session_path = pnh.param("session_path", std::string());
+  if (!session_path.empty()) {
+    if (!scenario_path.empty()) {
+      ROS_FATAL("hwall_sim_node: both ~session_path and ~scenario_path are set; give one (a session file names "
+                "its scenario)");
+      return EXIT_FAILURE;
+    }
+    try {
+      scenario_path = hwall::sim::parseSessionFile(session_path).scenario_path;
+    } catch (const std::exception& error) {
+      ROS_FATAL("hwall_sim_node: %s", error.what());
+      return EXIT_FAILURE;
+    }
+  }
   CameraOptions camera;
   camera.enabled = pnh.param("camera/enabled", false);
   camera.rate_hz = pnh.param("camera/rate_hz", camera.rate_hz);

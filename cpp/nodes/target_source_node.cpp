@@ -1,9 +1,9 @@
 // hwall_target_source_node: the scripted VR side of a simulated session. Reads a session
 // (sessions/*.yaml: which virtual walls and doors the simulated user touches, and when) and
 // turns the simulator's true palm and gaze into haptic targets (hwall::sim::ScriptedTargetSource).
-//   ~session_path (string, required)     the session file
-//   ~sim_scenario_path (string, "")      the scenario the simulator runs; when set it must be
-//                                        the session's (one timeline for both nodes)
+//   ~session_path (string, required)     the session file; it names the scenario (resolved
+//                                        against its folder), which the simulator reads from
+//                                        the same file (one timeline for both nodes)
 //   ~rate_hz (double, 100)               /hwall/target this often (sim time), and at once
 //                                        whenever the target changes
 //   ~velocity_window_s (double, 0.02)    palm velocity: backward difference over this window
@@ -113,7 +113,7 @@ class TargetSourceNode {
   void onSilence(const ros::WallTimerEvent&) {
     if (truth_count_ == 0) {
       ROS_WARN("hwall_target_source_node: no /hwall/sim/truth after 10 s: is the simulator running with the "
-               "session's scenario (~scenario_path)?");
+               "same session (~session_path)?");
     }
   }
 
@@ -155,13 +155,6 @@ void publishSessionParams(ros::NodeHandle& nh, const hwall::sim::Session& sessio
   nh.setParam("/hwall/session/targets", targets);
 }
 
-bool samePath(const std::string& a, const std::string& b) {
-  std::error_code error;
-  const auto ca = std::filesystem::weakly_canonical(a, error);
-  const auto cb = std::filesystem::weakly_canonical(b, error);
-  return ca == cb;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -186,14 +179,6 @@ int main(int argc, char** argv) {
   std::unique_ptr<TargetSourceNode> node;
   try {
     hwall::sim::Session session = hwall::sim::parseSessionFile(session_path);
-    const std::string sim_scenario = pnh.param("sim_scenario_path", std::string());
-    if (!sim_scenario.empty() && !samePath(sim_scenario, session.scenario_path)) {
-      ROS_FATAL("hwall_target_source_node: session %s names scenario %s but the simulator runs %s; start the "
-                "simulator with the session's scenario (session.launch: scenario:=%s)",
-                session_path.c_str(), session.scenario_path.c_str(), sim_scenario.c_str(),
-                session.scenario_path.c_str());
-      return EXIT_FAILURE;
-    }
     const hwall::sim::Scenario scenario = hwall::sim::parseScenarioFile(session.scenario_path);
     publishSessionParams(nh, session, scenario);
     ROS_INFO("hwall_target_source_node: session '%s' (%s): %zu targets over %.2f s of scenario %s",

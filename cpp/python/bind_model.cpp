@@ -1,13 +1,24 @@
-// hwall_py._core.RobotModel: the KDL robot model for Python tools (map builder checks,
-// plots, tests). Thin: it holds a RobotModel and its RobotData and converts arrays.
+// hwall_py._core.RobotModel: the KDL robot model for Python tools (the map builder's
+// kinematics, plots, tests). Thin: it holds a RobotModel and its RobotData and converts
+// arrays. chain_kinematics_batch is the map builder's forward kinematics: the panel pose, the
+// joint axes and points (for its Jacobians) and the collision-sphere centres, all from the
+// KDL chain's segments, for a whole batch in one allocation-free loop.
+// urdf_geometry reads what KDL does not hold (the robot's name and the links' collision
+// shapes) with urdfdom, the parser the RobotModel itself is built with.
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <urdf_model/model.h>
+#include <urdf_parser/urdf_parser.h>
+
 #include <cmath>
+#include <fstream>
 #include <optional>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "bindings.hpp"
 #include "hwall/model/robot_model.hpp"
@@ -78,8 +89,128 @@ class PyRobotModel {
     return model::tipJacobian(model_, data_, configuration(q, "q"));
   }
 
+  // Per row of Q: X_BaseTip (R, p); with_axes: each moving joint's axis and a point on it
+  // (its origin), base frame; with sphere_frames (S,) and sphere_centers (S, 3): each point
+  // sphere_centers[m], given in chain frame sphere_frames[m], in the base frame. The same
+  // products as KDL's ChainFkSolverPos_recursive (X = X * segment.pose(q)), one pass per row.
+  py::tuple chainKinematicsBatch(const DoubleArray& Q, bool with_axes, const std::optional<py::array_t<int>>& sphere_frames,
+                                 const std::optional<DoubleArray>& sphere_centers) const {
+    const int n = model_.numJoints();
+    if (Q.ndim() != 2 || Q.shape(1) != n) {
+      throw py::value_error("Q must have shape (N, " + std::to_string(n) + "), got " + shapeText(Q));
+    }
+    const KDL::Chain& chain = model_.chain();
+    const int segments = static_cast<int>(chain.getNrOfSegments());
+    py::ssize_t spheres = 0;
+    if (sphere_frames.has_value() != sphere_centers.has_value()) {
+      throw py::value_error("give both sphere_frames and sphere_centers, or neither");
+    }
+    if (sphere_frames) {
+      spheres = sphere_frames->ndim() == 1 ? sphere_frames->shape(0) : -1;
+      if (spheres < 0 || sphere_centers->ndim() != 2 || sphere_centers->shape(0) != spheres ||
+          sphere_centers->shape(1) != 3) {
+        throw py::value_error("sphere_frames must have shape (S,) and sphere_centers (S, 3), got " +
+                              shapeText(*sphere_centers) + " centres");
+      }
+      auto frames = sphere_frames->unchecked<1>();
+      for (py::ssize_t m = 0; m < spheres; ++m) {
+        if (frames(m) < 0 || frames(m) > segments) {
+          throw py::value_error("sphere_frames[" + std::to_string(m) + "] = " + std::to_string(frames(m)) +
+                                " is not a chain frame index (0 .. " + std::to_string(segments) + ")");
+        }
+      }
+    }
+    const py::ssize_t rows = Q.shape(0);
+    std::optional<py::detail::unchecked_reference<int, 1>> frames;
+    std::optional<py::detail::unchecked_reference<double, 2>> centers;
+    if (spheres) {
+      frames.emplace(sphere_frames->unchecked<1>());
+      centers.emplace(sphere_centers->unchecked<2>());
+    }
+    py::array_t<double> R_out({rows, py::ssize_t{3}, py::ssize_t{3}});
+    py::array_t<double> p_out({rows, py::ssize_t{3}});
+    // Outputs not asked for are empty (0 rows) and returned as None.
+    py::array_t<double> axes_out({with_axes ? rows : 0, py::ssize_t{n}, py::ssize_t{3}});
+    py::array_t<double> points_out({with_axes ? rows : 0, py::ssize_t{n}, py::ssize_t{3}});
+    py::array_t<double> centers_out({spheres ? rows : 0, spheres, py::ssize_t{3}});
+    auto Q_view = Q.unchecked<2>();
+    auto R_view = R_out.mutable_unchecked<3>();
+    auto p_view = p_out.mutable_unchecked<2>();
+    auto axes_view = axes_out.mutable_unchecked<3>();
+    auto points_view = points_out.mutable_unchecked<3>();
+    auto centers_view = centers_out.mutable_unchecked<3>();
+    std::vector<KDL::Frame> X_BaseFrame(static_cast<std::size_t>(segments) + 1);  // once per call, not per row
+    for (py::ssize_t k = 0; k < rows; ++k) {
+      KDL::Frame X;  // identity: the base frame
+      X_BaseFrame[0] = X;
+      int j = 0;
+      for (int s = 0; s < segments; ++s) {
+        const KDL::Segment& segment = chain.getSegment(static_cast<unsigned int>(s));
+        const KDL::Joint& joint = segment.getJoint();
+        double q = 0.0;
+        if (joint.getType() != KDL::Joint::Fixed) {
+          q = Q_view(k, j);
+          if (!std::isfinite(q)) {
+            throw py::value_error("Q[" + std::to_string(k) + "] has a NaN or infinite entry");
+          }
+          if (with_axes) {
+            const KDL::Vector axis_Base = X.M * joint.JointAxis();
+            const KDL::Vector point_Base = X * joint.JointOrigin();
+            for (int i = 0; i < 3; ++i) {
+              axes_view(k, j, i) = axis_Base(i);
+              points_view(k, j, i) = point_Base(i);
+            }
+          }
+          ++j;
+        }
+        X = X * segment.pose(q);
+        X_BaseFrame[static_cast<std::size_t>(s) + 1] = X;
+      }
+      for (int r = 0; r < 3; ++r) {
+        p_view(k, r) = X.p(r);
+        for (int c = 0; c < 3; ++c) R_view(k, r, c) = X.M(r, c);
+      }
+      if (spheres) {
+        for (py::ssize_t m = 0; m < spheres; ++m) {
+          const KDL::Vector c_Base =
+              X_BaseFrame[static_cast<std::size_t>((*frames)(m))] * KDL::Vector((*centers)(m, 0), (*centers)(m, 1), (*centers)(m, 2));
+          for (int i = 0; i < 3; ++i) centers_view(k, m, i) = c_Base(i);
+        }
+      }
+    }
+    return py::make_tuple(R_out, p_out, with_axes ? py::object(axes_out) : py::object(py::none()),
+                          with_axes ? py::object(points_out) : py::object(py::none()),
+                          spheres ? py::object(centers_out) : py::object(py::none()));
+  }
+
+  // "revolute" (KDL rotational axis; a continuous joint has infinite limits) or "prismatic",
+  // per moving joint in chain order.
+  std::vector<std::string> jointTypes() const {
+    std::vector<std::string> types;
+    const KDL::Chain& chain = model_.chain();
+    for (unsigned int s = 0; s < chain.getNrOfSegments(); ++s) {
+      const KDL::Joint& joint = chain.getSegment(s).getJoint();
+      if (joint.getType() == KDL::Joint::Fixed) continue;
+      const bool translational = joint.getType() == KDL::Joint::TransAxis || joint.getType() == KDL::Joint::TransX ||
+                                 joint.getType() == KDL::Joint::TransY || joint.getType() == KDL::Joint::TransZ;
+      types.push_back(translational ? "prismatic" : "revolute");
+    }
+    return types;
+  }
+
+  // Chain frame index (into frame_names) of the link each moving joint moves first (its
+  // segment): joint j moves every frame from there on.
+  std::vector<int> jointFrameIndices() const {
+    std::vector<int> indices;
+    const KDL::Chain& chain = model_.chain();
+    for (unsigned int s = 0; s < chain.getNrOfSegments(); ++s) {
+      if (chain.getSegment(s).getJoint().getType() != KDL::Joint::Fixed) indices.push_back(static_cast<int>(s) + 1);
+    }
+    return indices;
+  }
+
  private:
-  static std::string shapeText(const DoubleArray& a) {
+  static std::string shapeText(const py::array& a) {
     std::string s = "(";
     for (py::ssize_t d = 0; d < a.ndim(); ++d) s += (d ? ", " : "") + std::to_string(a.shape(d));
     return s + (a.ndim() == 1 ? ",)" : ")");
@@ -104,6 +235,79 @@ class PyRobotModel {
   RobotModel model_;
   RobotData data_;
 };
+
+Eigen::Matrix4d matrixOf(const urdf::Pose& pose) {
+  // As urdf_to_kdl.cpp converts joint origins: through the quaternion urdfdom holds.
+  const KDL::Rotation M = KDL::Rotation::Quaternion(pose.rotation.x, pose.rotation.y, pose.rotation.z, pose.rotation.w);
+  Eigen::Matrix4d X = Eigen::Matrix4d::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) X(r, c) = M(r, c);
+  }
+  X(0, 3) = pose.position.x;
+  X(1, 3) = pose.position.y;
+  X(2, 3) = pose.position.z;
+  return X;
+}
+
+// The URDF's robot name and every link's collision shapes (what a KDL chain does not hold),
+// read with urdfdom. The file's other problems are RobotModel's to report; this one only
+// refuses what it cannot read.
+py::dict urdfGeometry(const std::string& urdf_path) {
+  std::ifstream in(urdf_path);
+  if (!in) {
+    PyErr_SetString(PyExc_FileNotFoundError, ("URDF '" + urdf_path + "' does not exist or cannot be read").c_str());
+    throw py::error_already_set();
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  urdf::ModelInterfaceSharedPtr urdf_model;
+  try {
+    urdf_model = urdf::parseURDF(text.str());
+  } catch (const std::exception& e) {
+    throw py::value_error("could not parse URDF '" + urdf_path + "': " + e.what());
+  }
+  if (!urdf_model) throw py::value_error("could not parse URDF '" + urdf_path + "' (not well-formed XML or not a valid URDF)");
+  py::dict links;
+  for (const auto& [name, link] : urdf_model->links_) {
+    py::list shapes;
+    std::vector<urdf::CollisionSharedPtr> collisions = link->collision_array;
+    if (collisions.empty() && link->collision) collisions.push_back(link->collision);
+    for (const urdf::CollisionSharedPtr& collision : collisions) {
+      if (!collision || !collision->geometry) continue;
+      py::dict shape;
+      shape["X_LinkShape"] = matrixOf(collision->origin);
+      const urdf::Geometry& g = *collision->geometry;
+      switch (g.type) {
+        case urdf::Geometry::SPHERE:
+          shape["shape"] = "sphere";
+          shape["radius_m"] = static_cast<const urdf::Sphere&>(g).radius;
+          break;
+        case urdf::Geometry::CYLINDER:
+          shape["shape"] = "cylinder";
+          shape["radius_m"] = static_cast<const urdf::Cylinder&>(g).radius;
+          shape["length_m"] = static_cast<const urdf::Cylinder&>(g).length;
+          break;
+        case urdf::Geometry::BOX: {
+          const urdf::Vector3& dim = static_cast<const urdf::Box&>(g).dim;
+          shape["shape"] = "box";
+          shape["size_m"] = Eigen::Vector3d(dim.x, dim.y, dim.z);
+          break;
+        }
+        case urdf::Geometry::MESH:
+          shape["shape"] = "mesh";
+          break;
+        default:
+          shape["shape"] = "unknown";
+      }
+      shapes.append(shape);
+    }
+    links[py::str(name)] = shapes;
+  }
+  py::dict out;
+  out["robot_name"] = urdf_model->getName();
+  out["links"] = links;
+  return out;
+}
 
 }  // namespace
 
@@ -133,6 +337,16 @@ void bindModel(py::module_& m) {
            "X_BaseTip (or X_BaseFrame for a named frame on the chain) as a 4x4 array.")
       .def("fk_batch", &PyRobotModel::fkBatch, py::arg("Q"), py::arg("frame") = py::none(),
            "Forward kinematics of each row of Q (N, num_joints): an (N, 4, 4) array.")
+      .def_property_readonly("joint_types", &PyRobotModel::jointTypes,
+                             "Per moving joint: 'revolute' (continuous: infinite limits) or 'prismatic'.")
+      .def_property_readonly("joint_frame_indices", &PyRobotModel::jointFrameIndices,
+                             "Per moving joint: the index in frame_names of the first frame it moves.")
+      .def("chain_kinematics_batch", &PyRobotModel::chainKinematicsBatch, py::arg("Q"), py::arg("with_axes") = false,
+           py::arg("sphere_frames") = py::none(), py::arg("sphere_centers") = py::none(),
+           "For each row of Q (N, num_joints), base frame: (R (N, 3, 3), p (N, 3)) of the tip; with_axes: "
+           "also the joint axes and a point on each (N, num_joints, 3) each; sphere_frames (S,) with "
+           "sphere_centers (S, 3): also those points, each given in its chain frame, (N, S, 3). None where not "
+           "asked for.")
       .def("jacobian", &PyRobotModel::jacobian, py::arg("q"),
            "Geometric Jacobian of the tip in the base frame, reference point at the tip: (6, num_joints), rows "
            "(vx, vy, vz, wx, wy, wz).")
@@ -140,6 +354,10 @@ void bindModel(py::module_& m) {
         return "<hwall_py._core.RobotModel " + self.model().baseFrame() + " -> " + self.model().tipFrame() + ", " +
                std::to_string(self.model().numJoints()) + " joints>";
       });
+  m.def("urdf_geometry", &urdfGeometry, py::arg("urdf_path"),
+        "What a KDL chain does not hold, read with urdfdom: {'robot_name': str, 'links': {link: [shape, ...]}}, "
+        "each shape a dict with 'shape' ('sphere', 'cylinder', 'box', 'mesh' or 'unknown'), 'X_LinkShape' (4x4) "
+        "and its sizes ('radius_m', 'length_m', 'size_m'). FileNotFoundError or ValueError naming the problem.");
 }
 
 }  // namespace hwall::python

@@ -399,19 +399,15 @@ def recommend_lookup_margin(contents: MapContents) -> float:
 def _tool_name(arm: ArmModel) -> str:
     """The links beyond the arm that have collision geometry, boxes with their size in mm,
     e.g. "tool_link+board_link_400x300x5mm"; the panel frame's name if there are none."""
-    import xml.etree.ElementTree as ET
-
-    beyond = [j.child for j in arm.chain][len(arm.arm_links) - 1:]
-    links = {link.get("name"): link for link in ET.fromstring(arm.urdf_text).findall("link")}
     parts = []
-    for name in beyond:
-        link = links.get(name)
-        if link is None or link.find("collision") is None:
+    for name in arm.frame_names[len(arm.arm_links):]:
+        shapes = arm.link_shapes.get(name, [])
+        if not shapes:
             continue
         part = name
-        box = link.find("collision/geometry/box")
-        if box is not None:
-            size = [float(v) * 1000.0 for v in box.get("size", "").split()]
+        boxes = [shape for shape in shapes if shape["shape"] == "box"]
+        if boxes:
+            size = [float(v) * 1000.0 for v in boxes[0]["size_m"]]
             part += "_" + "x".join(f"{v:g}" for v in size) + "mm"
         parts.append(part)
     return "+".join(parts) if parts else arm.panel_frame

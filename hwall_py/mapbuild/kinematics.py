@@ -1,15 +1,29 @@
 """The arm as the map builder sees it: a serial chain from the map's base frame to the panel.
 
-`ArmModel.from_urdf(path, base_frame, panel_frame)` reads the URDF (plain XML, so that a bad
-file gets an error naming the problem), finds the chain base -> panel, and offers
+`ArmModel.from_urdf(path, base_frame, panel_frame)` loads the chain base -> panel into the
+runtime's KDL model (`hwall_py._core.RobotModel`, the `RobotModel` of
+cpp/core/include/hwall/model/robot_model.hpp: urdfdom + KDL, the same model the controller
+runs on), and offers
 
-- `casadi_panel_pose()`: the panel pose in the base frame as CasADi SX expressions of q,
-  from adam-robotics (the builder's optimisation problems use these);
-- `fk_batch(Q)`: the same pose for many configurations at once in numpy (rows of Q), with
-  the joint axes and the collision-sphere centres (seeding, screening and tests use it);
-- the quantities the builder derives from the model: the joint limits, the wrist centre in
-  the panel frame if the last three axes meet in a point, the shoulder point if the first
-  axes do, and the reach bounds of the wrist about the shoulder (the "ring").
+- `fk_batch(Q)`: the panel pose in the base frame for many configurations at once (rows of
+  Q), with the joint axes and points and the collision-sphere centres (seeding, screening,
+  the Gauss-Newton Jacobians and the check of every IPOPT answer use it). It is KDL's
+  forward kinematics, one C++ loop over the batch (`RobotModel.chain_kinematics_batch`);
+- `casadi_panel_pose()`: the same pose as CasADi SX expressions of q, from adam-robotics
+  (the builder's IPOPT problems need symbolic expressions with exact derivatives, which KDL
+  does not give; adam is what the solver uses);
+- the quantities the builder derives from the model: the joint limits (KDL's, from the
+  URDF), the collision spheres (from the links' collision shapes, which a KDL chain does
+  not hold: read with urdfdom through `_core.urdf_geometry`), the wrist centre in the panel
+  frame if the last three axes meet in a point, the shoulder point if the first axes do,
+  and the reach bounds of the wrist about the shoulder (the "ring"), all computed from
+  KDL's frames and axes.
+
+Two kinematics of one chain, on purpose: adam's (in the IPOPT problems) and KDL's (in
+everything else, and in the check of every IPOPT answer). They share no code, so a stored
+interval end is re-checked by kinematics independent of the solver's (docs/map_builder.md);
+`hwall map check` uses a third, Pinocchio. The builder has no URDF parser or forward
+kinematics of its own.
 
 Frames: everything returned is in `base_frame` (for the rig: iiwa_link_0, 0.84 m above the
 URDF root `world`); the panel's z axis is the board's outward normal.
@@ -21,59 +35,17 @@ import dataclasses
 import hashlib
 import math
 import os
-import xml.etree.ElementTree as ET
 from typing import Sequence
 
 import numpy as np
 
-MOVABLE_TYPES = ("revolute", "continuous", "prismatic")
-MIN_ARM_JOINTS = 6
+from hwall_py import _core
+
+MIN_ARM_JOINTS = 6  # = RobotModel::kMinJoints: a board with an exact position and normal
 
 
 class ModelError(ValueError):
     """The URDF cannot serve as the arm of a map (the message names the problem and the fix)."""
-
-
-# ---- small rotation helpers ------------------------------------------------------------------
-
-
-def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
-    """URDF convention R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def homogeneous(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = R
-    T[:3, 3] = p
-    return T
-
-
-# ---- URDF reading ----------------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class UrdfJoint:
-    name: str
-    type: str
-    parent: str
-    child: str
-    T_parent_joint: np.ndarray  # 4x4, the joint frame (= child link frame at q = 0) in the parent link
-    axis: np.ndarray  # unit axis in the joint frame
-    lower: float
-    upper: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,99 +59,43 @@ class CollisionSphere:
     radius_m: float
 
 
-def _floats(text: str | None, count: int, what: str, default: Sequence[float]) -> np.ndarray:
-    if text is None:
-        return np.array(default, dtype=float)
-    try:
-        values = np.array([float(v) for v in text.split()], dtype=float)
-    except ValueError:
-        raise ModelError(f"{what}: {text!r} is not {count} numbers") from None
-    if values.shape != (count,) or not np.all(np.isfinite(values)):
-        raise ModelError(f"{what}: {text!r} is not {count} finite numbers")
-    return values
-
-
-def _origin(element: ET.Element | None, what: str) -> np.ndarray:
-    if element is None:
-        return np.eye(4)
-    xyz = _floats(element.get("xyz"), 3, f"{what} origin xyz", (0.0, 0.0, 0.0))
-    rpy = _floats(element.get("rpy"), 3, f"{what} origin rpy", (0.0, 0.0, 0.0))
-    return homogeneous(rpy_matrix(rpy), xyz)
-
-
-def _parse_urdf(text: str, source: str):
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as error:
-        raise ModelError(f"URDF '{source}' is not valid XML: {error}") from None
-    if root.tag != "robot":
-        raise ModelError(f"URDF '{source}': the root element is <{root.tag}>, not <robot>")
-    robot_name = root.get("name") or "robot"
-    links = {}
-    for link in root.findall("link"):
-        name = link.get("name")
-        if not name:
-            raise ModelError(f"URDF '{source}': a <link> has no name")
-        links[name] = link
-    joints = {}
-    for joint in root.findall("joint"):
-        name = joint.get("name") or ""
-        jtype = joint.get("type") or ""
-        parent = joint.find("parent")
-        child = joint.find("child")
-        if not name or parent is None or child is None:
-            raise ModelError(f"URDF '{source}': joint {name!r} lacks a name, <parent> or <child>")
-        what = f"URDF '{source}': joint '{name}'"
-        axis = _floats(joint.find("axis").get("xyz") if joint.find("axis") is not None else None, 3,
-                       f"{what} axis", (1.0, 0.0, 0.0))
-        if jtype in MOVABLE_TYPES:
-            norm = float(np.linalg.norm(axis))
-            if norm < 1e-12:
-                raise ModelError(f"{what}: the axis is zero")
-            axis = axis / norm
-        lower, upper = -math.inf, math.inf
-        if jtype in ("revolute", "prismatic"):
-            limit = joint.find("limit")
-            if limit is None or limit.get("lower") is None or limit.get("upper") is None:
-                raise ModelError(f"{what} ({jtype}) has no <limit lower upper>; the map needs joint limits")
-            lower = float(_floats(limit.get("lower"), 1, f"{what} lower limit", (0.0,))[0])
-            upper = float(_floats(limit.get("upper"), 1, f"{what} upper limit", (0.0,))[0])
-            if not lower < upper:
-                raise ModelError(f"{what}: lower limit {lower!r} is not below upper limit {upper!r}")
-        joints[name] = UrdfJoint(name, jtype, parent.get("link") or "", child.get("link") or "",
-                                 _origin(joint.find("origin"), what), axis, lower, upper)
-    return robot_name, links, joints
-
-
-def _collision_spheres(link_name: str, link: ET.Element, source: str) -> list[CollisionSphere]:
-    """Spheres bounding the link's <collision> shapes (see CollisionSphere). Boxes and meshes
-    are bounded by their circumscribed sphere (a mesh by its scale only if no better is
-    known: refused, since the map would then be wrong)."""
+def _collision_spheres(link_name: str, shapes: list[dict], source: str) -> list[CollisionSphere]:
+    """Spheres bounding the link's collision shapes (see CollisionSphere). A box is bounded
+    by its circumscribed sphere; a mesh is refused (bounding it by its scale alone would make
+    the map wrong)."""
     spheres = []
-    for collision in link.findall("collision"):
-        T = _origin(collision.find("origin"), f"URDF '{source}': link '{link_name}' collision")
-        geometry = collision.find("geometry")
-        if geometry is None or len(geometry) == 0:
-            continue
-        shape = geometry[0]
-        if shape.tag == "sphere":
-            spheres.append(CollisionSphere(link_name, T[:3, 3].copy(), float(shape.get("radius"))))
-        elif shape.tag == "cylinder":
-            r, length = float(shape.get("radius")), float(shape.get("length"))
+    for shape in shapes:
+        X = np.asarray(shape["X_LinkShape"], dtype=float)
+        kind = shape["shape"]
+        if kind == "sphere":
+            spheres.append(CollisionSphere(link_name, X[:3, 3].copy(), float(shape["radius_m"])))
+        elif kind == "cylinder":
+            r, length = float(shape["radius_m"]), float(shape["length_m"])
             for sign in (-1.0, 1.0):
-                spheres.append(CollisionSphere(link_name, T[:3, 3] + sign * 0.5 * length * T[:3, 2], r))
-        elif shape.tag == "box":
-            size = _floats(shape.get("size"), 3, f"link '{link_name}' box size", (0, 0, 0))
-            spheres.append(CollisionSphere(link_name, T[:3, 3].copy(), 0.5 * float(np.linalg.norm(size))))
+                spheres.append(CollisionSphere(link_name, X[:3, 3] + sign * 0.5 * length * X[:3, 2], r))
+        elif kind == "box":
+            spheres.append(CollisionSphere(link_name, X[:3, 3].copy(), 0.5 * float(np.linalg.norm(shape["size_m"]))))
         else:
             raise ModelError(
-                f"URDF '{source}': link '{link_name}' has a <{shape.tag}> collision shape; keep-behind-the-wall "
+                f"URDF '{source}': link '{link_name}' has a {kind} collision shape; keep-behind-the-wall "
                 f"needs spheres, cylinders or boxes (give the arm links primitive collision shapes)"
             )
     return spheres
 
 
-# ---- the arm ---------------------------------------------------------------------------------
+def _load_kdl(urdf_path: str, base_frame: str, panel_frame: str):
+    """The runtime's KDL model of the chain; its errors with the builder's option names."""
+    try:
+        return _core.RobotModel(urdf_path, base_frame, panel_frame)
+    except FileNotFoundError:
+        raise ModelError(f"URDF '{urdf_path}' does not exist (give the rig's URDF with --urdf)") from None
+    except ValueError as error:
+        message = str(error)
+        for frame, role, option in ((base_frame, "base frame", "--base-frame"), (panel_frame, "panel frame", "--panel-frame")):
+            if f"frame '{frame}' is not a link" in message:
+                message += f" (it was given as the {role}: pass the right name with {option})"
+                break
+        raise ModelError(message) from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -204,71 +120,40 @@ class ArmModel:
 
     def __init__(self, urdf_path: str, text: str, base_frame: str, panel_frame: str):
         self.urdf_path = urdf_path
-        self.urdf_text = text
         self.urdf_sha256 = hashlib.sha256(text.encode("utf-8")).hexdigest()
         self.base_frame = base_frame
         self.panel_frame = panel_frame
-        robot_name, links, joints = _parse_urdf(text, urdf_path)
-        self.robot_name = robot_name
-        for frame, role in ((base_frame, "base frame"), (panel_frame, "panel frame")):
-            if frame not in links:
-                known = ", ".join(sorted(links)[:16]) + (", ..." if len(links) > 16 else "")
-                raise ModelError(
-                    f"URDF '{urdf_path}' has no link named '{frame}' (the {role}); its links are {known}; "
-                    f"pass the right name (--base-frame / --panel-frame)"
-                )
-        by_child = {}
-        for joint in joints.values():
-            if joint.child in by_child:
-                raise ModelError(f"URDF '{urdf_path}': link '{joint.child}' has two parent joints")
-            by_child[joint.child] = joint
-        # Walk up from the panel to the base.
-        chain: list[UrdfJoint] = []
-        link = panel_frame
-        seen = set()
-        while link != base_frame:
-            if link in seen or link not in by_child:
-                raise ModelError(
-                    f"URDF '{urdf_path}': the panel frame '{panel_frame}' does not hang below the base frame "
-                    f"'{base_frame}' (no chain of joints leads from the base to the panel)"
-                )
-            seen.add(link)
-            joint = by_child[link]
-            chain.append(joint)
-            link = joint.parent
-        chain.reverse()
-        self.chain = chain
-        self.joints = [j for j in chain if j.type in MOVABLE_TYPES]
-        unsupported = [j for j in chain if j.type not in MOVABLE_TYPES + ("fixed",)]
-        if unsupported:
-            raise ModelError(
-                f"URDF '{urdf_path}': joint '{unsupported[0].name}' between base and panel is of type "
-                f"'{unsupported[0].type}'; only revolute, continuous, prismatic and fixed joints are supported"
-            )
-        if len(self.joints) < MIN_ARM_JOINTS:
-            raise ModelError(
-                f"URDF '{urdf_path}': the chain '{base_frame}' -> '{panel_frame}' has {len(self.joints)} movable "
-                f"joints; placing a board with an exact position and normal needs at least {MIN_ARM_JOINTS}"
-            )
-        self.joint_names = [j.name for j in self.joints]
-        self.lower_rad = np.array([j.lower for j in self.joints])
-        self.upper_rad = np.array([j.upper for j in self.joints])
-        # Continuous joints: one full turn is all there is.
-        self.lower_rad = np.where(np.isfinite(self.lower_rad), self.lower_rad, -math.pi)
-        self.upper_rad = np.where(np.isfinite(self.upper_rad), self.upper_rad, math.pi)
-        self.is_prismatic = np.array([j.type == "prismatic" for j in self.joints])
-        # The arm's links: the base and every link up to the child of the last movable joint.
+        self.kdl = _load_kdl(urdf_path, base_frame, panel_frame)
+        try:
+            geometry = _core.urdf_geometry(urdf_path)
+        except (OSError, ValueError) as error:
+            raise ModelError(str(error)) from None
+        self.robot_name = geometry["robot_name"] or "robot"
+        self.link_shapes: dict[str, list[dict]] = dict(geometry["links"])
+        # Frames on the chain: the base, then every link (segment) up to the panel.
+        self.frame_names = list(self.kdl.frame_names)
+        self.joint_names = list(self.kdl.joint_names)
+        self.joint_types = list(self.kdl.joint_types)
+        self.is_prismatic = np.array([t == "prismatic" for t in self.joint_types])
+        lower, upper = np.array(self.kdl.lower_limits_rad), np.array(self.kdl.upper_limits_rad)
+        for name, lo, hi in zip(self.joint_names, lower, upper):
+            if not lo < hi:
+                raise ModelError(f"URDF '{urdf_path}': joint '{name}': lower limit {lo!r} is not below upper limit {hi!r}")
+        # Continuous joints (KDL: infinite limits): one full turn is all there is.
+        self.lower_rad = np.where(np.isfinite(lower), lower, -math.pi)
+        self.upper_rad = np.where(np.isfinite(upper), upper, math.pi)
+        # Frame index of each moving joint's segment: joint i moves every frame from there on.
+        self._link_of_joint = list(self.kdl.joint_frame_indices)
+        # The arm's links: the base and every link up to the one the last moving joint moves.
         # The tool and board beyond it sit behind the board's front face (the board is what
         # the user touches), so keep-behind-the-wall does not apply to them.
-        chain_links = [base_frame] + [j.child for j in chain]
-        last_movable = max(i for i, j in enumerate(chain) if j.type in MOVABLE_TYPES)
-        self.arm_links = chain_links[: last_movable + 2]
+        self.arm_links = self.frame_names[: self._link_of_joint[-1] + 1]
         self.collision_spheres = []
         for name in self.arm_links:
-            self.collision_spheres += _collision_spheres(name, links[name], urdf_path)
-        self._link_of_sphere = [chain_links.index(s.link) for s in self.collision_spheres]
-        # Index in chain_links of each movable joint's child: joint i moves every link from there on.
-        self._link_of_joint = [ci + 1 for ci, j in enumerate(chain) if j.type in MOVABLE_TYPES]
+            self.collision_spheres += _collision_spheres(name, self.link_shapes.get(name, []), urdf_path)
+        self._link_of_sphere = [self.frame_names.index(s.link) for s in self.collision_spheres]
+        self._sphere_frames = np.array(self._link_of_sphere, dtype=np.int32)
+        self._sphere_centers = np.array([s.center_link_m for s in self.collision_spheres], dtype=float).reshape(-1, 3)
         self._casadi = None
 
     @classmethod
@@ -278,14 +163,14 @@ class ArmModel:
             with open(p, encoding="utf-8") as f:
                 text = f.read()
         except FileNotFoundError:
-            raise ModelError(f"URDF '{p}' does not exist") from None
+            raise ModelError(f"URDF '{p}' does not exist (give the rig's URDF with --urdf)") from None
         except (OSError, UnicodeDecodeError) as error:
             raise ModelError(f"URDF '{p}' cannot be read: {error}") from None
         return cls(p, text, base_frame, panel_frame)
 
     @property
     def dof(self) -> int:
-        return len(self.joints)
+        return len(self.joint_names)
 
     def limits(self, margin_rad: float) -> tuple[np.ndarray, np.ndarray]:
         """Joint limits shrunk by margin_rad on each side (prismatic joints: unchanged)."""
@@ -293,94 +178,38 @@ class ArmModel:
         lo, hi = self.lower_rad + m, self.upper_rad - m
         bad = np.flatnonzero(lo >= hi)
         if bad.size:
-            j = self.joints[int(bad[0])]
+            j = int(bad[0])
             raise ModelError(
-                f"joint '{j.name}' has range {math.degrees(j.lower):.1f} .. {math.degrees(j.upper):.1f} deg; a joint "
-                f"margin of {math.degrees(margin_rad):.2f} deg on each side leaves nothing (choose a smaller margin)"
+                f"joint '{self.joint_names[j]}' has range {math.degrees(self.lower_rad[j]):.1f} .. "
+                f"{math.degrees(self.upper_rad[j]):.1f} deg; a joint margin of {math.degrees(margin_rad):.2f} deg on "
+                f"each side leaves nothing (choose a smaller margin)"
             )
         return lo, hi
 
-    # ---- numpy kinematics ------------------------------------------------------------------
-
-    def _plan(self):
-        """Per chain joint: (offset or None, rotation or None, kind, axis, [axis]x), computed once."""
-        if getattr(self, "_fk_plan", None) is None:
-            plan = []
-            for joint in self.chain:
-                T = joint.T_parent_joint
-                offset = T[:3, 3].copy() if np.any(T[:3, 3] != 0.0) else None
-                rotation = T[:3, :3].copy() if not np.allclose(T[:3, :3], np.eye(3), rtol=0.0, atol=0.0) else None
-                kind = "fixed"
-                if joint.type == "prismatic":
-                    kind = "prismatic"
-                elif joint.type in MOVABLE_TYPES:
-                    kind = "z" if np.array_equal(joint.axis, [0.0, 0.0, 1.0]) else "revolute"
-                plan.append((offset, rotation, kind, joint.axis.copy(), skew(joint.axis)))
-            self._fk_plan = plan
-        return self._fk_plan
+    # ---- KDL kinematics --------------------------------------------------------------------
 
     def fk_batch(self, Q: np.ndarray, *, with_axes: bool = False, with_spheres: bool = False):
         """Panel pose for each row of Q (N, dof): R (N, 3, 3), p (N, 3) in the base frame.
         with_axes: also the joint axes and points (N, dof, 3) each (for Jacobians);
-        with_spheres: also the collision-sphere centres (N, n_spheres, 3)."""
-        Q = np.atleast_2d(np.asarray(Q, dtype=float))
-        n = Q.shape[0]
-        R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-        p = np.zeros((n, 3))
-        axes = np.zeros((n, self.dof, 3)) if with_axes else None
-        points = np.zeros((n, self.dof, 3)) if with_axes else None
-        link_poses = [(R, p)] if with_spheres else None
-        jq = 0
-        # Stacks of 3x3 products are done as one (3N x 3) @ (3 x 3) product: numpy's batched
-        # matmul on tiny matrices is ten times slower.
-        for offset, rotation, kind, a, K in self._plan():
-            if offset is not None:
-                p = p + _rows_times(R, offset)
-            if rotation is not None:
-                R = _stack_times(R, rotation)
-            if kind != "fixed":
-                if kind == "z":
-                    Ra = R[:, :, 2].copy()
-                else:
-                    Ra = _rows_times(R, a)
-                if with_axes:
-                    axes[:, jq] = Ra
-                    points[:, jq] = p
-                if kind == "prismatic":
-                    p = p + Ra * Q[:, jq : jq + 1]
-                elif kind == "z":
-                    # R Rz(q): columns x' = c x + s y, y' = -s x + c y, z' = z.
-                    c = np.cos(Q[:, jq])[:, None]
-                    s = np.sin(Q[:, jq])[:, None]
-                    x, y = R[:, :, 0], R[:, :, 1]
-                    R_new = np.empty_like(R)
-                    R_new[:, :, 0] = c * x + s * y
-                    R_new[:, :, 1] = c * y - s * x
-                    R_new[:, :, 2] = R[:, :, 2]
-                    R = R_new
-                else:
-                    sin_q = np.sin(Q[:, jq])[:, None, None]
-                    cos_q = np.cos(Q[:, jq])[:, None, None]
-                    # R Rot(a, q) = cos q R + sin q (R [a]x) + (1 - cos q) (R a) a^T
-                    R = cos_q * R + sin_q * _stack_times(R, K) + (1.0 - cos_q) * (Ra[:, :, None] * a[None, None, :])
-                jq += 1
-            if with_spheres:
-                link_poses.append((R, p))
+        with_spheres: also the collision-sphere centres (N, n_spheres, 3). KDL's forward
+        kinematics (RobotModel.chain_kinematics_batch)."""
+        Q = np.ascontiguousarray(np.atleast_2d(np.asarray(Q, dtype=float)))
+        spheres = with_spheres and self._sphere_frames.size > 0
+        R, p, axes, points, centers = self.kdl.chain_kinematics_batch(
+            Q, with_axes, self._sphere_frames if spheres else None, self._sphere_centers if spheres else None)
         out = [R, p]
         if with_axes:
             out += [axes, points]
         if with_spheres:
-            centers = np.zeros((n, len(self.collision_spheres), 3))
-            for m, (sphere, li) in enumerate(zip(self.collision_spheres, self._link_of_sphere)):
-                R_l, p_l = link_poses[li]
-                centers[:, m] = p_l + _rows_times(R_l, sphere.center_link_m)
-            out.append(centers)
+            out.append(centers if spheres else np.zeros((Q.shape[0], 0, 3)))
         return tuple(out)
 
     def fk(self, q: Sequence[float]) -> np.ndarray:
         """X_BasePanel (4x4) for one configuration."""
         R, p = self.fk_batch(np.asarray(q, dtype=float)[None, :])
-        return homogeneous(R[0], p[0])
+        X = np.eye(4)
+        X[:3, :3], X[:3, 3] = R[0], p[0]
+        return X
 
     # ---- CasADi kinematics (adam) ----------------------------------------------------------
 
@@ -421,7 +250,7 @@ class ArmModel:
         meet in one point) and a shoulder point (the first two axes meet, the third passes
         through it or is the elbow) on revolute joints; None otherwise. Checked on a few
         configurations, so a near miss of the axes (> 1e-7 m) means no ring."""
-        if self.dof < 6 or np.any(self.is_prismatic):
+        if self.dof < MIN_ARM_JOINTS or np.any(self.is_prismatic):
             return None
         rng = np.random.default_rng(12345)
         lo, hi = self.limits(0.0)
@@ -489,10 +318,7 @@ class ArmModel:
         """+1 (-1) if the first joint is revolute about the base frame's +z (-z) axis through
         its origin: turning it by a turns the whole arm, and the panel, by +a (-a) about z.
         None otherwise."""
-        first = self.joints[0]
-        if first.type not in ("revolute", "continuous"):
-            return None
-        if self.chain.index(first) != 0 and any(j.type != "fixed" for j in self.chain[: self.chain.index(first)]):
+        if self.joint_types[0] != "revolute":  # KDL: revolute or continuous
             return None
         _, _, axes, points = self._axes_at(np.zeros(self.dof))
         a, o = axes[0], points[0]
@@ -510,20 +336,9 @@ class ArmModel:
         for point in list(points[1:]) + [p0]:
             radius += float(np.linalg.norm(point - previous))
             previous = point
-        for j, joint in enumerate(self.joints):
-            if joint.type == "prismatic":
-                radius += max(abs(joint.lower), abs(joint.upper))
+        for j in np.flatnonzero(self.is_prismatic):
+            radius += max(abs(self.lower_rad[j]), abs(self.upper_rad[j]))
         return points[0], radius
-
-
-def _stack_times(R: np.ndarray, M: np.ndarray) -> np.ndarray:
-    """R[n] @ M for a stack R (N, 3, 3) and one M (3, 3)."""
-    return (R.reshape(-1, 3) @ M).reshape(R.shape)
-
-
-def _rows_times(R: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """R[n] @ v for a stack R (N, 3, 3) and one v (3,)."""
-    return (R.reshape(-1, 3) @ v).reshape(R.shape[0], 3)
 
 
 def _meet_point(axes: np.ndarray, points: np.ndarray, tol: float = 1e-7) -> np.ndarray | None:

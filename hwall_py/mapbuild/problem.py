@@ -8,9 +8,10 @@ s = t . p, subject to the line, side bounds s_lo <= s <= s_hi (the piece of the 
 ring's bounds, or one side of a gap), the joint limits shrunk by the margin, and optionally
 keep-behind-the-wall.
 
-Every answer IPOPT calls a success is checked again with the independent numpy kinematics
-(kinematics.ArmModel.fk_batch, which does not share code with adam): the constraints must
-hold within ACCEPT_TOL and the joints within their limits, else the solve counts as failed.
+Every answer IPOPT calls a success is checked again with the independent KDL kinematics
+(kinematics.ArmModel.fk_batch, the runtime's RobotModel, which shares no code with adam): the
+constraints must hold within ACCEPT_TOL and the joints within their limits, else the solve
+counts as failed.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 
 from hwall_py.mapbuild.projection import LineSpec, _rows, directions
 
-ACCEPT_TOL = 1e-7  # max |equality| of an accepted solution (m / unitless), checked with numpy
+ACCEPT_TOL = 1e-7  # max |equality| of an accepted solution (m / unitless), checked with KDL
 _BIG = 1e3  # "no bound" on s, metres
 PROX_WEIGHT = 1e-7  # m per rad^2: see LineSolver.__init__
 
@@ -129,7 +130,7 @@ class LineSolver:
         return SolveResult(ok, s_value, q, iters, status)
 
     def _verify(self, q, yaw, d, z, s_lo, s_hi):
-        """Independent check of a solution with the numpy kinematics."""
+        """Independent check of a solution with the KDL kinematics (not adam's)."""
         spec = self.spec
         if np.any(q < spec.lower_rad) or np.any(q > spec.upper_rad):
             return False, math.nan
@@ -145,5 +146,5 @@ class LineSolver:
 
     def extremise(self, q0, yaw, d, z, sign: int, s_lo=-math.inf, s_hi=math.inf) -> SolveResult:
         """Minimise sign * s (sign +1: the lowest s, -1: the highest) from q0, within
-        s_lo <= s <= s_hi. ok is False unless IPOPT succeeded and the numpy check agrees."""
+        s_lo <= s <= s_hi. ok is False unless IPOPT succeeded and the KDL check agrees."""
         return self._solve(q0, yaw, d, z, float(sign), s_lo, s_hi)

@@ -1,4 +1,4 @@
-"""Batched Gauss-Newton projection of configurations onto map lines (numpy).
+"""Batched Gauss-Newton projection of configurations onto map lines (numpy, on KDL's kinematics).
 
 The builder's cheap workhorse: it moves many configurations at once onto the set of
 configurations that put the panel on a line (g, d, z) with the board normal n(g) (and, roll

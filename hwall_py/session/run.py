@@ -3,6 +3,9 @@
     python -m hwall_py.session.run --session sessions/demo.yaml --report-dir build/demo \
         [--real-time-factor 1] [--map maps/....hwmap]
 
+The session file is all it takes: its `scenario:` (relative to the session file) names the
+simulated user's script, and the launch's nodes read it from there (any folder, any names).
+
 It needs the ROS environment of the build (source build/devel/setup.bash; `make demo` does)
 and sources nothing itself. What it does:
 1. sets ROS_HOME and ROS_LOG_DIR inside the build tree when they are not set, so nothing is
@@ -40,6 +43,7 @@ REPO = Path(__file__).resolve().parents[2]
 DEFAULT_LAUNCH = ("hwall", "session.launch")
 DURATION_PARAM = "/hwall/session/duration_s"  # the scenario's length, sim time
 END_PARAM = "/hwall/session/end_s"            # when the session ends (duration + a margin), if given
+SCENARIO_PARAM = "/hwall/session/scenario_path"  # the scenario the target source resolved
 THRESHOLD_PARAM_SUFFIX = "/contact_threshold_n"  # matched case-insensitively
 MASTER_START_TIMEOUT_S = 30.0
 PARAM_WAIT_TIMEOUT_S = 60.0   # wall time for the launch to load its parameters
@@ -76,7 +80,22 @@ def check_session_file(path: Path) -> dict:
     if not isinstance(content, dict):
         raise SessionError(f"session: {path} must hold a YAML mapping (name, actions, ...), "
                            f"not {type(content).__name__}", exit_code=2)
+    scenario_path(path, content)
     return content
+
+
+def scenario_path(session: Path, content: dict) -> Path:
+    """The scenario the session names, resolved as the nodes' parser resolves it (relative to
+    the session file); checked here so that a bad one fails before anything starts."""
+    scenario = content.get("scenario")
+    if not isinstance(scenario, str) or not scenario:
+        raise SessionError(f"session: {session} has no 'scenario:' (the simulated user's script); add a line like "
+                           f"'scenario: my_scenario.yaml', relative to the session file", exit_code=2)
+    resolved = (session.parent / scenario) if not Path(scenario).is_absolute() else Path(scenario)
+    if not resolved.is_file():
+        raise SessionError(f"session: {session} names scenario '{scenario}', but {resolved} is not a file; give the "
+                           f"scenario's path relative to the session file (or absolute)", exit_code=2)
+    return resolved
 
 
 def build_dir_of_devel_space() -> Path:
@@ -251,8 +270,8 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
           f"master {os.environ['ROS_MASTER_URI']}; launch output in {report_dir / 'launch.log'}", flush=True)
     master = launch = None
     recorder = Recorder()
-    meta = {"session": str(session), "session_name": name, "real_time_factor": real_time_factor,
-            "map": str(map_path) if map_path else None}
+    meta = {"session": str(session), "session_name": name, "scenario": str(scenario_path(session, content)),
+            "real_time_factor": real_time_factor, "map": str(map_path) if map_path else None}
     failure = None
     wall_start = time.monotonic()
     try:
@@ -317,6 +336,8 @@ def _wait_for_launch(launch: Child, recorder, real_time_factor: float, meta: dic
         threshold, source = find_contact_threshold(rospy.get_param_names(), rospy.get_param)
         meta["contact_threshold_n"], meta["threshold_source"] = threshold, source
         end_s = rospy.get_param(END_PARAM, None)
+        # The scenario the launch's target source resolved from the session file.
+        meta["launch_scenario"] = rospy.get_param(SCENARIO_PARAM, None)
     meta["duration_s"] = duration_s
     session_s = float(end_s) if isinstance(end_s, (int, float)) else duration_s
     timeout_s = wall_timeout_override_s or wall_timeout_s(session_s, real_time_factor)

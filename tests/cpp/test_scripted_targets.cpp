@@ -6,7 +6,11 @@
 // scenario's timeline.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "hwall/sim/minimum_jerk.hpp"
@@ -207,7 +211,10 @@ TEST(SessionFile, BadFilesNameTheProblem) {
             std::string::npos);
   EXPECT_NE(errorOf("scenario: u.yaml\nprediction: {deadband: 0.01}\ntargets: []").find("unknown field 'deadband'"),
             std::string::npos);
-  EXPECT_NE(errorOf("targets: []").find("missing field 'scenario'"), std::string::npos);
+  EXPECT_NE(errorOf("targets: []").find("missing 'scenario'"), std::string::npos);
+  EXPECT_NE(errorOf("targets: []").find("relative to this file"), std::string::npos);  // the fix
+  EXPECT_NE(errorOf("scenario: [a, b]\ntargets: []").find("'scenario' must be the path of a scenario file"),
+            std::string::npos);
   EXPECT_NE(errorOf("scenario: u.yaml").find("missing 'targets'"), std::string::npos);
   EXPECT_NE(errorOf("scenario: u.yaml\ntargets: [").find("bad.yaml:"), std::string::npos);
   EXPECT_NE(errorOf("scenario: u.yaml\ntargets: [").find("not valid YAML"), std::string::npos);
@@ -218,6 +225,77 @@ TEST(SessionFile, BadFilesNameTheProblem) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/session.yaml:0: cannot open the session file"),
               std::string::npos);
   }
+}
+
+// A new user's layout: a session and its scenario side by side in a folder of their own, the
+// scenario under a name of its own. The session file alone names it (session.launch passes
+// nothing else), so the parser must resolve it from there, and refuse a bad one clearly.
+class SessionInItsOwnFolder : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("hwall_session_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) const {
+    const std::filesystem::path path = dir_ / name;
+    std::ofstream(path) << text;
+    return path.string();
+  }
+  std::string errorOf(const std::string& session_path) const {
+    try {
+      hwall::sim::parseSessionFile(session_path);
+    } catch (const SessionError& e) {
+      return e.what();
+    }
+    return "";
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(SessionInItsOwnFolder, ScenarioResolvedBesideTheSessionFile) {
+  const std::string scenario_path = write("my_user_walks.yaml", kScenario);
+  std::string text = kSession;
+  text.replace(text.find("user.yaml"), 9, "my_user_walks.yaml");
+  const std::string session_path = write("my_session.yaml", text);
+  const Session s = hwall::sim::parseSessionFile(session_path);
+  EXPECT_EQ(s.scenario_path, scenario_path);
+  const hwall::sim::Scenario scenario = hwall::sim::parseScenarioFile(s.scenario_path);
+  const ScriptedTargetSource source(s, scenario);
+  EXPECT_EQ(source.session().targets.size(), 2u);
+  // From a subfolder, and through "..": normalised, still beside the session's folder.
+  std::filesystem::create_directories(dir_ / "sessions");
+  text = kSession;
+  text.replace(text.find("user.yaml"), 9, "../my_user_walks.yaml");
+  EXPECT_EQ(hwall::sim::parseSessionFile(write("sessions/nested.yaml", text)).scenario_path, scenario_path);
+}
+
+TEST_F(SessionInItsOwnFolder, SessionInTheWorkingDirectory) {
+  write("here_user.yaml", kScenario);
+  std::string text = kSession;
+  text.replace(text.find("user.yaml"), 9, "here_user.yaml");
+  write("here.yaml", text);
+  const std::filesystem::path cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir_);
+  const Session s = hwall::sim::parseSessionFile("here.yaml");  // no folder in the path
+  std::filesystem::current_path(cwd);
+  EXPECT_EQ(s.scenario_path, "here_user.yaml");
+  EXPECT_TRUE(std::filesystem::exists(dir_ / s.scenario_path));
+}
+
+TEST_F(SessionInItsOwnFolder, MissingOrBadScenarioNamesTheFileAndTheFix) {
+  std::string text = kSession;
+  text.replace(text.find("user.yaml"), 9, "absent.yaml");
+  const std::string absent = write("absent_scenario.yaml", text);
+  const std::string error = errorOf(absent);
+  EXPECT_NE(error.find(absent + ":3: scenario 'absent.yaml' (" + (dir_ / "absent.yaml").string() + ") is not a file"),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("relative to this session file"), std::string::npos) << error;
+  const std::string none = write("no_scenario.yaml", "name: x\ntargets: []\n");
+  EXPECT_NE(errorOf(none).find(none + ":1: missing 'scenario'"), std::string::npos) << errorOf(none);
+  const std::string folder = write("folder_scenario.yaml", "scenario: .\ntargets: []\n");
+  EXPECT_NE(errorOf(folder).find("is not a file"), std::string::npos) << errorOf(folder);
 }
 
 TEST(SessionFile, TargetsMustFitTheScenario) {

@@ -240,8 +240,10 @@ def _refused(tmp_path, settings: BuildSettings, *words: str) -> None:
 
 
 def test_urdf_without_the_named_frames(tmp_path):
-    _refused(tmp_path, small_settings(base_frame="robot_base"), "no link named 'robot_base'", "base frame")
-    _refused(tmp_path, small_settings(panel_frame="board_front"), "no link named 'board_front'", "panel frame")
+    _refused(tmp_path, small_settings(base_frame="robot_base"), "'robot_base' is not a link", "iiwa_link_0",
+             "base frame", "--base-frame")
+    _refused(tmp_path, small_settings(panel_frame="board_front"), "'board_front' is not a link", "panel frame",
+             "--panel-frame")
 
 
 def test_missing_urdf(tmp_path):
@@ -250,7 +252,30 @@ def test_missing_urdf(tmp_path):
 
 def test_fewer_than_six_joints(tmp_path):
     # The chain base -> iiwa_link_5 has five joints.
-    _refused(tmp_path, small_settings(panel_frame="iiwa_link_5"), "5 movable joints", "at least 6")
+    _refused(tmp_path, small_settings(panel_frame="iiwa_link_5"), "5 moving joints", "at least 6")
+
+
+def test_urdf_that_is_not_xml_or_lacks_limits(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    _refused(tmp_path, small_settings(urdf_path=str(bad)), "could not parse URDF", str(bad))
+    text = open(URDF).read()
+    start = text.index('<joint name="iiwa_joint_3"')
+    limit = text.index("<limit", start)
+    no_limit = tmp_path / "no_limit.urdf"
+    no_limit.write_text(text[:limit] + text[text.index("/>", limit) + 2:])
+    _refused(tmp_path, small_settings(urdf_path=str(no_limit)), "could not parse URDF", "iiwa_joint_3")
+
+
+def test_arm_link_with_a_mesh_collision_shape(tmp_path):
+    text = open(URDF).read()
+    start = text.index('<link name="iiwa_link_3"')
+    at = text.index("<collision>", start)
+    mesh = '<collision><geometry><mesh filename="package://x/link3.stl"/></geometry></collision>'
+    urdf = tmp_path / "mesh.urdf"
+    urdf.write_text(text[:at] + mesh + text[at:])
+    _refused(tmp_path, small_settings(urdf_path=str(urdf)), "link 'iiwa_link_3' has a mesh collision shape",
+             "primitive collision shapes")
 
 
 def test_empty_or_inverted_ranges(tmp_path):
@@ -347,21 +372,36 @@ def test_default_grid_is_the_papers_placed_around_the_reach():
 
 
 def assert_fk_matches_pinocchio(arm, urdf_path: str, seed: int, count: int) -> None:
-    """The builder's numpy kinematics give Pinocchio's X_BasePanel on random configurations."""
+    """The builder's kinematics (KDL through _core) give Pinocchio's X_BasePanel, its
+    geometric Jacobian (from the joint axes and points the builder's Gauss-Newton uses) and
+    the collision-sphere centres in their links' frames, on random configurations."""
     model = pin.buildModelFromUrdf(urdf_path)
     data = model.createData()
     base, panel = model.getFrameId("iiwa_link_0"), model.getFrameId("panel")
     Q = np.random.default_rng(seed).uniform(arm.lower_rad, arm.upper_rad, (count, 7))
-    R, p = arm.fk_batch(Q)
-    for q, R_q, p_q in zip(Q, R, p):
+    R, p, axes, points, centers = arm.fk_batch(Q, with_axes=True, with_spheres=True)
+    assert centers.shape == (count, len(arm.collision_spheres), 3) and len(arm.collision_spheres) > 0
+    for q, R_q, p_q, a_q, o_q, c_q in zip(Q, R, p, axes, points, centers):
         pin.framesForwardKinematics(model, data, q)
-        X = data.oMf[base].inverse() * data.oMf[panel]
+        X_WorldBase = data.oMf[base]
+        X = X_WorldBase.inverse() * data.oMf[panel]
         np.testing.assert_allclose(p_q, X.translation, atol=1e-12)
         np.testing.assert_allclose(R_q, X.rotation, atol=1e-12)
+        J = pin.computeFrameJacobian(model, data, q, panel, pin.LOCAL_WORLD_ALIGNED)
+        R_bw = X_WorldBase.rotation.T
+        np.testing.assert_allclose(np.cross(a_q, p_q - o_q).T, R_bw @ J[:3], atol=1e-12)
+        np.testing.assert_allclose(a_q.T, R_bw @ J[3:], atol=1e-12)
+        for sphere, c in zip(arm.collision_spheres, c_q):
+            X_BaseLink = X_WorldBase.inverse() * data.oMf[model.getFrameId(sphere.link)]
+            np.testing.assert_allclose(c, X_BaseLink.act(sphere.center_link_m), atol=1e-12)
+    # One configuration at a time gives the batch's numbers, bit for bit.
+    np.testing.assert_array_equal(arm.fk(Q[1])[:3, 3], p[1])
 
 
-def test_numpy_kinematics_and_ring_match_pinocchio_and_the_reference():
+def test_kdl_kinematics_and_ring_match_pinocchio_and_the_reference():
     arm = ArmModel.from_urdf(URDF)
+    assert arm.joint_names == [f"iiwa_joint_{i}" for i in range(1, 8)]
+    assert arm.arm_links[0] == "iiwa_link_0" and arm.arm_links[-1] == "iiwa_link_7"
     assert_fk_matches_pinocchio(arm, URDF, seed=3, count=50)
     ring = arm.ring_bound()
     assert ring is not None
@@ -370,6 +410,24 @@ def test_numpy_kinematics_and_ring_match_pinocchio_and_the_reference():
     assert ring.r_max_m == pytest.approx(R_MAX_M, abs=1e-8)
     assert ring.r_min_m == pytest.approx(R_MIN_M, abs=1e-8)
     assert arm.base_turn_sign() == 1.0
+
+
+def test_kdl_kinematics_match_adam(tmp_path):
+    """The two kinematics the builder uses (KDL in the checks and the Gauss-Newton, adam's
+    CasADi expressions in IPOPT) agree, spheres included."""
+    import casadi as cs
+
+    arm = ArmModel.from_urdf(URDF)
+    q, R_sx, p_sx, centers_sx = arm.casadi_panel_pose()
+    f = cs.Function("pose", [q], [R_sx, p_sx] + centers_sx)
+    Q = np.random.default_rng(5).uniform(arm.lower_rad, arm.upper_rad, (10, 7))
+    R, p, centers = arm.fk_batch(Q, with_spheres=True)
+    for k, q_k in enumerate(Q):
+        out = f(q_k)
+        np.testing.assert_allclose(np.array(out[0]), R[k], atol=1e-12)
+        np.testing.assert_allclose(np.array(out[1]).ravel(), p[k], atol=1e-12)
+        for m, c in enumerate(out[2:]):
+            np.testing.assert_allclose(np.array(c).ravel(), centers[k, m], atol=1e-12)
 
 
 def test_cli_builds_and_refuses(tmp_path, capsys):
@@ -408,8 +466,9 @@ def test_without_the_arm_structure_the_same_map(monkeypatch, small_map):
             np.testing.assert_allclose(got, expected, atol=2e-3, err_msg=f"node ({j}, {k})")
 
 
-def test_numpy_kinematics_with_general_axes_match_pinocchio(tmp_path):
-    """Joint axes other than +z take the general (Rodrigues) path of fk_batch."""
+def test_kdl_kinematics_with_general_axes_match_pinocchio(tmp_path):
+    """Joint axes other than +z (KDL rotates about any axis; Pinocchio has a separate joint
+    model for unaligned axes)."""
     text = open(URDF).read()
     for name, axis in (("iiwa_joint_2", "0 0 -1"), ("iiwa_joint_4", "0.6 0 0.8"), ("iiwa_joint_6", "0 1 0")):
         start = text.index(f'<joint name="{name}"')

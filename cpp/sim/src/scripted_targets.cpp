@@ -148,16 +148,37 @@ SessionTarget parseTarget(const YAML::Node& node, const std::string& file, const
   return t;
 }
 
-Session parseRoot(const YAML::Node& root, const std::string& file, const std::string& base_dir) {
+Session parseRoot(const YAML::Node& root, const std::string& file, const std::string& base_dir,
+                  bool check_scenario_exists) {
   Session s;
   s.file = file;
   s.name = file;
   if (!root.IsMap()) throw SessionError(file, lineOf(root), "the file must be a mapping with 'scenario' and 'targets'");
   Fields top(root, file, "session");
   if (top.has("name")) s.name = top.text("name");
-  s.scenario_path = top.text("scenario");
-  if (!base_dir.empty() && !s.scenario_path.empty() && std::filesystem::path(s.scenario_path).is_relative()) {
+  // The session file is the one place that names the scenario: the simulator and the target
+  // source both read it from here (session.launch passes only the session).
+  if (!top.has("scenario")) {
+    throw SessionError(file, lineOf(root), "missing 'scenario': name the simulated user's script, relative to this "
+                                           "file (e.g. 'scenario: ../scenarios/session_demo.yaml' or "
+                                           "'scenario: my_scenario.yaml' beside it)");
+  }
+  const YAML::Node scenario = top.node("scenario");
+  if (!scenario.IsScalar() || scenario.Scalar().empty()) {
+    throw SessionError(file, lineOf(scenario), "'scenario' must be the path of a scenario file (scenarios/*.yaml), "
+                                               "relative to this file or absolute");
+  }
+  s.scenario_path = scenario.Scalar();
+  if (!base_dir.empty() && std::filesystem::path(s.scenario_path).is_relative()) {
     s.scenario_path = (std::filesystem::path(base_dir) / s.scenario_path).lexically_normal().string();
+  }
+  if (check_scenario_exists) {
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(s.scenario_path, ec)) {
+      throw SessionError(file, lineOf(scenario), "scenario '" + scenario.Scalar() + "' (" + s.scenario_path +
+                                                     ") is not a file; give the scenario's path relative to this "
+                                                     "session file (or absolute)");
+    }
   }
   if (top.has("base_in_world_m")) s.p_WorldBase_m = top.list("base_in_world_m", 3, "a list of 3 numbers [x, y, z], m");
   s.end_margin_s = top.number("end_margin_s", s.end_margin_s);
@@ -189,7 +210,10 @@ double clampTo(double v, double lo, double hi) { return std::min(std::max(v, lo)
 SessionError::SessionError(const std::string& file, int line, const std::string& problem)
     : std::runtime_error(file + ":" + std::to_string(line) + ": " + problem) {}
 
-Session parseSessionString(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir) {
+namespace {
+
+Session parseSessionText(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir,
+                         bool check_scenario_exists) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -197,7 +221,7 @@ Session parseSessionString(const std::string& yaml_text, const std::string& sour
     throw SessionError(source_name, e.mark.line + 1, "not valid YAML: " + e.msg);
   }
   try {
-    return parseRoot(root, source_name, base_dir);
+    return parseRoot(root, source_name, base_dir, check_scenario_exists);
   } catch (const SessionError&) {
     throw;
   } catch (const YAML::Exception& e) {
@@ -205,12 +229,21 @@ Session parseSessionString(const std::string& yaml_text, const std::string& sour
   }
 }
 
+}  // namespace
+
+Session parseSessionString(const std::string& yaml_text, const std::string& source_name, const std::string& base_dir) {
+  return parseSessionText(yaml_text, source_name, base_dir, false);
+}
+
 Session parseSessionFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw SessionError(path, 0, "cannot open the session file (does it exist? examples: sessions/*.yaml)");
   std::stringstream buffer;
   buffer << in.rdbuf();
-  return parseSessionString(buffer.str(), path, std::filesystem::path(path).parent_path().string());
+  // An empty parent (a file in the working directory) resolves against ".".
+  std::string dir = std::filesystem::path(path).parent_path().string();
+  if (dir.empty()) dir = ".";
+  return parseSessionText(buffer.str(), path, dir, true);
 }
 
 ContactPrediction predictContactPoint(const SessionTarget& target, const PredictionParams& params,
