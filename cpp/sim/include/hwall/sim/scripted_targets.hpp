@@ -53,7 +53,11 @@
 //     - {id: 5, kind: door, actions: [9, 10, 11], yaw_deg: 0, point_m: [0.85, 0.1, 1.2],
 //        hinge_m: [0.85, -0.25], width_m: 0.8, stiffness_N_per_m: 200, damping_Ns_per_m: 20,
 //        height_range_m: [0.9, 1.6]}            # door: leaf from the hinge through point_m
-// Every problem is a SessionError "FILE:LINE: problem (fix)".
+// The session file is the one place that names the scenario: session.launch passes only the
+// session, and the simulator and the target source both resolve `scenario` with
+// parseSessionFile (relative to the session file), so any folder layout works.
+// Every problem is a SessionError "FILE:LINE: problem (fix)", a missing `scenario` or one
+// that names no file included.
 //
 // Use (the target source node): parse the session and its scenario once, construct a
 // ScriptedTargetSource, then per observation of the user update(...). No allocation after construction.
@@ -122,9 +126,10 @@ class SessionError : public std::runtime_error {
   SessionError(const std::string& file, int line, const std::string& problem);
 };
 
+// Also checks that the scenario it names is a file (relative paths: against the session's folder).
 Session parseSessionFile(const std::string& path);
 // `source_name` stands for the file in messages; a relative scenario path is resolved
-// against `base_dir` (empty: left as written).
+// against `base_dir` (empty: left as written); the scenario file is not looked for.
 Session parseSessionString(const std::string& yaml_text, const std::string& source_name = "<string>",
                            const std::string& base_dir = "");
 
