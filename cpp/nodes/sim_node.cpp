@@ -67,6 +67,7 @@
 #include "hwall/sim/depth_camera.hpp"
 #include "hwall/sim/rig_truth.hpp"
 #include "hwall/sim/rig_world.hpp"
+#include "hwall/sim/rig_world_fields.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"
 #include "pose_msg.hpp"
@@ -85,6 +86,54 @@ bool readVector(const ros::NodeHandle& pnh, const std::string& name, Eigen::Vect
   return true;
 }
 
+
+// Reads each rig field (hwall::sim::visitRigWorldFields) from the private ROS parameter of
+// the same name; an absent parameter keeps the default. ok turns false (after a ROS_FATAL
+// naming the parameter, its range and its meaning) on a wrong type or an out-of-range value.
+struct RigParamReader {
+  const ros::NodeHandle& pnh;
+  bool ok = true;
+
+  void bad(const hwall::sim::RigField& f, const std::string& what) {
+    ROS_FATAL("hwall_sim_node: parameter ~%s %s (%s)", f.name, what.c_str(), f.doc);
+    ok = false;
+  }
+  void check(const hwall::sim::RigField& f, double v) {
+    if (!hwall::sim::inRange(f, v)) {
+      const std::string range = hwall::sim::rangeText(f);
+      bad(f, "= " + std::to_string(v) + " must be finite" + (range.empty() ? "" : " and " + range));
+    }
+  }
+  void operator()(const hwall::sim::RigField& f, double& value) {
+    if (!pnh.hasParam(f.name)) return;
+    if (!pnh.getParam(f.name, value)) return bad(f, "must be a number");
+    check(f, value);
+  }
+  void operator()(const hwall::sim::RigField& f, bool& value) {
+    if (pnh.hasParam(f.name) && !pnh.getParam(f.name, value)) bad(f, "must be true or false");
+  }
+  void operator()(const hwall::sim::RigField& f, std::uint64_t& value) {
+    if (!pnh.hasParam(f.name)) return;
+    int v = 0;
+    if (!pnh.getParam(f.name, v) || v < 0) return bad(f, "must be an integer >= 0");
+    value = static_cast<std::uint64_t>(v);
+  }
+  void operator()(const hwall::sim::RigField& f, std::string& value) {
+    if (pnh.hasParam(f.name) && !pnh.getParam(f.name, value)) bad(f, "must be a string");
+  }
+  void operator()(const hwall::sim::RigField& f, Eigen::VectorXd& value) {
+    if (!pnh.hasParam(f.name)) return;
+    if (!readVector(pnh, f.name, value)) return void(ok = false);
+    if (value.size() != 0 && value.size() != 7)
+      return bad(f, "must be a list of 7 numbers (one per joint, iiwa_joint_1..7) or empty");
+    for (Eigen::Index i = 0; i < value.size(); ++i) check(f, value[i]);
+  }
+  void operator()(const hwall::sim::RigField& f, std::map<std::string, double>& value) {
+    if (!pnh.hasParam(f.name)) return;
+    if (!pnh.getParam(f.name, value)) return bad(f, "must be a map {link name: factor}, e.g. {iiwa_link_4: 1.1}");
+    for (const auto& [link, factor] : value) check(f, factor);
+  }
+};
 
 geometry_msgs::TransformStamped toTransform(const Eigen::Isometry3d& X_ParentChild, const std::string& parent,
                                             const std::string& child) {
@@ -326,29 +375,17 @@ int main(int argc, char** argv) {
   ros::NodeHandle nh;
   ros::NodeHandle pnh("~");
 
+  // The rig's fields: the one list of rig_world_fields.hpp (the YAML loader of the
+  // benchmarks reads the same list from the same sim.yaml).
   hwall::sim::RigWorldConfig config;
-  if (!pnh.getParam("urdf_path", config.urdf_path) || config.urdf_path.empty()) {
+  {
+    RigParamReader reader{pnh};
+    hwall::sim::visitRigWorldFields(config, reader);
+    if (!reader.ok) return EXIT_FAILURE;
+  }
+  if (config.urdf_path.empty()) {
     ROS_FATAL("hwall_sim_node: parameter ~urdf_path is not set; give the rig's URDF "
               "(e.g. _urdf_path:=$(rospack find hwall)/description/hwall_rig.urdf)");
-    return EXIT_FAILURE;
-  }
-  config.time_step_s = pnh.param("time_step_s", config.time_step_s);
-  config.command_timeout_s = pnh.param("command_timeout_s", config.command_timeout_s);
-  config.random_link_mass_error = pnh.param("random_link_mass_error", config.random_link_mass_error);
-  config.self_collision = pnh.param("self_collision", config.self_collision);
-  config.room.enabled = pnh.param("room", config.room.enabled);
-  config.seed = static_cast<std::uint64_t>(pnh.param("seed", static_cast<int>(config.seed)));
-  config.torque_sensor.noise_sigma_Nm = pnh.param("torque_sensor/noise_sigma_Nm", 0.0);
-  config.torque_sensor.resolution_Nm = pnh.param("torque_sensor/resolution_Nm", 0.0);
-  if (!readVector(pnh, "q0_rad", config.q0_rad) ||
-      !readVector(pnh, "joint_damping_Nm_s_rad", config.joint_damping_Nm_s_rad) ||
-      !readVector(pnh, "joint_coulomb_friction_Nm", config.joint_coulomb_friction_Nm) ||
-      !readVector(pnh, "torque_sensor/bias_Nm", config.torque_sensor.bias_Nm)) {
-    return EXIT_FAILURE;
-  }
-  if (pnh.hasParam("link_mass_scale") && !pnh.getParam("link_mass_scale", config.link_mass_scale)) {
-    ROS_FATAL("hwall_sim_node: parameter ~link_mass_scale must be a map {link name: factor}, "
-              "e.g. {iiwa_link_4: 1.1}");
     return EXIT_FAILURE;
   }
   const double real_time_factor = pnh.param("real_time_factor", 1.0);

@@ -1,4 +1,8 @@
-# Parameters of hwall_sim_node (launch_ros1/sim.launch). Units in the names.
+# Parameters of hwall_sim_node (launch_ros1/sim.launch, session.launch). Units in the names.
+# The rig's keys are the fields of hwall::sim::RigWorldConfig (cpp/sim/include/hwall/sim/
+# rig_world_fields.hpp: name, range, meaning); the benchmarks and the closed-loop harness load
+# this same file (bench/bench_rig.hpp), so their figures describe this rig. Unknown keys are
+# refused; urdf_path comes from the launch file.
 time_step_s: 0.001          # physics step and publishing period (sim time)
 real_time_factor: 1.0       # 1 = locked to real time; 5 = five times faster; 0 = as fast as possible
 # Initial configuration (rad, iiwa_joint_1..7): the authors' home pose (0, 30, 0, -90, 0, -30, 0) deg.

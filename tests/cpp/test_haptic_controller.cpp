@@ -27,6 +27,7 @@
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_dynamics.hpp"
 #include "hwall/model/robot_model.hpp"
+#include "hwall/sim/closed_loop.hpp"
 #include "hwall/sim/rig_world.hpp"
 
 // Readable gtest messages for the controller's enums (found by argument-dependent lookup).
@@ -86,8 +87,9 @@ std::shared_ptr<const ReachabilityLookup> rigMap() {
   return map;
 }
 
-// The rig the benchmarks run (bench/bench_rig.hpp): home posture, joint damping and dry
-// friction, torque sensor noise.
+// The tests' variant of the rig (the benchmarks run the demo's, launch_ros1/config/sim.yaml):
+// home posture, uniform joint damping and dry friction, torque sensor noise, no quantisation.
+// The tests' expectations were set on this rig; it goes through the same ClosedLoop.
 hwall::sim::RigWorldConfig rigConfig() {
   hwall::sim::RigWorldConfig config;
   config.urdf_path = kRigUrdf;
@@ -99,15 +101,6 @@ hwall::sim::RigWorldConfig rigConfig() {
   config.joint_coulomb_friction_Nm = Eigen::VectorXd::Constant(7, 0.2);
   config.torque_sensor.noise_sigma_Nm = 0.05;
   return config;
-}
-
-RobotState toRobotState(const hwall::sim::RigState& rig) {
-  RobotState s;
-  s.t_s = rig.time_s;
-  s.q_rad = rig.q_rad;
-  s.qdot_rad_s = rig.qdot_rad_s;
-  s.tau_measured_Nm = rig.tau_measured_Nm;
-  return s;
 }
 
 // Wall normal (toward the user) and the roll-fixed board rotation of a wall yaw, written out
@@ -173,43 +166,29 @@ struct Push {
   Eigen::Vector3d p_BoardLink_m = kPanelInBoardLink_m;
 };
 
-// The rig, the controller and the loop between them. Checks on every tick that the command
-// has one finite value per joint within torque_limit_fraction of the effort limits.
+// The closed loop of hwall::sim::ClosedLoop (the one the benchmarks run) on the tests' rig,
+// with a hand that pushes the board and a check of the controller's command on every tick:
+// one finite value per joint within torque_limit_fraction of the effort limits.
 class ClosedLoop {
  public:
   explicit ClosedLoop(const ControllerConfig& config = ControllerConfig{})
-      : rig_(rigConfig()),
+      : loop_(loopConfig(config), rigModel(), rigMap()),
         data_(rigModel()),
         dyn_(rigModel()),
-        controller_(rigModel(), rigMap(), config),
-        tau_limit_Nm_(rigModel().limits().effort_Nm * config.torque_limit_fraction) {
-    state_ = toRobotState(rig_.state());
-    controller_.start(state_);
-    // The first period has no controller output yet: gravity compensation, as a driver that
-    // just switched to torque mode would hold.
-    tau_Nm_ = hwall::model::gravityTorques(rigModel(), dyn_, state_.q_rad);
-  }
+        tau_limit_Nm_(rigModel().limits().effort_Nm * config.torque_limit_fraction) {}
 
-  HapticController& controller() { return controller_; }
-  const ControllerStatus& status() const { return controller_.status(); }
-  const RobotState& state() const { return state_; }
-  double time_s() const { return state_.t_s; }
+  HapticController& controller() { return loop_.controller(); }
+  const ControllerStatus& status() const { return loop_.status(); }
+  const RobotState& state() const { return loop_.state(); }
+  double time_s() const { return loop_.state().t_s; }
   double maxTorqueRatio() const { return max_torque_ratio_; }
   int clampedTicks() const { return clamped_ticks_; }
 
   // Sends `target` now and then every 10 ms (a VR side at 100 Hz) until sendOnce().
-  void stream(const HapticTarget& target) {
-    streamed_ = target;
-    streaming_ = true;
-    controller_.setTarget(streamed_, state_.t_s);
-    last_sent_s_ = state_.t_s;
-  }
+  void stream(const HapticTarget& target) { loop_.streamTargetNow(target); }
   // Changes what the stream sends from the next message on (a moving predicted point).
-  void updateStream(const HapticTarget& target) { streamed_ = target; }
-  void sendOnce(const HapticTarget& target) {
-    streaming_ = false;
-    controller_.setTarget(target, state_.t_s);
-  }
+  void updateStream(const HapticTarget& target) { loop_.changeStreamedTarget(target); }
+  void sendOnce(const HapticTarget& target) { loop_.sendTargetNow(target); }
 
   void setHand(std::function<Push(const ClosedLoop&)> hand) { hand_ = std::move(hand); }
   void clearHand() { hand_ = nullptr; }
@@ -217,21 +196,11 @@ class ClosedLoop {
   // One period. `corrupt` (optional) edits the state before the controller sees it (a bad
   // driver); the rig itself is untouched.
   void tick(const std::function<void(RobotState&)>& corrupt = {}) {
-    rig_.setJointTorqueCommand(tau_Nm_);
     if (hand_) {
       const Push push = hand_(*this);
-      rig_.applyExternalForce("board_link", push.f_World_N, push.p_BoardLink_m);
+      loop_.applyExternalForce("board_link", push.f_World_N, push.p_BoardLink_m);
     }
-    rig_.step();
-    state_ = toRobotState(rig_.state());
-    if (streaming_ && state_.t_s - last_sent_s_ >= kStreamPeriod_s - 1e-9) {
-      controller_.setTarget(streamed_, state_.t_s);
-      last_sent_s_ = state_.t_s;
-    }
-    RobotState seen = state_;
-    if (corrupt) corrupt(seen);
-    tau_Nm_ = controller_.update(seen);
-    last_seen_t_s_ = seen.t_s;
+    loop_.tick(corrupt);
     checkCommand();
   }
 
@@ -263,39 +232,50 @@ class ClosedLoop {
   }
 
   // The simulated panel pose, base frame: the test's own FK of the rig's joints.
-  Eigen::Isometry3d panel() const { return hwall::model::forwardKinematics(rigModel(), data_, rig_.state().q_rad); }
+  Eigen::Isometry3d panel() const {
+    return hwall::model::forwardKinematics(rigModel(), data_, loop_.rig().state().q_rad);
+  }
   Eigen::Vector3d panelVelocity_mps() const {
-    return hwall::model::tipJacobian(rigModel(), data_, rig_.state().q_rad).topRows<3>() * rig_.state().qdot_rad_s;
+    return hwall::model::tipJacobian(rigModel(), data_, loop_.rig().state().q_rad).topRows<3>() *
+           loop_.rig().state().qdot_rad_s;
   }
   // Time of the last state the controller saw (for corruptions of the clock).
-  double lastSeenTime_s() const { return last_seen_t_s_; }
+  double lastSeenTime_s() const { return loop_.lastSeenTime_s(); }
 
  private:
-  static constexpr double kStreamPeriod_s = 0.01;
+  static hwall::sim::ClosedLoopConfig loopConfig(const ControllerConfig& controller) {
+    hwall::sim::ClosedLoopConfig config;
+    config.rig = rigConfig();
+    config.controller = controller;
+    config.target_period_s = 0.01;  // a VR side at 100 Hz
+    return config;
+  }
 
   void checkCommand() {
-    const bool right_size = tau_Nm_.size() == rig_.numJoints();
-    const bool finite = right_size && tau_Nm_.allFinite();
+    const Eigen::VectorXd& tau_Nm = loop_.torqueCommand_Nm();
+    const bool right_size = tau_Nm.size() == loop_.rig().numJoints();
+    const bool finite = right_size && tau_Nm.allFinite();
     if (!finite) {
       if (!command_fault_reported_)
-        ADD_FAILURE() << "command at t = " << state_.t_s << " s has " << tau_Nm_.size()
-                      << " values or a NaN/inf: " << tau_Nm_.transpose() << " (mode "
+        ADD_FAILURE() << "command at t = " << time_s() << " s has " << tau_Nm.size()
+                      << " values or a NaN/inf: " << tau_Nm.transpose() << " (mode "
                       << hwall::control::toString(status().mode) << ")";
       command_fault_reported_ = true;
-      tau_Nm_ = hwall::model::gravityTorques(rigModel(), dyn_, rig_.state().q_rad);  // keep the rig alive
+      // Keep the rig alive.
+      loop_.overrideTorqueCommand(hwall::model::gravityTorques(rigModel(), dyn_, loop_.rig().state().q_rad));
       return;
     }
     // |tau_i| / effort_i, to compare with torque_limit_fraction.
-    const double ratio = (tau_Nm_.cwiseAbs().array() / rigModel().limits().effort_Nm.array()).maxCoeff();
+    const double ratio = (tau_Nm.cwiseAbs().array() / rigModel().limits().effort_Nm.array()).maxCoeff();
     max_torque_ratio_ = std::max(max_torque_ratio_, ratio);
     bool clamped = false;
-    for (int i = 0; i < tau_Nm_.size(); ++i) {
-      if (std::abs(tau_Nm_[i]) > tau_limit_Nm_[i] * (1.0 + 1e-9) && !command_fault_reported_) {
-        ADD_FAILURE() << "joint " << i + 1 << " command " << tau_Nm_[i] << " N m at t = " << state_.t_s
+    for (int i = 0; i < tau_Nm.size(); ++i) {
+      if (std::abs(tau_Nm[i]) > tau_limit_Nm_[i] * (1.0 + 1e-9) && !command_fault_reported_) {
+        ADD_FAILURE() << "joint " << i + 1 << " command " << tau_Nm[i] << " N m at t = " << time_s()
                       << " s exceeds torque_limit_fraction * effort = " << tau_limit_Nm_[i] << " N m";
         command_fault_reported_ = true;
       }
-      if (std::abs(tau_Nm_[i]) >= tau_limit_Nm_[i] * (1.0 - 1e-9)) clamped = true;
+      if (std::abs(tau_Nm[i]) >= tau_limit_Nm_[i] * (1.0 - 1e-9)) clamped = true;
     }
     if (clamped) {
       ++clamped_ticks_;
@@ -303,7 +283,7 @@ class ClosedLoop {
         // A clamped command is reported (informational fault) on the same tick, unless the
         // status already carries another fault.
         if (status().fault == Fault::kNone && !clamp_fault_reported_) {
-          ADD_FAILURE() << "command clamped at t = " << state_.t_s << " s but status.fault is "
+          ADD_FAILURE() << "command clamped at t = " << time_s() << " s but status.fault is "
                         << ::testing::PrintToString(status().fault) << ", not kTorqueClamped";
           clamp_fault_reported_ = true;
         }
@@ -311,17 +291,10 @@ class ClosedLoop {
     }
   }
 
-  hwall::sim::RigWorld rig_;
+  hwall::sim::ClosedLoop loop_;
   mutable hwall::model::RobotData data_;  // FK workspace, no state of the loop
   hwall::model::DynamicsData dyn_;
-  HapticController controller_;
   Eigen::VectorXd tau_limit_Nm_;
-  Eigen::VectorXd tau_Nm_;
-  RobotState state_;
-  HapticTarget streamed_;
-  bool streaming_ = false;
-  double last_sent_s_ = 0.0;
-  double last_seen_t_s_ = 0.0;
   std::function<Push(const ClosedLoop&)> hand_;
   double max_torque_ratio_ = 0.0;
   int clamped_ticks_ = 0;

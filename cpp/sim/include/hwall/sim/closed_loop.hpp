@@ -1,0 +1,152 @@
+// The closed loop in one process, without ROS: the DART rig (RigWorld), optionally a
+// simulated user (SimulatedUser from a scenario), the haptic controller on the rig's URDF
+// model and a reachability map, and a stand-in for the VR side that repeats the current
+// target at a fixed period (100 Hz). The benchmarks (bench/haptic_controller.cpp and the
+// other rig benches) and the controller's closed-loop tests (tests/cpp/
+// test_haptic_controller.cpp) all run this one loop; the rig's configuration normally comes
+// from the demo's launch_ros1/config/sim.yaml (rig_world_yaml.hpp).
+//
+// One tick is one cycle of the real robot's 1 kHz loop:
+//   user.preStep(t); rig.setJointTorqueCommand(tau); rig.step(); user.postStep(world);
+//   state -> (the streamed target, if due) -> controller.update(state) -> tau
+// so the torque computed from the state after step k acts during step k + 1 (one tick of
+// command delay, like the robot's). Only controller.update() is timed: its wall time
+// (steady_clock, preemption by other processes included) and the thread's CPU time
+// (CLOCK_THREAD_CPUTIME_ID, which a busy machine does not inflate).
+//
+//   ClosedLoop loop(config, scenario);   // or without a user: ClosedLoop loop(config);
+//   loop.streamTarget(target);           // sent at the next tick, then every target_period_s
+//   while (!loop.finished()) { loop.tick(); read loop.truth(), loop.status(); }
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hwall/control/haptic_controller.hpp"
+#include "hwall/map/map_lookup.hpp"
+#include "hwall/model/robot_model.hpp"
+#include "hwall/sim/rig_world.hpp"
+#include "hwall/sim/scenario.hpp"
+#include "hwall/sim/user.hpp"
+
+namespace dart::dynamics {
+class BodyNode;
+}
+
+namespace hwall::sim {
+
+struct ClosedLoopConfig {
+  RigWorldConfig rig;                            // e.g. loadRigWorldConfigFile(".../sim.yaml", ...)
+  hwall::control::ControllerConfig controller;  // the shipped defaults unless a caller says otherwise
+  std::string map_path;                          // the reachability map (maps/*.hwmap); unused when a map is given
+  double target_period_s = 0.01;                 // the VR side's 100 Hz
+  std::size_t expected_ticks = 0;                // reserve for the update() timings
+};
+
+// Ground truth after a tick, in the robot base frame (iiwa_link_0), from DART.
+struct LoopTruth {
+  double t_s = 0.0;
+  Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();  // DART's panel frame
+  Eigen::Vector3d v_BasePanel_mps = Eigen::Vector3d::Zero();      // its linear velocity
+  Eigen::Vector3d f_Base_onBoard_N = Eigen::Vector3d::Zero();     // the palm's force on the board
+  double f_perp_N = 0.0;      // -n . f with n the true board normal: positive into the board
+  bool palm_on_board = false; // any palm-board contact in the last step
+  Eigen::Vector3d p_BasePalm_m = Eigen::Vector3d::Zero();         // the palm (zero without a user)
+};
+
+class ClosedLoop {
+ public:
+  // Loads the URDF (the controller's model) and config.map_path. Throws what the parts throw
+  // (bad config, missing files).
+  explicit ClosedLoop(const ClosedLoopConfig& config, std::optional<Scenario> user = std::nullopt);
+  // With a model and map already loaded (tests that build many loops share them).
+  ClosedLoop(const ClosedLoopConfig& config, const hwall::model::RobotModel& model,
+             std::shared_ptr<const hwall::map::ReachabilityLookup> map, std::optional<Scenario> user = std::nullopt);
+  ~ClosedLoop();
+  ClosedLoop(const ClosedLoop&) = delete;
+  ClosedLoop& operator=(const ClosedLoop&) = delete;
+
+  // The VR side's stream: `target` at the next tick and then every target_period_s.
+  void streamTarget(const hwall::control::HapticTarget& target);
+  // The same, but the first message goes to the controller now (before the next tick, at
+  // the current state's time), the next one target_period_s later.
+  void streamTargetNow(const hwall::control::HapticTarget& target);
+  // What the stream sends from its next message on, its timing unchanged (a moving point).
+  void changeStreamedTarget(const hwall::control::HapticTarget& target) { target_ = target; }
+  // Ends the stream; then one message now.
+  void stopStream() { streaming_ = false; }
+  void sendTargetNow(const hwall::control::HapticTarget& target);
+
+  // An extra force on a rig body for the next tick only (world frame, at p_Body_m in the body).
+  void applyExternalForce(const std::string& body, const Eigen::Vector3d& f_World_N,
+                          const Eigen::Vector3d& p_Body_m = Eigen::Vector3d::Zero());
+
+  // One period. `corrupt` (optional) edits a copy of the state before the controller sees it
+  // (a bad driver); the rig itself is untouched.
+  void tick(const std::function<void(hwall::control::RobotState&)>& corrupt = {});
+  // Replaces the torque command of the last update (it acts during the next tick).
+  void overrideTorqueCommand(const Eigen::VectorXd& tau_Nm) { tau_Nm_ = tau_Nm; }
+
+  // The operator's reset of a SAFE_STOP (HapticController::resetFault).
+  bool resetFault() { return controller_.resetFault(); }
+  // The operator moves the arm (brakes released, by hand) to q at rest; the controller sees
+  // it in the next state.
+  void moveArm(const Eigen::VectorXd& q_rad) { rig_.reset(q_rad); }
+
+  // Whether the user's scenario is over (never without a user).
+  bool finished() const;
+  // Whether the last tick passed the streamed target to the controller (before its update).
+  bool targetSent() const { return target_sent_; }
+  const hwall::control::HapticTarget& target() const { return target_; }
+  const Eigen::VectorXd& torqueCommand_Nm() const { return tau_Nm_; }
+  double time_s() const { return rig_.time_s(); }
+  const LoopTruth& truth() const { return truth_; }
+  // The state the controller saw last (corrupted or not: see lastSeenTime_s) is not kept;
+  // this is the rig's state as measured.
+  const hwall::control::RobotState& state() const { return state_; }
+  double lastSeenTime_s() const { return last_seen_t_s_; }
+  hwall::control::HapticController& controller() { return controller_; }
+  const hwall::control::HapticController& controller() const { return controller_; }
+  const hwall::control::ControllerStatus& status() const { return controller_.status(); }
+  bool hasUser() const { return user_ != nullptr; }
+  const SimulatedUser& user() const { return *user_; }
+  const RigWorld& rig() const { return rig_; }
+  const hwall::map::ReachabilityLookup& map() const { return *map_; }
+  const hwall::model::RobotModel& model() const { return model_; }
+  const ClosedLoopConfig& config() const { return config_; }
+  const std::vector<double>& updateDurations_us() const { return update_us_; }
+  const std::vector<double>& updateCpuTimes_us() const { return update_cpu_us_; }
+  // Where a base-frame point is in the world (the user's scripts are in the world frame).
+  Eigen::Vector3d worldFromBase(const Eigen::Vector3d& p_Base_m) const;
+
+ private:
+  void readTruth();
+
+  ClosedLoopConfig config_;
+  RigWorld rig_;
+  std::unique_ptr<SimulatedUser> user_;
+  hwall::model::RobotModel model_;
+  std::shared_ptr<const hwall::map::ReachabilityLookup> map_;
+  hwall::control::HapticController controller_;
+  dart::dynamics::BodyNode* base_body_ = nullptr;
+  dart::dynamics::BodyNode* panel_body_ = nullptr;
+  hwall::control::RobotState state_;
+  hwall::control::RobotState seen_;  // the corrupted copy (kept to reuse its storage)
+  hwall::control::HapticTarget target_;
+  bool streaming_ = false;
+  double next_target_s_ = 0.0;
+  bool target_sent_ = false;
+  double last_seen_t_s_ = 0.0;
+  Eigen::VectorXd tau_Nm_;
+  std::vector<double> update_us_;
+  std::vector<double> update_cpu_us_;
+  LoopTruth truth_;
+};
+
+}  // namespace hwall::sim
