@@ -1,25 +1,44 @@
-// The rig the simulator benchmarks run: the authors' home posture, some joint damping and
-// friction and torque-sensor noise, so that the figures include that work.
+// The rig every simulator benchmark runs: the demo's, read from launch_ros1/config/sim.yaml
+// (the file hwall_sim_node loads in sim.launch and session.launch) by the same field list
+// as the node, so the figures describe the rig the demo runs. A benchmark that needs a
+// variant (a mass error, a noiseless sensor) changes the loaded config and prints it with
+// printRig(), which names the file and every field that differs from it.
 #pragma once
 
-#include <cmath>
+#include <cstdio>
 #include <string>
 
+#include "hwall/sim/closed_loop.hpp"
 #include "hwall/sim/rig_world.hpp"
+#include "hwall/sim/rig_world_yaml.hpp"
 
 namespace hwall::bench {
 
-inline hwall::sim::RigWorldConfig benchmarkRigConfig() {
-  hwall::sim::RigWorldConfig config;
-  config.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
-  config.time_step_s = 1e-3;
-  config.q0_rad = Eigen::VectorXd(7);
-  config.q0_rad << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
-  config.q0_rad *= M_PI / 180.0;
-  config.joint_damping_Nm_s_rad = Eigen::VectorXd::Constant(7, 0.5);
-  config.joint_coulomb_friction_Nm = Eigen::VectorXd::Constant(7, 0.2);
-  config.torque_sensor.noise_sigma_Nm = 0.05;
+inline std::string demoRigConfigPath() { return std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/sim.yaml"; }
+inline std::string defaultMapPath() { return std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap"; }
+
+// sim.yaml over the defaults, with the shipped URDF (sim.launch's default urdf argument).
+inline hwall::sim::RigWorldConfig demoRigConfig() {
+  hwall::sim::RigWorldConfig base;
+  base.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
+  return hwall::sim::loadRigWorldConfigFile(demoRigConfigPath(), base);
+}
+
+// The closed loop on the demo's rig, the shipped default ControllerConfig and map.
+inline hwall::sim::ClosedLoopConfig demoLoopConfig() {
+  hwall::sim::ClosedLoopConfig config;
+  config.rig = demoRigConfig();
+  config.map_path = defaultMapPath();
   return config;
+}
+
+// "# rig (<label>): launch_ros1/config/sim.yaml" and, for a variant, one line per field
+// that differs from the file ("# MODIFIED rig field: name: file value -> used value").
+inline void printRig(const char* label, const hwall::sim::RigWorldConfig& used) {
+  const auto differences = hwall::sim::rigWorldDifferences(demoRigConfig(), used);
+  std::printf("# rig (%s): %s%s\n", label, demoRigConfigPath().c_str(),
+              differences.empty() ? " (the demo's rig, unchanged)" : " with the changes below (a VARIANT of the demo's rig)");
+  for (const std::string& d : differences) std::printf("# MODIFIED rig field (%s): %s\n", label, d.c_str());
 }
 
 }  // namespace hwall::bench

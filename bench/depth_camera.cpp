@@ -23,7 +23,8 @@
 #include "hwall/sim/user.hpp"
 
 int main() {
-  hwall::sim::RigWorld rig(hwall::bench::benchmarkRigConfig());
+  hwall::bench::printRig("bench_depth_camera", hwall::bench::demoRigConfig());
+  hwall::sim::RigWorld rig(hwall::bench::demoRigConfig());
   dart::simulation::World& world = *rig.world();
 
   const Eigen::Vector3d p_board = rig.skeleton()->getBodyNode("panel")->getWorldTransform().translation();

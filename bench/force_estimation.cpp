@@ -1,5 +1,6 @@
 // Accuracy and cost of the two force estimators (hwall/control/force_estimation.hpp) on the
-// simulated rig of bench_rig.hpp (torque sensor noise 0.05 N m, joint damping and friction).
+// simulated rig of the demo (bench_rig.hpp: launch_ros1/config/sim.yaml, with its torque sensor
+// noise, resolution, joint damping and friction).
 //
 // The arm holds each of four board poses by joint PD plus gravity compensation (hwall's own
 // dynamics). A known force pushes the board at the panel origin, quasi-statically: per push
@@ -97,7 +98,8 @@ double rampLevel(double t_s, double level_N) {
 }  // namespace
 
 int main() {
-  const hwall::sim::RigWorldConfig config = hwall::bench::benchmarkRigConfig();
+  const hwall::sim::RigWorldConfig config = hwall::bench::demoRigConfig();
+  hwall::bench::printRig("bench_force_estimation", config);
   hwall::sim::RigWorld rig(config);
   const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(config.urdf_path);
   hwall::model::DynamicsData dynamics(model);

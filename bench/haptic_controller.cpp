@@ -1,6 +1,7 @@
-// The haptic controller on the simulated rig, in one process (controller_rig.hpp's loop: DART
-// rig of bench_rig.hpp with friction and torque-sensor noise, simulated user, HapticController
-// with its shipped default ControllerConfig, targets at 100 Hz, one tick of command delay).
+// The haptic controller on the simulated rig, in one process (hwall::sim::ClosedLoop: the DART
+// rig of the demo, read from launch_ros1/config/sim.yaml by bench_rig.hpp, simulated user,
+// HapticController with its shipped default ControllerConfig, targets at 100 Hz, one tick of
+// command delay). The rig's source and any field a run changes are printed ("# rig").
 // Three runs:
 //
 // 1. Touch session: a programmatic scenario (YAML text through the project's scenario parser)
@@ -62,9 +63,14 @@
 #include <string>
 #include <vector>
 
-#include "controller_rig.hpp"
+#include "bench_rig.hpp"
+#include "hwall/eval/touch_metrics.hpp"
+#include "hwall/sim/closed_loop.hpp"
+#include "hwall/sim/loop_recording.hpp"
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/geometry/angles.hpp"
+#include "hwall/map/map_file.hpp"
+#include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_model.hpp"
 #include "hwall/sim/scenario.hpp"
 
@@ -75,8 +81,8 @@
 
 namespace {
 
-using hwall::bench::ControllerRig;
-using hwall::bench::ControllerRigConfig;
+using hwall::sim::ClosedLoop;
+using hwall::sim::ClosedLoopConfig;
 using hwall::control::HapticTarget;
 using hwall::control::Mode;
 using hwall::control::TargetKind;
@@ -88,15 +94,8 @@ constexpr double kBaseHeight_m = 0.84;
 
 // ---- statistics -------------------------------------------------------------------------
 
-// Nearest-rank percentile (p in [0, 1]) of the finite values; NaN if there are none.
-double percentile(std::vector<double> values, double p) {
-  values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }),
-               values.end());
-  if (values.empty()) return kNaN;
-  std::sort(values.begin(), values.end());
-  const std::size_t rank = static_cast<std::size_t>(std::ceil(p * static_cast<double>(values.size())));
-  return values[std::min(values.size() - 1, rank == 0 ? 0 : rank - 1)];
-}
+// Nearest-rank percentile (p in [0, 1]) of the finite values, the touch metrics' own.
+using hwall::eval::percentile;
 double maxOf(const std::vector<double>& v) { return percentile(v, 1.0); }
 double minOf(const std::vector<double>& v) { return percentile(v, 0.0); }
 std::size_t countFinite(const std::vector<double>& v) {
@@ -228,28 +227,19 @@ hwall::sim::Scenario touchScenario(std::vector<Touch>& touches, const TouchScrip
 // ---- touch session ----------------------------------------------------------------------
 
 struct TouchResult {
-  double first_touch_s = kNaN;        // the palm first touches the board (any force)
-  double first_touch_col_mm = kNaN;   // |panel origin - contact point| then
+  // The figures both the benchmark and the session report compute: hwall::eval's
+  // (touch_metrics.hpp, docs/session_report.md "Definitions") on the run's recording.
+  hwall::eval::TouchMetrics metrics;
+  // The benchmark's own, from DART's truth (the report has no true board pose).
+  double first_touch_col_mm = kNaN;   // |true panel origin - contact point| when the palm first touches
   double first_touch_tilt_deg = kNaN; // angle between the true board normal and the wall's then
-  double onset_s = kNaN;              // TRUE force first above the controller's threshold
-  double detect_s = kNaN;             // the controller's first onset after the reach started
+  Mode mode_at_onset = Mode::kIdle;   // the controller's mode when the true force passed the threshold
   int controller_onsets = 0;          // onsets the controller reported in this touch's window
-  Mode mode_at_onset = Mode::kIdle;   // the controller's mode at the true onset
   double lead_s = kNaN;               // status().board_arrived held this long before the palm's first touch
   double ref_lead_s = kNaN;           // the reference stood at the contact point this long before it (path vs. convergence)
   double speed_before_mps = kNaN;     // DART panel frame speed the tick before the palm's first touch
-  double speed_true_mps = kNaN;       // DART panel frame speed at the true onset
-  double speed_ctrl_mps = kNaN;       // status().V_BasePanel linear norm at the true onset
-  double col_normal_mm = kNaN;        // n . (p_panel - p_contact): > 0 in front of the wall
-  double col_plane_mm = kNaN;         // in-plane distance
-  double col_mm = kNaN;               // 3-D distance
   bool safe_stop = false;             // SAFE_STOP at some tick of this touch's window
-  double peak_f_N = 0.0;
-  double stiffness_N_per_m = kNaN;
-  double defl30_mm = kNaN;            // mean deflection within 1 N of 30 N
-  Eigen::Vector3d p_onset = Eigen::Vector3d::Zero();
-  Eigen::Vector3d n_onset = Eigen::Vector3d::UnitX();
-  std::vector<Eigen::Vector2d> hold;  // (deflection m along -n, true force N)
+  bool first_touch_seen = false;
 };
 
 // The session's controller inputs, to time update() again without the physics in between
@@ -265,7 +255,9 @@ constexpr std::size_t kReplayTicks = 60000;  // the first minute of the session
 
 struct SessionResult {
   RecordedInputs inputs;
-  std::vector<TouchResult> touches;
+  hwall::sim::LoopRecording recording;  // status every tick, truth, target messages
+  hwall::eval::SessionMetrics metrics;  // hwall::eval on the recording
+  std::vector<TouchResult> touches;     // per scripted touch (by target_id)
   std::vector<double> update_us;
   std::vector<double> update_cpu_us;
   int safe_stop_ticks = 0;
@@ -290,27 +282,11 @@ HapticTarget wallTarget(const Touch& t) {
   return target;
 }
 
-void checkBaseHeight(const ControllerRig& loop) {
+void checkBaseHeight(const ClosedLoop& loop) {
   const Eigen::Vector3d p = loop.worldFromBase(Eigen::Vector3d::Zero());
   if ((p - Eigen::Vector3d(0.0, 0.0, kBaseHeight_m)).norm() > 1e-9) {
     throw std::runtime_error("bench_haptic_controller: iiwa_link_0 is not at (0, 0, 0.84) in the world; update kBaseHeight_m");
   }
-}
-
-// Stiffness fit (least squares f = a + k dx over HOLD samples with f >= 5 N) and deflections.
-void fitHold(TouchResult& r, double peak_N) {
-  double sx = 0, sy = 0, sxx = 0, sxy = 0, n = 0, d30 = 0, n30 = 0;
-  for (const Eigen::Vector2d& s : r.hold) {
-    if (s.y() >= peak_N - 1.0 && s.y() <= peak_N + 1.0) {
-      d30 += s.x();
-      n30 += 1;
-    }
-    if (s.y() < 5.0) continue;
-    sx += s.x(); sy += s.y(); sxx += s.x() * s.x(); sxy += s.x() * s.y(); n += 1;
-  }
-  if (n30 > 0) r.defl30_mm = 1e3 * d30 / n30;
-  const double den = n * sxx - sx * sx;
-  if (n >= 20 && den > 0.0) r.stiffness_N_per_m = (n * sxy - sx * sy) / den;
 }
 
 // --trace: print every change of the controller's mode or fault (for investigations).
@@ -368,10 +344,10 @@ double* configField(hwall::control::ControllerConfig& c, const std::string& name
 }
 std::vector<std::string> g_overrides;  // "name=value" as given
 
-void traceStatus(const char* run, const ControllerRig& loop, Mode last_mode, hwall::control::Fault& last_fault) {
+void traceStatus(const char* run, const ClosedLoop& loop, Mode last_mode, hwall::control::Fault& last_fault) {
   const hwall::control::ControllerStatus& st = loop.status();
   if (!g_trace || (st.mode == last_mode && st.fault == last_fault)) return;
-  const hwall::bench::LoopTruth& truth = loop.truth();
+  const hwall::sim::LoopTruth& truth = loop.truth();
   // The joint nearest its velocity limit (SAFE_STOP's most common cause).
   const Eigen::VectorXd ratio =
       loop.state().qdot_rad_s.cwiseAbs().cwiseQuotient(loop.model().limits().velocity_rad_s);
@@ -405,7 +381,7 @@ void traceStatus(const char* run, const ControllerRig& loop, Mode last_mode, hwa
 // rest (every joint below 0.02 rad/s) for 0.5 s, so that one trip does not end the session. If
 // the controller refuses (the arm rests past a joint limit, which the simulated joints do not
 // stop), the operator first moves the arm back to the rig's start posture.
-void operatorReset(ControllerRig& loop, double& still_since_s, int& resets, int& arm_moves) {
+void operatorReset(ClosedLoop& loop, double& still_since_s, int& resets, int& arm_moves) {
   if (loop.status().mode != Mode::kSafeStop || loop.state().qdot_rad_s.cwiseAbs().maxCoeff() >= 0.02) {
     still_since_s = kNaN;
     return;
@@ -421,87 +397,23 @@ void operatorReset(ControllerRig& loop, double& still_since_s, int& resets, int&
   still_since_s = kNaN;
 }
 
-// DART's contact between the flat palm and the board flickers now and then: for one step a
-// contact point drops out (the force reads 0 or half) and the next step makes up for it (twice
-// the force), the same impulse over two steps. The true force is therefore judged as the
-// centred median over kSmoothTicks steps (5 ms): it removes such one- and two-step outliers
-// and passes a monotone signal (a push's ramp, its threshold crossing) unchanged.
-constexpr int kSmoothTicks = 5;
-
-double median(double* values, int count) {
-  std::nth_element(values, values + count / 2, values + count);
-  return values[count / 2];
-}
-
-// What one tick showed, kept until the smoothing window around it is complete.
-struct TickSnapshot {
-  hwall::bench::LoopTruth truth;
-  Mode mode = Mode::kIdle;
-  double arrived_since_s = kNaN;  // status().board_arrived continuously since then
-  double ref_since_prev_s = kNaN;  // the reference within 0.5 mm of the touch's contact point since then, the tick before
-  double speed_ctrl_mps = 0.0;
-  double speed_prev_mps = 0.0;    // true board speed the tick before
-  double arrived_since_prev_s = kNaN;  // arrived_since_s the tick before
-  std::int32_t sample_index = -1;
-  std::size_t touch = 0;
-  bool sent = false;
-};
-
-SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Touch> touches, const TouchScript& script) {
+SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch> touches, const TouchScript& script) {
   SessionResult out;
   out.touches.resize(touches.size());
   hwall::sim::Scenario scenario = touchScenario(touches, script);
-  ControllerRigConfig cfg = config;
+  ClosedLoopConfig cfg = config;
   cfg.expected_ticks = static_cast<std::size_t>(scenario.duration_s() / cfg.rig.time_step_s) + 16;
   const auto wall_begin = std::chrono::steady_clock::now();
-  ControllerRig loop(cfg, std::move(scenario));
+  ClosedLoop loop(cfg, std::move(scenario));
+  loop.streamTarget(HapticTarget{});  // the VR side sends "no target" at 100 Hz until it has one
   checkBaseHeight(loop);
-  const double threshold_N = loop.controller().config().contact_threshold_N;
+  out.recording.reserve(cfg.expected_ticks);
   const std::vector<double>& samples_rad = loop.map().map().yaw_samples_rad;
-
-  // Judges the snapshot at the centre of the window with the window's mean true force.
-  const auto evaluate = [&](const TickSnapshot& snap, double f_N) {
-    if (!snap.sent) return;
-    const Touch& touch = touches[snap.touch];
-    TouchResult& r = out.touches[snap.touch];
-    const double t = snap.truth.t_s;
-    if (t < touch.reach_s || t > touch.end_s) return;
-    const Eigen::Vector3d n_target =
-        normalOf(snap.sample_index >= 0 ? samples_rad[static_cast<std::size_t>(snap.sample_index)] : touch.yaw_rad);
-    const Eigen::Vector3d p = snap.truth.X_BasePanel.translation();
-    if (!std::isfinite(r.first_touch_s) && snap.truth.palm_on_board) {
-      r.first_touch_s = t;
-      r.first_touch_col_mm = 1e3 * (p - touch.p_BaseContact_m).norm();
-      r.first_touch_tilt_deg =
-          std::acos(std::clamp(snap.truth.X_BasePanel.linear().col(2).dot(n_target), -1.0, 1.0)) / kDeg;
-      // The touch itself moves the board: judge the board as it was the tick before.
-      r.lead_s = std::isfinite(snap.arrived_since_prev_s) ? t - snap.arrived_since_prev_s : kNaN;
-      r.ref_lead_s = std::isfinite(snap.ref_since_prev_s) ? t - snap.ref_since_prev_s : kNaN;
-      r.speed_before_mps = snap.speed_prev_mps;
-    }
-    if (t <= touch.release_s) r.peak_f_N = std::max(r.peak_f_N, f_N);
-    if (!std::isfinite(r.onset_s) && f_N > threshold_N && t <= touch.release_s) {
-      r.onset_s = t;
-      r.mode_at_onset = snap.mode;
-      r.speed_true_mps = snap.truth.v_BasePanel_mps.norm();
-      r.speed_ctrl_mps = snap.speed_ctrl_mps;
-      const Eigen::Vector3d e = p - touch.p_BaseContact_m;
-      r.col_normal_mm = 1e3 * n_target.dot(e);
-      r.col_plane_mm = 1e3 * (e - n_target * n_target.dot(e)).norm();
-      r.col_mm = 1e3 * e.norm();
-      r.p_onset = p;
-      r.n_onset = snap.truth.X_BasePanel.linear().col(2);
-    }
-    if (std::isfinite(r.onset_s) && t <= touch.release_s && snap.mode == Mode::kHold) {
-      r.hold.emplace_back(-r.n_onset.dot(p - r.p_onset), f_N);
-    }
-  };
 
   out.inputs.initial = loop.state();
   bool replay_open = true;
   out.inputs.states.reserve(kReplayTicks);
   out.inputs.tau_Nm.reserve(kReplayTicks);
-  std::vector<TickSnapshot> ring(kSmoothTicks);
   std::size_t ticks = 0;
   std::size_t current = 0;
   bool sent = false;
@@ -519,17 +431,18 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
       sent = false;
     }
     if (!sent && loop.time_s() >= touches[current].target_s - 1e-9) {
-      loop.setTarget(wallTarget(touches[current]));
+      loop.streamTarget(wallTarget(touches[current]));
       sent = true;
     }
     loop.tick();
+    out.recording.record(loop);
     if (replay_open && out.inputs.states.size() < kReplayTicks) {
       if (loop.targetSent()) out.inputs.targets.emplace_back(out.inputs.states.size(), loop.target());
       out.inputs.states.push_back(loop.state());
       out.inputs.tau_Nm.push_back(loop.torqueCommand_Nm());
     }
     const hwall::control::ControllerStatus& st = loop.status();
-    const hwall::bench::LoopTruth& truth = loop.truth();
+    const hwall::sim::LoopTruth& truth = loop.truth();
     if (st.mode == Mode::kSafeStop && last_mode != Mode::kSafeStop) ++out.safe_stops;
     traceStatus("touches", loop, last_mode, last_fault);
     last_mode = st.mode;
@@ -563,33 +476,41 @@ SessionResult runTouchSession(const ControllerRigConfig& config, std::vector<Tou
         last_onset_s = st.contact_time_s;
         ++r.controller_onsets;
         if (st.contact_time_s < touch.reach_s) ++out.false_onsets;
-        else if (!std::isfinite(r.detect_s)) r.detect_s = st.contact_time_s;
+      }
+      // The palm's first touch of the board (DART's truth), judged as the board was the tick
+      // before (the touch itself moves it).
+      const double t = truth.t_s;
+      if (!r.first_touch_seen && truth.palm_on_board && t >= touch.reach_s && t <= touch.end_s) {
+        r.first_touch_seen = true;
+        const Eigen::Vector3d n_target =
+            normalOf(st.sample_index >= 0 ? samples_rad[static_cast<std::size_t>(st.sample_index)] : touch.yaw_rad);
+        r.first_touch_col_mm = 1e3 * (truth.X_BasePanel.translation() - touch.p_BaseContact_m).norm();
+        r.first_touch_tilt_deg = std::acos(std::clamp(truth.X_BasePanel.linear().col(2).dot(n_target), -1.0, 1.0)) / kDeg;
+        r.lead_s = std::isfinite(arrived_since_prev_s) ? t - arrived_since_prev_s : kNaN;
+        r.ref_lead_s = std::isfinite(ref_since_prev_s) ? t - ref_since_prev_s : kNaN;
+        r.speed_before_mps = speed_prev_mps;
       }
     }
-    TickSnapshot& snap = ring[ticks % kSmoothTicks];
-    snap.truth = truth;
-    snap.mode = st.mode;
-    snap.arrived_since_s = arrived_since_s;
-    snap.arrived_since_prev_s = arrived_since_prev_s;
-    snap.ref_since_prev_s = ref_since_prev_s;
-    snap.speed_prev_mps = speed_prev_mps;
     speed_prev_mps = truth.v_BasePanel_mps.norm();
-    snap.speed_ctrl_mps = st.V_BasePanel.head<3>().norm();
-    snap.sample_index = st.sample_index;
-    snap.touch = current;
-    snap.sent = sent;
     ++ticks;
-    if (ticks >= static_cast<std::size_t>(kSmoothTicks)) {
-      double f_N[kSmoothTicks];
-      for (int i = 0; i < kSmoothTicks; ++i) f_N[i] = ring[static_cast<std::size_t>(i)].truth.f_perp_N;
-      evaluate(ring[(ticks - 1 - kSmoothTicks / 2) % kSmoothTicks], median(f_N, kSmoothTicks));
-    }
   }
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_begin).count();
   out.sim_s = loop.time_s();
   out.update_us = loop.updateDurations_us();
   out.update_cpu_us = loop.updateCpuTimes_us();
-  for (TouchResult& r : out.touches) fitHold(r, script.push_peak_N);
+  // The touch figures: hwall::eval on the recording, as the session report computes them.
+  out.metrics = hwall::eval::analyseSession(out.recording.series(), hwall::sim::metricsParamsFor(cfg.controller));
+  const hwall::eval::StatusSeries& status = out.recording.series().status;
+  for (const hwall::eval::TouchMetrics& m : out.metrics.touches) {
+    const std::size_t k = static_cast<std::size_t>(m.window.target_id - 1);  // wallTarget: id = touch id + 1
+    if (m.window.target_id < 1 || k >= out.touches.size()) continue;
+    TouchResult& r = out.touches[k];
+    r.metrics = m;
+    if (std::isfinite(m.threshold_crossed_s)) {
+      const auto at = std::upper_bound(status.t_s.begin(), status.t_s.end(), m.threshold_crossed_s);
+      if (at != status.t_s.begin()) r.mode_at_onset = static_cast<Mode>(status.mode[static_cast<std::size_t>(at - status.t_s.begin() - 1)]);
+    }
+  }
   return out;
 }
 
@@ -600,7 +521,7 @@ constexpr int kReplayRepeats = 5;
 // DART's step leaves behind. Returns the wall times; *max_diff_Nm is the largest difference
 // from the session's torques (0: the replay did exactly the session's work); *allocations the
 // heap allocations inside the update() calls, *allocating_ticks in how many calls.
-std::vector<double> replayControllerInputs(const ControllerRigConfig& config, const RecordedInputs& in,
+std::vector<double> replayControllerInputs(const ClosedLoopConfig& config, const RecordedInputs& in,
                                            double* max_diff_Nm, std::size_t* allocations,
                                            std::size_t* allocating_ticks) {
   const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(config.rig.urdf_path);
@@ -655,6 +576,9 @@ struct DoorSample {
 };
 
 struct DoorResult {
+  hwall::sim::LoopRecording recording;  // status every tick, truth, target messages
+  hwall::eval::TouchMetrics metrics;    // hwall::eval's figures of the door touch (the report's)
+  hwall::eval::SessionMetrics session_metrics;
   std::vector<DoorSample> samples;   // the swing: push_door action, door engaged and in contact
   double max_angle_rad = 0.0;        // of the true board about the hinge
   double model_max_angle_rad = 0.0;  // of the controller's door state
@@ -671,7 +595,7 @@ struct DoorResult {
   int arm_moves = 0;
 };
 
-DoorResult runDoor(const ControllerRigConfig& config, const DoorSettings& door, const TouchScript& s) {
+DoorResult runDoor(const ClosedLoopConfig& config, const DoorSettings& door, const TouchScript& s) {
   const Eigen::Vector3d n(1.0, 0.0, 0.0);  // closed door normal, toward the user (yaw 0)
   const Eigen::Vector3d p_World = worldOf(door.p_BaseContact_m);
   const Eigen::Vector3d spot = p_World + s.stand_off_m * n;
@@ -708,10 +632,11 @@ DoorResult runDoor(const ControllerRigConfig& config, const DoorSettings& door, 
   DoorResult out;
   out.swing_begin_s = swing_begin_s;
   out.swing_end_s = swing_end_s;
-  ControllerRigConfig cfg = config;
+  ClosedLoopConfig cfg = config;
   cfg.expected_ticks = static_cast<std::size_t>(scenario.duration_s() / cfg.rig.time_step_s) + 16;
   const auto wall_begin = std::chrono::steady_clock::now();
-  ControllerRig loop(cfg, std::move(scenario));
+  ClosedLoop loop(cfg, std::move(scenario));
+  loop.streamTarget(HapticTarget{});  // the VR side sends "no target" at 100 Hz until it has one
   checkBaseHeight(loop);
   // Arc geometry: r0 from the hinge axis to the closed contact point (horizontal).
   Eigen::Vector3d r0 = door.p_BaseContact_m - door.p_BaseHinge_m;
@@ -725,12 +650,13 @@ DoorResult runDoor(const ControllerRigConfig& config, const DoorSettings& door, 
   double still_since_s = kNaN;
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= target_s - 1e-9) {
-      loop.setTarget(target);
+      loop.streamTarget(target);
       sent = true;
     }
     loop.tick();
+    out.recording.record(loop);
     const hwall::control::ControllerStatus& st = loop.status();
-    const hwall::bench::LoopTruth& truth = loop.truth();
+    const hwall::sim::LoopTruth& truth = loop.truth();
     if (st.mode == Mode::kSafeStop && last_mode != Mode::kSafeStop) {
       ++out.safe_stops;
       if (!std::isfinite(out.first_safe_stop_s)) out.first_safe_stop_s = truth.t_s;
@@ -761,6 +687,9 @@ DoorResult runDoor(const ControllerRigConfig& config, const DoorSettings& door, 
   out.sim_s = loop.time_s();
   out.update_us = loop.updateDurations_us();
   out.update_cpu_us = loop.updateCpuTimes_us();
+  out.session_metrics = hwall::eval::analyseSession(out.recording.series(), hwall::sim::metricsParamsFor(cfg.controller));
+  for (const hwall::eval::TouchMetrics& m : out.session_metrics.touches)
+    if (m.window.target_id == target.target_id) out.metrics = m;
   return out;
 }
 
@@ -790,28 +719,30 @@ void printConfig(const hwall::control::ControllerConfig& c, const hwall::sim::Ri
   std::printf("#   observer gain %.0f /s, filter %.2f; motion limits %.2f m/s, %.1f m/s^2, %.0f m/s^3, %.2f rad/s\n",
               c.observer.gain_per_s, c.observer.filter_constant, c.motion.speed_mps, c.motion.accel_mps2,
               c.motion.jerk_mps3, c.motion.yaw_rate_rad_s);
-  std::printf("# rig: bench_rig.hpp: dt %.4f s, joint damping %.2f N m s/rad, Coulomb friction %.2f N m, "
-              "torque sensor noise %.3f N m\n",
-              rig.time_step_s, rig.joint_damping_Nm_s_rad.size() ? rig.joint_damping_Nm_s_rad[0] : 0.0,
-              rig.joint_coulomb_friction_Nm.size() ? rig.joint_coulomb_friction_Nm[0] : 0.0,
-              rig.torque_sensor.noise_sigma_Nm);
+  hwall::bench::printRig("touch session and door", rig);
 }
 
 void printTouchTable(const std::vector<Touch>& touches, const SessionResult& res) {
-  std::printf("# per touch: lead_s = board_arrived before the palm's first touch (ref_s: the reference at the contact point before it); v0 = true board speed the tick "
-              "before it; at the true onset (force > threshold): mode, detect (controller onset - true onset), v (true), "
-              "vctl (status), col_n / col_t / col (panel origin - contact point: along n, in-plane, 3-D), col1st (3-D at "
-              "the first touch), tilt1st (board normal vs. the wall's at the first touch); k, d30 (hold fit and deflection at 30 N); onsets (controller's, this touch)\n");
-  std::printf("#  id yaw_deg  x_m    y_m    z_m   lead_s  ref_s v0_mm_s mode_at_onset detect_ms v_mm_s vctl_mm_s col_n_mm col_t_mm "
-              "col_mm col1st_mm tilt1st_deg k_N_per_m d30_mm f_peak_N onsets safe_stop\n");
+  std::printf("# per touch (hwall::eval's definitions, docs/session_report.md, unless DART is named): lead_s = board_arrived "
+              "before the palm's first touch (ref_s: the reference at the contact point before it); v0 = DART board speed "
+              "the tick before it; mode_at_onset: the controller's mode when the true force (5-tick median) passed the "
+              "threshold; detect (controller onset - that crossing); v (status board speed, last status before the true "
+              "contact onset); col_n / col_t / col (board centre - contact point then: along n_ref, in-plane, 3-D); col1st, "
+              "tilt1st (DART: 3-D distance and board normal vs. the wall's at the first touch); k (1 / slope of the "
+              "deflection n_ref.(p_ref - p) on the true force, still HOLD samples), defl (deflection at the peak force), "
+              "f_peak (median-filtered); onsets (controller's, this touch)\n");
+  std::printf("#  id yaw_deg  x_m    y_m    z_m   lead_s  ref_s v0_mm_s mode_at_onset detect_ms v_mm_s col_n_mm col_t_mm "
+              "col_mm col1st_mm tilt1st_deg k_N_per_m defl_mm f_peak_N onsets safe_stop\n");
   for (std::size_t i = 0; i < touches.size(); ++i) {
     const Touch& t = touches[i];
     const TouchResult& r = res.touches[i];
-    std::printf("# %3d %6.1f %6.3f %6.3f %6.3f %7.3f %6.3f %7.2f %-11s %8.2f %7.2f %8.2f %8.3f %8.3f %6.3f %8.3f %11.2f %9.0f %6.3f %7.1f %3d %s\n",
+    const hwall::eval::TouchMetrics& m = r.metrics;
+    std::printf("# %3d %6.1f %6.3f %6.3f %6.3f %7.3f %6.3f %7.2f %-11s %8.2f %7.2f %8.3f %8.3f %6.3f %8.3f %11.2f %9.0f %6.3f %7.1f %3d %s\n",
                 t.id, t.yaw_rad / kDeg, t.p_BaseContact_m.x(), t.p_BaseContact_m.y(), t.p_BaseContact_m.z(), r.lead_s, r.ref_lead_s,
-                1e3 * r.speed_before_mps, hwall::control::toString(r.mode_at_onset), 1e3 * (r.detect_s - r.onset_s), 1e3 * r.speed_true_mps,
-                1e3 * r.speed_ctrl_mps, r.col_normal_mm, r.col_plane_mm, r.col_mm, r.first_touch_col_mm,
-                r.first_touch_tilt_deg, r.stiffness_N_per_m, r.defl30_mm, r.peak_f_N, r.controller_onsets, r.safe_stop ? "yes" : "no");
+                1e3 * r.speed_before_mps, hwall::control::toString(r.mode_at_onset), m.detection_delay_ms,
+                1e3 * m.contact_speed_mps, m.colocation_normal_mm, m.colocation_inplane_mm, m.colocation_mm, r.first_touch_col_mm,
+                r.first_touch_tilt_deg, m.stiffness_N_per_m, m.deflection_mm, m.peak_force_true_N, r.controller_onsets,
+                r.safe_stop ? "yes" : "no");
   }
 }
 
@@ -833,15 +764,17 @@ void printTicks(const char* prefix, const std::vector<double>& us, const std::ve
 }
 
 // The touch figures of a session, over all touches or only the clean ones (no SAFE_STOP in
-// the touch's window); `suffix` goes on every name.
+// the touch's window); `suffix` goes on every name. The per-touch values are hwall::eval's
+// (the session report's); percentiles are nearest-rank (hwall::eval::percentile).
 void printTouchFigures(const SessionResult& run, const char* suffix, bool clean_only) {
+  using hwall::eval::percentile;
   SessionResult sel;
   for (const TouchResult& r : run.touches) {
     if (!clean_only || !r.safe_stop) sel.touches.push_back(r);
   }
   const char* x = suffix;
-  const std::vector<double> onset = collect(sel, [](const TouchResult& r) { return r.onset_s; });
-  const std::vector<double> first = collect(sel, [](const TouchResult& r) { return r.first_touch_s; });
+  const std::vector<double> onset = collect(sel, [](const TouchResult& r) { return r.metrics.threshold_crossed_s; });
+  const std::vector<double> first = collect(sel, [](const TouchResult& r) { return r.metrics.contact_onset_s; });
   std::printf("touches%s: %zu; palm touched the board in %zu, true force passed the threshold in %zu\n", x,
               sel.touches.size(), countFinite(first), countFinite(onset));
   if (!clean_only) std::printf("board_speed_max_mps%s: %.3f   (true board, whole session)\n", x, run.board_speed_max_mps);
@@ -850,46 +783,48 @@ void printTouchFigures(const SessionResult& run, const char* suffix, bool clean_
               "%.3f s, p50 %.3f s)\n",
               x, countFinite(lead), countFinite(first), minOf(lead), percentile(lead, 0.5));
 
-  const std::vector<double> detect = collect(sel, [](const TouchResult& r) { return 1e3 * (r.detect_s - r.onset_s); });
+  const std::vector<double> detect = collect(sel, [](const TouchResult& r) { return r.metrics.detection_delay_ms; });
   const std::size_t early = static_cast<std::size_t>(std::count_if(detect.begin(), detect.end(), [](double d) { return d < 0.0; }));
-  std::printf("contact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the true onset: a false "
-              "contact, the estimate passed the threshold without the hand)\n",
+  std::printf("contact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the true force passed the "
+              "threshold: a false contact, the estimate passed the threshold without the hand)\n",
               x, percentile(detect, 0.50), countFinite(detect), early);
   std::printf("contact_detect_p99_ms%s: %.2f\n", x, percentile(detect, 0.99));
-  std::printf("contact_detect_ms%s: %.2f   (max over touches)\n", x, maxOf(detect));
+  std::printf("contact_detect_ms%s: %.2f   (max over touches: controller onset - first truth sample whose 5-sample median "
+              "is >= the threshold)\n", x, maxOf(detect));
 
-  const std::vector<double> speed = collect(sel, [](const TouchResult& r) { return r.speed_true_mps; });
-  const std::vector<double> speed_ctl = collect(sel, [](const TouchResult& r) { return r.speed_ctrl_mps; });
+  const std::vector<double> speed = collect(sel, [](const TouchResult& r) { return r.metrics.contact_speed_mps; });
   const std::vector<double> speed0 = collect(sel, [](const TouchResult& r) { return r.speed_before_mps; });
   std::printf("contact_speed_p50_mps%s: %.4f\n", x, percentile(speed, 0.50));
   std::printf("contact_speed_max_mps%s: %.4f\n", x, maxOf(speed));
-  std::printf("contact_speed_ctrl_p99_mps%s: %.4f   (status().V_BasePanel at the true onset)\n", x, percentile(speed_ctl, 0.99));
-  std::printf("board_speed_before_touch_p99_mps%s: %.4f   (true, the tick before the palm's first touch: the board's own "
-              "motion, not the push of the hand's impact)\n",
-              x, percentile(speed0, 0.99));
-  std::printf("contact_speed_p99_mps%s: %.4f   (true board speed at the true onset, p99 over touches)\n", x,
-              percentile(speed, 0.99));
+  std::printf("board_speed_before_touch_p99_mps%s: %.4f   (DART, the tick before the palm's first touch)\n", x,
+              percentile(speed0, 0.99));
+  std::printf("contact_speed_p99_mps%s: %.4f   (status board speed in the last status before the true contact onset, "
+              "p99 over touches)\n", x, percentile(speed, 0.99));
 
-  const std::vector<double> k = collect(sel, [](const TouchResult& r) { return r.stiffness_N_per_m; });
-  const std::vector<double> d30 = collect(sel, [](const TouchResult& r) { return r.defl30_mm; });
+  const std::vector<double> k = collect(sel, [](const TouchResult& r) { return r.metrics.stiffness_N_per_m; });
+  const std::vector<double> defl = collect(sel, [](const TouchResult& r) { return r.metrics.deflection_mm; });
   std::printf("hold_stiffness_p50_n_per_m%s: %.0f\n", x, percentile(k, 0.5));
-  std::printf("hold_stiffness_n_per_m%s: %.0f   (min over %zu touches' fits)\n", x, minOf(k), countFinite(k));
-  std::printf("deflection_mm_at_30n_p50%s: %.3f\n", x, percentile(d30, 0.5));
-  std::printf("deflection_mm_at_30n%s: %.3f   (max over touches, from the true-onset pose)\n", x, maxOf(d30));
+  std::printf("hold_stiffness_n_per_m%s: %.0f   (min over %zu touches' fits: 1 / slope of n_ref.(p_ref - p) on the true "
+              "force, HOLD, board still)\n", x, minOf(k), countFinite(k));
+  std::printf("deflection_mm_at_30n_p50%s: %.3f\n", x, percentile(defl, 0.5));
+  std::printf("deflection_mm_at_30n%s: %.3f   (max over touches: n_ref.(p_ref - p) at the status of the peak true force, "
+              "the 30 N plateau)\n", x, maxOf(defl));
 
-  const std::vector<double> col_n = collect(sel, [](const TouchResult& r) { return std::abs(r.col_normal_mm); });
-  const std::vector<double> col_t = collect(sel, [](const TouchResult& r) { return r.col_plane_mm; });
-  const std::vector<double> col = collect(sel, [](const TouchResult& r) { return r.col_mm; });
+  const std::vector<double> col_n = collect(sel, [](const TouchResult& r) { return std::abs(r.metrics.colocation_normal_mm); });
+  const std::vector<double> col_t = collect(sel, [](const TouchResult& r) { return r.metrics.colocation_inplane_mm; });
+  const std::vector<double> col = collect(sel, [](const TouchResult& r) { return r.metrics.colocation_mm; });
   const std::vector<double> col1 = collect(sel, [](const TouchResult& r) { return r.first_touch_col_mm; });
-  std::printf("colocation_normal_max_mm%s: %.3f   (|n . (p_panel - p_contact)| at the true onset)\n", x, maxOf(col_n));
+  std::printf("colocation_normal_max_mm%s: %.3f   (|n_ref . (p_panel - p_contact)| before the true contact onset)\n", x,
+              maxOf(col_n));
   std::printf("colocation_inplane_max_mm%s: %.3f\n", x, maxOf(col_t));
   std::printf("colocation_p50_mm%s: %.3f\n", x, percentile(col, 0.50));
   std::printf("colocation_p99_mm%s: %.3f\n", x, percentile(col, 0.99));
-  std::printf("colocation_first_touch_max_mm%s: %.3f   (3-D, when the palm first touches)\n", x, maxOf(col1));
+  std::printf("colocation_first_touch_max_mm%s: %.3f   (DART, 3-D, when the palm first touches)\n", x, maxOf(col1));
   const std::vector<double> tilt1 = collect(sel, [](const TouchResult& r) { return r.first_touch_tilt_deg; });
   std::printf("tilt_first_touch_deg%s: p50 %.2f, max %.2f   (the board normal against the wall's, when the palm first touches)\n", x,
               percentile(tilt1, 0.5), maxOf(tilt1));
-  std::printf("colocation_mm%s: %.3f   (max over touches, 3-D, at the true onset)\n", x, maxOf(col));
+  std::printf("colocation_mm%s: %.3f   (max over touches, 3-D, board centre (status) - contact point, the last status "
+              "before the true contact onset)\n", x, maxOf(col));
 }
 
 void writeDoorCsv(const std::string& path, const std::vector<DoorSample>& samples) {
@@ -939,11 +874,12 @@ std::vector<double> triangularMeans(const std::vector<DoorSample>& ds, double Do
   return out;
 }
 
-// Door: error of the true force against the door law on the true board motion. The law is
+// Door: error of the true force against the door law on the true board motion (DART, the
+// benchmark's own), then the session report's door figures (hwall::eval). The law is
 // the one the target gives, k dx + b dx'; the door also has the controller's virtual mass m
 // (door_virtual_mass_kg), so the error is printed against m ddx + b dx' + k dx too: the two
 // differ where the door accelerates (a tap, the door swinging back into the hand).
-void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, const ControllerRigConfig& config) {
+void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, const ClosedLoopConfig& config) {
   const double dt_s = config.rig.time_step_s;
   const std::vector<DoorSample>& ds = door_run.samples;
   const std::vector<double> f_N = triangularMeans(ds, &DoorSample::f_true_N, dt_s);
@@ -987,11 +923,72 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
               maxOf(rel_mass), m);
   std::printf("door_force_error_with_mass_low_p95_n: %.3f   (k dx < 10 N)\n", percentile(abs_mass_low, 0.95));
   std::printf("door_force_error_with_mass_low_max_n: %.3f\n", maxOf(abs_mass_low));
-  std::printf("door_force_error_pct: %.2f   (max over the swing, k dx >= 10 N, against k dx + b dx' on the true board)\n",
+  std::printf("door_force_error_true_board_max_pct: %.2f   (DART: max over the scripted swing, k dx >= 10 N, against k dx "
+              "+ b dx' on the true board)\n",
               maxOf(rel_kb));
-  std::printf("door_force_error_of_tolerance: %.2f   (max over the swing of |f_true - (k dx + b dx')| / max(5 %% of k dx, "
-              "0.5 N): <= 1 is within the target)\n",
+  std::printf("door_force_error_true_board_of_tolerance: %.2f   (DART: max over the swing of |f_true - (k dx + b dx')| / "
+              "max(5 %% of k dx, 0.5 N): <= 1 is within the target)\n",
               maxOf(of_tolerance));
+  // The door figures of the session report (hwall::eval on the run's recording): dx the
+  // controller's door state, the swing its DOOR statuses in true contact with dx > 1 mm and
+  // not closing, the true force through the same +-10 ms triangle.
+  const hwall::eval::TouchMetrics& e = door_run.metrics;
+  std::printf("door_force_error_max_n: %.3f   (max |f_true - (k dx + b dx')| over the swing, the report's definition)\n",
+              e.door_error_max_N);
+  std::printf("door_force_error_pct: %.2f   (that error in %% of k dx where 5 %% of k dx > 0.5 N, max over the swing)\n",
+              e.door_error_pct);
+  std::printf("door_within_tolerance: %d   (1: within 5 %% of k dx or 0.5 N at every swing status)\n",
+              e.door_within_tolerance);
+}
+
+// --recording DIR: the run's recording in the report's columns (LoopRecording::writeCsv)
+// and, in figures.json, the hwall::eval figures the benchmark printed, at full precision: the
+// session report must compute the same from the same recording
+// (tests/python/test_session_report.py).
+std::string g_recording_dir;
+
+std::string jsonNumber(double v) {
+  if (std::isnan(v)) return "NaN";
+  if (std::isinf(v)) return v > 0 ? "Infinity" : "-Infinity";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+void writeRecording(const std::string& dir, const hwall::sim::LoopRecording& recording,
+                    const hwall::eval::SessionMetrics& metrics, const hwall::control::ControllerConfig& controller) {
+  recording.writeCsv(dir);
+  const std::string path = dir + "/figures.json";
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) throw std::runtime_error("cannot write --recording file '" + path + "'");
+  std::fprintf(f, "{\"contact_threshold_n\": %s,\n", jsonNumber(controller.contact_threshold_N).c_str());
+  std::fprintf(f, " \"contact_speed_p99_mps\": %s, \"detection_delay_max_ms\": %s,\n",
+               jsonNumber(metrics.contact_speed_p99_mps).c_str(), jsonNumber(metrics.detection_delay_max_ms).c_str());
+  std::fprintf(f, " \"force_rms_observer_n\": %s, \"force_rms_static_n\": %s, \"quasi_static_samples\": %d,\n",
+               jsonNumber(metrics.force_rms_observer_N).c_str(), jsonNumber(metrics.force_rms_static_N).c_str(),
+               metrics.quasi_static_samples);
+  std::fprintf(f, " \"touches\": [");
+  for (std::size_t i = 0; i < metrics.touches.size(); ++i) {
+    const hwall::eval::TouchMetrics& m = metrics.touches[i];
+    const std::pair<const char*, double> figures[] = {
+        {"t_begin_s", m.window.t_begin_s}, {"t_end_s", m.window.t_end_s},
+        {"contact_onset_s", m.contact_onset_s}, {"contact_speed_mps", m.contact_speed_mps},
+        {"colocation_mm", m.colocation_mm}, {"colocation_normal_mm", m.colocation_normal_mm},
+        {"colocation_inplane_mm", m.colocation_inplane_mm}, {"peak_force_true_n", m.peak_force_true_N},
+        {"peak_force_true_raw_n", m.peak_force_true_raw_N}, {"peak_force_observer_n", m.peak_force_observer_N},
+        {"peak_force_static_n", m.peak_force_static_N}, {"deflection_mm", m.deflection_mm},
+        {"deflection_max_mm", m.deflection_max_mm}, {"stiffness_n_per_m", m.stiffness_N_per_m},
+        {"threshold_crossed_s", m.threshold_crossed_s}, {"detected_s", m.detected_s},
+        {"detection_delay_ms", m.detection_delay_ms}, {"palm_to_contact_point_mm", m.palm_to_contact_point_mm},
+        {"door_stiffness_n_per_m", m.door_stiffness_N_per_m}, {"door_final_deg", m.door_final_deg},
+        {"door_max_deg", m.door_max_deg}, {"door_error_max_n", m.door_error_max_N}, {"door_error_pct", m.door_error_pct}};
+    std::fprintf(f, "%s\n  {\"target_id\": %lld", i ? "," : "", static_cast<long long>(m.window.target_id));
+    for (const auto& [name, value] : figures) std::fprintf(f, ", \"%s\": %s", name, jsonNumber(value).c_str());
+    std::fprintf(f, ", \"touched\": %s, \"in_place\": %d, \"reachable\": %d, \"door_within_tolerance\": %d}",
+                 m.touched ? "true" : "false", m.in_place, m.reachable, m.door_within_tolerance);
+  }
+  std::fprintf(f, "\n ]}\n");
+  std::fclose(f);
 }
 
 }  // namespace
@@ -999,6 +996,7 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
 int main(int argc, char** argv) {
   int max_touches = -1;
   bool door_only = false;
+  bool session_only = false;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--touches") == 0 && i + 1 < argc) {
       max_touches = std::atoi(argv[++i]);
@@ -1012,6 +1010,10 @@ int main(int argc, char** argv) {
       g_door_csv = argv[++i];
     } else if (std::strcmp(argv[i], "--door-only") == 0) {
       door_only = true;
+    } else if (std::strcmp(argv[i], "--session-only") == 0) {
+      session_only = true;
+    } else if (std::strcmp(argv[i], "--recording") == 0 && i + 1 < argc) {
+      g_recording_dir = argv[++i];
     } else if (std::strcmp(argv[i], "--palm") == 0 && i + 1 < argc) {
       double k = 0.0, b = 0.0;
       if (std::sscanf(argv[++i], "%lf,%lf", &k, &b) != 2 || !(k > 0.0) || !(b >= 0.0)) {
@@ -1025,11 +1027,13 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only]\n"
-                   "          [--palm STIFFNESS,DAMPING]\n"
+                   "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING]\n"
                    "  --touches N: only the first N touches; --trace: print the controller's mode and fault changes;\n"
                    "  --set: change a ControllerConfig field (investigations only; the default is what counts);\n"
                    "  --tick-csv / --door-csv: write the update() times / the door swing's samples\n"
                    "  --door-only: run the door alone and print its figures (no touch sessions)\n"
+                   "  --session-only: run the touch session alone and print its figures (no mass error, door, replay)\n"
+                   "  --recording DIR: write the first run's recording (report columns, CSV) and its figures.json\n"
                    "  --palm: the simulated hand's drive stiffness and damping (N/m, N s/m)\n",
                    argv[0]);
       return 2;
@@ -1037,7 +1041,7 @@ int main(int argc, char** argv) {
   }
   try {
     const auto bench_begin = std::chrono::steady_clock::now();
-    ControllerRigConfig config;  // bench_rig.hpp's rig, default ControllerConfig, shipped map
+    ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml), default ControllerConfig, shipped map
     for (const std::string& o : g_overrides) {
       const std::size_t eq = o.find('=');
       if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
@@ -1056,6 +1060,8 @@ int main(int argc, char** argv) {
       std::printf("# --- figures (door only) ---\n");
       printTicks("door_", door_run.update_us, door_run.update_cpu_us);
       printDoorFigures(door, door_run, config);
+      if (!g_recording_dir.empty())
+        writeRecording(g_recording_dir, door_run.recording, door_run.session_metrics, config.controller);
       return 0;
     }
 
@@ -1093,12 +1099,21 @@ int main(int argc, char** argv) {
         std::fprintf(f, "%zu,%.3f,%.3f\n", i, main_run.update_us[i], main_run.update_cpu_us[i]);
       std::fclose(f);
     }
+    if (!g_recording_dir.empty()) writeRecording(g_recording_dir, main_run.recording, main_run.metrics, config.controller);
+    if (session_only) {
+      std::printf("# --- figures (touch session only) ---\n");
+      printTicks("", main_run.update_us, main_run.update_cpu_us);
+      printTouchFigures(main_run, "", false);
+      printTouchFigures(main_run, "_clean", true);
+      return 0;
+    }
 
     // 2. Mass model error: every third touch.
     std::vector<Touch> subset;
     for (std::size_t i = 0; i < touches.size(); i += 3) subset.push_back(touches[i]);
-    ControllerRigConfig mass_config = config;
+    ClosedLoopConfig mass_config = config;
     mass_config.rig.random_link_mass_error = 0.05;
+    hwall::bench::printRig("mass-error session", mass_config.rig);
     const SessionResult mass_run = runTouchSession(mass_config, subset, script);
     std::printf("# mass-error session (random_link_mass_error 0.05, seed %llu, every third touch): %.1f s sim in %.1f s "
                 "wall; %d SAFE_STOPs (%d resets, %d arm moves), onsets before reach %d\n",

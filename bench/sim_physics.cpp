@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: %s [sim seconds > 0]\n", argv[0]);
     return 2;
   }
-  const hwall::sim::RigWorldConfig config = hwall::bench::benchmarkRigConfig();
+  const hwall::sim::RigWorldConfig config = hwall::bench::demoRigConfig();
+  hwall::bench::printRig("bench_sim_physics", config);
   hwall::sim::RigWorld rig(config);
 
   const int steps = static_cast<int>(std::lround(sim_seconds / config.time_step_s));

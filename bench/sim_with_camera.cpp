@@ -30,7 +30,7 @@ struct Run {
 };
 
 Run simulate(double sim_seconds, bool with_camera) {
-  const hwall::sim::RigWorldConfig config = hwall::bench::benchmarkRigConfig();
+  const hwall::sim::RigWorldConfig config = hwall::bench::demoRigConfig();
   hwall::sim::RigWorld rig(config);
   hwall::sim::SimulatedUser user(hwall::sim::parseScenarioFile(
       std::string(HWALL_SOURCE_DIR) + "/scenarios/reach_and_push_wall.yaml"));
@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: %s [sim seconds > 0]\n", argv[0]);
     return 2;
   }
+  hwall::bench::printRig("bench_sim_with_camera", hwall::bench::demoRigConfig());
   const Run without = simulate(sim_seconds, false);
   const Run with = simulate(sim_seconds, true);
   if (with.frames == 0 || with.valid_points < 10000) {

@@ -3,7 +3,8 @@
 #include "bindings.hpp"
 
 PYBIND11_MODULE(_core, m) {
-  m.doc() = "hwall core: reachability map lookup and robot model (C++)";
+  m.doc() = "hwall core: reachability map lookup, robot model and touch metrics (C++)";
   hwall::python::bindMap(m);
   hwall::python::bindModel(m);
+  hwall::python::bindEval(m);
 }

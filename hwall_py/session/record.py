@@ -149,6 +149,30 @@ class Recording:
         return cls(meta=meta, **streams)
 
 
+def message_module():
+    """The generated hwall.msg module (its constants: HapticStatus.HOLD, HapticTarget.DOOR...).
+    From the ROS environment when sourced (build/devel/setup.bash); otherwise from the build
+    tree beside this package (build/devel, what `make build` makes), so that the report runs
+    on a saved recording without ROS set up. RuntimeError saying what to do if neither has it."""
+    try:
+        import hwall.msg as msg
+        return msg
+    except ImportError:
+        pass
+    root = Path(__file__).resolve().parents[2]
+    for devel in (root / "build" / "devel" / "lib").glob("python3*/dist-packages"):
+        if (devel / "hwall" / "msg").is_dir():
+            sys.path.append(str(devel))
+            sys.modules.pop("hwall", None)
+            try:
+                import hwall.msg as msg
+                return msg
+            except ImportError:
+                sys.path.remove(str(devel))
+    raise RuntimeError("the generated hwall messages (hwall.msg) are not importable: run `make build`, or "
+                       "`source build/devel/setup.bash` for another build tree")
+
+
 def message_classes():
     """HapticStatus, HapticTarget, SimTruth from the devel space; RuntimeError saying what to
     do when they are missing or older than msg/*.msg (the fields the recorder reads)."""

@@ -1,20 +1,19 @@
 """The session report: per-touch figures from a Recording, a summary table and plots.
 
-A touch is one target_id of a static wall or door target: the time from the first target
-message with that id to the next target of another id (or none), stretched to the end of
-any true contact that began in it. A touch the user never reached (an unreachable wall, the
-board stays away) still is a row, with no contact figures.
-
-Conventions (docs/session_report.md):
-- true normal force f_true = -f_Panel.z of /hwall/sim/truth: the palm's push on the board
-  along the inward normal, positive into the board, like the controller's f_perp;
-- statuses count at their stamps and hold until the next one (sample and hold): "at the true
-  contact onset" means the last status stamped at or before it;
-- deflection d = n_ref . (p_ref - p): how far the board gave way into the wall from where the
-  controller wants it, positive into the wall (p measured, p_ref reference, n_ref the
-  reference's normal);
+Every figure comes from hwall_py._core.eval, the C++ implementation of the touch metrics
+(cpp/core/include/hwall/eval/touch_metrics.hpp) that bench_haptic_controller uses too, so
+that the report and the benchmark agree on the same recording. The definitions are in
+docs/session_report.md ("Definitions"); in short:
+- a touch is one target_id of a static wall or door target: from its first message to the
+  next target of another id (or none), stretched to the end of a true contact that began in it;
+- true normal force f_true = -f_Panel.z of /hwall/sim/truth, judged through a centred
+  5-sample median (DART's palm contact flickers);
+- statuses count at their stamps and hold until the next one (sample and hold);
+- deflection d = n_ref . (p_ref - p), positive into the wall;
 - detection delay = the controller's contact onset (status.contact_time, its state time) minus
-  the first true force sample at or above the contact threshold.
+  the first truth sample whose median is at or above the contact threshold.
+This module keeps the presentation: the table, the summary text and the plots. The mode and
+kind values come from the generated messages (hwall.msg.HapticStatus, HapticTarget).
 
 `python -m hwall_py.session.report RECORDING.npz --report-dir DIR` re-runs it on a saved
 recording.
@@ -31,36 +30,35 @@ from typing import Any
 
 import numpy as np
 
-from hwall_py.session.record import Recording
+from hwall_py import _core
+from hwall_py.session.record import Recording, message_module
 
-MODE_NAMES = {0: "IDLE", 1: "APPROACH", 2: "HOLD", 3: "DOOR", 4: "UNREACHABLE", 5: "SAFE_STOP"}
-MODE_HOLD, MODE_DOOR = 2, 3
-KIND_NAMES = {1: "wall", 2: "door"}
+_msg = message_module()
+HapticStatus, HapticTarget = _msg.HapticStatus, _msg.HapticTarget
+# The controller's modes by their message constants (HapticStatus.HOLD, ...).
+MODE_NAMES = {getattr(HapticStatus, name): name
+              for name in ("IDLE", "APPROACH", "HOLD", "DOOR", "UNREACHABLE", "SAFE_STOP")}
+MODE_HOLD, MODE_DOOR = HapticStatus.HOLD, HapticStatus.DOOR
+KIND_NAMES = {HapticTarget.STATIC_WALL: "wall", HapticTarget.DOOR: "door"}
 DEFAULT_CONTACT_THRESHOLD_N = 3.0
-# Door samples count as "the swing" once the door has opened this far at the contact point:
-# before, the hand is still pressing the door's closed rest (no k*dx to compare with).
-DOOR_SWING_MIN_DX_M = 1e-3
-# Closing faster than this (m/s at the contact point) is the closer's work after release,
-# not the door's law under the hand.
-DOOR_CLOSING_RATE_MPS = 0.01
-# The door target's tolerance (issue 5): |f - k dx| within 5 % of k dx, or 0.5 N.
-DOOR_TOLERANCE_FRACTION = 0.05
-DOOR_TOLERANCE_N = 0.5
-# The true force beside the door law: its triangular-window mean over +-10 ms (as in
-# bench_haptic_controller's door figures).
-DOOR_FORCE_HALF_WINDOW_S = 0.010
-# Quasi-static pushes for the estimators' force RMS (issue 5: 2 to 40 N, board nearly still).
-QUASI_STATIC_FORCE_RANGE_N = (2.0, 40.0)
-QUASI_STATIC_SPEED_MPS = 0.01
-# The palm's first touch of the board is an impact: a spike of the true force lasting a
-# millisecond or two, then the push builds up. The force "passes the threshold" where it
-# stays at or above it for this long (the detection budget of issue 5), and the push's peak
-# is that of its mean over PUSH_WINDOW_S (the status' period), beside the raw 1 kHz peak.
-CROSSING_DWELL_S = 0.005
-PUSH_WINDOW_S = 0.010
-# A stiffness fit needs this many hold samples over this much force.
-FIT_MIN_SAMPLES = 5
-FIT_MIN_FORCE_SPAN_N = 3.0
+
+
+def metrics_params(threshold_n: float = DEFAULT_CONTACT_THRESHOLD_N) -> "_core.eval.MetricsParams":
+    """The metric definitions' parameters (their defaults are the C++ ones) for a threshold."""
+    return _core.eval.MetricsParams(hold_mode=MODE_HOLD, door_mode=MODE_DOOR, wall_kind=HapticTarget.STATIC_WALL,
+                                    door_kind=HapticTarget.DOOR, contact_threshold_n=threshold_n)
+
+
+_DEFAULTS = metrics_params()
+# The tolerances of the definitions, for the text and the tests (read from the C++ defaults).
+DOOR_SWING_MIN_DX_M = _DEFAULTS.door_swing_min_dx_m
+DOOR_CLOSING_RATE_MPS = _DEFAULTS.door_closing_rate_mps
+DOOR_TOLERANCE_FRACTION = _DEFAULTS.door_tolerance_fraction
+DOOR_TOLERANCE_N = _DEFAULTS.door_tolerance_n
+DOOR_FORCE_HALF_WINDOW_S = _DEFAULTS.door_half_window_s
+FORCE_MEDIAN_SAMPLES = _DEFAULTS.force_median_samples
+QUASI_STATIC_SPEED_MPS = _DEFAULTS.quasi_static_speed_mps
+FIT_MAX_SPEED_MPS = _DEFAULTS.fit_max_speed_mps
 
 
 @dataclass
@@ -72,9 +70,12 @@ class Touch:
     reachable: bool | None         # None: no status named this target
     touched: bool                  # a true contact began within the touch
     contact_onset_s: float = math.nan
-    in_place: bool | None = None   # board_arrived at the true onset (None: no contact)
+    in_place: bool | None = None   # board_arrived in the last status before the true onset (None: no contact)
     contact_speed_mps: float = math.nan
-    peak_force_true_n: float = math.nan      # of the 10 ms mean: the push
+    colocation_mm: float = math.nan           # board centre - contact point, last status before the onset
+    colocation_normal_mm: float = math.nan    # its part along n_ref (> 0: in front of the wall)
+    colocation_inplane_mm: float = math.nan
+    peak_force_true_n: float = math.nan      # of the median-filtered truth: the push
     peak_force_true_raw_n: float = math.nan  # of the 1 kHz samples: impacts included
     peak_force_observer_n: float = math.nan
     peak_force_static_n: float = math.nan
@@ -93,6 +94,10 @@ class Touch:
     door_error_pct: float = math.nan   # that error in % of k dx (where 5 % of k dx > 0.5 N)
     door_within_tolerance: bool | None = None
     notes: list[str] = field(default_factory=list)
+
+
+# The Touch fields copied from the binding's TouchMetrics (all but kind, a name here).
+_FIGURES = [name for name in Touch.__dataclass_fields__ if name not in ("kind",)]
 
 
 @dataclass
@@ -132,17 +137,18 @@ def _finite_or_none(value):
     return value
 
 
+def session_series(recording: Recording) -> "_core.eval.SessionSeries":
+    """The recording's three streams as the C++ metrics' input."""
+    return _core.eval.SessionSeries(status=recording.status, truth=recording.truth, target=recording.target)
+
+
 def true_normal_force_n(recording: Recording) -> np.ndarray:
+    """-f_Panel.z per truth sample, raw (for the force plot)."""
     return -recording.truth["f_panel_n"][:, 2]
 
 
-def _held_index(t_series: np.ndarray, t_query) -> np.ndarray:
-    """Index of the last sample stamped at or before each query time (-1: none yet)."""
-    return np.searchsorted(t_series, t_query, side="right") - 1
-
-
 def _runs(values: np.ndarray) -> list[tuple[int, int]]:
-    """[begin, end) index ranges of the runs of equal consecutive values."""
+    """[begin, end) index ranges of the runs of equal consecutive values (mode shading)."""
     if len(values) == 0:
         return []
     change = np.flatnonzero(values[1:] != values[:-1]) + 1
@@ -151,241 +157,18 @@ def _runs(values: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(begins.tolist(), ends.tolist()))
 
 
-def contact_episodes(recording: Recording) -> list[tuple[float, float]]:
-    """(onset, end) times of the true contact runs; end is the first sample out of contact
-    (or the last sample when the recording ends in contact)."""
-    t, contact = recording.truth["t_s"], recording.truth["in_contact"]
-    episodes = []
-    for begin, end in _runs(contact):
-        if contact[begin]:
-            episodes.append((float(t[begin]), float(t[min(end, len(t) - 1)])))
-    return episodes
-
-
-def touch_windows(recording: Recording) -> list[tuple[int, int, float, float]]:
-    """(target_id, kind, t_begin, t_end) per touch, in order of first appearance. Runs of the
-    same id (even interrupted) merge into one touch."""
-    tg = recording.target
-    _, t_last = recording.time_span_s()
-    windows: dict[int, list] = {}
-    key = tg["target_id"] * 8 + tg["kind"]
-    for begin, end in _runs(key):
-        kind = int(tg["kind"][begin])
-        if kind not in KIND_NAMES:
-            continue
-        target_id = int(tg["target_id"][begin])
-        t_begin = float(tg["t_s"][begin])
-        t_end = float(tg["t_s"][end]) if end < len(tg["t_s"]) else t_last
-        if target_id in windows:
-            windows[target_id][3] = t_end
-        else:
-            windows[target_id] = [target_id, kind, t_begin, t_end]
-    # A contact that began inside a touch belongs to it until it ends.
-    for onset, end in contact_episodes(recording):
-        for w in windows.values():
-            if w[2] <= onset < w[3]:
-                w[3] = max(w[3], end)
-    return [tuple(w) for w in windows.values()]
-
-
-def _moving_mean(t_s: np.ndarray, values: np.ndarray, window_s: float) -> np.ndarray:
-    """Centred running mean over window_s of a regularly sampled series (the series itself
-    when shorter than the window)."""
-    if len(t_s) < 2:
-        return values
-    samples = max(1, int(round(window_s / float(np.median(np.diff(t_s))))))
-    if samples <= 1 or len(values) < samples:
-        return values
-    return np.convolve(values, np.ones(samples) / samples, mode="valid")
-
-
-def _sustained_crossing_s(t_s: np.ndarray, f_n: np.ndarray, threshold_n: float) -> float:
-    """Start of the first run of samples at or above the threshold that lasts CROSSING_DWELL_S
-    (NaN if none does)."""
-    above = f_n >= threshold_n
-    period_s = float(np.median(np.diff(t_s))) if len(t_s) > 1 else 0.0
-    for begin, end in _runs(above):
-        if above[begin] and t_s[end - 1] - t_s[begin] + period_s >= CROSSING_DWELL_S - 1e-9:
-            return float(t_s[begin])
-    return math.nan
-
-
-def _fit_stiffness_n_per_m(force_n: np.ndarray, deflection_m: np.ndarray) -> float:
-    """k of deflection = c + force / k, least squares; NaN without enough spread."""
-    if len(force_n) < FIT_MIN_SAMPLES or np.ptp(force_n) < FIT_MIN_FORCE_SPAN_N:
-        return math.nan
-    slope, _ = np.polyfit(force_n, deflection_m, 1)
-    return 1.0 / slope if slope > 0.0 else math.inf
-
-
-def touch_statuses(recording: Recording, target_id: int, t_begin_s: float, t_end_s: float) -> np.ndarray:
-    """Indices of the statuses of a touch: those naming its target, within its window (plus
-    0.5 s: the status follows the target a tick late)."""
-    st = recording.status
-    return np.flatnonzero((st["target_id"] == target_id) & (st["t_s"] >= t_begin_s) & (st["t_s"] <= t_end_s + 0.5))
-
-
-def in_true_contact(recording: Recording, status_idx: np.ndarray, f_true: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Of the given statuses, those at which the hand truly touched the board, and the true
-    normal force at each of them (interpolated between truth samples)."""
-    st, tr = recording.status, recording.truth
-    if not len(status_idx) or not recording.rows("truth"):
-        return status_idx[:0], np.zeros(0)
-    t = st["t_s"][status_idx]
-    held = _held_index(tr["t_s"], t)
-    contact = (held >= 0) & tr["in_contact"][np.clip(held, 0, None)]
-    return status_idx[contact], np.interp(t[contact], tr["t_s"], f_true)
-
-
-def deflection_m(recording: Recording, status_idx: np.ndarray) -> np.ndarray:
-    """n_ref . (p_ref - p) at the given statuses: positive when the board gave way into the wall."""
-    st = recording.status
-    return np.einsum("ij,ij->i", st["n_ref"][status_idx], st["p_ref_m"][status_idx] - st["p_panel_m"][status_idx])
-
-
-def stiffness_samples(recording: Recording, c_idx: np.ndarray, f_n: np.ndarray, threshold_n: float) -> np.ndarray:
-    """Which of the statuses in contact measure the hold's stiffness: HOLD, the force at or
-    above the threshold and the board nearly still (not the impact or its ringing)."""
-    st = recording.status
-    return ((st["mode"][c_idx] == MODE_HOLD) & (f_n >= threshold_n)
-            & (st["panel_speed_mps"][c_idx] <= QUASI_STATIC_SPEED_MPS))
-
-
-def analyse_touch(recording: Recording, window: tuple[int, int, float, float], threshold_n: float,
-                  f_true: np.ndarray) -> Touch:
-    target_id, kind, t_begin, t_end = window
-    st, tr, tg = recording.status, recording.truth, recording.target
-    in_tg = (tg["target_id"] == target_id) & (tg["kind"] == kind)
-    in_tr = (tr["t_s"] >= t_begin) & (tr["t_s"] <= t_end)
-    s_idx = touch_statuses(recording, target_id, t_begin, t_end)
-    reachable = bool(np.mean(st["reachable"][s_idx]) > 0.5) if len(s_idx) else None
-    touch = Touch(target_id=target_id, kind=KIND_NAMES[kind], t_begin_s=t_begin, t_end_s=t_end,
-                  reachable=reachable, touched=False)
-    if not len(s_idx):
-        touch.notes.append("no status refers to this target")
-
-    # Closest approach of the true palm to the predicted contact point(s) of this target.
-    tr_idx = np.flatnonzero(in_tr)
-    if len(tr_idx) and np.any(in_tg):
-        tg_t = tg["t_s"][in_tg]
-        held = np.clip(_held_index(tg_t, tr["t_s"][tr_idx]), 0, None)
-        gap = np.linalg.norm(tr["p_palm_m"][tr_idx] - tg["p_contact_m"][in_tg][held], axis=1)
-        touch.palm_to_contact_point_mm = 1e3 * float(np.min(gap))
-
-    touch.peak_force_observer_n = float(np.max(st["normal_force_n"][s_idx])) if len(s_idx) else math.nan
-    touch.peak_force_static_n = float(np.max(st["normal_force_static_n"][s_idx])) if len(s_idx) else math.nan
-
-    onsets = [onset for onset, _ in contact_episodes(recording) if t_begin <= onset < t_end]
-    if not onsets:
-        return touch
-    touch.touched = True
-    touch.contact_onset_s = onsets[0]
-    touch.peak_force_true_raw_n = float(np.max(f_true[tr_idx]))
-    touch.peak_force_true_n = float(np.max(_moving_mean(tr["t_s"][tr_idx], f_true[tr_idx], PUSH_WINDOW_S)))
-
-    # Board in place and its speed: the last status before the hand arrived.
-    i = int(_held_index(st["t_s"], onsets[0]))
-    if i >= 0 and st["target_id"][i] == target_id:
-        touch.in_place = bool(st["board_arrived"][i])
-        touch.contact_speed_mps = float(st["panel_speed_mps"][i])
-    else:
-        touch.in_place = False
-        touch.notes.append("no status of this target before the contact onset")
-
-    # Detection delay: the true force passes the threshold (to stay), first status in contact.
-    crossed = tr_idx[f_true[tr_idx] >= threshold_n]
-    if len(crossed):
-        touch.threshold_crossed_s = _sustained_crossing_s(tr["t_s"][tr_idx], f_true[tr_idx], threshold_n)
-        if math.isnan(touch.threshold_crossed_s):
-            touch.notes.append(f"the true force passed {threshold_n:g} N only in spikes shorter than "
-                               f"{1e3 * CROSSING_DWELL_S:g} ms")
-    detected = s_idx[st["in_contact"][s_idx]]
-    if len(detected):
-        j = detected[0]
-        onset = st["contact_time_s"][j]
-        touch.detected_s = float(onset if onset >= 0.0 else st["t_s"][j])
-    elif len(crossed):
-        touch.notes.append("the controller never detected the contact")
-    if not len(crossed) and len(detected):
-        touch.notes.append(f"contact detected but the true force never reached {threshold_n:g} N")
-    touch.detection_delay_ms = 1e3 * (touch.detected_s - touch.threshold_crossed_s)
-
-    # Deflection over the statuses in true contact.
-    c_idx, f_at = in_true_contact(recording, s_idx, f_true)
-    d_m = deflection_m(recording, c_idx)
-    if len(c_idx):
-        touch.deflection_mm = 1e3 * float(d_m[np.argmax(f_at)])
-        touch.deflection_max_mm = 1e3 * float(np.max(d_m))
-    if kind == 1:
-        fit = stiffness_samples(recording, c_idx, f_at, threshold_n)
-        touch.stiffness_n_per_m = _fit_stiffness_n_per_m(f_at[fit], d_m[fit])
-    else:
-        _door_figures(touch, recording, tg["door_k_n_per_m"][in_tg], tg["door_b_n_s_per_m"][in_tg], c_idx, f_true)
-    return touch
-
-
 def _window_triangular_at(t_s: np.ndarray, values: np.ndarray, at_s: np.ndarray, half_window_s: float) -> np.ndarray:
-    """Triangular-window mean of values about each time in at_s: weight 1 - |t - at| /
-    (half_window_s + one sample) within half_window_s. Like a mean it keeps the impulse of
-    DART's contact flicker; its small end weights keep an event the window only half covers
-    from moving the result (bench_haptic_controller's door figures use the same window)."""
-    step_s = float(np.median(np.diff(t_s))) if len(t_s) > 1 else 1.0
-    out = np.empty(len(at_s))
-    # Edges half a sample wide of the window, so that rounding of the sample times does not
-    # take a sample on one side and drop its mirror on the other.
-    lo = np.searchsorted(t_s, at_s - half_window_s - 0.5 * step_s, side="left")
-    hi = np.searchsorted(t_s, at_s + half_window_s + 0.5 * step_s, side="right")
-    for i, (a, b) in enumerate(zip(lo, hi)):
-        if b <= a:
-            out[i] = np.nan
-            continue
-        w = np.clip(1.0 - np.abs(t_s[a:b] - at_s[i]) / (half_window_s + step_s), 0.0, None)
-        out[i] = float(np.dot(w, values[a:b]) / np.sum(w))
-    return out
+    """Triangular-window mean of values about each time in at_s (the door's true force; C++
+    hwall::eval::triangularMeanAt)."""
+    return _core.eval.triangular_mean_at(np.asarray(t_s, dtype=float), np.asarray(values, dtype=float),
+                                         np.asarray(at_s, dtype=float), float(half_window_s))
 
 
-def _door_figures(touch: Touch, recording: Recording, k_values: np.ndarray, b_values: np.ndarray,
-                  c_idx: np.ndarray, f_true: np.ndarray) -> None:
-    """The door's law is f = k dx + b dx' (the paper's f = k dx plus the door's damper),
-    compared over the swing: while the door opens or rests under the hand, not while the
-    closer shuts it after the hand lets go (the closer, not the law, sets that speed). The
-    true force is its triangular-window mean over +-10 ms: DART's palm contact alternates
-    between zero and double impulses from one step to the next, which averages out."""
-    st = recording.status
-    if len(k_values):
-        touch.door_stiffness_n_per_m = float(np.median(k_values))
-    damping = float(np.median(b_values)) if len(b_values) else 0.0
-    if len(c_idx):
-        touch.door_final_deg = math.degrees(float(st["door_angle_rad"][c_idx[-1]]))
-        touch.door_max_deg = math.degrees(float(np.max(st["door_angle_rad"][c_idx])))
-    dx = st["door_displacement_m"][c_idx]
-    swing = (st["mode"][c_idx] == MODE_DOOR) & (dx > DOOR_SWING_MIN_DX_M)
-    if not np.any(swing):
-        touch.notes.append("the door did not swing while touched")
-        return
-    t_s = st["t_s"][c_idx]
-    rate_mps = np.gradient(dx, t_s) if len(dx) > 1 else np.zeros_like(dx)
-    swing &= rate_mps > -DOOR_CLOSING_RATE_MPS
-    if not np.any(swing):
-        touch.notes.append("the door did not open while touched")
-        return
-    f_n = _window_triangular_at(recording.truth["t_s"], f_true, t_s, DOOR_FORCE_HALF_WINDOW_S)
-    no_truth = swing & ~np.isfinite(f_n)
-    if np.any(no_truth):
-        touch.notes.append(f"{int(np.sum(no_truth))} door swing statuses had no truth samples within "
-                           f"{1e3 * DOOR_FORCE_HALF_WINDOW_S:g} ms and were left out")
-        swing &= np.isfinite(f_n)
-        if not np.any(swing):
-            return
-    spring_n = touch.door_stiffness_n_per_m * dx[swing]
-    law_n = spring_n + damping * rate_mps[swing]
-    error_n = np.abs(f_n[swing] - law_n)
-    touch.door_error_max_n = float(np.max(error_n))
-    relative = spring_n * DOOR_TOLERANCE_FRACTION > DOOR_TOLERANCE_N
-    if np.any(relative):
-        touch.door_error_pct = 100.0 * float(np.max(error_n[relative] / spring_n[relative]))
-    allowed = np.maximum(DOOR_TOLERANCE_FRACTION * spring_n, DOOR_TOLERANCE_N)
-    touch.door_within_tolerance = bool(np.all(error_n <= allowed))
+def _touch_of(metrics) -> Touch:
+    touch = Touch(kind=KIND_NAMES.get(metrics.kind, str(metrics.kind)),
+                  **{name: getattr(metrics, name) for name in _FIGURES})
+    touch.notes = list(touch.notes)
+    return touch
 
 
 def contact_threshold(recording: Recording) -> tuple[float, str]:
@@ -397,39 +180,20 @@ def contact_threshold(recording: Recording) -> tuple[float, str]:
 
 def analyse(recording: Recording) -> SessionSummary:
     threshold_n, source = contact_threshold(recording)
-    f_true = true_normal_force_n(recording)
-    touches = [analyse_touch(recording, w, threshold_n, f_true) for w in touch_windows(recording)]
-    speeds = [t.contact_speed_mps for t in touches if t.touched and math.isfinite(t.contact_speed_mps)]
-    delays = [t.detection_delay_ms for t in touches if math.isfinite(t.detection_delay_ms)]
-    rms_observer, rms_static, samples = _quasi_static_force_rms(recording, f_true)
+    metrics = _core.eval.analyse_session(session_series(recording), metrics_params(threshold_n))
     t0, t1 = recording.time_span_s()
     return SessionSummary(
-        touches=touches, contact_threshold_n=threshold_n, threshold_source=source, duration_s=t1 - t0,
+        touches=[_touch_of(m) for m in metrics.touches], contact_threshold_n=threshold_n, threshold_source=source,
+        duration_s=t1 - t0,
         counts={s: recording.rows(s) for s in ("status", "truth", "target")},
         dropped={s: recording.dropped(s) for s in ("status", "truth", "target")},
         longest_gap_s={s: recording.longest_gap_s(s) for s in ("status", "truth", "target")},
-        contact_speed_p99_mps=float(np.percentile(speeds, 99)) if speeds else math.nan,
-        detection_delay_max_ms=float(np.max(delays)) if delays else math.nan,
-        force_rms_observer_n=rms_observer, force_rms_static_n=rms_static, quasi_static_samples=samples,
+        contact_speed_p99_mps=metrics.contact_speed_p99_mps,
+        detection_delay_max_ms=metrics.detection_delay_max_ms,
+        force_rms_observer_n=metrics.force_rms_observer_n, force_rms_static_n=metrics.force_rms_static_n,
+        quasi_static_samples=metrics.quasi_static_samples,
         faults=[list(f) for f in recording.meta.get("faults", []) if f[1]],
         meta={k: v for k, v in recording.meta.items() if k != "faults"})
-
-
-def _quasi_static_force_rms(recording: Recording, f_true: np.ndarray) -> tuple[float, float, int]:
-    """RMS of each estimator's f_perp minus the true force over the statuses of a static hold
-    in true contact with 2..40 N and the board nearly still."""
-    st = recording.status
-    c_idx, f_at = in_true_contact(recording, np.arange(recording.rows("status")), f_true)
-    lo, hi = QUASI_STATIC_FORCE_RANGE_N
-    use = ((st["mode"][c_idx] == MODE_HOLD) & (f_at >= lo) & (f_at <= hi)
-           & (st["panel_speed_mps"][c_idx] <= QUASI_STATIC_SPEED_MPS))
-    if not np.any(use):
-        return math.nan, math.nan, 0
-
-    def rms(estimate):
-        return float(np.sqrt(np.mean((estimate[c_idx[use]] - f_at[use]) ** 2)))
-
-    return rms(st["normal_force_n"]), rms(st["normal_force_static_n"]), int(np.sum(use))
 
 
 # ----------------------------------------------------------------------------- the table
@@ -452,6 +216,7 @@ _COLUMNS = [
     ("touched", "", lambda t: "yes" if t.touched else "no"),
     ("in place", "", lambda t: _yes(t.in_place)),
     ("speed", "mm/s", lambda t: _num(1e3 * t.contact_speed_mps, ".1f")),
+    ("coloc", "mm", lambda t: _num(t.colocation_mm, ".1f")),
     ("F true", "N", lambda t: _num(t.peak_force_true_n, ".1f")),
     ("F spike", "N", lambda t: _num(t.peak_force_true_raw_n, ".1f")),
     ("F obs", "N", lambda t: _num(t.peak_force_observer_n, ".1f")),
@@ -565,25 +330,37 @@ def plot_force_time(recording: Recording, summary: SessionSummary, path: Path) -
     fig.savefig(path)
 
 
-def _contact_samples(recording: Recording, touch: Touch, mode: int) -> tuple[np.ndarray, np.ndarray]:
-    """The touch's statuses in true contact and in the given mode, and the true force at them."""
-    s_idx = touch_statuses(recording, touch.target_id, touch.t_begin_s, touch.t_end_s)
-    c_idx, f = in_true_contact(recording, s_idx, true_normal_force_n(recording))
-    keep = recording.status["mode"][c_idx] == mode
-    return c_idx[keep], f[keep]
+class _PlotData:
+    """What the plots draw, from the same C++ definitions as the figures."""
+
+    def __init__(self, recording: Recording, threshold_n: float):
+        series = session_series(recording)
+        params = metrics_params(threshold_n)
+        self.recording = recording
+        self.f_at_status_n = _core.eval.true_force_at_statuses(series, params)
+        self.contact = _core.eval.true_contact_at_statuses(series)
+        self.deflection_m = _core.eval.deflection_m(series)
+        self.fit = _core.eval.stiffness_sample_mask(series, self.f_at_status_n, self.contact.astype(np.int64), params)
+
+    def contact_samples(self, touch: Touch, mode: int) -> np.ndarray:
+        """Indices of the touch's statuses in true contact and in the given mode."""
+        st = self.recording.status
+        lag_s = _DEFAULTS.status_lag_s
+        return np.flatnonzero((st["target_id"] == touch.target_id) & (st["t_s"] >= touch.t_begin_s)
+                              & (st["t_s"] <= touch.t_end_s + lag_s) & self.contact & (st["mode"] == mode))
 
 
 def plot_deflection(recording: Recording, summary: SessionSummary, path: Path) -> None:
     fig, (ax,) = _figure()
     drawn = False
+    data = _PlotData(recording, summary.contact_threshold_n)
     for t in summary.touches:
         if t.kind != "wall" or not t.touched:
             continue
-        c_idx, f = _contact_samples(recording, t, MODE_HOLD)
+        c_idx = data.contact_samples(t, MODE_HOLD)
         if not len(c_idx):
             continue
-        d = deflection_m(recording, c_idx)
-        fit = stiffness_samples(recording, c_idx, f, summary.contact_threshold_n)
+        f, d, fit = data.f_at_status_n[c_idx], data.deflection_m[c_idx], data.fit[c_idx]
         label = f"touch {t.target_id}"
         if math.isfinite(t.stiffness_n_per_m):
             label += f": k = {t.stiffness_n_per_m / 1e3:.1f} kN/m"
@@ -610,14 +387,15 @@ def plot_deflection(recording: Recording, summary: SessionSummary, path: Path) -
 def plot_door(recording: Recording, summary: SessionSummary, path: Path) -> None:
     fig, (ax,) = _figure()
     drawn = False
+    data = _PlotData(recording, summary.contact_threshold_n)
     for t in summary.touches:
         if t.kind != "door" or not t.touched:
             continue
-        c_idx, f = _contact_samples(recording, t, MODE_DOOR)
+        c_idx = data.contact_samples(t, MODE_DOOR)
         if not len(c_idx):
             continue
         dx = recording.status["door_displacement_m"][c_idx]
-        # The same window as the door's figures (_door_figures): no contact flicker.
+        # The same window as the door's figures: no contact flicker.
         f = _window_triangular_at(recording.truth["t_s"], true_normal_force_n(recording),
                                   recording.status["t_s"][c_idx], DOOR_FORCE_HALF_WINDOW_S)
         points = ax.plot(1e3 * dx, f, ".", ms=3, label=f"door {t.target_id}: true force (+-10 ms triangular mean)")

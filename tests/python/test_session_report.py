@@ -16,12 +16,13 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from hwall_py.session import report as rp
-from hwall_py.session.record import Recording
+from hwall_py.session.record import STREAMS, Recording, message_module
 from hwall_py.session.run import failed_processes, find_contact_threshold, wall_timeout_s
 
 WALL_K_N_PER_M = 20000.0
@@ -172,7 +173,7 @@ def test_a_touch_with_only_an_impact_above_the_threshold_says_so():
     recording = synthetic_session(impact_spike_n=30.0, threshold_n=25.0)
     touch = _touch(rp.analyse(recording), 1)
     assert math.isnan(touch.threshold_crossed_s) and math.isnan(touch.detection_delay_ms)
-    assert any("spikes shorter than" in note for note in touch.notes)
+    assert any("only in spikes" in note for note in touch.notes)
 
 
 def test_without_a_recorded_threshold_the_default_applies():
@@ -320,6 +321,67 @@ def test_stream_gaps_and_missing_sequence_numbers():
     assert gappy.dropped("truth") is None  # seq all 0: not numbered
     truth["seq"] = np.flatnonzero(keep) + 1  # numbered by the publisher: 10 numbers missing
     assert Recording(status=recording.status, truth=truth, target=recording.target).dropped("truth") == 10
+
+
+def test_modes_and_kinds_are_the_generated_messages_constants():
+    msg = message_module()
+    assert rp.MODE_NAMES[msg.HapticStatus.HOLD] == "HOLD" and rp.MODE_HOLD == msg.HapticStatus.HOLD
+    assert rp.MODE_NAMES[msg.HapticStatus.SAFE_STOP] == "SAFE_STOP" and rp.MODE_DOOR == msg.HapticStatus.DOOR
+    assert rp.KIND_NAMES == {msg.HapticTarget.STATIC_WALL: "wall", msg.HapticTarget.DOOR: "door"}
+
+
+def test_colocation_is_the_board_before_the_hand(summary):
+    # The synthetic board sits at its reference, the contact point, before the push.
+    touch = _touch(summary, 1)
+    assert touch.colocation_mm == pytest.approx(0.0, abs=1e-9)
+    assert _touch(summary, 2).colocation_mm != _touch(summary, 2).colocation_mm  # NaN: never touched
+
+
+# ------------------------------------------------------------------ benchmark = report
+
+BENCH = Path(__file__).resolve().parents[2] / "build" / "bench" / "bench_haptic_controller"
+
+
+def _csv_recording(folder: Path, threshold_n: float) -> Recording:
+    """A recording written by bench_haptic_controller --recording (hwall::sim::LoopRecording)."""
+    rows = {}
+    for stream, columns in STREAMS.items():
+        lines = (folder / f"{stream}.csv").read_text().splitlines()
+        expected = [name if width == 1 else f"{name}*{width}" for name, width in columns.items()]
+        assert lines[0].split(",") == expected, f"{stream}.csv columns"
+        rows[stream] = [tuple(float(v) for v in line.split(",")) for line in lines[1:]]
+    return Recording.from_rows(rows, {"contact_threshold_n": threshold_n, "threshold_source": "bench"})
+
+
+def _assert_same(report_value, bench_value, name):
+    if isinstance(bench_value, float) and math.isnan(bench_value):
+        assert isinstance(report_value, float) and math.isnan(report_value), name
+    else:
+        assert report_value == bench_value, f"{name}: report {report_value!r}, benchmark {bench_value!r}"
+
+
+@pytest.mark.parametrize("run", [["--touches", "2", "--session-only"], ["--door-only"]], ids=["walls", "door"])
+def test_benchmark_and_report_agree_on_the_same_recording(tmp_path, run):
+    """A closed-loop run of the benchmark (the demo's rig, hwall::sim::ClosedLoop) written as a
+    recording: the report's figures from it equal the benchmark's, exactly."""
+    assert BENCH.is_file(), f"{BENCH} is missing: `make build` builds it"
+    out = subprocess.run([str(BENCH), *run, "--recording", str(tmp_path)], capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    assert "# rig (touch session and door): " in out.stdout and "sim.yaml (the demo's rig, unchanged)" in out.stdout
+    bench = json.loads((tmp_path / "figures.json").read_text())
+    summary = rp.analyse(_csv_recording(tmp_path, bench["contact_threshold_n"]))
+    assert len(summary.touches) == len(bench["touches"]) >= 1
+    assert any(t.touched for t in summary.touches)
+    for name in ("contact_speed_p99_mps", "detection_delay_max_ms", "force_rms_observer_n", "force_rms_static_n",
+                 "quasi_static_samples"):
+        _assert_same(getattr(summary, name), bench[name], name)
+    for touch, figures in zip(summary.touches, bench["touches"]):
+        assert touch.target_id == figures["target_id"]
+        for name, value in figures.items():
+            if name in ("in_place", "reachable", "door_within_tolerance"):
+                _assert_same(getattr(touch, name), None if value < 0 else bool(value), name)
+            elif name != "target_id":
+                _assert_same(getattr(touch, name), value, f"touch {touch.target_id} {name}")
 
 
 def test_runner_refuses_a_missing_session_file(tmp_path):
