@@ -17,6 +17,10 @@
 //                                            controller answers. 0: free-running
 //   ~duration_s (double, 0)                  stop after this much sim time (0: run until
 //                                            shut down); logs the real-time factor reached
+//   The rig's parameters, ~urdf_path and ~time_step_s above and ~q0_rad .. ~room below, are
+//   hwall::sim::visitRigWorldFields's list (rig_world_fields.hpp: names, ranges, meanings),
+//   read here by RigParamReader and by the benchmarks' YAML loader from the same sim.yaml:
+//   a wrong type or an out-of-range value stops the node naming the parameter.
 //   ~q0_rad (7 doubles, zeros)               initial configuration, at rest
 //   ~joint_damping_Nm_s_rad (7 doubles, zeros), ~joint_coulomb_friction_Nm (7 doubles, zeros)
 //   ~link_mass_scale ({link: factor}, none), ~random_link_mass_error (double, 0)  model error
