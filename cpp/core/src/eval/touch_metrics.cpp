@@ -29,6 +29,11 @@ double medianOf(std::vector<double> v) {
   return 0.5 * (upper + *std::max_element(v.begin(), v.begin() + static_cast<long>(n / 2)));
 }
 
+// n_ref . (p_ref - p) of status i: positive when the board gave way into the wall.
+double deflectionAt(const StatusSeries& st, std::size_t i) {
+  return st.n_BasePanelRef[i].dot(st.p_BasePanelRef_m[i] - st.p_BasePanel_m[i]);
+}
+
 double medianPeriod_s(const std::vector<double>& t_s) {
   if (t_s.size() < 2) return kNaN;
   std::vector<double> d(t_s.size() - 1);
@@ -237,7 +242,7 @@ std::vector<std::int64_t> trueContactAtStatuses(const SessionSeries& s) {
 
 std::vector<double> deflection_m(const StatusSeries& st) {
   std::vector<double> d(st.size());
-  for (std::size_t i = 0; i < st.size(); ++i) d[i] = st.n_BasePanelRef[i].dot(st.p_BasePanelRef_m[i] - st.p_BasePanel_m[i]);
+  for (std::size_t i = 0; i < st.size(); ++i) d[i] = deflectionAt(st, i);
   return d;
 }
 
@@ -408,13 +413,11 @@ TouchMetrics analyseTouch(const SessionSeries& s, const TouchWindow& w, const Me
     std::size_t peak = 0;
     double d_max = -std::numeric_limits<double>::infinity();
     for (std::size_t k = 0; k < c_idx.size(); ++k) {
-      const std::size_t i = c_idx[k];
-      const double d = st.n_BasePanelRef[i].dot(st.p_BasePanelRef_m[i] - st.p_BasePanel_m[i]);
+      const double d = deflectionAt(st, c_idx[k]);
       d_max = std::max(d_max, d);
       if (f_at[k] > f_at[peak]) peak = k;
     }
-    const std::size_t i = c_idx[peak];
-    m.deflection_mm = 1e3 * st.n_BasePanelRef[i].dot(st.p_BasePanelRef_m[i] - st.p_BasePanel_m[i]);
+    m.deflection_mm = 1e3 * deflectionAt(st, c_idx[peak]);
     m.deflection_max_mm = 1e3 * d_max;
   }
   if (w.kind == p.wall_kind) {
@@ -425,7 +428,7 @@ TouchMetrics analyseTouch(const SessionSeries& s, const TouchWindow& w, const Me
       const std::size_t i = c_idx[k];
       if (!(st.mode[i] == p.hold_mode && f_at[k] >= p.contact_threshold_N && st.panel_speed_mps[i] <= p.fit_max_speed_mps))
         continue;
-      const double f = f_at[k], d = st.n_BasePanelRef[i].dot(st.p_BasePanelRef_m[i] - st.p_BasePanel_m[i]);
+      const double f = f_at[k], d = deflectionAt(st, i);
       sf += f; sd += d; sff += f * f; sfd += f * d; ++n;
       f_min = std::min(f_min, f);
       f_max = std::max(f_max, f);
