@@ -321,50 +321,7 @@ std::string g_tick_csv;  // --tick-csv FILE: the touch session's update() times
 // --set NAME=VALUE: a ControllerConfig field changed for an investigation (printed; the
 // shipped default is what the figures are about).
 double* configField(hwall::control::ControllerConfig& c, const std::string& name) {
-  struct Field {
-    const char* name;
-    double* value;
-  };
-  const Field fields[] = {
-      {"approach_stiffness_N_per_m", &c.approach_stiffness_N_per_m},
-      {"hold_stiffness_N_per_m", &c.hold_stiffness_N_per_m},
-      {"damping_ratio", &c.damping_ratio},
-      {"effective_mass_kg", &c.effective_mass_kg},
-      {"effective_inertia_kg_m2", &c.effective_inertia_kg_m2},
-      {"approach_rot_stiffness_Nm_per_rad", &c.approach_rot_stiffness_Nm_per_rad},
-      {"hold_rot_stiffness_Nm_per_rad", &c.hold_rot_stiffness_Nm_per_rad},
-      {"integral_limit_Nm", &c.integral_limit_Nm},
-      {"integral_gain_per_s", &c.integral_gain_per_s},
-      {"posture_stiffness_Nm_per_rad", &c.posture_stiffness_Nm_per_rad},
-      {"posture_damping_Nm_s_per_rad", &c.posture_damping_Nm_s_per_rad},
-      {"joint_damping_Nm_s_per_rad", &c.joint_damping_Nm_s_per_rad},
-      {"joint_speed_brake_fraction", &c.joint_speed_brake_fraction},
-      {"joint_speed_brake_Nm_s_per_rad", &c.joint_speed_brake_Nm_s_per_rad},
-      {"contact_threshold_N", &c.contact_threshold_N},
-      {"release_threshold_N", &c.release_threshold_N},
-      {"velocity_limit_fraction", &c.velocity_limit_fraction},
-      {"reference_joint_speed_fraction", &c.reference_joint_speed_fraction},
-      {"contact_threshold_moving_N", &c.contact_threshold_moving_N},
-      {"contact_moving_speed_mps", &c.contact_moving_speed_mps},
-      {"door_virtual_mass_kg", &c.door_virtual_mass_kg},
-      {"door_contact_threshold_N", &c.door_contact_threshold_N},
-      {"door_impact_damping_Ns_per_m", &c.door_impact_damping_Ns_per_m},
-      {"door_impact_damping_time_s", &c.door_impact_damping_time_s},
-      {"observer.gain_per_s", &c.observer.gain_per_s},
-      {"observer.filter_constant", &c.observer.filter_constant},
-      {"motion.speed_mps", &c.motion.speed_mps},
-      {"motion.accel_mps2", &c.motion.accel_mps2},
-      {"motion.jerk_mps3", &c.motion.jerk_mps3},
-      {"motion.yaw_rate_rad_s", &c.motion.yaw_rate_rad_s},
-      {"motion.yaw_accel_rad_s2", &c.motion.yaw_accel_rad_s2},
-      {"motion.yaw_jerk_rad_s3", &c.motion.yaw_jerk_rad_s3},
-  };
-  for (const Field& f : fields) {
-    if (name == f.name) return f.value;
-  }
-  std::string known;
-  for (const Field& f : fields) known += std::string(known.empty() ? "" : ", ") + f.name;
-  throw std::invalid_argument("--set: unknown ControllerConfig field '" + name + "' (known: " + known + ")");
+  return hwall::control::controllerConfigNumber(c, name);  // every double field, by visitFields' name
 }
 std::vector<std::string> g_overrides;  // "name=value" as given
 

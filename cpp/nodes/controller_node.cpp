@@ -4,8 +4,9 @@
 //   ~map_path (string, required)      the reachability map (.hwmap) for this URDF
 //   ~status_rate_hz (double, 100)     /hwall/status at most this often (state time)
 //   every field of hwall::control::ControllerConfig under its own name, the observer's under
-//   observer/, the board motion limits under motion/ (launch_ros1/config/controller.yaml
-//   lists and explains them all; a missing one keeps the default of the header)
+//   observer/, the board motion limits under motion/ (hwall::control::visitFields lists them,
+//   launch_ros1/config/controller.yaml explains them; a missing one keeps the header's
+//   default, a key under ~ that is no parameter stops the node)
 // Subscribes /iiwa/joint_states (sensor_msgs/JointState: position, velocity, effort =
 // measured joint torque; mapped by joint names onto the model's joints once, then messages
 // with other names are rejected) and runs one controller update per message, publishing
@@ -20,6 +21,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <iterator>
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +34,7 @@
 
 #include "hwall/HapticStatus.h"
 #include "hwall/HapticTarget.h"
+#include "hwall/control/controller_config.hpp"
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/map/map_lookup.hpp"
@@ -45,38 +48,66 @@ using hwall::control::ControllerStatus;
 using hwall::control::Fault;
 using hwall::control::Mode;
 
-// Reads optional parameters into config fields (a missing one keeps its default) and
-// collects the names of those of the wrong type.
+// HapticStatus.mode carries Mode's values: the message's constants and the enum must agree.
+constexpr bool sameMode(Mode mode, std::uint8_t message_constant) {
+  return static_cast<std::uint8_t>(mode) == message_constant;
+}
+static_assert(sameMode(Mode::kIdle, hwall::HapticStatus::IDLE), "Mode::kIdle != HapticStatus.IDLE");
+static_assert(sameMode(Mode::kApproach, hwall::HapticStatus::APPROACH), "Mode::kApproach != HapticStatus.APPROACH");
+static_assert(sameMode(Mode::kHold, hwall::HapticStatus::HOLD), "Mode::kHold != HapticStatus.HOLD");
+static_assert(sameMode(Mode::kDoor, hwall::HapticStatus::DOOR), "Mode::kDoor != HapticStatus.DOOR");
+static_assert(sameMode(Mode::kUnreachable, hwall::HapticStatus::UNREACHABLE),
+              "Mode::kUnreachable != HapticStatus.UNREACHABLE");
+static_assert(sameMode(Mode::kSafeStop, hwall::HapticStatus::SAFE_STOP), "Mode::kSafeStop != HapticStatus.SAFE_STOP");
+
+// The node's own parameters beside ControllerConfig's fields.
+constexpr const char* kNodeParams[] = {"urdf_path", "map_path", "status_rate_hz"};
+
+// ROS key of a ControllerConfig field: "observer.gain_per_s" -> "observer/gain_per_s".
+std::string paramKey(const char* field_name) {
+  std::string key(field_name);
+  std::replace(key.begin(), key.end(), '.', '/');
+  return key;
+}
+
+// Reads each field of ControllerConfig (hwall::control::visitFields) from its parameter; a
+// missing one keeps its default. Collects the names of those of the wrong type.
 class ParamReader {
  public:
   explicit ParamReader(const ros::NodeHandle& pnh) : pnh_(pnh) {}
 
-  void read(const std::string& name, double& value) {
+  void operator()(const hwall::control::FieldSpec& f, double& value) {
+    const std::string name = paramKey(f.name);
     if (pnh_.hasParam(name) && !pnh_.getParam(name, value)) bad("a number", name);
   }
-  void read(const std::string& name, int& value) {
+  void operator()(const hwall::control::FieldSpec& f, int& value) {
+    const std::string name = paramKey(f.name);
     if (pnh_.hasParam(name) && !pnh_.getParam(name, value)) bad("a whole number", name);
   }
-  void read(const std::string& name, Eigen::VectorXd& value) {
+  void operator()(const hwall::control::FieldSpec& f, Eigen::VectorXd& value) {
+    const std::string name = paramKey(f.name);
     if (!pnh_.hasParam(name)) return;
     std::vector<double> values;
     if (!pnh_.getParam(name, values)) return bad("a list of numbers", name);
     value = Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
   }
-  void read(const std::string& name, Eigen::Vector3d& value) {
-    Eigen::VectorXd v;
-    read(name, v);
-    if (v.size() == 0) return;
-    if (v.size() != 3) return bad("a list of 3 numbers", name);
-    value = v;
+  void operator()(const hwall::control::FieldSpec& f, Eigen::Vector3d& value) {
+    const std::string name = paramKey(f.name);
+    if (!pnh_.hasParam(name)) return;
+    std::vector<double> values;
+    if (!pnh_.getParam(name, values) || values.size() != 3) return bad("a list of 3 numbers", name);
+    value = Eigen::Vector3d(values[0], values[1], values[2]);
   }
-  void read(const std::string& name, hwall::control::BoardPath& value) {
+  void operator()(const hwall::control::FieldSpec& f, hwall::control::BoardPath& value) {
+    const std::string name = paramKey(f.name);
     if (!pnh_.hasParam(name)) return;
     std::string text;
     if (!pnh_.getParam(name, text)) return bad("\"cylindrical\" or \"cartesian\"", name);
-    if (text == "cylindrical") value = hwall::control::BoardPath::kCylindrical;
-    else if (text == "cartesian") value = hwall::control::BoardPath::kCartesian;
-    else bad("\"cylindrical\" or \"cartesian\"", name);
+    try {
+      value = hwall::control::boardPathFromString(text);
+    } catch (const std::invalid_argument&) {
+      bad("\"cylindrical\" or \"cartesian\"", name);
+    }
   }
   const std::string& errors() const { return errors_; }
 
@@ -86,66 +117,33 @@ class ParamReader {
   std::string errors_;
 };
 
+// Parameters under the node's namespace that are neither a field nor the node's own: a typo
+// would otherwise keep the default without a word.
+std::string unknownParams(const ros::NodeHandle& pnh) {
+  std::vector<std::string> known(std::begin(kNodeParams), std::end(kNodeParams));
+  hwall::control::visitFields(ControllerConfig{}, [&](const hwall::control::FieldSpec& f, const auto&) {
+    known.push_back(paramKey(f.name));
+  });
+  std::vector<std::string> all;
+  if (!pnh.getParamNames(all)) return "  the parameter server did not list its parameters\n";
+  const std::string prefix = pnh.getNamespace() + "/";
+  std::string errors;
+  for (const std::string& name : all) {
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string key = name.substr(prefix.size());
+    if (std::find(known.begin(), known.end(), key) == known.end())
+      errors += "  ~" + key + " is not a parameter of this node (a typo? see launch_ros1/config/controller.yaml)\n";
+  }
+  return errors;
+}
+
 ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
   ControllerConfig c;
-  ParamReader p(pnh);
-  p.read("tick_s", c.tick_s);
-  p.read("approach_stiffness_N_per_m", c.approach_stiffness_N_per_m);
-  p.read("approach_rot_stiffness_Nm_per_rad", c.approach_rot_stiffness_Nm_per_rad);
-  p.read("hold_stiffness_N_per_m", c.hold_stiffness_N_per_m);
-  p.read("hold_rot_stiffness_Nm_per_rad", c.hold_rot_stiffness_Nm_per_rad);
-  p.read("damping_ratio", c.damping_ratio);
-  p.read("effective_mass_kg", c.effective_mass_kg);
-  p.read("effective_inertia_kg_m2", c.effective_inertia_kg_m2);
-  p.read("integral_gain_per_s", c.integral_gain_per_s);
-  p.read("integral_limit_N", c.integral_limit_N);
-  p.read("integral_limit_Nm", c.integral_limit_Nm);
-  p.read("posture_stiffness_Nm_per_rad", c.posture_stiffness_Nm_per_rad);
-  p.read("posture_damping_Nm_s_per_rad", c.posture_damping_Nm_s_per_rad);
-  p.read("posture_q_rad", c.posture_q_rad);
-  p.read("joint_damping_Nm_s_per_rad", c.joint_damping_Nm_s_per_rad);
-  p.read("joint_speed_brake_fraction", c.joint_speed_brake_fraction);
-  p.read("joint_speed_brake_Nm_s_per_rad", c.joint_speed_brake_Nm_s_per_rad);
-  p.read("joint_limit_zone_rad", c.joint_limit_zone_rad);
-  p.read("joint_limit_stiffness_Nm_per_rad", c.joint_limit_stiffness_Nm_per_rad);
-  p.read("joint_limit_damping_Nm_s_per_rad", c.joint_limit_damping_Nm_s_per_rad);
-  p.read("velocity_limit_fraction", c.velocity_limit_fraction);
-  p.read("reference_joint_speed_fraction", c.reference_joint_speed_fraction);
-  p.read("torque_limit_fraction", c.torque_limit_fraction);
-  p.read("contact_threshold_N", c.contact_threshold_N);
-  p.read("contact_threshold_moving_N", c.contact_threshold_moving_N);
-  p.read("contact_moving_speed_mps", c.contact_moving_speed_mps);
-  p.read("release_threshold_N", c.release_threshold_N);
-  p.read("release_time_s", c.release_time_s);
-  p.read("force_limit_N", c.force_limit_N);
-  p.read("yield_rate_per_s", c.yield_rate_per_s);
-  p.read("target_timeout_s", c.target_timeout_s);
-  p.read("max_target_distance_m", c.max_target_distance_m);
-  p.read("door_virtual_mass_kg", c.door_virtual_mass_kg);
-  p.read("door_max_angle_rad", c.door_max_angle_rad);
-  p.read("door_max_closing_speed_mps", c.door_max_closing_speed_mps);
-  p.read("door_impact_damping_Ns_per_m", c.door_impact_damping_Ns_per_m);
-  p.read("door_impact_damping_time_s", c.door_impact_damping_time_s);
-  p.read("door_contact_threshold_N", c.door_contact_threshold_N);
-  p.read("map_margin_m", c.map_margin_m);
+  ParamReader reader(pnh);
+  hwall::control::visitFields(c, reader);
   // The observer runs at the tick rate unless told otherwise.
-  c.observer.sample_frequency_Hz = 1.0 / c.tick_s;
-  p.read("observer/sample_frequency_Hz", c.observer.sample_frequency_Hz);
-  p.read("observer/gain_per_s", c.observer.gain_per_s);
-  p.read("observer/filter_constant", c.observer.filter_constant);
-  p.read("observer/pinv_eps", c.observer.pinv_eps);
-  p.read("observer/pinv_max_iterations", c.observer.pinv_max_iterations);
-  p.read("observer/g_Base_m_s2", c.observer.g_Base_m_s2);
-  p.read("motion/path", c.motion.path);
-  p.read("motion/speed_mps", c.motion.speed_mps);
-  p.read("motion/accel_mps2", c.motion.accel_mps2);
-  p.read("motion/jerk_mps3", c.motion.jerk_mps3);
-  p.read("motion/yaw_rate_rad_s", c.motion.yaw_rate_rad_s);
-  p.read("motion/yaw_accel_rad_s2", c.motion.yaw_accel_rad_s2);
-  p.read("motion/yaw_jerk_rad_s3", c.motion.yaw_jerk_rad_s3);
-  p.read("motion/replan_tolerance_m", c.motion.replan_tolerance_m);
-  p.read("motion/replan_tolerance_rad", c.motion.replan_tolerance_rad);
-  errors = p.errors();
+  if (!pnh.hasParam("observer/sample_frequency_Hz")) c.observer.sample_frequency_Hz = 1.0 / c.tick_s;
+  errors = reader.errors() + unknownParams(pnh);
   return c;
 }
 

@@ -7,5 +7,6 @@ namespace hwall::python {
 
 void bindMap(pybind11::module_& m);    // bind_map.cpp: map file reader, reachability lookup
 void bindModel(pybind11::module_& m);  // bind_model.cpp: robot model (KDL)
+void bindControl(pybind11::module_& m);  // bind_control.cpp: the controller configuration's schema
 
 }  // namespace hwall::python

@@ -6,4 +6,5 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "hwall core: reachability map lookup and robot model (C++)";
   hwall::python::bindMap(m);
   hwall::python::bindModel(m);
+  hwall::python::bindControl(m);
 }

@@ -1,8 +1,8 @@
 # Parameters of hwall_controller_node (launch_ros1/session.launch): every field of
-# hwall::control::ControllerConfig (cpp/core/include/hwall/control/haptic_controller.hpp),
-# units in the names. A field left out keeps the header's default; the values below are
-# those defaults unless a comment says otherwise. Bad values stop the node at start with a
-# message naming the parameter.
+# hwall::control::ControllerConfig (cpp/core/include/hwall/control/controller_config.hpp,
+# whose visitFields lists each with its valid range), units in the names. A field left out keeps the header's default; the values below are
+# those defaults unless a comment says otherwise. Bad values, and keys that are no parameter,
+# stop the node at start with a message naming the parameter.
 # urdf_path and map_path (required) come from the launch file's args.
 status_rate_hz: 100.0               # /hwall/status at most this often (state time)
 
@@ -19,9 +19,11 @@ effective_inertia_kg_m2: 0.15
 integral_gain_per_s: 4.0                  # free-motion integral that removes the gravity model's
 integral_limit_N: 30.0                    #   static error before contact (frozen in contact), and its bounds
 integral_limit_Nm: 3.0                    #   (the rotational part: joint friction holds the yaw back)
+integral_zone_m: 0.02                     #   the integral runs only this close to the reference
 posture_stiffness_Nm_per_rad: 10.0        # nullspace posture: keeps the elbow where it was
 posture_damping_Nm_s_per_rad: 2.0
 # posture_q_rad: [0.0, 0.52, 0.0, -1.57, 0.0, -0.52, 0.0]   # 7 joint angles; left out: the posture at start
+pinv_damping_squared: 1.0e-4              # lambda^2 of the damped Jacobian pseudo-inverse (bounded at singularities)
 joint_damping_Nm_s_per_rad: 5.0           # joint damping: in contact on every joint, in free motion its nullspace part only
 joint_speed_brake_fraction: 0.7           # a joint faster than this fraction of its speed limit is braked ...
 joint_speed_brake_Nm_s_per_rad: 20.0      # ... with this per rad/s above it
@@ -33,7 +35,9 @@ joint_limit_stiffness_Nm_per_rad: 300.0
 joint_limit_damping_Nm_s_per_rad: 50.0    # in the zone, braking a joint that still moves toward its limit
 velocity_limit_fraction: 0.9
 reference_joint_speed_fraction: 0.6 # the board's path slows down wherever it would ask a joint for more than this
+reference_speed_recovery_s: 0.2     #   and gets back to full speed within this
 torque_limit_fraction: 0.95
+safe_stop_bandwidth_rad_s: 10.0     # SAFE_STOP's joint hold: critically damped at this bandwidth (through the mass matrix)
 
 # Contact: f_perp (the push along the board normal, estimated from the joint torques).
 contact_threshold_N: 3.0            # above: in contact (HOLD for a wall)
@@ -44,6 +48,15 @@ release_time_s: 0.25
 force_limit_N: 140.0                # ISO/TS 15066 quasi-static limit for the hand/palm: past it the board yields
 yield_rate_per_s: 50.0              # how fast the reference backs off along the normal past the limit
 
+# status.board_arrived: the reference at its goal and the board this close and this slow; it
+# stays arrived until the *_leave_* bounds (a board settling at its goal crosses 1 cm/s more than once).
+arrived_position_m: 0.002
+arrived_position_leave_m: 0.003
+arrived_angle_rad: 0.01
+arrived_angle_leave_rad: 0.015
+arrived_speed_mps: 0.01
+arrived_speed_leave_mps: 0.025      # half the contact speed target
+
 # Targets (/hwall/target).
 target_timeout_s: 0.5               # no target message for this long: stale, the board holds
 max_target_distance_m: 1.6          # contact points farther from the base are rejected
@@ -53,6 +66,10 @@ door_max_angle_rad: 1.2             # the door opens at most this far (and only 
 door_max_closing_speed_mps: 0.15    # the door closer: after release the spring shuts the door no faster than this
 door_impact_damping_Ns_per_m: 40.0  # extra door damping as the door leaves its frame (a tap does not swing it back into the hand) ...
 door_impact_damping_time_s: 0.05    # ... decaying with this time constant
+door_swing_check_step_rad: 0.03490658503988659  # 2 deg: the swing is checked on the map at this step (it stops where the board cannot follow) ...
+door_min_swing_rad: 1.0e-3          # ... but opens at least this far
+door_rest_angle_rad: 1.0e-4         # a released door this close to shut and ...
+door_rest_rate_rad_s: 1.0e-3        # ... this slow is shut: it waits for the next push
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
 
 # Momentum observer (KDL::ChainExternalWrenchEstimator): the main force estimate.

@@ -1089,6 +1089,78 @@ TEST(HapticControllerConfig, ValidationNamesEachBadParameter) {
   }
 }
 
+// From the schema (visitFields): for every field, each value outside its range (NaN, and
+// past each finite bound) is refused with the field's name, by validation and constructor.
+TEST(HapticControllerConfig, EveryFieldOutOfItsRangeIsRefusedByName) {
+  std::vector<BadParameter> cases;
+  int fields = 0;
+  hwall::control::visitFields(ControllerConfig{}, [&](const hwall::control::FieldSpec& f, const auto& value) {
+    using T = std::decay_t<decltype(value)>;
+    ++fields;
+    const std::string name = f.name;
+    const auto set = [name](double bad) {
+      return [name, bad](ControllerConfig& c) {
+        hwall::control::visitFields(c, [&](const hwall::control::FieldSpec& g, auto& field) {
+          using U = std::decay_t<decltype(field)>;
+          if (name != g.name) return;
+          if constexpr (std::is_same_v<U, double>) field = bad;
+          else if constexpr (std::is_same_v<U, int>) field = static_cast<int>(bad);
+          else if constexpr (std::is_same_v<U, Eigen::Vector3d>) field.x() = bad;
+          else if constexpr (std::is_same_v<U, Eigen::VectorXd>) field = Eigen::VectorXd::Constant(7, bad);
+        });
+      };
+    };
+    if constexpr (std::is_same_v<T, hwall::control::BoardPath>) {
+      return;  // an enum: every value is valid
+    } else {
+      if constexpr (!std::is_same_v<T, int>) cases.push_back({f.name, set(kNaN)});
+      if (std::isfinite(f.range.min)) cases.push_back({f.name, set(f.range.min_open ? f.range.min : f.range.min - 1.0)});
+      if (std::isfinite(f.range.max)) cases.push_back({f.name, set(f.range.max_open ? f.range.max : f.range.max + 1.0)});
+    }
+  });
+  EXPECT_GE(fields, 60);
+  EXPECT_GE(cases.size(), 100u);
+  for (const BadParameter& bad : cases) {
+    ControllerConfig config;
+    bad.edit(config);
+    const std::string problems = hwall::control::validateControllerConfig(config, 7);
+    EXPECT_NE(problems.find(bad.name), std::string::npos) << "a bad " << bad.name << " gives: \"" << problems << "\"";
+    EXPECT_THROW(HapticController(rigModel(), rigMap(), config), std::invalid_argument) << bad.name;
+  }
+}
+
+// The benchmark's --set: every field settable by name from text, unknown names refused.
+TEST(HapticControllerConfig, EveryFieldIsSetByNameFromText) {
+  ControllerConfig config;
+  hwall::control::setControllerConfigField(config, "hold_stiffness_N_per_m", "12345.5");
+  EXPECT_EQ(config.hold_stiffness_N_per_m, 12345.5);
+  hwall::control::setControllerConfigField(config, "observer.pinv_max_iterations", "42");
+  EXPECT_EQ(config.observer.pinv_max_iterations, 42);
+  hwall::control::setControllerConfigField(config, "observer.g_Base_m_s2", "0,0,-9.8");
+  EXPECT_EQ(config.observer.g_Base_m_s2, Eigen::Vector3d(0.0, 0.0, -9.8));
+  hwall::control::setControllerConfigField(config, "motion.path", "cartesian");
+  EXPECT_EQ(config.motion.path, hwall::control::BoardPath::kCartesian);
+  *hwall::control::controllerConfigNumber(config, "motion.speed_mps") = 0.25;
+  EXPECT_EQ(config.motion.speed_mps, 0.25);
+  EXPECT_EQ(hwall::control::controllerConfigFieldText(config, "motion.speed_mps"), "0.25");
+  EXPECT_THROW(hwall::control::setControllerConfigField(config, "hold_stifness_N_per_m", "1"), std::invalid_argument);
+  EXPECT_THROW(hwall::control::setControllerConfigField(config, "tick_s", "1ms"), std::invalid_argument);
+  EXPECT_THROW(hwall::control::setControllerConfigField(config, "observer.pinv_max_iterations", "1.5"),
+               std::invalid_argument);
+  EXPECT_THROW(hwall::control::controllerConfigNumber(config, "motion.path"), std::invalid_argument);
+  // Each field's own text round-trips (the setter and the printer agree on every type).
+  ControllerConfig copy;
+  copy.posture_q_rad = Eigen::VectorXd::Constant(7, 0.125);
+  config.posture_q_rad = Eigen::VectorXd::Zero(7);
+  hwall::control::visitFields(copy, [&](const hwall::control::FieldSpec& f, const auto&) {
+    hwall::control::setControllerConfigField(config, f.name, hwall::control::controllerConfigFieldText(copy, f.name));
+    EXPECT_EQ(hwall::control::controllerConfigFieldText(config, f.name),
+              hwall::control::controllerConfigFieldText(copy, f.name));
+  });
+  EXPECT_EQ(config.posture_q_rad, copy.posture_q_rad);
+  EXPECT_EQ(config.motion.path, copy.motion.path);
+}
+
 TEST(HapticControllerConfig, ValidationListsEveryProblemOnItsOwnLine) {
   ControllerConfig config;
   config.tick_s = -1.0;

@@ -1,79 +1,110 @@
-"""launch_ros1/config/controller.yaml against the C++ defaults it documents.
+"""launch_ros1/config/controller.yaml against the controller's own description of its config.
 
-The YAML says its values are the header's defaults (ControllerConfig in haptic_controller.hpp,
-MomentumObserverConfig in force_estimation.hpp, BoardMotionLimits in board_trajectory.hpp)
-and that the benchmarks measure those. The node ignores a key it does not know, so a typo
-would silently keep the default: every key must name a field, and every number must equal
-the field's default.
+hwall::control::visitFields (controller_config.hpp) lists every ControllerConfig field once,
+with its default and valid range; `_core.controller_config_schema()` hands that list to
+Python. The YAML says its values are those defaults, which the benchmarks measure: every key
+must name a field (the node refuses unknown keys too, at start), every field must be in the
+YAML, every value must equal the default and lie in the field's range, and the whole file must
+pass the controller's validation.
 """
 
 from __future__ import annotations
 
-import re
+import math
 from pathlib import Path
 
 import pytest
 import yaml
 
+_core = pytest.importorskip("hwall_py._core", reason="hwall_py._core is built by `make build`")
+
 ROOT = Path(__file__).resolve().parents[2]
 YAML_PATH = ROOT / "launch_ros1" / "config" / "controller.yaml"
-HEADERS = {
-    "": ROOT / "cpp/core/include/hwall/control/haptic_controller.hpp",
-    "observer": ROOT / "cpp/core/include/hwall/control/force_estimation.hpp",
-    "motion": ROOT / "cpp/core/include/hwall/control/board_trajectory.hpp",
-}
-STRUCTS = {"": "ControllerConfig", "observer": "MomentumObserverConfig", "motion": "BoardMotionLimits"}
 # Node parameters that are not ControllerConfig fields (hwall_controller_node reads them).
 NODE_ONLY = {"status_rate_hz"}
-# Fields whose header default is not a number literal; the YAML documents them in comments.
-NOT_NUMERIC = {"posture_q_rad", "g_Base_m_s2", "path"}
+# Fields the YAML may leave out (it shows them in a comment): their default is "not set".
+COMMENTED = {"posture_q_rad"}
 # Keys whose YAML value may differ from the header's default, each with the reason (which the
 # YAML's own comment must give too). None at present: the benchmarks measure what the nodes run.
 DIFFERS: dict[str, str] = {}
-NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+SCHEMA = {field["name"]: field for field in _core.controller_config_schema()}
 
 
-def struct_defaults(header: Path, struct: str) -> dict[str, str]:
-    """name -> default text of the `type name = default;` members of `struct`."""
-    text = header.read_text()
-    start = text.index(f"struct {struct} {{")
-    body = text[start:text.index("\n};", start)]
-    members = re.findall(r"^\s*[\w:<>, ]+?\s+(\w+)\s*=\s*([^;]+);", body, flags=re.MULTILINE)
-    return {name: value.strip() for name, value in members}
-
-
-def yaml_entries() -> list[tuple[str, str, object]]:
+def yaml_params() -> dict[str, object]:
+    """The YAML's parameters by dotted field name ('observer.gain_per_s')."""
     data = yaml.safe_load(YAML_PATH.read_text())
-    entries = []
+    params = {}
     for key, value in data.items():
         if isinstance(value, dict):
-            entries += [(key, k, v) for k, v in value.items()]
+            params.update({f"{key}.{k}": v for k, v in value.items()})
         else:
-            entries.append(("", key, value))
-    return entries
+            params[key] = value
+    return params
 
 
-def test_the_parser_finds_the_structs():
-    # A parser that found nothing would let every check below pass.
-    for group, header in HEADERS.items():
-        defaults = struct_defaults(header, STRUCTS[group])
-        assert len(defaults) >= 5, f"{STRUCTS[group]}: only {sorted(defaults)}"
-    assert struct_defaults(HEADERS[""], "ControllerConfig")["hold_stiffness_N_per_m"] == "20000.0"
+def in_range(field: dict, value: float) -> bool:
+    if not math.isfinite(value):
+        return False
+    lo, hi = field["min"], field["max"]
+    if lo is not None and (value <= lo if field["min_open"] else value < lo):
+        return False
+    if hi is not None and (value >= hi if field["max_open"] else value > hi):
+        return False
+    return True
 
 
-@pytest.mark.parametrize("group,key,value", yaml_entries(), ids=lambda x: str(x))
-def test_every_yaml_key_is_a_field_with_that_default(group, key, value):
-    if group == "" and key in NODE_ONLY:
+def test_the_schema_lists_the_fields():
+    # A schema that listed nothing would let every check below pass.
+    assert len(SCHEMA) >= 60, sorted(SCHEMA)
+    hold = SCHEMA["hold_stiffness_N_per_m"]
+    assert hold["default"] == 20000.0 and hold["min"] == 0.0 and hold["min_open"] and hold["max"] is None
+    assert SCHEMA["observer.gain_per_s"]["key"] == "observer/gain_per_s"
+    assert SCHEMA["motion.path"]["choices"] == ["cylindrical", "cartesian"]
+    for name, field in SCHEMA.items():
+        assert field["doc"], f"{name} has no doc"
+        if field["type"] in ("float", "int"):
+            assert in_range(field, field["default"]), f"{name}'s default {field['default']} is outside {field['range']}"
+
+
+@pytest.mark.parametrize("name,value", sorted(yaml_params().items()), ids=str)
+def test_every_yaml_key_is_a_field_with_that_default(name, value):
+    if name in NODE_ONLY:
         return
-    defaults = struct_defaults(HEADERS[group], STRUCTS[group])
-    where = f"{group + '/' if group else ''}{key}"
-    assert key in defaults, (
-        f"{YAML_PATH.name}: '{where}' is not a field of {STRUCTS[group]}; the node would ignore it "
-        f"(fields: {', '.join(sorted(defaults))})")
-    if key in NOT_NUMERIC or where in DIFFERS:
+    assert name in SCHEMA, (
+        f"{YAML_PATH.name}: '{name}' is not a ControllerConfig field; the node would refuse it "
+        f"(fields: {', '.join(sorted(SCHEMA))})")
+    field = SCHEMA[name]
+    if field["type"] in ("float", "int"):
+        assert in_range(field, float(value)), f"{YAML_PATH.name}: {name} = {value} is outside {field['range']}"
+    if name in DIFFERS:
         return
-    default = defaults[key]
-    assert NUMBER.match(default), f"{STRUCTS[group]}.{key} = {default}: add it to NOT_NUMERIC"
-    assert float(value) == pytest.approx(float(default), rel=1e-12, abs=0.0), (
-        f"{YAML_PATH.name}: {where} = {value}, but the header's default is {default}: the benchmarks "
-        "measure the default; change both, or enter the key in DIFFERS with the reason and say it in the YAML")
+    default = field["default"]
+    if field["type"] in ("vector", "vector3"):
+        assert [float(v) for v in value] == pytest.approx(default, rel=1e-12, abs=0.0), f"{name}: {value} != {default}"
+    elif field["type"] == "choice":
+        assert value == default, f"{YAML_PATH.name}: {name} = {value}, but the header's default is {default}"
+    else:
+        assert float(value) == pytest.approx(float(default), rel=1e-12, abs=0.0), (
+            f"{YAML_PATH.name}: {name} = {value}, but the header's default is {default}: the benchmarks "
+            "measure the default; change both, or enter the key in DIFFERS with the reason and say it in the YAML")
+
+
+def test_every_field_is_in_the_yaml():
+    missing = sorted(set(SCHEMA) - set(yaml_params()) - COMMENTED)
+    assert not missing, f"{YAML_PATH.name} does not document {missing}"
+    for name in COMMENTED:
+        assert name in YAML_PATH.read_text(), f"{YAML_PATH.name} should show {name} in a comment"
+
+
+def test_the_yaml_passes_the_controller_validation():
+    params = {k: v for k, v in yaml_params().items() if k not in NODE_ONLY}
+    assert _core.validate_controller_params(params) == ""
+
+
+def test_the_validation_names_a_bad_value_and_an_unknown_key():
+    # The checks above would pass on a validator that says nothing.
+    problems = _core.validate_controller_params({"hold_stiffness_N_per_m": -1.0, "hold_stifness_N_per_m": 1.0})
+    assert "hold_stiffness_N_per_m must be finite and > 0" in problems
+    assert "hold_stifness_N_per_m is not a ControllerConfig field" in problems
+    assert "motion.path has the wrong type" in _core.validate_controller_params({"motion.path": "diagonal"})

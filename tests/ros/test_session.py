@@ -21,8 +21,13 @@ import rostest
 from hwall.msg import HapticStatus, HapticTarget, SimTruth
 from rosgraph_msgs.msg import Log
 
-IDLE, APPROACH, HOLD, DOOR, UNREACHABLE, SAFE_STOP = range(6)
-MODE_NAMES = ["IDLE", "APPROACH", "HOLD", "DOOR", "UNREACHABLE", "SAFE_STOP"]
+# The modes from the generated message (msg/HapticStatus.msg; the controller node
+# static_asserts its Mode enum against the same constants).
+MODE_NAMES = {getattr(HapticStatus, name): name
+              for name in ("IDLE", "APPROACH", "HOLD", "DOOR", "UNREACHABLE", "SAFE_STOP")}
+IDLE, APPROACH, HOLD, DOOR, UNREACHABLE, SAFE_STOP = (HapticStatus.IDLE, HapticStatus.APPROACH, HapticStatus.HOLD,
+                                                      HapticStatus.DOOR, HapticStatus.UNREACHABLE,
+                                                      HapticStatus.SAFE_STOP)
 BAD_TARGET_ID = 999          # the test's own targets, told apart from the source's
 FORCE_TOLERANCE_N = 3.0      # estimated vs true peak push
 STILL_TOLERANCE_M = 0.01     # "the board does not move"

@@ -2,6 +2,9 @@
 // as a static wall or lets it yield as a revolving door, and keeps the arm safe. Joint
 // torques out, at every tick of the robot's state stream (1 kHz). No ROS.
 //
+// The configuration (ControllerConfig, with its one field list) is in controller_config.hpp;
+// update()'s stages, one function each, are in controller_stages.hpp.
+//
 // Lifecycle (franka_ros-like): construct with the model, the map and the config (all
 // allocation and validation here; throws std::invalid_argument naming the bad parameter),
 // start(state) once the first robot state is in (the board holds where it is), then per tick
@@ -42,6 +45,7 @@
 #include <memory>
 
 #include "hwall/control/board_trajectory.hpp"
+#include "hwall/control/controller_config.hpp"
 #include "hwall/control/door.hpp"
 #include "hwall/control/force_estimation.hpp"
 #include "hwall/map/map_lookup.hpp"
@@ -109,89 +113,10 @@ struct ControllerStatus {
   Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();      // measured (FK)
   Eigen::Isometry3d X_BasePanelRef = Eigen::Isometry3d::Identity();   // the reference
   Eigen::Matrix<double, 6, 1> V_BasePanel = Eigen::Matrix<double, 6, 1>::Zero();  // measured twist
-  bool board_arrived = false;     // the reference is at its goal, the board within 2 mm and 0.01 rad of it, slower than 1 cm/s
-                                  // (it stays true until 3 mm, 0.015 rad or 2.5 cm/s)
+  bool board_arrived = false;     // the reference is at its goal, the board near it and slow (ControllerConfig's
+                                  // arrived_* bounds, with hysteresis)
   double contact_time_s = -1.0;   // state time of the last contact onset
 };
-
-struct ControllerConfig {
-  double tick_s = 1e-3;
-  // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
-  // N m/rad; damping as ratio of critical for an effective mass / inertia.
-  // Approach: stiff enough that the board has settled at the contact point before the hand
-  // comes (3000 N/m and 100 N m/rad left it still converging in 24 of 60 benchmark touches;
-  // the yaw was the slow part).
-  double approach_stiffness_N_per_m = 6000.0;
-  double approach_rot_stiffness_Nm_per_rad = 300.0;
-  double hold_stiffness_N_per_m = 20000.0;
-  double hold_rot_stiffness_Nm_per_rad = 300.0;
-  double damping_ratio = 0.8;
-  double effective_mass_kg = 4.0;
-  double effective_inertia_kg_m2 = 0.15;
-  double integral_gain_per_s = 4.0;      // of the free-motion co-location integral
-  double integral_limit_N = 30.0;
-  double integral_limit_Nm = 3.0;
-  double posture_stiffness_Nm_per_rad = 10.0;  // nullspace
-  double posture_damping_Nm_s_per_rad = 2.0;
-  Eigen::VectorXd posture_q_rad;         // empty: the posture at start()
-  // Joint damping. In contact and in HOLD and DOOR (a door from its target on: the hand's
-  // first tap meets the closed light door) it acts on every joint and damps the hand's
-  // impact; in IDLE and APPROACH only its nullspace part acts (through the posture's
-  // projector): it damps the elbow's self-motion (at 2 N m s/rad that took A4 to 90 % of its
-  // speed limit on the rig with 5 % mass error) without dragging the board off its path
-  // (on every joint it held the board's orientation up to 7 deg behind the reference, and
-  // the board then settled with a time constant of about 1 s).
-  double joint_damping_Nm_s_per_rad = 5.0;
-  // Joint speed brake: a joint faster than joint_speed_brake_fraction of its velocity limit
-  // gets joint_speed_brake_Nm_s_per_rad per rad/s above it against its motion (in free motion
-  // no joint damping holds a fast joint back any more). Between the path's
-  // reference_joint_speed_fraction, which it must not fight, and the safe stop's
-  // velocity_limit_fraction.
-  double joint_speed_brake_fraction = 0.7;
-  double joint_speed_brake_Nm_s_per_rad = 20.0;
-  // Joint limits: repulsion within joint_limit_zone_rad of a position limit; SAFE_STOP past
-  // it, or past velocity_limit_fraction of a velocity limit; torque commands clamped to
-  // torque_limit_fraction of the URDF's effort limits.
-  double joint_limit_zone_rad = 0.15;
-  double joint_limit_stiffness_Nm_per_rad = 300.0;
-  double joint_limit_damping_Nm_s_per_rad = 50.0;  // in the zone, while moving toward the limit
-  double velocity_limit_fraction = 0.9;
-  // The board's path runs slower wherever it would ask a joint for more than this fraction
-  // of its velocity limit (the Cartesian limits in `motion` do not bound joint speeds).
-  double reference_joint_speed_fraction = 0.6;
-  double torque_limit_fraction = 0.95;
-  // Contact.
-  double contact_threshold_N = 3.0;
-  // While the reference moves faster than contact_moving_speed_mps (the observer then carries
-  // the dynamic model's error). Not from 2 cm/s: a board met while it still slows to a halt
-  // (at 4..5 cm/s) was detected only 180 ms after the true force passed 3 N.
-  double contact_threshold_moving_N = 8.0;
-  double contact_moving_speed_mps = 0.05;
-  double release_threshold_N = 1.5;
-  double release_time_s = 0.25;
-  double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
-  double yield_rate_per_s = 50.0;        // how fast the reference backs off past the limit
-  // Targets.
-  double target_timeout_s = 0.5;
-  double max_target_distance_m = 1.6;
-  double door_virtual_mass_kg = 0.2;         // m ddx is felt beside k dx: 1 kg gave 0.5 N at a hand's 0.5 m/s^2
-  double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
-  double door_max_angle_rad = 1.2;
-  double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
-  // Extra door damping when the leaf leaves its frame, decaying over door_impact_damping_time_s
-  // (DoorParams::impact_damping_Ns_per_m: a tap does not send the light leaf swinging back into
-  // the hand).
-  double door_impact_damping_Ns_per_m = 40.0;
-  double door_impact_damping_time_s = 0.05;
-  double map_margin_m = -1.0;            // < 0: the map's own lookup margin
-  MomentumObserverConfig observer;
-  // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
-  // apart touch points cuts the inner edge of the workspace, where the elbow meets its limit.
-  BoardMotionLimits motion{BoardPath::kCylindrical};
-};
-
-// Every problem of the config, one line each (names the parameter); empty when valid.
-std::string validateControllerConfig(const ControllerConfig& config, int num_joints);
 
 class HapticController {
  public:

@@ -1,0 +1,268 @@
+// The haptic controller's configuration, described once. `ControllerConfig` holds the
+// values; `visitFields` lists every field once with its name, its valid range and a one-line
+// doc. Everything else is derived from that list: validateControllerConfig (range checks plus
+// the few relations between fields, below), hwall_controller_node's ROS parameters (key: the
+// name with '/' for '.'; unknown keys refused), the Python schema (`_core.controller_config_schema()`,
+// which tests/python/test_controller_yaml.py checks launch_ros1/config/controller.yaml
+// against) and the benchmark's `--set NAME=VALUE` (setControllerConfigField).
+//
+// To add a field: a member with its default here, one line in visitFields, one key in
+// controller.yaml. Nothing else lists the fields.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <limits>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hwall/control/board_trajectory.hpp"
+#include "hwall/control/force_estimation.hpp"
+#include "hwall/geometry/angles.hpp"
+
+namespace hwall::control {
+
+struct ControllerConfig {
+  double tick_s = 1e-3;
+  // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
+  // N m/rad; damping as ratio of critical for an effective mass / inertia.
+  // Approach: stiff enough that the board has settled at the contact point before the hand
+  // comes (3000 N/m and 100 N m/rad left it still converging in 24 of 60 benchmark touches;
+  // the yaw was the slow part).
+  double approach_stiffness_N_per_m = 6000.0;
+  double approach_rot_stiffness_Nm_per_rad = 300.0;
+  double hold_stiffness_N_per_m = 20000.0;
+  double hold_rot_stiffness_Nm_per_rad = 300.0;
+  double damping_ratio = 0.8;
+  double effective_mass_kg = 4.0;
+  double effective_inertia_kg_m2 = 0.15;
+  double integral_gain_per_s = 4.0;      // of the free-motion co-location integral
+  double integral_limit_N = 30.0;
+  double integral_limit_Nm = 3.0;
+  // The integral runs only while the board is this close to its reference (far off, the
+  // error is the path's, not the gravity model's).
+  double integral_zone_m = 0.02;
+  double posture_stiffness_Nm_per_rad = 10.0;  // nullspace
+  double posture_damping_Nm_s_per_rad = 2.0;
+  Eigen::VectorXd posture_q_rad;         // empty: the posture at start()
+  // Damped pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1 of the nullspace projector and the
+  // reference's joint speeds: lambda^2 keeps it bounded at a singularity.
+  double pinv_damping_squared = 1e-4;
+  // Joint damping. In contact and in HOLD and DOOR (a door from its target on: the hand's
+  // first tap meets the closed light door) it acts on every joint and damps the hand's
+  // impact; in IDLE and APPROACH only its nullspace part acts (through the posture's
+  // projector): it damps the elbow's self-motion (at 2 N m s/rad that took A4 to 90 % of its
+  // speed limit on the rig with 5 % mass error) without dragging the board off its path
+  // (on every joint it held the board's orientation up to 7 deg behind the reference, and
+  // the board then settled with a time constant of about 1 s).
+  double joint_damping_Nm_s_per_rad = 5.0;
+  // Joint speed brake: a joint faster than joint_speed_brake_fraction of its velocity limit
+  // gets joint_speed_brake_Nm_s_per_rad per rad/s above it against its motion (in free motion
+  // no joint damping holds a fast joint back any more). Between the path's
+  // reference_joint_speed_fraction, which it must not fight, and the safe stop's
+  // velocity_limit_fraction.
+  double joint_speed_brake_fraction = 0.7;
+  double joint_speed_brake_Nm_s_per_rad = 20.0;
+  // Joint limits: repulsion within joint_limit_zone_rad of a position limit; SAFE_STOP past
+  // it, or past velocity_limit_fraction of a velocity limit; torque commands clamped to
+  // torque_limit_fraction of the URDF's effort limits.
+  double joint_limit_zone_rad = 0.15;
+  double joint_limit_stiffness_Nm_per_rad = 300.0;
+  double joint_limit_damping_Nm_s_per_rad = 50.0;  // in the zone, while moving toward the limit
+  double velocity_limit_fraction = 0.9;
+  // The board's path runs slower wherever it would ask a joint for more than this fraction
+  // of its velocity limit (the Cartesian limits in `motion` do not bound joint speeds). It
+  // slows at once and gets back to full speed within reference_speed_recovery_s.
+  double reference_joint_speed_fraction = 0.6;
+  double reference_speed_recovery_s = 0.2;
+  double torque_limit_fraction = 0.95;
+  // SAFE_STOP's joint hold: critically damped at this bandwidth on every joint whatever the
+  // posture (the mass matrix scales spring and damper; a fixed joint gain rings on the shoulder).
+  double safe_stop_bandwidth_rad_s = 10.0;
+  // Contact.
+  double contact_threshold_N = 3.0;
+  // While the reference moves faster than contact_moving_speed_mps (the observer then carries
+  // the dynamic model's error). Not from 2 cm/s: a board met while it still slows to a halt
+  // (at 4..5 cm/s) was detected only 180 ms after the true force passed 3 N.
+  double contact_threshold_moving_N = 8.0;
+  double contact_moving_speed_mps = 0.05;
+  double release_threshold_N = 1.5;
+  double release_time_s = 0.25;
+  double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
+  double yield_rate_per_s = 50.0;        // how fast the reference backs off past the limit
+  // status.board_arrived: the reference at its goal and the board within arrived_position_m,
+  // arrived_angle_rad and slower than arrived_speed_mps; it stays arrived until the *_leave_*
+  // bounds (hysteresis: a board settling at its goal crosses 1 cm/s more than once; 2.5 cm/s
+  // is half the contact speed target).
+  double arrived_position_m = 0.002;
+  double arrived_position_leave_m = 0.003;
+  double arrived_angle_rad = 0.01;
+  double arrived_angle_leave_rad = 0.015;
+  double arrived_speed_mps = 0.01;
+  double arrived_speed_leave_mps = 0.025;
+  // Targets.
+  double target_timeout_s = 0.5;
+  double max_target_distance_m = 1.6;
+  double door_virtual_mass_kg = 0.2;         // m ddx is felt beside k dx: 1 kg gave 0.5 N at a hand's 0.5 m/s^2
+  double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
+  double door_max_angle_rad = 1.2;
+  double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
+  // Extra door damping when the leaf leaves its frame, decaying over door_impact_damping_time_s
+  // (DoorParams::impact_damping_Ns_per_m: a tap does not send the light leaf swinging back into
+  // the hand).
+  double door_impact_damping_Ns_per_m = 40.0;
+  double door_impact_damping_time_s = 0.05;
+  // The door's swing is checked on the map every door_swing_check_step_rad (with each
+  // angle's own yaw): it stops opening where the board can no longer follow, but opens at
+  // least door_min_swing_rad (a door model needs a swing).
+  double door_swing_check_step_rad = 2.0 * geometry::kPi / 180.0;
+  double door_min_swing_rad = 1e-3;
+  // A released door closer than door_rest_angle_rad and slower than door_rest_rate_rad_s is
+  // shut: it waits for the next push.
+  double door_rest_angle_rad = 1e-4;
+  double door_rest_rate_rad_s = 1e-3;
+  double map_margin_m = -1.0;            // < 0: the map's own lookup margin
+  MomentumObserverConfig observer;
+  // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
+  // apart touch points cuts the inner edge of the workspace, where the elbow meets its limit.
+  BoardMotionLimits motion{BoardPath::kCylindrical};
+};
+
+// A field's valid values: finite and between min and max (each bound open or closed;
+// infinite bounds mean no bound). Vector fields: every element.
+struct FieldRange {
+  double min = -std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();
+  bool min_open = false;
+  bool max_open = false;
+
+  bool contains(double value) const;
+  std::string text() const;  // "> 0", ">= 0", "in (0, 1]", "finite"
+};
+
+namespace range {
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+inline constexpr FieldRange kFinite{};
+inline constexpr FieldRange kPositive{0.0, kInf, true, false};
+inline constexpr FieldRange kNonNegative{0.0, kInf, false, false};
+inline constexpr FieldRange kAtLeastOne{1.0, kInf, false, false};
+inline constexpr FieldRange openClosed(double lo, double hi) { return {lo, hi, true, false}; }
+inline constexpr FieldRange closedOpen(double lo, double hi) { return {lo, hi, false, true}; }
+inline constexpr FieldRange open(double lo, double hi) { return {lo, hi, true, true}; }
+}  // namespace range
+
+// What visitFields tells about a field. name: the parameter's name ("observer.gain_per_s"
+// for nested ones; ROS key "observer/gain_per_s"); the unit is the name's suffix.
+struct FieldSpec {
+  const char* name;
+  FieldRange range;
+  const char* doc;
+};
+
+// Calls visitor(spec, field) for every field of `config` (ControllerConfig or const
+// ControllerConfig), in a fixed order. Field types: double, int, Eigen::VectorXd (size 0 or
+// one per joint), Eigen::Vector3d, BoardPath.
+template <class Config, class Visitor>
+void visitFields(Config&& c, Visitor&& visit) {
+  using namespace range;
+  visit(FieldSpec{"tick_s", kPositive, "the robot's state period: one update per state message"}, c.tick_s);
+  visit(FieldSpec{"approach_stiffness_N_per_m", kPositive, "translational stiffness while moving to and waiting at the contact point"}, c.approach_stiffness_N_per_m);
+  visit(FieldSpec{"approach_rot_stiffness_Nm_per_rad", kPositive, "rotational stiffness, same"}, c.approach_rot_stiffness_Nm_per_rad);
+  visit(FieldSpec{"hold_stiffness_N_per_m", kPositive, "translational stiffness of a static wall in contact"}, c.hold_stiffness_N_per_m);
+  visit(FieldSpec{"hold_rot_stiffness_Nm_per_rad", kPositive, "rotational stiffness, same"}, c.hold_rot_stiffness_Nm_per_rad);
+  visit(FieldSpec{"damping_ratio", kPositive, "Cartesian damping, ratio of critical for the effective mass and inertia"}, c.damping_ratio);
+  visit(FieldSpec{"effective_mass_kg", kPositive, "the arm's apparent mass at the panel (damping, feed-forward)"}, c.effective_mass_kg);
+  visit(FieldSpec{"effective_inertia_kg_m2", kPositive, "the arm's apparent inertia at the panel"}, c.effective_inertia_kg_m2);
+  visit(FieldSpec{"integral_gain_per_s", kNonNegative, "free-motion co-location integral (0: off)"}, c.integral_gain_per_s);
+  visit(FieldSpec{"integral_limit_N", kNonNegative, "bound of the integral's force"}, c.integral_limit_N);
+  visit(FieldSpec{"integral_limit_Nm", kNonNegative, "bound of the integral's torque"}, c.integral_limit_Nm);
+  visit(FieldSpec{"integral_zone_m", kPositive, "the integral runs only this close to the reference"}, c.integral_zone_m);
+  visit(FieldSpec{"posture_stiffness_Nm_per_rad", kNonNegative, "nullspace posture spring"}, c.posture_stiffness_Nm_per_rad);
+  visit(FieldSpec{"posture_damping_Nm_s_per_rad", kNonNegative, "nullspace posture damper"}, c.posture_damping_Nm_s_per_rad);
+  visit(FieldSpec{"posture_q_rad", kFinite, "nullspace posture, one angle per joint; empty: the posture at start"}, c.posture_q_rad);
+  visit(FieldSpec{"pinv_damping_squared", kPositive, "lambda^2 of the damped Jacobian pseudo-inverse"}, c.pinv_damping_squared);
+  visit(FieldSpec{"joint_damping_Nm_s_per_rad", kNonNegative, "joint damping: all joints in contact, nullspace part in free motion"}, c.joint_damping_Nm_s_per_rad);
+  visit(FieldSpec{"joint_speed_brake_fraction", openClosed(0.0, 1.0), "a joint faster than this fraction of its speed limit is braked"}, c.joint_speed_brake_fraction);
+  visit(FieldSpec{"joint_speed_brake_Nm_s_per_rad", kNonNegative, "the brake, per rad/s above that"}, c.joint_speed_brake_Nm_s_per_rad);
+  visit(FieldSpec{"joint_limit_zone_rad", kPositive, "joint-limit repulsion this close to a position limit"}, c.joint_limit_zone_rad);
+  visit(FieldSpec{"joint_limit_stiffness_Nm_per_rad", kNonNegative, "joint-limit spring"}, c.joint_limit_stiffness_Nm_per_rad);
+  visit(FieldSpec{"joint_limit_damping_Nm_s_per_rad", kNonNegative, "joint-limit damper, toward the limit only"}, c.joint_limit_damping_Nm_s_per_rad);
+  visit(FieldSpec{"velocity_limit_fraction", openClosed(0.0, 1.0), "SAFE_STOP above this fraction of a joint's velocity limit"}, c.velocity_limit_fraction);
+  visit(FieldSpec{"reference_joint_speed_fraction", openClosed(0.0, 1.0), "the path slows where a joint would pass this fraction of its limit"}, c.reference_joint_speed_fraction);
+  visit(FieldSpec{"reference_speed_recovery_s", kPositive, "time the slowed path takes back to full speed"}, c.reference_speed_recovery_s);
+  visit(FieldSpec{"torque_limit_fraction", openClosed(0.0, 1.0), "torque commands clamped to this fraction of the effort limits"}, c.torque_limit_fraction);
+  visit(FieldSpec{"safe_stop_bandwidth_rad_s", kPositive, "SAFE_STOP joint hold, critically damped at this bandwidth"}, c.safe_stop_bandwidth_rad_s);
+  visit(FieldSpec{"contact_threshold_N", kPositive, "f_perp above it: in contact"}, c.contact_threshold_N);
+  visit(FieldSpec{"contact_threshold_moving_N", kPositive, "the threshold while the reference moves"}, c.contact_threshold_moving_N);
+  visit(FieldSpec{"contact_moving_speed_mps", kNonNegative, "the reference 'moves': faster than this"}, c.contact_moving_speed_mps);
+  visit(FieldSpec{"release_threshold_N", kPositive, "below it for release_time_s: released"}, c.release_threshold_N);
+  visit(FieldSpec{"release_time_s", kPositive, "how long below the release threshold"}, c.release_time_s);
+  visit(FieldSpec{"force_limit_N", kPositive, "ISO/TS 15066 hand limit: past it the board yields"}, c.force_limit_N);
+  visit(FieldSpec{"yield_rate_per_s", kPositive, "how fast the reference backs off past the limit"}, c.yield_rate_per_s);
+  visit(FieldSpec{"arrived_position_m", kPositive, "board_arrived within this distance of the reference"}, c.arrived_position_m);
+  visit(FieldSpec{"arrived_position_leave_m", kPositive, "... and stays arrived until this far"}, c.arrived_position_leave_m);
+  visit(FieldSpec{"arrived_angle_rad", kPositive, "board_arrived within this rotation of the reference"}, c.arrived_angle_rad);
+  visit(FieldSpec{"arrived_angle_leave_rad", kPositive, "... and stays arrived until this far"}, c.arrived_angle_leave_rad);
+  visit(FieldSpec{"arrived_speed_mps", kPositive, "board_arrived slower than this"}, c.arrived_speed_mps);
+  visit(FieldSpec{"arrived_speed_leave_mps", kPositive, "... and stays arrived until this fast"}, c.arrived_speed_leave_mps);
+  visit(FieldSpec{"target_timeout_s", kPositive, "no target message for this long: stale, the board holds"}, c.target_timeout_s);
+  visit(FieldSpec{"max_target_distance_m", kPositive, "contact points farther from the base are rejected"}, c.max_target_distance_m);
+  visit(FieldSpec{"door_virtual_mass_kg", kPositive, "the door leaf as felt at the contact point"}, c.door_virtual_mass_kg);
+  visit(FieldSpec{"door_contact_threshold_N", kFinite, "f_perp that starts the door's swing"}, c.door_contact_threshold_N);
+  visit(FieldSpec{"door_max_angle_rad", openClosed(0.0, geometry::kPi / 2.0), "the door opens at most this far"}, c.door_max_angle_rad);
+  visit(FieldSpec{"door_max_closing_speed_mps", kPositive, "the door closer's speed limit"}, c.door_max_closing_speed_mps);
+  visit(FieldSpec{"door_impact_damping_Ns_per_m", kNonNegative, "extra door damping as the leaf leaves its frame (0: off)"}, c.door_impact_damping_Ns_per_m);
+  visit(FieldSpec{"door_impact_damping_time_s", kPositive, "its decay time constant"}, c.door_impact_damping_time_s);
+  visit(FieldSpec{"door_swing_check_step_rad", kPositive, "the swing's reachability is checked at this step"}, c.door_swing_check_step_rad);
+  visit(FieldSpec{"door_min_swing_rad", kPositive, "a door opens at least this far even where the map cuts it"}, c.door_min_swing_rad);
+  visit(FieldSpec{"door_rest_angle_rad", kPositive, "a released door this close to shut ..."}, c.door_rest_angle_rad);
+  visit(FieldSpec{"door_rest_rate_rad_s", kPositive, "... and this slow is shut again"}, c.door_rest_rate_rad_s);
+  visit(FieldSpec{"map_margin_m", kFinite, "s-margin of the reachability lookup; < 0: the map's own"}, c.map_margin_m);
+  visit(FieldSpec{"observer.sample_frequency_Hz", kPositive, "momentum observer rate: must be 1 / tick_s"}, c.observer.sample_frequency_Hz);
+  visit(FieldSpec{"observer.gain_per_s", kPositive, "observer bandwidth (gain times tick_s < 1)"}, c.observer.gain_per_s);
+  visit(FieldSpec{"observer.filter_constant", closedOpen(0.0, 1.0), "KDL's low-pass on the measured torques"}, c.observer.filter_constant);
+  visit(FieldSpec{"observer.pinv_eps", kPositive, "SVD threshold of the Jacobian pseudo-inverse"}, c.observer.pinv_eps);
+  visit(FieldSpec{"observer.pinv_max_iterations", kAtLeastOne, "SVD iterations"}, c.observer.pinv_max_iterations);
+  visit(FieldSpec{"observer.g_Base_m_s2", kFinite, "gravity in the base frame"}, c.observer.g_Base_m_s2);
+  visit(FieldSpec{"motion.path", kFinite, "cylindrical (arcs round the base axis) or cartesian (straight chords)"}, c.motion.path);
+  visit(FieldSpec{"motion.speed_mps", kPositive, "path speed limit per coordinate of the panel centre"}, c.motion.speed_mps);
+  visit(FieldSpec{"motion.accel_mps2", kPositive, "path acceleration limit"}, c.motion.accel_mps2);
+  visit(FieldSpec{"motion.jerk_mps3", kPositive, "path jerk limit"}, c.motion.jerk_mps3);
+  visit(FieldSpec{"motion.yaw_rate_rad_s", kPositive, "yaw rate limit"}, c.motion.yaw_rate_rad_s);
+  visit(FieldSpec{"motion.yaw_accel_rad_s2", kPositive, "yaw acceleration limit"}, c.motion.yaw_accel_rad_s2);
+  visit(FieldSpec{"motion.yaw_jerk_rad_s3", kPositive, "yaw jerk limit"}, c.motion.yaw_jerk_rad_s3);
+  visit(FieldSpec{"motion.replan_tolerance_m", kPositive, "goal moves smaller than this are ignored while moving"}, c.motion.replan_tolerance_m);
+  visit(FieldSpec{"motion.replan_tolerance_rad", kPositive, "goal turns smaller than this are ignored while moving"}, c.motion.replan_tolerance_rad);
+}
+
+// Every problem of the config, one line each, naming the parameter and its valid range;
+// empty when valid. Each field's range (visitFields), then the relations between fields:
+//   reference_joint_speed_fraction <= joint_speed_brake_fraction < velocity_limit_fraction,
+//   reference_joint_speed_fraction < velocity_limit_fraction,
+//   release_threshold_N < contact_threshold_N <= contact_threshold_moving_N,
+//   contact_threshold_N < force_limit_N, release_threshold_N < door_contact_threshold_N,
+//   arrived_*_m/_rad/_mps <= the matching arrived_*_leave_*,
+//   observer.gain_per_s * tick_s < 1, observer.sample_frequency_Hz = 1 / tick_s,
+//   posture_q_rad empty or one value per joint.
+std::string validateControllerConfig(const ControllerConfig& config, int num_joints);
+
+// "motion.path" values.
+const char* toString(BoardPath path) noexcept;
+// Throws std::invalid_argument naming the accepted words.
+BoardPath boardPathFromString(std::string_view text);
+
+// The benchmark's --set: the field called `name` (visitFields' name) set from `value`:
+// a number ("2.5", "1e-3"), a whole number for int fields, a comma-separated list for vector
+// fields ("0,0,-9.81"), "cylindrical"/"cartesian" for motion.path. Throws
+// std::invalid_argument naming the field and the problem (unknown name: lists the known
+// ones). Does not validate the result: validateControllerConfig does.
+void setControllerConfigField(ControllerConfig& config, std::string_view name, std::string_view value);
+// The double field called `name`, for callers that set numbers in place (the benchmark's
+// --set); throws std::invalid_argument like setControllerConfigField, and for a field that
+// is not a double (say which it is).
+double* controllerConfigNumber(ControllerConfig& config, std::string_view name);
+// The field's value as setControllerConfigField reads it (for printing what was changed).
+std::string controllerConfigFieldText(const ControllerConfig& config, std::string_view name);
+
+}  // namespace hwall::control

@@ -1,0 +1,195 @@
+// The stages of HapticController::update(), one function each, over plain structs
+// (Pinocchio style: a model that does not change after construction, the config, and a data
+// struct that holds the controller's state and workspaces). update() is their sequence:
+//
+//   checkState            the robot state usable?  (no: enterSafeStop + safeStopTorque)
+//   computeKinematics     FK, Jacobian, twist, gravity, damped pseudo-inverse
+//   estimateWrench        momentum observer and static estimator -> f_perp
+//   (SAFE_STOP: safeStopTorque)
+//   watchTarget           a target that stopped coming is not followed any more
+//   detectContact         contact onset and release, and the mode changes they cause
+//   stepReference         the board's reference: the path (slowed for the joints) or the door
+//   applyForceLimit       past force_limit_N the reference backs off along the normal
+//   impedanceWrench       gains, pose error, co-location integral -> Cartesian wrench
+//   jointTorques          J^T F, nullspace posture, joint damping, gravity and Coriolis
+//   addJointLimitTorques  joint speed brake and joint-limit springs/dampers
+//   clampTorque           torque_limit_fraction of the effort limits
+//   fillStatus            status, board_arrived
+//
+// Each stage reads and writes only what its signature names; none allocates (the caller
+// sizes ControllerData once, see ControllerData::resize).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <optional>
+
+#include "hwall/control/board_trajectory.hpp"
+#include "hwall/control/controller_config.hpp"
+#include "hwall/control/haptic_controller.hpp"
+#include "hwall/control/door.hpp"
+#include "hwall/control/force_estimation.hpp"
+#include "hwall/map/map_lookup.hpp"
+#include "hwall/model/robot_dynamics.hpp"
+#include "hwall/model/robot_model.hpp"
+
+namespace hwall::control::stages {
+
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+using Matrix6Xd = Eigen::Matrix<double, 6, Eigen::Dynamic>;
+
+// What does not change after construction.
+struct ControllerModel {
+  const model::RobotModel& robot;
+  const map::ReachabilityLookup& map;
+  const ControllerConfig& config;
+  Eigen::VectorXd tau_limit_Nm;  // torque_limit_fraction of the effort limits
+};
+ControllerModel makeControllerModel(const model::RobotModel& robot, const map::ReachabilityLookup& map,
+                                    const ControllerConfig& config);
+
+// The robot at this tick, from the state alone.
+struct Kinematics {
+  Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();
+  Matrix6Xd J;                   // panel Jacobian, base frame, panel origin
+  Vector6d V_BasePanel = Vector6d::Zero();
+  Eigen::VectorXd g_Nm;          // gravity torques
+  Eigen::MatrixXd jt_pinv;       // the damped J^+ = J^T (J J^T + lambda^2 I)^-1, n x 6
+  Matrix6d JJt = Matrix6d::Zero();
+  Eigen::LLT<Matrix6d> JJt_llt;
+};
+
+// The reference of this tick (base frame).
+struct Reference {
+  Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();
+  Vector6d V = Vector6d::Zero();
+  Vector6d A = Vector6d::Zero();
+};
+
+// Cartesian impedance gains (diagonal, translation then rotation).
+struct ImpedanceGains {
+  Matrix6d K = Matrix6d::Zero();
+  Matrix6d D = Matrix6d::Zero();
+};
+
+// The controller's state and workspaces.
+struct ControllerData {
+  explicit ControllerData(const ControllerConfig& config) : trajectory(config.motion) {}
+  void resize(int num_joints);  // every vector and matrix, once
+
+  // Mode logic.
+  Mode mode = Mode::kIdle;
+  Fault fault = Fault::kNone;
+  bool started = false;
+  bool last_state_good = false;
+  bool in_contact = false;
+  bool target_active = false;
+  bool following = false;
+  bool door_engaged = false;
+  double below_release_s = 0.0;
+  double yield_m = 0.0;
+  double time_scale = 1.0;  // reference time per real time (joint speed limit)
+  double last_t_s = 0.0;
+  double last_target_s = 0.0;
+  HapticTarget target;
+  ControllerStatus status;
+  BoardTrajectory trajectory;
+  std::optional<DoorModel> door;
+  // Posture and holds.
+  Eigen::VectorXd q_good, gravity_good, q_hold, posture;
+  Vector6d integral_F = Vector6d::Zero();
+  // This tick.
+  Kinematics kin;
+  Reference ref;
+  ImpedanceGains gains;
+  double f_perp_N = 0.0;
+  Eigen::VectorXd tau, tau_task, tau_null, qdot_ref;
+  Eigen::MatrixXd null_projector;
+};
+
+// kNone for a usable state (one value per joint, finite, time advancing once started,
+// inside the position limits and below velocity_limit_fraction of the velocity limits).
+Fault checkState(const ControllerModel& m, const RobotState& s, bool started, double last_t_s);
+bool isSafeStopFault(Fault fault);
+
+// Enters SAFE_STOP holding the last good posture (a state past a limit may be a glitch or
+// the arm drifting out; either way the posture before it is where the arm should stay).
+void enterSafeStop(ControllerData& d, Fault why);
+// SAFE_STOP's joint hold at q_hold, critically damped at safe_stop_bandwidth_rad_s through
+// the mass matrix, plus gravity and Coriolis; with an unusable state only the last good
+// gravity torque (it cannot be computed). Writes d.tau.
+void safeStopTorque(const ControllerModel& m, model::DynamicsData& dyn, ControllerData& d, const RobotState& s,
+                    bool state_usable);
+
+// FK, Jacobian, twist, gravity and the damped pseudo-inverse (pinv_damping_squared).
+void computeKinematics(const ControllerModel& m, model::RobotData& kin_data, model::DynamicsData& dyn,
+                       const RobotState& s, Kinematics& k);
+
+// The main and the baseline estimates into status; returns f_perp (0 while the observer's
+// estimate is not valid).
+double estimateWrench(MomentumObserver& observer, StaticWrenchEstimator& static_estimator, const Kinematics& k,
+                      const RobotState& s, ControllerStatus& status);
+
+// Freezes the reference where it is now (the safest "do not move"): at rest.
+void holdHere(ControllerData& d);
+
+// A target that stops coming (target_timeout_s) is not followed any more: stale fault, and
+// out of contact the board holds (APPROACH and UNREACHABLE become IDLE).
+void watchTarget(const ControllerConfig& c, double t_s, ControllerData& d);
+
+// The f_perp that starts a contact: contact_threshold_moving_N while the reference moves
+// faster than contact_moving_speed_mps, else door_contact_threshold_N for a door, else
+// contact_threshold_N.
+double contactThreshold(const ControllerConfig& c, Mode mode, double reference_speed_mps);
+// Contact onset (APPROACH -> HOLD, a door engaged) and release after release_time_s below
+// release_threshold_N (HOLD -> APPROACH or IDLE).
+void detectContact(const ControllerModel& m, double t_s, double f_perp_N, ControllerData& d);
+
+// The rate the path runs at: 1, or slower at once where the reference would ask a joint for
+// more than reference_joint_speed_fraction of its limit; recovers within
+// reference_speed_recovery_s. qdot_ref: the reference's joint speeds.
+double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velocity_limit_rad_s,
+                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale);
+// The reference of this tick into d.ref: the door's leaf (engaged door) or the path.
+void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d);
+
+// Past force_limit_N (in contact) the reference backs off along its normal at
+// yield_rate_per_s, and comes back once the push is below it. Updates yield_m and X_ref.
+void applyForceLimit(const ControllerConfig& c, bool in_contact, double f_perp_N, double& yield_m,
+                     Eigen::Isometry3d& X_BasePanelRef);
+
+// Approach or hold gains, damping 2 zeta sqrt(k m_eff).
+ImpedanceGains impedanceGains(const ControllerConfig& c, bool stiff);
+// Position and rotation-vector error of X against X_ref.
+Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X);
+// Co-location integral: while free and within integral_zone_m of the reference, integral_F
+// grows by integral_gain_per_s K e per second, bounded by integral_limit_N / _Nm.
+void integrateColocation(const ControllerConfig& c, bool in_contact, const Matrix6d& K, const Vector6d& e,
+                         Vector6d& integral_F);
+// K e + D (V_ref - V) + integral_F + effective mass/inertia times A_ref. Sets d.gains and
+// d.integral_F on the way; stiff: hold gains.
+Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Isometry3d& X, const Vector6d& V,
+                         ControllerData& d);
+
+// tau = J^T F + N^T tau_posture + g + C qdot, with joint damping on every joint (damp_all) or
+// its nullspace part only. Writes d.tau.
+void jointTorques(const ControllerModel& m, model::DynamicsData& dyn, const RobotState& s, const Vector6d& F,
+                  bool damp_all, ControllerData& d);
+
+// The joint speed brake and the joint-limit springs and dampers, added to tau.
+void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& limits, const RobotState& s,
+                          Eigen::VectorXd& tau);
+
+// Clamps tau to +-tau_limit; returns whether any joint was clamped.
+bool clampTorque(const Eigen::VectorXd& tau_limit, Eigen::VectorXd& tau);
+
+// board_arrived with its hysteresis (was: the last tick's).
+bool boardArrived(const ControllerConfig& c, bool was, bool reference_at_goal, Mode mode,
+                  const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X, const Vector6d& V);
+// Mode, fault, poses, door and board_arrived into d.status.
+void fillStatus(const ControllerConfig& c, const Eigen::Isometry3d& X_BasePanel, const Vector6d& V, ControllerData& d);
+
+}  // namespace hwall::control::stages

@@ -1,0 +1,336 @@
+#include "hwall/control/controller_stages.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace hwall::control::stages {
+
+ControllerModel makeControllerModel(const model::RobotModel& robot, const map::ReachabilityLookup& map,
+                                    const ControllerConfig& config) {
+  return ControllerModel{robot, map, config, robot.limits().effort_Nm * config.torque_limit_fraction};
+}
+
+void ControllerData::resize(int n) {
+  tau.setZero(n);
+  q_good.setZero(n);
+  gravity_good.setZero(n);
+  q_hold.setZero(n);
+  posture.setZero(n);
+  tau_task.setZero(n);
+  tau_null.setZero(n);
+  qdot_ref.setZero(n);
+  null_projector.setZero(n, n);
+  kin.J.setZero(6, n);
+  kin.g_Nm.setZero(n);
+  kin.jt_pinv.setZero(n, 6);
+  kin.JJt.setZero();
+  gains = ImpedanceGains{};
+  integral_F.setZero();
+}
+
+Fault checkState(const ControllerModel& m, const RobotState& s, bool started, double last_t_s) {
+  const int n = m.robot.numJoints();
+  if (s.q_rad.size() != n || s.qdot_rad_s.size() != n || s.tau_measured_Nm.size() != n)
+    return Fault::kStateWrongSize;
+  if (!std::isfinite(s.t_s) || !s.q_rad.allFinite() || !s.qdot_rad_s.allFinite() || !s.tau_measured_Nm.allFinite())
+    return Fault::kStateNotFinite;
+  if (started && !(s.t_s > last_t_s)) return Fault::kStateTimeGoesBack;
+  const model::JointLimits& lim = m.robot.limits();
+  for (int i = 0; i < n; ++i) {
+    if (s.q_rad[i] < lim.lower_rad[i] || s.q_rad[i] > lim.upper_rad[i]) return Fault::kJointPositionLimit;
+    if (std::abs(s.qdot_rad_s[i]) > m.config.velocity_limit_fraction * lim.velocity_rad_s[i])
+      return Fault::kJointVelocityLimit;
+  }
+  return Fault::kNone;
+}
+
+bool isSafeStopFault(Fault fault) {
+  return fault == Fault::kStateNotFinite || fault == Fault::kStateWrongSize || fault == Fault::kJointVelocityLimit ||
+         fault == Fault::kJointPositionLimit || fault == Fault::kStateTimeGoesBack;
+}
+
+void enterSafeStop(ControllerData& d, Fault why) {
+  if (d.mode != Mode::kSafeStop) d.q_hold = d.q_good;
+  d.mode = Mode::kSafeStop;
+  d.fault = why;
+  d.in_contact = false;
+}
+
+void safeStopTorque(const ControllerModel& m, model::DynamicsData& dyn, ControllerData& d, const RobotState& s,
+                    bool state_usable) {
+  if (!state_usable) {
+    d.tau = d.gravity_good;
+    return;
+  }
+  const double w = m.config.safe_stop_bandwidth_rad_s;
+  d.tau_null.noalias() = (w * w) * (d.q_hold - s.q_rad) - (2.0 * w) * s.qdot_rad_s;
+  d.tau.noalias() = model::massMatrix(m.robot, dyn, s.q_rad) * d.tau_null;
+  const Eigen::VectorXd& g = model::gravityTorques(m.robot, dyn, s.q_rad);
+  d.gravity_good = g;
+  d.tau += g + model::coriolisTorques(m.robot, dyn, s.q_rad, s.qdot_rad_s);
+}
+
+void computeKinematics(const ControllerModel& m, model::RobotData& kin_data, model::DynamicsData& dyn,
+                       const RobotState& s, Kinematics& k) {
+  k.X_BasePanel = model::forwardKinematics(m.robot, kin_data, s.q_rad);
+  k.J = model::tipJacobian(m.robot, kin_data, s.q_rad);
+  k.V_BasePanel = k.J * s.qdot_rad_s;
+  k.g_Nm = model::gravityTorques(m.robot, dyn, s.q_rad);
+  k.JJt.noalias() = k.J * k.J.transpose();
+  k.JJt.diagonal().array() += m.config.pinv_damping_squared;
+  k.JJt_llt.compute(k.JJt);
+  k.jt_pinv.transpose() = k.JJt_llt.solve(k.J);  // (J J^T + lambda^2 I)^-1 J, i.e. (J^+)^T
+}
+
+double estimateWrench(MomentumObserver& observer, StaticWrenchEstimator& static_estimator, const Kinematics& k,
+                      const RobotState& s, ControllerStatus& status) {
+  const WrenchEstimate& w = observer.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+  status.wrench = w;
+  status.wrench_static = static_estimator.update(k.J, k.X_BasePanel, k.g_Nm, s.tau_measured_Nm);
+  return w.valid ? w.normal_force_N : 0.0;
+}
+
+void holdHere(ControllerData& d) {
+  const BoardState& st = d.trajectory.state();
+  d.trajectory.reset(st.pos.head<3>(), st.pos[3]);
+  d.following = false;
+}
+
+void watchTarget(const ControllerConfig& c, double t_s, ControllerData& d) {
+  if (!(d.target_active && t_s - d.last_target_s > c.target_timeout_s)) return;
+  d.fault = Fault::kTargetStale;
+  d.target_active = false;
+  if (!d.in_contact) {
+    holdHere(d);
+    if (d.mode == Mode::kApproach || d.mode == Mode::kUnreachable) d.mode = Mode::kIdle;
+  }
+}
+
+double contactThreshold(const ControllerConfig& c, Mode mode, double reference_speed_mps) {
+  // While the reference moves, the observer's error from the arm's own dynamics (a model a
+  // few percent off) can pass the threshold without a hand: a higher one applies then. A
+  // door is compliant anyway: a lower threshold lets it start opening sooner, so the hand
+  // does not first push a closed door (a breakaway force the door law does not have).
+  const bool reference_moving = reference_speed_mps > c.contact_moving_speed_mps;
+  return reference_moving ? c.contact_threshold_moving_N
+         : mode == Mode::kDoor ? c.door_contact_threshold_N
+                                : c.contact_threshold_N;
+}
+
+void detectContact(const ControllerModel& m, double t_s, double f_perp_N, ControllerData& d) {
+  const ControllerConfig& c = m.config;
+  const double threshold_N = contactThreshold(c, d.mode, d.trajectory.state().vel.head<3>().norm());
+  if (!d.in_contact && f_perp_N > threshold_N && (d.mode == Mode::kApproach || d.mode == Mode::kDoor)) {
+    d.in_contact = true;
+    d.status.contact_time_s = t_s;
+    d.below_release_s = 0.0;
+    if (d.mode == Mode::kApproach) {
+      // The wall stays where the hand met it; a board still moving stops as fast as its
+      // jerk limit allows (freezing the reference at once would jerk the wrist).
+      if (d.trajectory.arrived()) {
+        holdHere(d);
+      } else {
+        d.trajectory.stop();
+        d.following = false;
+      }
+      d.mode = Mode::kHold;
+    } else {
+      d.door_engaged = true;
+    }
+  } else if (d.in_contact) {
+    d.below_release_s = f_perp_N < c.release_threshold_N ? d.below_release_s + c.tick_s : 0.0;
+    if (d.below_release_s >= c.release_time_s) {
+      d.in_contact = false;
+      d.yield_m = 0.0;
+      if (d.mode == Mode::kHold) d.mode = d.target_active && d.status.reachable ? Mode::kApproach : Mode::kIdle;
+      if (d.mode == Mode::kApproach && d.target_active) {
+        d.following = true;
+        d.trajectory.setGoal(d.target.p_BaseContact_m,
+                             m.map.map().yaw_samples_rad[static_cast<std::size_t>(d.status.sample_index)]);
+      }
+    }
+  }
+}
+
+double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velocity_limit_rad_s,
+                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale) {
+  double ratio = 0.0;
+  for (int i = 0; i < qdot_ref_rad_s.size(); ++i)
+    ratio = std::max(ratio, std::abs(qdot_ref_rad_s[i]) / (c.reference_joint_speed_fraction * velocity_limit_rad_s[i]));
+  const double wanted = ratio > 1.0 ? 1.0 / ratio : 1.0;
+  return std::min(wanted, previous_scale + c.tick_s / c.reference_speed_recovery_s);
+}
+
+void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d) {
+  const ControllerConfig& c = m.config;
+  const bool door_moves = d.mode == Mode::kDoor && d.door && d.door_engaged;
+  if (door_moves) {
+    DoorModel& door = *d.door;
+    door.step(c.tick_s, d.in_contact ? f_perp_N : 0.0);
+    const Eigen::Isometry3d X_door = door.X_BasePanel();
+    d.trajectory.reset(X_door.translation(), door.yawAt(door.state().angle_rad));
+    // The hand has left and the spring has closed the door again: wait for the next push.
+    if (!d.in_contact && door.state().angle_rad <= c.door_rest_angle_rad &&
+        std::abs(door.state().rate_rad_s) < c.door_rest_rate_rad_s) {
+      door.reset();
+      d.door_engaged = false;
+    }
+  } else {
+    // The path's Cartesian limits do not bound the joints' speeds (near a singularity or
+    // when the wrist turns the board, a joint turns several times faster than the board).
+    d.qdot_ref.noalias() = d.kin.jt_pinv * d.trajectory.twist();
+    d.time_scale = referenceTimeScale(c, m.robot.limits().velocity_rad_s, d.qdot_ref, d.time_scale);
+    d.trajectory.step(c.tick_s * d.time_scale);
+  }
+  d.ref.X_BasePanel = d.trajectory.pose();
+  d.ref.V = d.trajectory.twist() * d.time_scale;
+  d.ref.A = d.trajectory.accel() * (d.time_scale * d.time_scale);
+  if (d.mode == Mode::kDoor && d.door && d.door_engaged) {
+    // The board moves with the door: its reference velocity is the door leaf's at the
+    // contact point (else the damping would resist the swing and the hand would feel it).
+    // kDelta_rad: the finite difference's step (numerics, not tuning).
+    const DoorModel& door = *d.door;
+    const double angle = door.state().angle_rad;
+    const double rate = door.state().rate_rad_s;
+    constexpr double kDelta_rad = 1e-6;
+    const double sense = (door.yawAt(angle + kDelta_rad) - door.yawAt(angle)) / kDelta_rad;
+    d.ref.V.head<3>() =
+        (door.X_BasePanelAt(angle + kDelta_rad).translation() - d.ref.X_BasePanel.translation()) * (rate / kDelta_rad);
+    d.ref.V.tail<3>() = Eigen::Vector3d(0.0, 0.0, sense * rate);
+    d.ref.A.setZero();
+  }
+}
+
+void applyForceLimit(const ControllerConfig& c, bool in_contact, double f_perp_N, double& yield_m,
+                     Eigen::Isometry3d& X_BasePanelRef) {
+  const Eigen::Vector3d n_Base = X_BasePanelRef.linear().col(2);
+  if (!in_contact) return;
+  const double excess_N = f_perp_N - c.force_limit_N;
+  const double k_lin = c.hold_stiffness_N_per_m;
+  if (excess_N > 0.0) yield_m += c.yield_rate_per_s * c.tick_s * excess_N / k_lin;
+  else yield_m = std::max(0.0, yield_m + c.yield_rate_per_s * c.tick_s * excess_N / k_lin);
+  X_BasePanelRef.translation() -= yield_m * n_Base;
+}
+
+ImpedanceGains impedanceGains(const ControllerConfig& c, bool stiff) {
+  const double k_lin = stiff ? c.hold_stiffness_N_per_m : c.approach_stiffness_N_per_m;
+  const double k_rot = stiff ? c.hold_rot_stiffness_Nm_per_rad : c.approach_rot_stiffness_Nm_per_rad;
+  const double d_lin = 2.0 * c.damping_ratio * std::sqrt(k_lin * c.effective_mass_kg);
+  const double d_rot = 2.0 * c.damping_ratio * std::sqrt(k_rot * c.effective_inertia_kg_m2);
+  ImpedanceGains g;
+  g.K.diagonal() << k_lin, k_lin, k_lin, k_rot, k_rot, k_rot;
+  g.D.diagonal() << d_lin, d_lin, d_lin, d_rot, d_rot, d_rot;
+  return g;
+}
+
+Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X) {
+  Vector6d e;
+  e.head<3>() = X_ref.translation() - X.translation();
+  const Eigen::AngleAxisd rot_error(X_ref.linear() * X.linear().transpose());
+  e.tail<3>() = rot_error.angle() * rot_error.axis();
+  return e;
+}
+
+void integrateColocation(const ControllerConfig& c, bool in_contact, const Matrix6d& K, const Vector6d& e,
+                         Vector6d& integral_F) {
+  // Removes the static error of the gravity model while the board is near its goal and
+  // free; frozen in contact (it would fight the hand). Rotation too: joint friction against
+  // the rotational stiffness leaves the yaw short.
+  if (in_contact || !(e.head<3>().norm() < c.integral_zone_m) || !(c.integral_gain_per_s > 0.0)) return;
+  integral_F += c.integral_gain_per_s * c.tick_s * K.diagonal().cwiseProduct(e);
+  const double norm_N = integral_F.head<3>().norm();
+  if (norm_N > c.integral_limit_N) integral_F.head<3>() *= c.integral_limit_N / norm_N;
+  const double norm_Nm = integral_F.tail<3>().norm();
+  if (norm_Nm > c.integral_limit_Nm) integral_F.tail<3>() *= c.integral_limit_Nm / norm_Nm;
+}
+
+Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Isometry3d& X, const Vector6d& V,
+                         ControllerData& d) {
+  d.gains = impedanceGains(c, stiff);
+  const Vector6d e = poseError(d.ref.X_BasePanel, X);
+  integrateColocation(c, d.in_contact, d.gains.K, e, d.integral_F);
+  Vector6d F = d.gains.K * e + d.gains.D * (d.ref.V - V) + d.integral_F;
+  F.head<3>() += c.effective_mass_kg * d.ref.A.head<3>();
+  F.tail<3>() += c.effective_inertia_kg_m2 * d.ref.A.tail<3>();
+  return F;
+}
+
+void jointTorques(const ControllerModel& m, model::DynamicsData& dyn, const RobotState& s, const Vector6d& F,
+                  bool damp_all, ControllerData& d) {
+  const ControllerConfig& c = m.config;
+  d.tau_task.noalias() = d.kin.J.transpose() * F;
+  // Nullspace posture: projector I - J^T (J^+)^T.
+  d.null_projector.setIdentity();
+  d.null_projector.noalias() -= d.kin.J.transpose() * d.kin.jt_pinv.transpose();
+  d.tau_null.noalias() = c.posture_stiffness_Nm_per_rad * (d.posture - s.q_rad) - c.posture_damping_Nm_s_per_rad * s.qdot_rad_s;
+  // Joint damping: in IDLE and APPROACH its nullspace part only (it would drag the board
+  // off its path); in contact, HOLD and DOOR on every joint (it damps the hand's impact; a
+  // door's first tap comes before the door is engaged, and without it the tap's knock-back
+  // reached 0.76 N against the door law on the bench, 0.47 N with it).
+  if (!damp_all) d.tau_null.noalias() -= c.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
+  d.tau.noalias() = d.null_projector * d.tau_null;
+  d.tau += d.tau_task + d.kin.g_Nm + model::coriolisTorques(m.robot, dyn, s.q_rad, s.qdot_rad_s);
+  if (damp_all) d.tau.noalias() -= c.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
+}
+
+void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& lim, const RobotState& s,
+                          Eigen::VectorXd& tau) {
+  // A joint past joint_speed_brake_fraction of its speed limit is braked. In the zone next
+  // to a position limit a spring pushes the joint back out, and a damper brakes it while it
+  // still moves toward the limit (the spring alone lets a joint that arrives fast, pulled by
+  // the Cartesian reference, run past its limit).
+  for (int i = 0; i < tau.size(); ++i) {
+    const double too_fast_rad_s = std::abs(s.qdot_rad_s[i]) - c.joint_speed_brake_fraction * lim.velocity_rad_s[i];
+    if (too_fast_rad_s > 0.0) tau[i] -= std::copysign(c.joint_speed_brake_Nm_s_per_rad * too_fast_rad_s, s.qdot_rad_s[i]);
+    const double to_lower = s.q_rad[i] - lim.lower_rad[i];
+    const double to_upper = lim.upper_rad[i] - s.q_rad[i];
+    if (to_lower < c.joint_limit_zone_rad) {
+      tau[i] += c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - to_lower);
+      if (s.qdot_rad_s[i] < 0.0) tau[i] -= c.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
+    }
+    if (to_upper < c.joint_limit_zone_rad) {
+      tau[i] -= c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - to_upper);
+      if (s.qdot_rad_s[i] > 0.0) tau[i] -= c.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
+    }
+  }
+}
+
+bool clampTorque(const Eigen::VectorXd& tau_limit, Eigen::VectorXd& tau) {
+  bool clamped = false;
+  for (int i = 0; i < tau.size(); ++i) {
+    if (tau[i] > tau_limit[i]) {
+      tau[i] = tau_limit[i];
+      clamped = true;
+    }
+    if (tau[i] < -tau_limit[i]) {
+      tau[i] = -tau_limit[i];
+      clamped = true;
+    }
+  }
+  return clamped;
+}
+
+bool boardArrived(const ControllerConfig& c, bool was, bool reference_at_goal, Mode mode,
+                  const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X, const Vector6d& V) {
+  return reference_at_goal &&
+         (X_ref.translation() - X.translation()).norm() < (was ? c.arrived_position_leave_m : c.arrived_position_m) &&
+         Eigen::AngleAxisd(X_ref.linear() * X.linear().transpose()).angle() <
+             (was ? c.arrived_angle_leave_rad : c.arrived_angle_rad) &&
+         V.head<3>().norm() < (was ? c.arrived_speed_leave_mps : c.arrived_speed_mps) &&
+         (mode == Mode::kApproach || mode == Mode::kHold || mode == Mode::kDoor);
+}
+
+void fillStatus(const ControllerConfig& c, const Eigen::Isometry3d& X_BasePanel, const Vector6d& V, ControllerData& d) {
+  ControllerStatus& st = d.status;
+  st.mode = d.mode;
+  st.fault = d.fault;
+  st.in_contact = d.in_contact;
+  st.X_BasePanel = X_BasePanel;
+  st.X_BasePanelRef = d.ref.X_BasePanel;
+  st.V_BasePanel = V;
+  st.door_angle_rad = d.door ? d.door->state().angle_rad : 0.0;
+  st.door_displacement_m = d.door ? d.door->state().displacement_m : 0.0;
+  st.board_arrived = boardArrived(c, st.board_arrived, d.trajectory.arrived(), d.mode, d.ref.X_BasePanel, X_BasePanel, V);
+}
+
+}  // namespace hwall::control::stages

@@ -1,0 +1,367 @@
+// The stages of HapticController::update() (controller_stages.hpp), each on its own: plain
+// structs in, plain structs out, every expected value written out here from the stage's
+// documented law. The whole sequence is pinned by test_controller_golden.cpp; the closed loop
+// by test_haptic_controller.cpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+
+#include "hwall/control/controller_stages.hpp"
+#include "hwall/map/map_file.hpp"
+#include "hwall/model/robot_dynamics.hpp"
+#include "hwall/testing/count_allocations.hpp"
+
+namespace {
+
+using hwall::control::ControllerConfig;
+using hwall::control::Fault;
+using hwall::control::Mode;
+using hwall::control::RobotState;
+namespace st = hwall::control::stages;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+const hwall::model::RobotModel& rigModel() {
+  static const auto model =
+      hwall::model::RobotModel::fromUrdfFile(std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf");
+  return model;
+}
+const hwall::map::ReachabilityLookup& rigMap() {
+  static const hwall::map::ReachabilityLookup map(
+      hwall::map::readMapFile(std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap"));
+  return map;
+}
+
+Eigen::VectorXd home() {
+  Eigen::VectorXd q(7);
+  q << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
+  return q * (M_PI / 180.0);
+}
+
+RobotState restingAt(const Eigen::VectorXd& q, double t_s = 0.001) {
+  RobotState s;
+  s.t_s = t_s;
+  s.q_rad = q;
+  s.qdot_rad_s = Eigen::VectorXd::Zero(7);
+  s.tau_measured_Nm = Eigen::VectorXd::Zero(7);
+  return s;
+}
+
+struct Fixture {
+  ControllerConfig config;
+  st::ControllerModel m = st::makeControllerModel(rigModel(), rigMap(), config);
+  st::ControllerData d{config};
+  Fixture() { d.resize(7); }
+};
+
+TEST(ControllerStages, CheckStateNamesEachBadState) {
+  Fixture f;
+  const hwall::model::JointLimits& lim = rigModel().limits();
+  const RobotState good = restingAt(home(), 1.0);
+  EXPECT_EQ(st::checkState(f.m, good, true, 0.5), Fault::kNone);
+  RobotState s = good;
+  s.qdot_rad_s.resize(6);
+  EXPECT_EQ(st::checkState(f.m, s, true, 0.5), Fault::kStateWrongSize);
+  s = good;
+  s.tau_measured_Nm[3] = kNaN;
+  EXPECT_EQ(st::checkState(f.m, s, true, 0.5), Fault::kStateNotFinite);
+  EXPECT_EQ(st::checkState(f.m, good, true, 1.0), Fault::kStateTimeGoesBack);
+  EXPECT_EQ(st::checkState(f.m, good, false, 1.0), Fault::kNone) << "before start any time is fine";
+  s = good;
+  s.q_rad[1] = lim.upper_rad[1] + 1e-6;
+  EXPECT_EQ(st::checkState(f.m, s, true, 0.5), Fault::kJointPositionLimit);
+  s = good;
+  s.qdot_rad_s[4] = -1.001 * f.config.velocity_limit_fraction * lim.velocity_rad_s[4];
+  EXPECT_EQ(st::checkState(f.m, s, true, 0.5), Fault::kJointVelocityLimit);
+  s.qdot_rad_s[4] = -0.999 * f.config.velocity_limit_fraction * lim.velocity_rad_s[4];
+  EXPECT_EQ(st::checkState(f.m, s, true, 0.5), Fault::kNone);
+}
+
+TEST(ControllerStages, KinematicsPseudoInverseIsDampedRightInverse) {
+  Fixture f;
+  hwall::model::RobotData kin(rigModel());
+  hwall::model::DynamicsData dyn(rigModel());
+  RobotState s = restingAt(home());
+  s.qdot_rad_s << 0.1, -0.2, 0.3, 0.0, 0.1, 0.2, -0.1;
+  st::computeKinematics(f.m, kin, dyn, s, f.d.kin);
+  const st::Kinematics& k = f.d.kin;
+  EXPECT_LT((k.V_BasePanel - k.J * s.qdot_rad_s).norm(), 1e-12);
+  EXPECT_LT((k.g_Nm - hwall::model::gravityTorques(rigModel(), dyn, s.q_rad)).norm(), 1e-12);
+  // J^+ = J^T (J J^T + lambda^2 I)^-1 exactly; so J J^+ = I - lambda^2 (J J^T + lambda^2 I)^-1.
+  const Eigen::MatrixXd JJt = k.J * k.J.transpose();
+  const Eigen::MatrixXd expected =
+      k.J.transpose() * (JJt + f.config.pinv_damping_squared * Eigen::MatrixXd::Identity(6, 6)).inverse();
+  ASSERT_EQ(k.jt_pinv.rows(), 7);
+  ASSERT_EQ(k.jt_pinv.cols(), 6);
+  EXPECT_LT((k.jt_pinv - expected).norm(), 1e-9 * expected.norm());
+  EXPECT_LT((k.J * k.jt_pinv - Eigen::MatrixXd::Identity(6, 6)).norm(), 1e-2);
+}
+
+TEST(ControllerStages, ContactThresholdDependsOnTheReferenceSpeedAndTheMode) {
+  ControllerConfig c;
+  EXPECT_EQ(st::contactThreshold(c, Mode::kApproach, 0.0), c.contact_threshold_N);
+  EXPECT_EQ(st::contactThreshold(c, Mode::kDoor, 0.0), c.door_contact_threshold_N);
+  EXPECT_EQ(st::contactThreshold(c, Mode::kApproach, c.contact_moving_speed_mps), c.contact_threshold_N);
+  EXPECT_EQ(st::contactThreshold(c, Mode::kDoor, 1.01 * c.contact_moving_speed_mps), c.contact_threshold_moving_N);
+}
+
+TEST(ControllerStages, ContactOnsetHoldsAndReleaseComesAfterTheReleaseTime) {
+  Fixture f;
+  f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  f.d.mode = Mode::kApproach;
+  f.d.target_active = true;
+  f.d.status.reachable = true;
+  f.d.status.sample_index = 0;
+  f.d.target.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
+  st::detectContact(f.m, 2.0, 0.99 * f.config.contact_threshold_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  st::detectContact(f.m, 2.001, 1.01 * f.config.contact_threshold_N, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  EXPECT_EQ(f.d.mode, Mode::kHold);
+  EXPECT_EQ(f.d.status.contact_time_s, 2.001);
+  // Below the release threshold for release_time_s (counted in ticks), then released.
+  const long ticks = std::lround(f.config.release_time_s / f.config.tick_s);
+  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  st::detectContact(f.m, 3.0, 2.0 * f.config.release_threshold_N, f.d);  // a push again: the count restarts
+  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  EXPECT_EQ(f.d.mode, Mode::kApproach);
+  EXPECT_TRUE(f.d.following);
+}
+
+TEST(ControllerStages, AStaleTargetIsDroppedAndTheBoardHolds) {
+  Fixture f;
+  f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  f.d.mode = Mode::kApproach;
+  f.d.target_active = true;
+  f.d.following = true;
+  f.d.last_target_s = 1.0;
+  st::watchTarget(f.config, 1.0 + f.config.target_timeout_s, f.d);
+  EXPECT_TRUE(f.d.target_active) << "stale only past the timeout";
+  st::watchTarget(f.config, 1.0 + f.config.target_timeout_s + 1e-3, f.d);
+  EXPECT_FALSE(f.d.target_active);
+  EXPECT_EQ(f.d.fault, Fault::kTargetStale);
+  EXPECT_EQ(f.d.mode, Mode::kIdle);
+  EXPECT_FALSE(f.d.following);
+}
+
+TEST(ControllerStages, TheReferenceSlowsAtOnceAndRecoversWithinTheRecoveryTime) {
+  ControllerConfig c;
+  const Eigen::VectorXd limit = Eigen::VectorXd::Constant(7, 2.0);
+  Eigen::VectorXd qdot = Eigen::VectorXd::Zero(7);
+  qdot[2] = -2.0 * c.reference_joint_speed_fraction * 2.0;  // twice the allowed speed
+  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 1.0), 0.5);
+  qdot.setZero();
+  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 0.5), 0.5 + c.tick_s / c.reference_speed_recovery_s);
+  EXPECT_EQ(st::referenceTimeScale(c, limit, qdot, 1.0), 1.0);
+}
+
+TEST(ControllerStages, PastTheForceLimitTheReferenceBacksOffAlongTheNormal) {
+  ControllerConfig c;
+  Eigen::Isometry3d X = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.1, 0.5), 0.3);
+  const Eigen::Isometry3d X0 = X;
+  const Eigen::Vector3d n = X0.linear().col(2);
+  double yield_m = 0.0;
+  st::applyForceLimit(c, false, 2.0 * c.force_limit_N, yield_m, X);
+  EXPECT_EQ(yield_m, 0.0) << "out of contact nothing yields";
+  const double excess_N = 10.0;
+  st::applyForceLimit(c, true, c.force_limit_N + excess_N, yield_m, X);
+  const double step_m = c.yield_rate_per_s * c.tick_s * excess_N / c.hold_stiffness_N_per_m;
+  EXPECT_DOUBLE_EQ(yield_m, step_m);
+  EXPECT_LT((X.translation() - (X0.translation() - step_m * n)).norm(), 1e-15);
+  X = X0;
+  st::applyForceLimit(c, true, c.force_limit_N - 1000.0, yield_m, X);
+  EXPECT_EQ(yield_m, 0.0) << "comes back, but not past where it was";
+  EXPECT_EQ(X.translation(), X0.translation());
+}
+
+TEST(ControllerStages, ImpedanceGainsAndPoseError) {
+  ControllerConfig c;
+  const st::ImpedanceGains hold = st::impedanceGains(c, true);
+  const st::ImpedanceGains approach = st::impedanceGains(c, false);
+  EXPECT_EQ(hold.K(0, 0), c.hold_stiffness_N_per_m);
+  EXPECT_EQ(hold.K(5, 5), c.hold_rot_stiffness_Nm_per_rad);
+  EXPECT_EQ(approach.K(1, 1), c.approach_stiffness_N_per_m);
+  EXPECT_DOUBLE_EQ(approach.D(2, 2), 2.0 * c.damping_ratio * std::sqrt(c.approach_stiffness_N_per_m * c.effective_mass_kg));
+  EXPECT_DOUBLE_EQ(hold.D(3, 3), 2.0 * c.damping_ratio * std::sqrt(c.hold_rot_stiffness_Nm_per_rad * c.effective_inertia_kg_m2));
+  EXPECT_EQ((hold.K - Eigen::Matrix<double, 6, 6>(hold.K.diagonal().asDiagonal())).norm(), 0.0);
+
+  const Eigen::Isometry3d X = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.0, 0.5), 0.1);
+  const Eigen::Isometry3d X_ref = hwall::control::boardPose(Eigen::Vector3d(0.81, -0.02, 0.5), 0.25);
+  const st::Vector6d e = st::poseError(X_ref, X);
+  EXPECT_LT((e.head<3>() - Eigen::Vector3d(0.01, -0.02, 0.0)).norm(), 1e-15);
+  EXPECT_LT((e.tail<3>() - Eigen::Vector3d(0.0, 0.0, 0.15)).norm(), 1e-12) << "a yaw error about z";
+}
+
+TEST(ControllerStages, TheColocationIntegralRunsOnlyFreeAndNearAndIsBounded) {
+  ControllerConfig c;
+  const st::ImpedanceGains g = st::impedanceGains(c, false);
+  st::Vector6d e;
+  e << 0.001, 0.0, 0.0, 0.0, 0.0, 0.002;
+  st::Vector6d integral = st::Vector6d::Zero();
+  st::integrateColocation(c, true, g.K, e, integral);
+  EXPECT_EQ(integral.norm(), 0.0) << "frozen in contact";
+  st::Vector6d far = e;
+  far[1] = c.integral_zone_m;
+  st::integrateColocation(c, false, g.K, far, integral);
+  EXPECT_EQ(integral.norm(), 0.0) << "far from the reference";
+  st::integrateColocation(c, false, g.K, e, integral);
+  EXPECT_DOUBLE_EQ(integral[0], c.integral_gain_per_s * c.tick_s * c.approach_stiffness_N_per_m * 0.001);
+  EXPECT_DOUBLE_EQ(integral[5], c.integral_gain_per_s * c.tick_s * c.approach_rot_stiffness_Nm_per_rad * 0.002);
+  for (int i = 0; i < 100000; ++i) st::integrateColocation(c, false, g.K, e, integral);
+  EXPECT_NEAR(integral.head<3>().norm(), c.integral_limit_N, 1e-9);
+  EXPECT_NEAR(integral.tail<3>().norm(), c.integral_limit_Nm, 1e-9);
+}
+
+TEST(ControllerStages, JointLimitTorquesBrakeSpringAndDamper) {
+  ControllerConfig c;
+  const hwall::model::JointLimits& lim = rigModel().limits();
+  RobotState s = restingAt(home());
+  Eigen::VectorXd tau = Eigen::VectorXd::Zero(7);
+  st::addJointLimitTorques(c, lim, s, tau);
+  EXPECT_EQ(tau.norm(), 0.0) << "mid-range and at rest: nothing";
+  // Joint 0 fast (past the brake), joint 2 in the lower zone moving toward the limit, joint 6
+  // in the upper zone moving away from it.
+  s.qdot_rad_s[0] = 0.8 * lim.velocity_rad_s[0];
+  s.q_rad[2] = lim.lower_rad[2] + 0.05;
+  s.qdot_rad_s[2] = -0.1;
+  s.q_rad[6] = lim.upper_rad[6] - 0.1;
+  s.qdot_rad_s[6] = -0.2;
+  tau.setZero();
+  st::addJointLimitTorques(c, lim, s, tau);
+  EXPECT_NEAR(tau[0], -c.joint_speed_brake_Nm_s_per_rad * (0.8 - c.joint_speed_brake_fraction) * lim.velocity_rad_s[0], 1e-9);
+  EXPECT_NEAR(tau[2], c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - 0.05) + c.joint_limit_damping_Nm_s_per_rad * 0.1, 1e-9);
+  EXPECT_NEAR(tau[6], -c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - 0.1), 1e-9) << "no damper moving away";
+}
+
+TEST(ControllerStages, ClampTorqueSaysWhetherItClamped) {
+  const Eigen::VectorXd limit = Eigen::VectorXd::Constant(3, 10.0);
+  Eigen::VectorXd tau(3);
+  tau << 9.0, -9.0, 0.0;
+  EXPECT_FALSE(st::clampTorque(limit, tau));
+  tau << 11.0, -12.0, 3.0;
+  EXPECT_TRUE(st::clampTorque(limit, tau));
+  EXPECT_EQ(tau, Eigen::Vector3d(10.0, -10.0, 3.0));
+}
+
+TEST(ControllerStages, BoardArrivedHasHysteresis) {
+  ControllerConfig c;
+  const Eigen::Isometry3d X_ref = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  const auto at = [&](double dx_m) {
+    Eigen::Isometry3d X = X_ref;
+    X.translation().x() += dx_m;
+    return X;
+  };
+  const st::Vector6d still = st::Vector6d::Zero();
+  const double between_m = 0.5 * (c.arrived_position_m + c.arrived_position_leave_m);
+  EXPECT_TRUE(st::boardArrived(c, false, true, Mode::kApproach, X_ref, at(0.9 * c.arrived_position_m), still));
+  EXPECT_FALSE(st::boardArrived(c, false, true, Mode::kApproach, X_ref, at(between_m), still)) << "not yet";
+  EXPECT_TRUE(st::boardArrived(c, true, true, Mode::kApproach, X_ref, at(between_m), still)) << "stays";
+  EXPECT_FALSE(st::boardArrived(c, true, true, Mode::kApproach, X_ref, at(1.1 * c.arrived_position_leave_m), still));
+  st::Vector6d moving = st::Vector6d::Zero();
+  moving[1] = 0.5 * (c.arrived_speed_mps + c.arrived_speed_leave_mps);
+  EXPECT_FALSE(st::boardArrived(c, false, true, Mode::kHold, X_ref, X_ref, moving));
+  EXPECT_TRUE(st::boardArrived(c, true, true, Mode::kHold, X_ref, X_ref, moving));
+  EXPECT_FALSE(st::boardArrived(c, true, false, Mode::kHold, X_ref, X_ref, still)) << "the reference still moves";
+  EXPECT_FALSE(st::boardArrived(c, true, true, Mode::kIdle, X_ref, X_ref, still)) << "nowhere to arrive in IDLE";
+}
+
+TEST(ControllerStages, SafeStopHoldsTheLastGoodPosture) {
+  Fixture f;
+  hwall::model::DynamicsData dyn(rigModel());
+  f.d.q_good = home();
+  f.d.gravity_good = Eigen::VectorXd::Constant(7, 1.5);
+  st::enterSafeStop(f.d, Fault::kStateNotFinite);
+  EXPECT_EQ(f.d.mode, Mode::kSafeStop);
+  EXPECT_EQ(f.d.q_hold, home());
+  st::safeStopTorque(f.m, dyn, f.d, restingAt(home()), false);
+  EXPECT_EQ(f.d.tau, f.d.gravity_good) << "an unusable state: the last good gravity torque";
+  // At the hold posture and at rest: gravity alone; displaced: M w^2 dq on top.
+  st::safeStopTorque(f.m, dyn, f.d, restingAt(home()), true);
+  const Eigen::VectorXd g = hwall::model::gravityTorques(rigModel(), dyn, home());
+  EXPECT_LT((f.d.tau - g).norm(), 1e-9);
+  Eigen::VectorXd q = home();
+  q[3] += 0.01;
+  st::safeStopTorque(f.m, dyn, f.d, restingAt(q), true);
+  const double w = f.config.safe_stop_bandwidth_rad_s;
+  Eigen::VectorXd dq = Eigen::VectorXd::Zero(7);
+  dq[3] = -0.01;
+  const Eigen::VectorXd expected = hwall::model::massMatrix(rigModel(), dyn, q) * (w * w * dq) +
+                                   hwall::model::gravityTorques(rigModel(), dyn, q);
+  EXPECT_LT((f.d.tau - expected).norm(), 1e-9);
+  // A second fault keeps the first hold.
+  f.d.q_good = q;
+  st::enterSafeStop(f.d, Fault::kJointVelocityLimit);
+  EXPECT_EQ(f.d.q_hold, home());
+}
+
+TEST(ControllerStages, JointTorquesAtRestOnTheReferenceAreGravity) {
+  Fixture f;
+  hwall::model::RobotData kin(rigModel());
+  hwall::model::DynamicsData dyn(rigModel());
+  const RobotState s = restingAt(home());
+  st::computeKinematics(f.m, kin, dyn, s, f.d.kin);
+  f.d.posture = home();
+  st::jointTorques(f.m, dyn, s, st::Vector6d::Zero(), false, f.d);
+  EXPECT_LT((f.d.tau - f.d.kin.g_Nm).norm(), 1e-12);
+  // A wrench maps through J^T; joint damping all joints (damp_all) adds -d qdot.
+  st::Vector6d F = st::Vector6d::Zero();
+  F[0] = 10.0;
+  RobotState moving = s;
+  moving.qdot_rad_s[1] = 0.2;
+  st::jointTorques(f.m, dyn, moving, F, true, f.d);
+  f.d.posture = home();
+  const Eigen::VectorXd N_posture =
+      (Eigen::MatrixXd::Identity(7, 7) - f.d.kin.J.transpose() * f.d.kin.jt_pinv.transpose()) *
+      (-f.config.posture_damping_Nm_s_per_rad * moving.qdot_rad_s);
+  const Eigen::VectorXd expected = f.d.kin.J.transpose() * F + N_posture + f.d.kin.g_Nm +
+                                   hwall::model::coriolisTorques(rigModel(), dyn, moving.q_rad, moving.qdot_rad_s) -
+                                   f.config.joint_damping_Nm_s_per_rad * moving.qdot_rad_s;
+  EXPECT_LT((f.d.tau - expected).norm(), 1e-9);
+}
+
+// update() allocates nothing of its own: per tick exactly what the momentum observer (KDL's
+// ChainExternalWrenchEstimator, issue 11) allocates on its own.
+TEST(ControllerStages, UpdateAllocatesOnlyWhatTheObserverDoes) {
+  ControllerConfig config;
+  auto map = std::make_shared<const hwall::map::ReachabilityLookup>(
+      hwall::map::readMapFile(std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap"));
+  hwall::control::MomentumObserver observer(rigModel(), config.observer);
+  hwall::control::HapticController controller(rigModel(), map, config);
+  RobotState s = restingAt(home(), 0.0);
+  hwall::model::DynamicsData dyn(rigModel());
+  s.tau_measured_Nm = hwall::model::gravityTorques(rigModel(), dyn, s.q_rad);  // no hand
+  observer.reset(s.q_rad, s.qdot_rad_s);
+  controller.start(s);
+  hwall::control::HapticTarget wall;
+  wall.kind = hwall::control::TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.85, -0.05, 0.45);
+  controller.setTarget(wall, 0.0);
+  constexpr int kTicks = 50;
+  g_allocations = 0;
+  g_count_allocations = true;
+  for (int i = 1; i <= kTicks; ++i) {
+    s.t_s = i * 1e-3;
+    observer.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+  }
+  g_count_allocations = false;
+  const long observer_allocations = g_allocations;
+  g_allocations = 0;
+  g_count_allocations = true;
+  for (int i = 1; i <= kTicks; ++i) {
+    s.t_s = i * 1e-3;
+    controller.update(s);
+  }
+  g_count_allocations = false;
+  EXPECT_EQ(controller.status().mode, Mode::kApproach);
+  EXPECT_EQ(g_allocations, observer_allocations) << "update() allocated beside the observer";
+}
+
+}  // namespace
