@@ -162,6 +162,56 @@ TEST(ControllerStages, TheReferenceSlowsAtOnceAndRecoversWithinTheRecoveryTime) 
   EXPECT_EQ(st::referenceTimeScale(c, limit, qdot, 1.0), 1.0);
 }
 
+TEST(ControllerStages, TheReferenceFollowsThePathOrTheEngagedDoorUntilItRestsShut) {
+  Fixture f;
+  hwall::model::RobotData kin(rigModel());
+  hwall::model::DynamicsData dyn(rigModel());
+  st::computeKinematics(f.m, kin, dyn, restingAt(home()), f.d.kin);
+  // The path: one tick of the trajectory at the time scale, the reference its pose.
+  f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  f.d.trajectory.setGoal(Eigen::Vector3d(0.85, 0.0, 0.5), 0.0);
+  f.d.mode = Mode::kApproach;
+  hwall::control::BoardTrajectory expected(f.config.motion);
+  expected.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  expected.setGoal(Eigen::Vector3d(0.85, 0.0, 0.5), 0.0);
+  st::stepReference(f.m, 0.0, f.d);
+  expected.step(f.config.tick_s * f.d.time_scale);
+  EXPECT_EQ(f.d.time_scale, 1.0) << "a slow start asks no joint too much";
+  EXPECT_LT((f.d.ref.X_BasePanel.translation() - expected.pose().translation()).norm(), 1e-15);
+  EXPECT_LT((f.d.ref.V - expected.twist()).norm(), 1e-15);
+
+  // An engaged door: the reference is the leaf; pushed, it opens; released and shut, it
+  // waits for the next push (disengaged).
+  hwall::control::DoorParams p;
+  p.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
+  p.p_BaseHinge_m = Eigen::Vector3d(0.8, -0.35, 0.5);
+  p.width_m = 0.5;
+  p.virtual_mass_kg = f.config.door_virtual_mass_kg;
+  f.d.door.emplace(p);
+  f.d.mode = Mode::kDoor;
+  f.d.door_engaged = true;
+  f.d.in_contact = true;
+  for (int i = 0; i < 200; ++i) st::stepReference(f.m, 10.0, f.d);
+  const double open_rad = f.d.door->state().angle_rad;
+  EXPECT_GT(open_rad, 0.01);
+  EXPECT_LT((f.d.ref.X_BasePanel.translation() - f.d.door->X_BasePanel().translation()).norm(), 1e-12);
+  EXPECT_GT(f.d.ref.V.head<3>().norm(), 0.0) << "the leaf's velocity";
+  EXPECT_EQ(f.d.ref.A.norm(), 0.0);
+  f.d.in_contact = false;
+  int ticks = 0;
+  while (f.d.door_engaged && ticks < 20000) {
+    st::stepReference(f.m, 0.0, f.d);
+    ++ticks;
+    if (f.d.door_engaged) {
+      EXPECT_FALSE(f.d.door->state().angle_rad <= f.config.door_rest_angle_rad &&
+                   std::abs(f.d.door->state().rate_rad_s) < f.config.door_rest_rate_rad_s)
+          << "at rest but still engaged after " << ticks << " ticks";
+    }
+  }
+  EXPECT_FALSE(f.d.door_engaged) << "the released door never came to rest";
+  EXPECT_EQ(f.d.door->state().angle_rad, 0.0) << "reset shut";
+}
+
 TEST(ControllerStages, PastTheForceLimitTheReferenceBacksOffAlongTheNormal) {
   ControllerConfig c;
   Eigen::Isometry3d X = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.1, 0.5), 0.3);
