@@ -7,4 +7,5 @@ PYBIND11_MODULE(_core, m) {
   hwall::python::bindMap(m);
   hwall::python::bindModel(m);
   hwall::python::bindEval(m);
+  hwall::python::bindControl(m);
 }
