@@ -9,12 +9,16 @@
 #include <string>
 
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/sim/controller_config_yaml.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/rig_world_yaml.hpp"
 
 namespace hwall::bench {
 
 inline std::string demoRigConfigPath() { return std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/sim.yaml"; }
+inline std::string demoControllerConfigPath() {
+  return std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/controller.yaml";
+}
 inline std::string defaultMapPath() { return std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap"; }
 
 // sim.yaml over the defaults, with the shipped URDF (sim.launch's default urdf argument).
@@ -24,10 +28,12 @@ inline hwall::sim::RigWorldConfig demoRigConfig() {
   return hwall::sim::loadRigWorldConfigFile(demoRigConfigPath(), base);
 }
 
-// The closed loop on the demo's rig, the shipped default ControllerConfig and map.
+// The closed loop on the demo's rig (sim.yaml), the demo's controller (controller.yaml, as
+// session.launch loads it for hwall_controller_node) and the shipped map.
 inline hwall::sim::ClosedLoopConfig demoLoopConfig() {
   hwall::sim::ClosedLoopConfig config;
   config.rig = demoRigConfig();
+  config.controller = hwall::sim::loadControllerConfigFile(demoControllerConfigPath());
   config.map_path = defaultMapPath();
   return config;
 }

@@ -1,6 +1,6 @@
 // The haptic controller on the simulated rig, in one process (hwall::sim::ClosedLoop: the DART
 // rig of the demo, read from launch_ros1/config/sim.yaml by bench_rig.hpp, simulated user,
-// HapticController with its shipped default ControllerConfig, targets at 100 Hz, one tick of
+// HapticController with the demo's launch_ros1/config/controller.yaml, targets at 100 Hz, one tick of
 // command delay). The rig's source and any field a run changes are printed ("# rig").
 // Three runs:
 //
@@ -45,7 +45,7 @@
 //                                         [--tick-csv FILE] [--door-csv FILE] [--door-only]
 //                                         [--palm STIFFNESS,DAMPING]
 // --set changes a ControllerConfig field for an investigation and says so in the output; the
-// figures that count are those of the shipped default (no --set).
+// figures that count are those of the demo's configuration (no --set).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/QR>
@@ -295,10 +295,7 @@ std::string g_door_csv;  // --door-csv FILE: the door swing's samples
 std::string g_tick_csv;  // --tick-csv FILE: the touch session's update() times
 
 // --set NAME=VALUE: a ControllerConfig field changed for an investigation (printed; the
-// shipped default is what the figures are about).
-double* configField(hwall::control::ControllerConfig& c, const std::string& name) {
-  return hwall::control::controllerConfigNumber(c, name);  // every double field, by visitFields' name
-}
+// demo's controller.yaml is what the figures are about).
 std::vector<std::string> g_overrides;  // "name=value" as given
 
 void traceStatus(const char* run, const ClosedLoop& loop, Mode last_mode, hwall::control::Fault& last_fault) {
@@ -665,8 +662,8 @@ void printLoadAverage(const char* when) {
 void printConfig(const hwall::control::ControllerConfig& c, const hwall::sim::RigWorldConfig& rig, bool modified) {
   std::printf("# controller: %s: contact_threshold_N %.2f, release_threshold_N %.2f, release_time_s %.3f, "
               "velocity_limit_fraction %.2f\n",
-              modified ? "MODIFIED ControllerConfig (see above; NOT the shipped default)"
-                       : "shipped default ControllerConfig (unchanged)",
+              modified ? "MODIFIED ControllerConfig (see above; NOT the demo's controller.yaml)"
+                       : "the demo's launch_ros1/config/controller.yaml (unchanged)",
               c.contact_threshold_N, c.release_threshold_N, c.release_time_s, c.velocity_limit_fraction);
   std::printf("#   approach K %.0f N/m, %.0f N m/rad; hold K %.0f N/m, %.0f N m/rad; damping ratio %.2f on %.1f kg / "
               "%.2f kg m^2; integral %.1f /s (limit %.0f N)\n",
@@ -998,14 +995,15 @@ int main(int argc, char** argv) {
   }
   try {
     const auto bench_begin = std::chrono::steady_clock::now();
-    ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml), default ControllerConfig, shipped map
+    ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml), controller (controller.yaml) and map
     for (const std::string& o : g_overrides) {
       const std::size_t eq = o.find('=');
       if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
-      double* field = configField(config.controller, o.substr(0, eq));
-      const double before = *field;
-      *field = std::stod(o.substr(eq + 1));
-      std::printf("# MODIFIED ControllerConfig: %s = %g (shipped default %g)\n", o.substr(0, eq).c_str(), *field, before);
+      const std::string name = o.substr(0, eq);
+      const std::string before = hwall::control::controllerConfigFieldText(config.controller, name);
+      hwall::control::setControllerConfigField(config.controller, name, o.substr(eq + 1));
+      std::printf("# MODIFIED ControllerConfig: %s = %s (controller.yaml: %s)\n", name.c_str(),
+                  hwall::control::controllerConfigFieldText(config.controller, name).c_str(), before.c_str());
     }
     const TouchScript script;
     printLoadAverage("at start");

@@ -1,0 +1,71 @@
+// The controller's YAML loader of the closed loop (hwall/sim/controller_config_yaml.hpp):
+// the demo's controller.yaml reads to the config the node runs, nested keys and lists reach
+// their fields, and a bad file is refused with its line and the field.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "hwall/control/controller_config.hpp"
+#include "hwall/sim/controller_config_yaml.hpp"
+
+namespace {
+
+using hwall::control::ControllerConfig;
+using hwall::sim::parseControllerConfig;
+using hwall::sim::RigConfigFileError;
+
+std::string fieldsText(const ControllerConfig& c) {
+  std::string text;
+  hwall::control::visitFields(c, [&](const hwall::control::FieldSpec& f, const auto&) {
+    text += std::string(f.name) + "=" + hwall::control::controllerConfigFieldText(c, f.name) + "\n";
+  });
+  return text;
+}
+
+TEST(ControllerConfigYaml, TheDemosFileIsTheHeadersDefaults) {
+  // controller.yaml lists the defaults (tests/python/test_controller_yaml.py); read through
+  // the loader every field must come out as the header's.
+  const ControllerConfig loaded =
+      hwall::sim::loadControllerConfigFile(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/controller.yaml");
+  EXPECT_EQ(fieldsText(loaded), fieldsText(ControllerConfig{}));
+}
+
+TEST(ControllerConfigYaml, NestedKeysListsAndWordsReachTheirFields) {
+  const ControllerConfig c = parseControllerConfig(
+      "hold_stiffness_N_per_m: 12000\n"
+      "status_rate_hz: 50\n"  // the node's own: skipped
+      "posture_q_rad: [0, 0.5, 0, -1.5, 0, -0.5, 0]\n"
+      "observer:\n  gain_per_s: 300\n  g_Base_m_s2: [0, 0, -9.8]\n"
+      "motion:\n  path: cartesian\n  speed_mps: 0.5\n",
+      "inline");
+  EXPECT_EQ(c.hold_stiffness_N_per_m, 12000.0);
+  ASSERT_EQ(c.posture_q_rad.size(), 7);
+  EXPECT_EQ(c.posture_q_rad[3], -1.5);
+  EXPECT_EQ(c.observer.gain_per_s, 300.0);
+  EXPECT_EQ(c.observer.g_Base_m_s2.z(), -9.8);
+  EXPECT_EQ(c.motion.path, hwall::control::BoardPath::kCartesian);
+  EXPECT_EQ(c.motion.speed_mps, 0.5);
+  EXPECT_EQ(c.approach_stiffness_N_per_m, ControllerConfig{}.approach_stiffness_N_per_m);  // absent: the base's
+}
+
+void expectRefused(const std::string& yaml, int line, const std::string& needle) {
+  try {
+    parseControllerConfig(yaml, "bad.yaml");
+    FAIL() << "accepted: " << yaml;
+  } catch (const RigConfigFileError& e) {
+    EXPECT_EQ(e.line(), line) << e.what();
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+  }
+}
+
+TEST(ControllerConfigYaml, BadFilesAreRefusedWithLineAndField) {
+  expectRefused("tick_s: 0.001\nhold_stiffnes_N_per_m: 1\n", 2, "hold_stiffnes_N_per_m");  // misspelt
+  expectRefused("observer:\n  gain: 3\n", 2, "observer.gain");
+  expectRefused("hold_stiffness_N_per_m: stiff\n", 1, "hold_stiffness_N_per_m");
+  expectRefused("motion:\n  path: zigzag\n", 2, "motion.path");
+  expectRefused("posture_q_rad: [[1]]\n", 1, "posture_q_rad");
+  expectRefused("[1, 2]\n", 1, "mapping");
+  expectRefused("a: [\n", 2, "not valid YAML");
+}
+
+}  // namespace
