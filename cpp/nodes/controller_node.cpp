@@ -59,9 +59,15 @@ static_assert(sameMode(Mode::kDoor, hwall::HapticStatus::DOOR), "Mode::kDoor != 
 static_assert(sameMode(Mode::kUnreachable, hwall::HapticStatus::UNREACHABLE),
               "Mode::kUnreachable != HapticStatus.UNREACHABLE");
 static_assert(sameMode(Mode::kSafeStop, hwall::HapticStatus::SAFE_STOP), "Mode::kSafeStop != HapticStatus.SAFE_STOP");
+// HapticTarget.kind is cast to TargetKind: likewise.
+constexpr bool sameKind(hwall::control::TargetKind kind, std::uint8_t message_constant) {
+  return static_cast<std::uint8_t>(kind) == message_constant;
+}
+static_assert(sameKind(hwall::control::TargetKind::kNone, hwall::HapticTarget::NONE), "TargetKind::kNone != HapticTarget.NONE");
+static_assert(sameKind(hwall::control::TargetKind::kStaticWall, hwall::HapticTarget::STATIC_WALL),
+              "TargetKind::kStaticWall != HapticTarget.STATIC_WALL");
+static_assert(sameKind(hwall::control::TargetKind::kDoor, hwall::HapticTarget::DOOR), "TargetKind::kDoor != HapticTarget.DOOR");
 
-// The node's own parameters beside ControllerConfig's fields.
-constexpr const char* kNodeParams[] = {"urdf_path", "map_path", "status_rate_hz"};
 
 // ROS key of a ControllerConfig field: "observer.gain_per_s" -> "observer/gain_per_s".
 std::string paramKey(const char* field_name) {
@@ -120,7 +126,7 @@ class ParamReader {
 // Parameters under the node's namespace that are neither a field nor the node's own: a typo
 // would otherwise keep the default without a word.
 std::string unknownParams(const ros::NodeHandle& pnh) {
-  std::vector<std::string> known(std::begin(kNodeParams), std::end(kNodeParams));
+  std::vector<std::string> known = hwall::control::controllerNodeOwnKeys();
   hwall::control::visitFields(ControllerConfig{}, [&](const hwall::control::FieldSpec& f, const auto&) {
     known.push_back(paramKey(f.name));
   });

@@ -46,6 +46,7 @@
 // rig's links on /tf.
 // Run with /use_sim_time true for every other node (launch_ros1/sim.launch sets it).
 // The node only wires parameters and topics: the physics lives in hwall_sim.
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -74,6 +75,7 @@
 #include "hwall/sim/rig_truth.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/rig_world_fields.hpp"
+#include "hwall/sim/rig_world_yaml.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/scripted_targets.hpp"
 #include "hwall/sim/user.hpp"
@@ -141,6 +143,29 @@ struct RigParamReader {
     for (const auto& [link, factor] : value) check(f, factor);
   }
 };
+
+// Parameters under the node's namespace that are neither a rig field nor the node's own
+// (hwall::sim::simNodeOwnKeys): a misspelt key would otherwise keep its default without a
+// word. A key matches a field or own key itself or anything below it (link_mass_scale/<link>,
+// camera/<option>).
+std::string unknownParams(const ros::NodeHandle& pnh) {
+  std::vector<std::string> known = hwall::sim::simNodeOwnKeys();
+  hwall::sim::RigWorldConfig defaults;
+  hwall::sim::visitRigWorldFields(defaults, [&](const hwall::sim::RigField& f, const auto&) { known.emplace_back(f.name); });
+  std::vector<std::string> all;
+  if (!pnh.getParamNames(all)) return "the parameter server did not list its parameters";
+  const std::string prefix = pnh.getNamespace() + "/";
+  std::string errors;
+  for (const std::string& name : all) {
+    if (name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string key = name.substr(prefix.size());
+    const bool is_known = std::any_of(known.begin(), known.end(), [&](const std::string& k) {
+      return key == k || key.compare(0, k.size() + 1, k + "/") == 0;
+    });
+    if (!is_known) errors += " ~" + key;
+  }
+  return errors.empty() ? "" : "not parameters of this node (a typo? see launch_ros1/config/sim.yaml):" + errors;
+}
 
 geometry_msgs::TransformStamped toTransform(const Eigen::Isometry3d& X_ParentChild, const std::string& parent,
                                             const std::string& child) {
@@ -389,6 +414,10 @@ int main(int argc, char** argv) {
     RigParamReader reader{pnh};
     hwall::sim::visitRigWorldFields(config, reader);
     if (!reader.ok) return EXIT_FAILURE;
+  }
+  if (const std::string unknown = unknownParams(pnh); !unknown.empty()) {
+    ROS_FATAL("hwall_sim_node: %s", unknown.c_str());
+    return EXIT_FAILURE;
   }
   if (config.urdf_path.empty()) {
     ROS_FATAL("hwall_sim_node: parameter ~urdf_path is not set; give the rig's URDF "

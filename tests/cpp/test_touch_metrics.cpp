@@ -122,6 +122,13 @@ TEST(TouchMetrics, MedianFilterRemovesTwoSampleSpikesAndPassesMonotoneSignals) {
   for (double v : hwall::eval::medianFilter(spiky, 5)) EXPECT_EQ(v, 1.0);
 }
 
+TEST(TouchMetrics, MedianFilterRefusesAWindowThatIsNotCentred) {
+  // A negative or even window has no centre: refused, never read out of the vector.
+  for (int samples : {-3, 0, 4}) {
+    EXPECT_THROW(hwall::eval::medianFilter({1.0, 2.0, 3.0}, samples), std::invalid_argument) << samples;
+  }
+}
+
 TEST(TouchMetrics, DetectionDelayIsTheControllerOnsetMinusTheMedianCrossing) {
   for (double threshold : {3.0, 5.02}) {
     WallSession w;

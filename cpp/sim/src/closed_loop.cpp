@@ -1,5 +1,7 @@
 #include "hwall/sim/closed_loop.hpp"
 
+#include <cmath>
+
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/Skeleton.hpp>
 
@@ -38,6 +40,13 @@ ClosedLoop::ClosedLoop(const ClosedLoopConfig& config, const hwall::model::Robot
       controller_(model_, map_, config.controller) {
   if (!(config.target_period_s > 0.0)) {
     throw std::invalid_argument("ClosedLoop: target_period_s must be > 0 (e.g. 0.01 for 100 Hz)");
+  }
+  // One update per physics step, as the nodes run (session.launch sets the controller's tick_s
+  // from the sim's time_step_s): a tick that differs would integrate the wrong period.
+  if (std::abs(config.controller.tick_s - config.rig.time_step_s) > 1e-12) {
+    throw std::invalid_argument("ClosedLoop: controller.tick_s (" + std::to_string(config.controller.tick_s) +
+                                " s) must equal rig.time_step_s (" + std::to_string(config.rig.time_step_s) +
+                                " s): the controller updates once per physics step");
   }
   if (user_) user_->addTo(*rig_.world());
   base_body_ = rig_.skeleton()->getBodyNode(model_.baseFrame());

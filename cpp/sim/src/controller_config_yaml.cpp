@@ -50,11 +50,6 @@ void readMapping(const YAML::Node& map, const std::string& prefix, const std::st
 
 }  // namespace
 
-const std::vector<std::string>& controllerNodeOwnKeys() {
-  static const std::vector<std::string> keys{"urdf_path", "map_path", "status_rate_hz"};
-  return keys;
-}
-
 hwall::control::ControllerConfig parseControllerConfig(const std::string& yaml_text, const std::string& source,
                                                        const hwall::control::ControllerConfig& base,
                                                        const std::vector<std::string>& other_keys) {

@@ -188,7 +188,7 @@ RigConfigFileError::RigConfigFileError(const std::string& file, int line, const 
 const std::vector<std::string>& simNodeOwnKeys() {
   static const std::vector<std::string> keys = {"real_time_factor", "camera",         "tf_period_s",
                                                 "clock_period_s",   "duration_s",     "lockstep_timeout_s",
-                                                "scenario_path"};
+                                                "scenario_path",    "session_path"};
   return keys;
 }
 

@@ -225,4 +225,9 @@ std::string controllerConfigFieldText(const ControllerConfig& config, std::strin
   return out.str();
 }
 
+const std::vector<std::string>& controllerNodeOwnKeys() {
+  static const std::vector<std::string> keys{"urdf_path", "map_path", "status_rate_hz"};
+  return keys;
+}
+
 }  // namespace hwall::control

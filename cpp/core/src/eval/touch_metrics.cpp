@@ -175,6 +175,10 @@ std::vector<std::string> validateMetricsParams(const MetricsParams& p) {
 std::vector<double> medianFilter(const std::vector<double>& values, int samples) {
   // Near the ends the window shrinks on both sides (it stays centred and odd), so that a
   // monotone signal passes unchanged there too.
+  if (samples < 1 || samples % 2 == 0) {
+    throw std::invalid_argument("medianFilter: samples must be odd and >= 1 (a centred window), got " +
+                                std::to_string(samples));
+  }
   const long n = static_cast<long>(values.size());
   std::vector<double> out(values.size());
   std::vector<double> window;

@@ -258,11 +258,16 @@ BoardPath boardPathFromString(std::string_view text);
 // std::invalid_argument naming the field and the problem (unknown name: lists the known
 // ones). Does not validate the result: validateControllerConfig does.
 void setControllerConfigField(ControllerConfig& config, std::string_view name, std::string_view value);
-// The double field called `name`, for callers that set numbers in place (the benchmark's
-// --set); throws std::invalid_argument like setControllerConfigField, and for a field that
+// The double field called `name`, for callers that set numbers in place; throws std::invalid_argument like setControllerConfigField, and for a field that
 // is not a double (say which it is).
 double* controllerConfigNumber(ControllerConfig& config, std::string_view name);
 // The field's value as setControllerConfigField reads it (for printing what was changed).
 std::string controllerConfigFieldText(const ControllerConfig& config, std::string_view name);
+
+
+// The keys a controller parameter file (launch_ros1/config/controller.yaml) may carry beside
+// the fields: hwall_controller_node's own parameters (urdf_path, map_path, status_rate_hz).
+// The node and the closed loop's YAML loader both refuse any other unknown key.
+const std::vector<std::string>& controllerNodeOwnKeys();
 
 }  // namespace hwall::control
