@@ -43,7 +43,7 @@
 //
 //   build-*/bench/bench_haptic_controller [--touches N] [--trace] [--set FIELD=VALUE]...
 //                                         [--tick-csv FILE] [--door-csv FILE] [--door-only]
-//                                         [--palm STIFFNESS,DAMPING]
+//                                         [--palm STIFFNESS,DAMPING] [--rig FILE]
 // --set changes a ControllerConfig field for an investigation and says so in the output; the
 // figures that count are those of the demo's configuration (no --set).
 #include <Eigen/Core>
@@ -900,6 +900,7 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
 // session report must compute the same from the same recording
 // (tests/python/test_session_report.py).
 std::string g_recording_dir;
+std::string g_rig_file;  // --rig FILE: a variant of sim.yaml (printed field by field)
 
 std::string jsonNumber(double v) {
   if (std::isnan(v)) return "NaN";
@@ -968,6 +969,8 @@ int main(int argc, char** argv) {
       session_only = true;
     } else if (std::strcmp(argv[i], "--recording") == 0 && i + 1 < argc) {
       g_recording_dir = argv[++i];
+    } else if (std::strcmp(argv[i], "--rig") == 0 && i + 1 < argc) {
+      g_rig_file = argv[++i];
     } else if (std::strcmp(argv[i], "--palm") == 0 && i + 1 < argc) {
       double k = 0.0, b = 0.0;
       if (std::sscanf(argv[++i], "%lf,%lf", &k, &b) != 2 || !(k > 0.0) || !(b >= 0.0)) {
@@ -980,7 +983,7 @@ int main(int argc, char** argv) {
       std::printf("# MODIFIED hand: palm drive %g N/m, %g N s/m (scenario default 600, 40)\n", k, b);
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only]\n"
+                   "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only] [--rig FILE]\n"
                    "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING]\n"
                    "  --touches N: only the first N touches; --trace: print the controller's mode and fault changes;\n"
                    "  --set: change a ControllerConfig field (investigations only; the default is what counts);\n"
@@ -988,7 +991,8 @@ int main(int argc, char** argv) {
                    "  --door-only: run the door alone and print its figures (no touch sessions)\n"
                    "  --session-only: run the touch session alone and print its figures (no mass error, door, replay)\n"
                    "  --recording DIR: write the first run's recording (report columns, CSV) and its figures.json\n"
-                   "  --palm: the simulated hand's drive stiffness and damping (N/m, N s/m)\n",
+                   "  --palm: the simulated hand's drive stiffness and damping (N/m, N s/m)\n"
+                   "  --rig FILE: rig fields read from FILE over sim.yaml's (a variant: every changed field is printed)\n",
                    argv[0]);
       return 2;
     }
@@ -996,6 +1000,7 @@ int main(int argc, char** argv) {
   try {
     const auto bench_begin = std::chrono::steady_clock::now();
     ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml), controller (controller.yaml) and map
+    if (!g_rig_file.empty()) config.rig = hwall::sim::loadRigWorldConfigFile(g_rig_file, config.rig);
     for (const std::string& o : g_overrides) {
       const std::size_t eq = o.find('=');
       if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
