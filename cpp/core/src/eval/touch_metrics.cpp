@@ -122,6 +122,23 @@ void doorFigures(TouchMetrics& m, const SessionSeries& s, const std::vector<doub
     m.notes.push_back("the door did not open while touched");
     return;
   }
+  // Only statuses whose whole force window lies in the swing: at the release the window
+  // would mean the hand's last push with its letting go, while the door has barely moved
+  // (the closer, not the law, takes over then); likewise the tap that starts the swing.
+  {
+    const std::vector<bool> opening = swing;
+    std::size_t lo = 0, hi = 0;  // opening[lo, hi) is the window of status k
+    for (std::size_t k = 0; k < swing.size(); ++k) {
+      while (t[lo] < t[k] - p.door_half_window_s) ++lo;
+      while (hi < t.size() && t[hi] <= t[k] + p.door_half_window_s) ++hi;
+      const bool whole = t[k] - p.door_half_window_s >= t.front() && t[k] + p.door_half_window_s <= t.back();
+      swing[k] = opening[k] && whole && std::all_of(opening.begin() + lo, opening.begin() + hi, [](bool b) { return b; });
+    }
+    if (std::none_of(swing.begin(), swing.end(), [](bool b) { return b; })) {
+      m.notes.push_back("the door's swing was shorter than its force window");
+      return;
+    }
+  }
   const std::vector<double> f = triangularMeanAt(s.truth.t_s, s.truth.f_normal_N, t, p.door_half_window_s);
   int no_truth = 0;
   for (std::size_t k = 0; k < swing.size(); ++k) {
