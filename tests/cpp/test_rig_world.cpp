@@ -14,12 +14,16 @@
 #include <kdl/chaindynparam.hpp>
 
 #include <cmath>
+#include <map>
 #include <sstream>
 #include <string>
+#include <type_traits>
+#include <vector>
 
 #include "hwall/model/robot_model.hpp"
 #include "hwall/sim/rig_truth.hpp"
 #include "hwall/sim/rig_world.hpp"
+#include "hwall/sim/rig_world_fields.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"
 
@@ -408,7 +412,7 @@ TEST(RigWorld, BadConfigListsEveryProblem) {
   } catch (const std::invalid_argument& e) {
     const std::string message = e.what();
     for (const char* expected : {"time_step_s", "joint_damping_Nm_s_rad[0]", "joint_coulomb_friction_Nm has 3",
-                                 "torque_sensor.noise_sigma_Nm", "link_mass_scale[iiwa_link_2]"}) {
+                                 "torque_sensor/noise_sigma_Nm", "link_mass_scale[iiwa_link_2]"}) {
       EXPECT_NE(message.find(expected), std::string::npos) << expected << " missing from:\n" << message;
     }
   }
@@ -418,6 +422,48 @@ TEST(RigWorld, BadConfigListsEveryProblem) {
   config = baseConfig();
   config.urdf_path = "/nonexistent/rig.urdf";
   EXPECT_THROW(RigWorld{config}, std::runtime_error);
+}
+
+// From the field list (visitRigWorldFields): for every numeric field, each value outside its
+// range (NaN, and past each finite bound; vectors and maps element-wise) is refused by
+// validateRigWorldConfig and the constructor, the problem naming the field and its range.
+TEST(RigWorld, EveryNumericFieldOutOfItsRangeIsRefusedByName) {
+  struct Bad {
+    std::string name, range;
+    double value;
+  };
+  std::vector<Bad> cases;
+  int numeric_fields = 0;
+  const RigWorldConfig defaults;
+  hwall::sim::visitRigWorldFields(defaults, [&](const hwall::sim::RigField& f, const auto& value) {
+    using T = std::decay_t<decltype(value)>;
+    if constexpr (std::is_same_v<T, double> || std::is_same_v<T, Eigen::VectorXd> ||
+                  std::is_same_v<T, std::map<std::string, double>>) {
+      ++numeric_fields;
+      const std::string range = hwall::sim::rangeText(f);
+      cases.push_back({f.name, range, std::nan("")});
+      if (std::isfinite(f.min)) cases.push_back({f.name, range, f.min_open ? f.min : f.min - 1.0});
+      if (std::isfinite(f.max)) cases.push_back({f.name, range, f.max_open ? f.max : f.max + 1.0});
+    }
+  });
+  EXPECT_GE(numeric_fields, 10);
+  EXPECT_GE(cases.size(), 20u);
+  ASSERT_TRUE(hwall::sim::validateRigWorldConfig(baseConfig()).empty());
+  for (const Bad& bad : cases) {
+    RigWorldConfig config = baseConfig();
+    hwall::sim::visitRigWorldFields(config, [&](const hwall::sim::RigField& f, auto& field) {
+      using T = std::decay_t<decltype(field)>;
+      if (bad.name != f.name) return;
+      if constexpr (std::is_same_v<T, double>) field = bad.value;
+      else if constexpr (std::is_same_v<T, Eigen::VectorXd>) field = Eigen::VectorXd::Constant(7, bad.value);
+      else if constexpr (std::is_same_v<T, std::map<std::string, double>>) field = {{"iiwa_link_4", bad.value}};
+    });
+    std::string problems;
+    for (const std::string& p : hwall::sim::validateRigWorldConfig(config)) problems += p + "\n";
+    EXPECT_NE(problems.find(bad.name), std::string::npos) << bad.name << " = " << bad.value << " gives: " << problems;
+    EXPECT_NE(problems.find(bad.range), std::string::npos) << bad.name << ": no range in: " << problems;
+    EXPECT_THROW(RigWorld{config}, std::invalid_argument) << bad.name << " = " << bad.value;
+  }
 }
 
 TEST(RigWorld, RoomHasAFloorAtZeroAndFourWallsAndIsOptional) {

@@ -10,13 +10,17 @@
 #include <dart/dynamics/ShapeNode.hpp>
 #include <dart/dynamics/WeldJoint.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <map>
 #include <memory>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 
 #include "hwall/sim/rig_skeleton.hpp"
+#include "hwall/sim/rig_world_fields.hpp"
 
 namespace hwall::sim {
 namespace {
@@ -25,21 +29,42 @@ constexpr int kArmJoints = 7;
 // Links lighter than this are frames (rig_skeleton gives them 1e-12 kg): never scaled.
 constexpr double kFrameMassBelow_kg = 1e-9;
 
-void checkPerJoint(const Eigen::VectorXd& values, const char* name, bool non_negative,
-                   std::vector<std::string>& problems) {
-  if (values.size() == 0) return;
-  if (values.size() != kArmJoints) {
-    problems.push_back(std::string(name) + " has " + std::to_string(values.size()) + " values; give " +
-                       std::to_string(kArmJoints) + " (one per joint, iiwa_joint_1..7) or none");
-    return;
-  }
-  for (Eigen::Index i = 0; i < values.size(); ++i) {
-    if (!std::isfinite(values[i]) || (non_negative && values[i] < 0.0)) {
-      problems.push_back(std::string(name) + "[" + std::to_string(i) + "] = " + std::to_string(values[i]) +
-                         (non_negative ? " must be finite and >= 0" : " must be finite"));
-    }
-  }
+std::string numberText(double value) {
+  std::ostringstream s;
+  s << value;
+  return s.str();
 }
+
+// Checks every field against its range in the field list (rig_world_fields.hpp), so the
+// ranges are written once: numbers, vectors element-wise (and one per joint or none), maps
+// per value. Each problem names the field as the YAML file and the ROS parameters do.
+struct FieldRangeCheck {
+  std::vector<std::string>& problems;
+
+  void check(const RigField& f, const std::string& name, double value) {
+    if (inRange(f, value)) return;
+    const std::string range = rangeText(f);
+    problems.push_back(name + " = " + numberText(value) + " is out of range: it must be finite" +
+                       (range.empty() ? "" : " and " + range) + " (" + f.doc + ")");
+  }
+  void operator()(const RigField& f, const double& value) { check(f, f.name, value); }
+  void operator()(const RigField& f, const Eigen::VectorXd& values) {
+    if (values.size() == 0) return;
+    if (values.size() != kArmJoints) {
+      problems.push_back(std::string(f.name) + " has " + std::to_string(values.size()) + " values; give " +
+                         std::to_string(kArmJoints) + " (one per joint, iiwa_joint_1..7) or none");
+      return;
+    }
+    for (Eigen::Index i = 0; i < values.size(); ++i) check(f, std::string(f.name) + "[" + std::to_string(i) + "]", values[i]);
+  }
+  void operator()(const RigField& f, const std::map<std::string, double>& values) {
+    for (const auto& [key, value] : values) check(f, std::string(f.name) + "[" + key + "]", value);
+  }
+  // Any value of these is valid (urdf_path's emptiness is checked by hand).
+  void operator()(const RigField&, const bool&) {}
+  void operator()(const RigField&, const std::uint64_t&) {}
+  void operator()(const RigField&, const std::string&) {}
+};
 
 RigWorldConfig validated(const RigWorldConfig& config) {
   const std::vector<std::string> problems = validateRigWorldConfig(config);
@@ -92,27 +117,10 @@ dart::dynamics::SkeletonPtr makeRoom(const RoomConfig& room) {
 
 std::vector<std::string> validateRigWorldConfig(const RigWorldConfig& config) {
   std::vector<std::string> problems;
+  visitRigWorldFields(config, FieldRangeCheck{problems});
+  // What the field list's ranges cannot say: relations, and the parameters it does not list.
   if (config.urdf_path.empty()) problems.push_back("urdf_path is empty; give the rig's URDF (description/hwall_rig.urdf)");
-  if (!(std::isfinite(config.time_step_s) && config.time_step_s > 0.0 && config.time_step_s <= 0.01)) {
-    problems.push_back("time_step_s must be in (0, 0.01] s, got " + std::to_string(config.time_step_s));
-  }
   if (!config.gravity_World_m_s2.allFinite()) problems.push_back("gravity_World_m_s2 must be finite");
-  checkPerJoint(config.q0_rad, "q0_rad", false, problems);
-  checkPerJoint(config.joint_damping_Nm_s_rad, "joint_damping_Nm_s_rad", true, problems);
-  checkPerJoint(config.joint_coulomb_friction_Nm, "joint_coulomb_friction_Nm", true, problems);
-  for (const auto& [link, factor] : config.link_mass_scale) {
-    if (!(std::isfinite(factor) && factor > 0.0)) {
-      problems.push_back("link_mass_scale[" + link + "] = " + std::to_string(factor) + " must be finite and > 0");
-    }
-  }
-  if (!(std::isfinite(config.random_link_mass_error) && config.random_link_mass_error >= 0.0 &&
-        config.random_link_mass_error < 1.0)) {
-    problems.push_back("random_link_mass_error must be in [0, 1) (e.g. 0.1 for +-10 %), got " +
-                       std::to_string(config.random_link_mass_error));
-  }
-  if (!(std::isfinite(config.command_timeout_s) && config.command_timeout_s > 0.0)) {
-    problems.push_back("command_timeout_s must be finite and > 0, got " + std::to_string(config.command_timeout_s));
-  }
   if (config.room.enabled) {
     const RoomConfig& r = config.room;
     if (!(std::isfinite(r.x_min_m) && std::isfinite(r.x_max_m) && r.x_min_m < -0.5 && r.x_max_m > 0.5)) {
@@ -124,8 +132,16 @@ std::vector<std::string> validateRigWorldConfig(const RigWorldConfig& config) {
       problems.push_back("room.wall_thickness_m must be > 0");
     }
   }
-  for (const std::string& p : validateTorqueSensorConfig(config.torque_sensor, kArmJoints)) {
-    problems.push_back("torque_sensor." + p);
+  // The sensor model's own check (what TorqueSensorModel refuses): it repeats the list's
+  // torque_sensor/ ranges, so it reports only what the list let through (were the list ever
+  // looser than the sensor, the rig would still refuse what the sensor cannot take).
+  const bool sensor_reported = std::any_of(problems.begin(), problems.end(), [](const std::string& p) {
+    return p.rfind("torque_sensor/", 0) == 0;
+  });
+  if (!sensor_reported) {
+    for (const std::string& p : validateTorqueSensorConfig(config.torque_sensor, kArmJoints)) {
+      problems.push_back("torque_sensor/" + p);
+    }
   }
   return problems;
 }

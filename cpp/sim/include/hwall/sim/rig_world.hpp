@@ -63,8 +63,10 @@ struct RigWorldConfig {
   RoomConfig room;
 };
 
-// Every problem of the config, one line each; empty when valid (the URDF itself is only
-// checked by the constructor, which loads it).
+// Every problem of the config, one line each, naming the field and its valid range; empty
+// when valid (the URDF itself is only checked by the constructor, which loads it). The
+// ranges are the field list's (visitRigWorldFields, rig_world_fields.hpp); by hand only what
+// it does not say: urdf_path given, gravity finite, the room's geometry.
 std::vector<std::string> validateRigWorldConfig(const RigWorldConfig& config);
 
 enum class CommandResult {

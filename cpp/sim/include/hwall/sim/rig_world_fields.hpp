@@ -3,7 +3,8 @@
 // range, and a line of documentation. Every reader of a rig configuration is derived from
 // it: the YAML file loader (rig_world_yaml.hpp: the benchmarks, the closed-loop harness) and
 // the sim node's ROS parameter reader (cpp/nodes/sim_node.cpp), so the two cannot drift:
-// a field added here is read by both.
+// a field added here is read by both. validateRigWorldConfig checks every field against the
+// range given here (RigWorld refuses a config out of range however it was made).
 //
 // A visitor is any object with these overloads (each gets the field's description and a
 // reference to the field; a const Config gives const references):
