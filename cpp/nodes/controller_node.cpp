@@ -4,7 +4,8 @@
 //   ~map_path (string, required)      the reachability map (.hwmap) for this URDF
 //   ~status_rate_hz (double, 100)     /hwall/status at most this often (state time)
 //   every field of hwall::control::ControllerConfig under its own name, the observer's under
-//   observer/, the board motion limits under motion/ (hwall::control::visitFields lists them,
+//   observer/, the static estimator's under static_estimator/, the board motion limits under
+//   motion/ (hwall::control::visitFields lists them,
 //   launch_ros1/config/controller.yaml explains them; a missing one keeps the header's
 //   default, a key under ~ that is no parameter stops the node)
 // Subscribes /iiwa/joint_states (sensor_msgs/JointState: position, velocity, effort =

@@ -81,6 +81,14 @@ observer:
   pinv_max_iterations: 150
   g_Base_m_s2: [0.0, 0.0, -9.81]    # gravity in the base frame (the base stands upright)
 
+# The baseline force estimate (status.wrench_static): pinv(J^T) (g(q) - tau_measured), its
+# pseudo-inverse damped near singular postures. J's singular values (m for the translation
+# rows, 1 for the rotation rows) are 0.06..2 at the rig's board poses.
+static_estimator:
+  damp_below_sigma: 0.05            # singular values above this are inverted exactly
+  max_damping: 0.05                 # the damping at sigma = 0; with it >= damp_below_sigma the gain from
+                                    #   torque (noise) to wrench is at most 1 / damp_below_sigma = 20 N per N m
+
 # Board motion to the contact point: jerk-limited, per path coordinate of the panel centre
 # and its yaw; the header's values, which bench_haptic_controller measures. These were 0.45
 # m/s and 0.5 rad/s while nothing else bounded the joints (a diagonal move at 1 m/s drove A2
@@ -99,3 +107,5 @@ motion:
   yaw_jerk_rad_s3: 80.0
   replan_tolerance_m: 5.0e-4        # goal moves smaller than these are ignored while moving
   replan_tolerance_rad: 1.0e-3
+  min_arc_radius_m: 0.4             # cylindrical: the azimuth's limits are the arc's at the move's radius,
+                                    #   but at least this (nearer the axis the joints' speed limits bound the board)

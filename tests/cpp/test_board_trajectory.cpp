@@ -179,6 +179,7 @@ TEST(BoardTrajectoryLimits, EveryBadFieldIsNamed) {
       {"yaw_jerk_rad_s3", &BoardMotionLimits::yaw_jerk_rad_s3},
       {"replan_tolerance_m", &BoardMotionLimits::replan_tolerance_m},
       {"replan_tolerance_rad", &BoardMotionLimits::replan_tolerance_rad},
+      {"min_arc_radius_m", &BoardMotionLimits::min_arc_radius_m},
   };
   for (const Field& field : fields) {
     for (const double bad : {0.0, -1.0, kNaN, kInf}) {

@@ -398,6 +398,30 @@ TEST(ForceEstimation, AtASingularPostureTheStaticEstimateStaysFiniteAndExplainsT
   EXPECT_LT(e.F_Base.norm(), F.norm() + 1e-6);  // the invisible direction adds nothing
 }
 
+TEST(ForceEstimation, StaticEstimatorsDampingIsItsConfigsAndBadValuesAreNamed) {
+  // Near the singular q = 0 the smallest singular value is below damp_below_sigma: the
+  // configured damping decides the estimate there; the defaults are the ones it always had.
+  const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(7);
+  q[1] = 0.02;
+  const Eigen::VectorXd tau = Eigen::VectorXd::Constant(7, 1.5);
+  StaticWrenchEstimator by_default(model), explicit_default(model, Eigen::Vector3d(0.0, 0.0, -9.81), {0.05, 0.05}),
+      damped_more(model, Eigen::Vector3d(0.0, 0.0, -9.81), {0.05, 0.5});
+  const Vector6d F_default = by_default.update(q, tau).F_Base;
+  EXPECT_EQ(explicit_default.update(q, tau).F_Base, F_default);
+  EXPECT_GT((damped_more.update(q, tau).F_Base - F_default).norm(), 1e-3);
+  for (const hwall::control::StaticWrenchEstimatorConfig& bad :
+       {hwall::control::StaticWrenchEstimatorConfig{0.0, 0.05}, {kNaN, 0.05}, {0.05, -1.0}, {0.05, kNaN}}) {
+    try {
+      StaticWrenchEstimator estimator(model, Eigen::Vector3d(0.0, 0.0, -9.81), bad);
+      ADD_FAILURE() << "accepted " << bad.damp_below_sigma << ", " << bad.max_damping;
+    } catch (const std::invalid_argument& e) {
+      const std::string name = bad.damp_below_sigma > 0.0 ? "max_damping" : "damp_below_sigma";
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(ForceEstimation, ConfigErrorsNameTheParameter) {
   const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
   auto message = [&](const MomentumObserverConfig& config) -> std::string {

@@ -22,9 +22,6 @@ constexpr double kFeasibleRatio = 1.0 + 1e-9;
 constexpr double kScanFactor = 1.15;
 // No duration is searched beyond this (11.6 days; keeps the millisecond count an int).
 constexpr double kMaxDuration_ms = 1e9;
-// Nearer the axis than this the azimuth's limits stay those at this radius (2.5 rad/s for
-// 1 m/s): the joints' speed limits, not the arc, bound a board that close.
-constexpr double kMinArcRadius_m = 0.4;
 
 struct AxisLimits {
   double speed;
@@ -254,7 +251,7 @@ DurationSearch shortestWithinLimits(const QuinticOf& quintic_of, const AxisLimit
 void planningLimits(const BoardMotionLimits& limits, const BoardState& state, double radius_m,
                     AxisLimits (&out)[kAxes]) {
   const double arc_scale =
-      limits.path == BoardPath::kCylindrical ? 1.0 / std::max(radius_m, kMinArcRadius_m) : 1.0;
+      limits.path == BoardPath::kCylindrical ? 1.0 / std::max(radius_m, limits.min_arc_radius_m) : 1.0;
   for (int i = 0; i < kAxes; ++i) {
     const bool yaw = i == 3;
     const double scale = i == 1 ? arc_scale : 1.0;
@@ -404,6 +401,7 @@ void BoardTrajectory::validate(const BoardMotionLimits& limits) {
   requirePositive(limits.yaw_jerk_rad_s3, "yaw_jerk_rad_s3");
   requirePositive(limits.replan_tolerance_m, "replan_tolerance_m");
   requirePositive(limits.replan_tolerance_rad, "replan_tolerance_rad");
+  requirePositive(limits.min_arc_radius_m, "min_arc_radius_m");
 }
 
 BoardTrajectory::BoardTrajectory(const BoardMotionLimits& limits) : limits_(limits) {

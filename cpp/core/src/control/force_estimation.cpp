@@ -9,6 +9,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "hwall/model/robot_dynamics.hpp"
 
@@ -170,23 +171,28 @@ const Eigen::VectorXd& MomentumObserver::externalJointTorques_Nm() const { retur
 // StaticWrenchEstimator
 
 namespace {
-// Damping of the pseudo-inverse of J^T near singular postures. sigma are J's singular values
-// (units mixed: m for the translation rows, 1 for the rotation rows; at the rig's board
-// poses 0.06..2, the smallest falling towards 0 as the arm stretches). Above kDampBelow they are inverted exactly; below, the
-// damping grows smoothly to kMaxDamping at sigma = 0, which bounds the gain from torque
-// (noise) to wrench by 1 / (2 kMaxDamping) N per N m.
-constexpr double kDampBelow = 0.05;
-constexpr double kMaxDamping = 0.05;
+const StaticWrenchEstimatorConfig& validated(const StaticWrenchEstimatorConfig& c) {
+  using Named = std::pair<const char*, double>;
+  for (const auto& [name, value] : {Named{"damp_below_sigma", c.damp_below_sigma}, Named{"max_damping", c.max_damping}}) {
+    if (!(std::isfinite(value) && value > 0.0)) {
+      throw std::invalid_argument(std::string("StaticWrenchEstimatorConfig.") + name + " = " + std::to_string(value) +
+                                  " must be finite and > 0 (default 0.05)");
+    }
+  }
+  return c;
+}
 }  // namespace
 
 struct StaticWrenchEstimator::Impl {
-  Impl(const hwall::model::RobotModel& m, const Eigen::Vector3d& g_Base_m_s2)
+  Impl(const hwall::model::RobotModel& m, const Eigen::Vector3d& g_Base_m_s2, const StaticWrenchEstimatorConfig& c)
       : model(m),
+        config(validated(c)),
         kinematics(m),
         dynamics(m, g_Base_m_s2),
         tau_ext_Nm(Eigen::VectorXd::Zero(m.numJoints())) {}
 
   const hwall::model::RobotModel model;  // a copy (shares the chain): the caller's may go
+  const StaticWrenchEstimatorConfig config;
   hwall::model::RobotData kinematics;
   hwall::model::DynamicsData dynamics;
   Eigen::VectorXd tau_ext_Nm;
@@ -197,8 +203,9 @@ struct StaticWrenchEstimator::Impl {
 };
 
 StaticWrenchEstimator::StaticWrenchEstimator(const hwall::model::RobotModel& model,
-                                             const Eigen::Vector3d& g_Base_m_s2)
-    : impl_(std::make_unique<Impl>(model, g_Base_m_s2)) {}
+                                             const Eigen::Vector3d& g_Base_m_s2,
+                                             const StaticWrenchEstimatorConfig& config)
+    : impl_(std::make_unique<Impl>(model, g_Base_m_s2, config)) {}
 
 StaticWrenchEstimator::~StaticWrenchEstimator() = default;
 
@@ -237,11 +244,13 @@ const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen
   J_tau.noalias() = J * d.tau_ext_Nm;
   Vector6d coefficients;
   coefficients.noalias() = d.eigen_JJt.eigenvectors().transpose() * J_tau;
-  constexpr double kDampBelow2 = kDampBelow * kDampBelow, kMaxDamping2 = kMaxDamping * kMaxDamping;
+  // The damping of StaticWrenchEstimatorConfig (force_estimation.hpp), in squares.
+  const double damp_below2 = d.config.damp_below_sigma * d.config.damp_below_sigma;
+  const double max_damping2 = d.config.max_damping * d.config.max_damping;
   for (int i = 0; i < 6; ++i) {
     const double sigma2 = std::max(d.eigen_JJt.eigenvalues()[i], 0.0);  // round-off can give -1e-17
-    const double damping2 = sigma2 < kDampBelow2 ? kMaxDamping2 * (1.0 - sigma2 / kDampBelow2) : 0.0;
-    coefficients[i] /= sigma2 + damping2;  // damping2 > 0 whenever sigma2 < kDampBelow2: never 0 / 0
+    const double damping2 = sigma2 < damp_below2 ? max_damping2 * (1.0 - sigma2 / damp_below2) : 0.0;
+    coefficients[i] /= sigma2 + damping2;  // damping2 > 0 whenever sigma2 < damp_below2: never 0 / 0
   }
   d.estimate.F_Base.noalias() = d.eigen_JJt.eigenvectors() * coefficients;
   d.estimate.normal_force_N = normalForce_N(d.estimate.F_Base.head<3>(), X_BasePanel);

@@ -60,7 +60,7 @@ struct HapticController::Impl {
         kin(model),
         dyn(model, c.observer.g_Base_m_s2),
         observer(model, c.observer),
-        static_estimator(model, c.observer.g_Base_m_s2),
+        static_estimator(model, c.observer.g_Base_m_s2, c.static_estimator),
         m(stages::makeControllerModel(model, *map, config)),
         d(config) {
     d.resize(model.numJoints());

@@ -40,8 +40,8 @@ enum class BoardPath : std::uint8_t {
 struct BoardMotionLimits {
   BoardPath path = BoardPath::kCartesian;
   // Of the panel centre, per path coordinate. Cylindrical: the azimuth's limits are these
-  // along the arc at the move's largest radius (at least 0.4 m), so the board goes round no
-  // faster than it goes out or up.
+  // along the arc at the move's largest radius (at least min_arc_radius_m), so the board goes
+  // round no faster than it goes out or up.
   double speed_mps = 1.0;
   double accel_mps2 = 5.0;
   double jerk_mps3 = 50.0;
@@ -50,6 +50,10 @@ struct BoardMotionLimits {
   double yaw_jerk_rad_s3 = 80.0;
   double replan_tolerance_m = 5e-4;     // goal moves below these are ignored while moving
   double replan_tolerance_rad = 1e-3;
+  // Cylindrical: nearer the axis than this the azimuth's limits stay those at this radius
+  // (2.5 rad/s for 1 m/s at 0.4 m): the joints' speed limits, not the arc, bound a board
+  // that close.
+  double min_arc_radius_m = 0.4;
 };
 
 // Reference state: coordinates (x, y, z, yaw) and their first and second time derivatives

@@ -124,6 +124,7 @@ struct ControllerConfig {
   double door_rest_rate_rad_s = 1e-3;
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   MomentumObserverConfig observer;
+  StaticWrenchEstimatorConfig static_estimator;  // the baseline estimate, status.wrench_static
   // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
   // apart touch points cuts the inner edge of the workspace, where the elbow meets its limit.
   BoardMotionLimits motion{BoardPath::kCylindrical};
@@ -225,6 +226,8 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"observer.pinv_eps", kPositive, "SVD threshold of the Jacobian pseudo-inverse"}, c.observer.pinv_eps);
   visit(FieldSpec{"observer.pinv_max_iterations", kAtLeastOne, "SVD iterations"}, c.observer.pinv_max_iterations);
   visit(FieldSpec{"observer.g_Base_m_s2", kFinite, "gravity in the base frame"}, c.observer.g_Base_m_s2);
+  visit(FieldSpec{"static_estimator.damp_below_sigma", kPositive, "baseline pinv(J^T): singular values below this are damped"}, c.static_estimator.damp_below_sigma);
+  visit(FieldSpec{"static_estimator.max_damping", kPositive, "... growing to this at sigma = 0"}, c.static_estimator.max_damping);
   visit(FieldSpec{"motion.path", kFinite, "cylindrical (arcs round the base axis) or cartesian (straight chords)"}, c.motion.path);
   visit(FieldSpec{"motion.speed_mps", kPositive, "path speed limit per coordinate of the panel centre"}, c.motion.speed_mps);
   visit(FieldSpec{"motion.accel_mps2", kPositive, "path acceleration limit"}, c.motion.accel_mps2);
@@ -234,6 +237,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"motion.yaw_jerk_rad_s3", kPositive, "yaw jerk limit"}, c.motion.yaw_jerk_rad_s3);
   visit(FieldSpec{"motion.replan_tolerance_m", kPositive, "goal moves smaller than this are ignored while moving"}, c.motion.replan_tolerance_m);
   visit(FieldSpec{"motion.replan_tolerance_rad", kPositive, "goal turns smaller than this are ignored while moving"}, c.motion.replan_tolerance_rad);
+  visit(FieldSpec{"motion.min_arc_radius_m", kPositive, "cylindrical: the azimuth's limits are the arc's at the move's radius, at least this"}, c.motion.min_arc_radius_m);
 }
 
 // Every problem of the config, one line each, naming the parameter and its valid range;

@@ -71,10 +71,25 @@ class MomentumObserver {
   std::unique_ptr<Impl> impl_;
 };
 
+// Damping of the static estimator's pseudo-inverse of J^T near singular postures. sigma are
+// J's singular values (units mixed: m for the translation rows, 1 for the rotation rows; at
+// the rig's board poses 0.06..2, the smallest falling towards 0 as the arm stretches). Above
+// damp_below_sigma they are inverted exactly; below, the damping grows smoothly to
+// max_damping at sigma = 0 (damping^2 = max_damping^2 (1 - sigma^2 / damp_below_sigma^2)).
+// With max_damping >= damp_below_sigma (the defaults) that bounds the gain from torque
+// (noise) to wrench by 1 / damp_below_sigma, 20 N per N m, reached at sigma = damp_below_sigma
+// (not 1 / (2 max_damping): that is the bound of a constant damping). Both > 0.
+struct StaticWrenchEstimatorConfig {
+  double damp_below_sigma = 0.05;
+  double max_damping = 0.05;
+};
+
 class StaticWrenchEstimator {
  public:
+  // Throws std::invalid_argument naming a config value that is not finite and > 0.
   StaticWrenchEstimator(const hwall::model::RobotModel& model,
-                        const Eigen::Vector3d& g_Base_m_s2 = Eigen::Vector3d(0.0, 0.0, -9.81));
+                        const Eigen::Vector3d& g_Base_m_s2 = Eigen::Vector3d(0.0, 0.0, -9.81),
+                        const StaticWrenchEstimatorConfig& config = {});
   ~StaticWrenchEstimator();
   StaticWrenchEstimator(const StaticWrenchEstimator&) = delete;
   StaticWrenchEstimator& operator=(const StaticWrenchEstimator&) = delete;
