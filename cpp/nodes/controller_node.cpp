@@ -41,6 +41,7 @@
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_model.hpp"
 #include "pose_msg.hpp"
+#include "unknown_params.hpp"
 
 namespace {
 
@@ -131,16 +132,9 @@ std::string unknownParams(const ros::NodeHandle& pnh) {
   hwall::control::visitFields(ControllerConfig{}, [&](const hwall::control::FieldSpec& f, const auto&) {
     known.push_back(paramKey(f.name));
   });
-  std::vector<std::string> all;
-  if (!pnh.getParamNames(all)) return "  the parameter server did not list its parameters\n";
-  const std::string prefix = pnh.getNamespace() + "/";
   std::string errors;
-  for (const std::string& name : all) {
-    if (name.compare(0, prefix.size(), prefix) != 0) continue;
-    const std::string key = name.substr(prefix.size());
-    if (std::find(known.begin(), known.end(), key) == known.end())
-      errors += "  ~" + key + " is not a parameter of this node (a typo? see launch_ros1/config/controller.yaml)\n";
-  }
+  for (const std::string& key : hwall::nodes::unknownPrivateParams(pnh, known))
+    errors += "  ~" + key + " is not a parameter of this node (a typo? see launch_ros1/config/controller.yaml)\n";
   return errors;
 }
 

@@ -80,6 +80,7 @@
 #include "hwall/sim/scripted_targets.hpp"
 #include "hwall/sim/user.hpp"
 #include "pose_msg.hpp"
+#include "unknown_params.hpp"
 
 namespace {
 
@@ -145,25 +146,13 @@ struct RigParamReader {
 };
 
 // Parameters under the node's namespace that are neither a rig field nor the node's own
-// (hwall::sim::simNodeOwnKeys): a misspelt key would otherwise keep its default without a
-// word. A key matches a field or own key itself or anything below it (link_mass_scale/<link>,
-// camera/<option>).
+// (hwall::sim::simNodeOwnKeys), which stop the node.
 std::string unknownParams(const ros::NodeHandle& pnh) {
   std::vector<std::string> known = hwall::sim::simNodeOwnKeys();
   hwall::sim::RigWorldConfig defaults;
   hwall::sim::visitRigWorldFields(defaults, [&](const hwall::sim::RigField& f, const auto&) { known.emplace_back(f.name); });
-  std::vector<std::string> all;
-  if (!pnh.getParamNames(all)) return "the parameter server did not list its parameters";
-  const std::string prefix = pnh.getNamespace() + "/";
   std::string errors;
-  for (const std::string& name : all) {
-    if (name.compare(0, prefix.size(), prefix) != 0) continue;
-    const std::string key = name.substr(prefix.size());
-    const bool is_known = std::any_of(known.begin(), known.end(), [&](const std::string& k) {
-      return key == k || key.compare(0, k.size() + 1, k + "/") == 0;
-    });
-    if (!is_known) errors += " ~" + key;
-  }
+  for (const std::string& key : hwall::nodes::unknownPrivateParams(pnh, known)) errors += " ~" + key;
   return errors.empty() ? "" : "not parameters of this node (a typo? see launch_ros1/config/sim.yaml):" + errors;
 }
 
