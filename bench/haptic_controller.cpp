@@ -456,9 +456,12 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
   out.metrics = hwall::eval::analyseSession(out.recording.series(), hwall::sim::metricsParamsFor(cfg.controller));
   const hwall::eval::StatusSeries& status = out.recording.series().status;
   for (const hwall::eval::TouchMetrics& m : out.metrics.touches) {
-    const std::size_t k = static_cast<std::size_t>(m.window.target_id - 1);  // wallTarget: id = touch id + 1
-    if (m.window.target_id < 1 || k >= out.touches.size()) continue;
-    TouchResult& r = out.touches[k];
+    // wallTarget: target_id = the touch's id + 1; a subset of the script (the mass-error
+    // session's every third touch) keeps the ids, so find the touch by its id.
+    const auto touch = std::find_if(touches.begin(), touches.end(),
+                                    [&](const Touch& t) { return wallTarget(t).target_id == m.window.target_id; });
+    if (touch == touches.end()) continue;
+    TouchResult& r = out.touches[static_cast<std::size_t>(touch - touches.begin())];
     r.metrics = m;
     if (std::isfinite(m.threshold_crossed_s)) {
       const auto at = std::upper_bound(status.t_s.begin(), status.t_s.end(), m.threshold_crossed_s);
