@@ -100,6 +100,7 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
   rig_.setJointTorqueCommand(tau_Nm_);
   const RigState& s = rig_.step();
   if (user_) user_->postStep(*rig_.world());
+  readTruth();  // the world after the step (nothing moves it again this tick)
   state_.t_s = s.time_s;
   state_.q_rad = s.q_rad;
   state_.qdot_rad_s = s.qdot_rad_s;
@@ -109,6 +110,16 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
   if (target_sent_) {
     controller_.setTarget(target_, state_.t_s);
     next_target_s_ += config_.target_period_s;
+  }
+  if (user_) {
+    // The hand from the simulator's truth of this step (the simulated rig's /hwall/user
+    // until the depth-camera tracker exists).
+    hwall::control::UserHand hand;
+    hand.t_s = state_.t_s;
+    hand.tracked = true;
+    hand.p_BaseHand_m = truth_.p_BasePalm_m;
+    hand.v_BaseHand_mps = truth_.v_BasePalm_mps;
+    controller_.setUserHand(hand);
   }
   const hwall::control::RobotState* seen = &state_;
   if (corrupt) {
@@ -127,7 +138,6 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
                            1e-3 * static_cast<double>(cpu_end.tv_nsec - cpu_begin.tv_nsec));
   last_seen_t_s_ = seen->t_s;
   tau_Nm_ = tau;
-  readTruth();
 }
 
 bool ClosedLoop::finished() const { return user_ != nullptr && user_->finished(rig_.time_s()); }
@@ -146,6 +156,7 @@ void ClosedLoop::readTruth() {
     truth_.f_Base_onBoard_N = X_BaseWorld.linear() * u.f_World_onBoard;
     truth_.palm_on_board = u.in_contact;
     truth_.p_BasePalm_m = X_BaseWorld * u.X_WorldPalm.translation();
+    truth_.v_BasePalm_mps = X_BaseWorld.linear() * u.v_WorldPalm;
   }
   truth_.f_perp_N = -truth_.X_BasePanel.linear().col(2).dot(truth_.f_Base_onBoard_N);
 }

@@ -317,6 +317,7 @@ const Eigen::VectorXd& HapticController::update(const RobotState& state) {
   }
   return impl_->update(state);
 }
+void HapticController::setUserHand(const UserHand& hand) noexcept { impl_->d.hand = hand; }
 bool HapticController::resetFault() { return impl_->resetFault(); }
 void HapticController::stop() { impl_->d.started = false; }
 const ControllerStatus& HapticController::status() const { return impl_->d.status; }

@@ -95,6 +95,7 @@ struct ControllerData {
   double last_t_s = 0.0;
   double last_target_s = 0.0;
   HapticTarget target;
+  UserHand hand;  // the last measurement of the user's hand (setUserHand)
   ControllerStatus status;
   BoardTrajectory trajectory;
   std::optional<DoorModel> door;

@@ -90,6 +90,17 @@ struct HapticTarget {
   double door_damping_Ns_per_m = 0.0;
 };
 
+// The user's tracked hand (UserState.msg of /hwall/user), base frame. The controller's speed
+// and separation monitoring keeps the board slow near it. In the simulated rig it comes from
+// the simulator's truth until the depth-camera tracker exists; on the real rig from the
+// tracker. tracked = false (or no message for a while) means "unknown".
+struct UserHand {
+  double t_s = 0.0;  // time of the measurement (state time base)
+  bool tracked = false;
+  Eigen::Vector3d p_BaseHand_m = Eigen::Vector3d::Zero();     // palm centre
+  Eigen::Vector3d v_BaseHand_mps = Eigen::Vector3d::Zero();   // palm velocity
+};
+
 // One tick of the robot's state (sensor_msgs/JointState of /iiwa/joint_states).
 struct RobotState {
   double t_s = 0.0;
@@ -133,6 +144,8 @@ class HapticController {
   // A target message (at state time t_s). Bad targets are rejected: the board holds and
   // status().fault says why. A kind NONE target releases the board (IDLE).
   void setTarget(const HapticTarget& target, double t_s);
+  // The latest measurement of the user's hand (any time between ticks, same thread as update).
+  void setUserHand(const UserHand& hand) noexcept;
   // One tick: the joint torque command (N m) for the next period.
   const Eigen::VectorXd& update(const RobotState& state);
   // Leave SAFE_STOP (the operator's reset) if the last state was good; returns whether it did.

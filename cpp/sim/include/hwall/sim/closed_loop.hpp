@@ -8,7 +8,8 @@
 //
 // One tick is one cycle of the real robot's 1 kHz loop:
 //   user.preStep(t); rig.setJointTorqueCommand(tau); rig.step(); user.postStep(world);
-//   state -> (the streamed target, if due) -> controller.update(state) -> tau
+//   state -> (the streamed target, if due) -> the palm from DART's truth (setUserHand, as the
+//   simulated rig's /hwall/user until the tracker exists) -> controller.update(state) -> tau
 // so the torque computed from the state after step k acts during step k + 1 (one tick of
 // command delay, like the robot's). Only controller.update() is timed: its wall time
 // (steady_clock, preemption by other processes included) and the thread's CPU time
@@ -58,6 +59,7 @@ struct LoopTruth {
   double f_perp_N = 0.0;      // -n . f with n the true board normal: positive into the board
   bool palm_on_board = false; // any palm-board contact in the last step
   Eigen::Vector3d p_BasePalm_m = Eigen::Vector3d::Zero();         // the palm (zero without a user)
+  Eigen::Vector3d v_BasePalm_mps = Eigen::Vector3d::Zero();       // its velocity
 };
 
 class ClosedLoop {
