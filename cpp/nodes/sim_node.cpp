@@ -28,6 +28,15 @@
 //   ~torque_sensor/noise_sigma_Nm, ~torque_sensor/resolution_Nm (double, 0),
 //   ~torque_sensor/bias_Nm (7 doubles, zeros)
 //   ~seed (int, 1), ~self_collision (bool, true), ~room (bool, true: floor and walls)
+//   The realism parts (docs/simulator.md; all off by default = the ideal rig, all on in
+//   launch_ros1/config/sim.yaml): ~elastic_joints/..., ~command_link/...,
+//   ~torque_rate_limit_Nm_s, ~safety/..., ~brakes (see rig_world_fields.hpp)
+//   ~publish_user_truth (bool, true)         with a user: publish /hwall/user (hwall/UserState)
+//                                            from the simulated user's TRUTH, base frame,
+//                                            confidence 1, until the depth-camera tracker
+//                                            exists; false: leave /hwall/user to a tracker
+//   ~user_period_s (double, 0.01)            /hwall/user at most this often (sim time; at
+//                                            most 1/30 s: the tracker's contract is >= 30 Hz)
 //   ~scenario_path (string, "")              the simulated user's scenario (YAML,
 //                                            scenarios/*.yaml); empty: no user
 //   ~session_path (string, "")               instead: a session file (sessions/*.yaml), whose
@@ -43,7 +52,10 @@
 // /hwall/sim/truth (hwall/SimTruth, evaluation only) every step; with the camera,
 // /camera/depth/points (organised PointCloud2 in camera_depth_optical_frame) at its rate and
 // the camera's pose on /tf_static (world -> camera_link -> camera_depth_optical_frame); the
-// rig's links on /tf.
+// rig's links on /tf. With a user and ~publish_user_truth, /hwall/user (simulator truth).
+// Service ~release_safety_stop (std_srvs/Trigger): acknowledges a KUKA-like safety stop
+// (RigWorld::releaseSafetyStop); the brakes then stay until the next valid command. Safety
+// stops and brake changes are logged (ROS_WARN) with their reason.
 // Run with /use_sim_time true for every other node (launch_ros1/sim.launch sets it).
 // The node only wires parameters and topics: the physics lives in hwall_sim.
 #include <algorithm>
@@ -66,11 +78,13 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/PointField.h>
 #include <std_msgs/Float64MultiArray.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 
 #include <dart/dynamics/BodyNode.hpp>
 
 #include "hwall/SimTruth.h"
+#include "hwall/UserState.h"
 #include "hwall/sim/depth_camera.hpp"
 #include "hwall/sim/rig_truth.hpp"
 #include "hwall/sim/rig_world.hpp"
@@ -181,8 +195,9 @@ class SimNode {
  public:
   SimNode(ros::NodeHandle& nh, const hwall::sim::RigWorldConfig& config, double real_time_factor,
           double clock_period_s, double tf_period_s, double duration_s, const std::string& scenario_path,
-          const CameraOptions& camera, double lockstep_timeout_s)
+          const CameraOptions& camera, double lockstep_timeout_s, bool publish_user_truth, double user_period_s)
       : rig_(config),
+        user_period_s_(user_period_s),
         real_time_factor_(real_time_factor),
         lockstep_timeout_s_(lockstep_timeout_s),
         clock_period_s_(clock_period_s),
@@ -202,7 +217,9 @@ class SimNode {
       user_ = std::make_unique<hwall::sim::SimulatedUser>(hwall::sim::parseScenarioFile(scenario_path));
       user_->addTo(*rig_.world());
       truth_pub_ = nh.advertise<hwall::SimTruth>("/hwall/sim/truth", 100);
+      if (publish_user_truth) user_pub_ = nh.advertise<hwall::UserState>("/hwall/user", 10);
     }
+    release_service_ = ros::NodeHandle("~").advertiseService("release_safety_stop", &SimNode::onReleaseSafetyStop, this);
     if (camera.enabled) {
       camera_ = std::make_unique<hwall::sim::DepthCamera>(camera.params, camera.X_WorldCamera);
       camera_period_s_ = 1.0 / camera.rate_hz;
@@ -239,6 +256,7 @@ class SimNode {
       const hwall::sim::RigState& state = rig_.step();
       if (user_) user_->postStep(*rig_.world());
       publish(state);
+      logRigEvents(state);
       if (user_) publishTruth(state);
       if (camera_ && state.time_s + 1e-9 >= next_frame_s_) {
         next_frame_s_ += camera_period_s_;
@@ -320,8 +338,57 @@ class SimNode {
     }
   }
 
+  bool onReleaseSafetyStop(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
+    response.success = rig_.releaseSafetyStop();
+    response.message = response.success ? "safety stop released; the brakes stay until the next valid command"
+                       : rig_.state().safety_stopping ? "the STOP 1 braking is still running; try again when the arm is at rest"
+                                                      : "no safety stop in force";
+    ROS_INFO("hwall_sim_node: ~release_safety_stop: %s", response.message.c_str());
+    return true;
+  }
+
+  // A safety stop, and the brakes engaging or releasing, each logged once with the reason.
+  void logRigEvents(const hwall::sim::RigState& state) {
+    if (state.safety_stop && !logged_safety_stop_) {
+      ROS_WARN("hwall_sim_node: SAFETY STOP at t = %.3f s: %s (point/joint %d, value %.3f); call ~release_safety_stop "
+               "to acknowledge", state.time_s, hwall::sim::toString(state.safety_violation.reason),
+               state.safety_violation.joint, state.safety_violation.value);
+    }
+    logged_safety_stop_ = state.safety_stop;
+    if (state.brakes_engaged != logged_brakes_) {
+      ROS_WARN("hwall_sim_node: brakes %s at t = %.3f s%s%s", state.brakes_engaged ? "ENGAGED" : "released", state.time_s,
+               state.brakes_engaged ? ": " : "", state.brakes_engaged ? hwall::sim::toString(state.brake_reason) : "");
+      logged_brakes_ = state.brakes_engaged;
+    }
+  }
+
   void publishTruth(const hwall::sim::RigState& state) {
     const hwall::sim::RigTruth truth = hwall::sim::rigTruth(rig_, user_->truth());
+    if (user_pub_ && state.time_s + 1e-9 >= next_user_s_) {
+      // The tracker's message, filled from the simulator's TRUTH (not a measurement).
+      next_user_s_ = state.time_s + user_period_s_;
+      hwall::UserState user;
+      user.header.stamp = ros::Time(state.time_s);
+      user.header.frame_id = "iiwa_link_0";
+      user.head_m.x = truth.X_BaseHead.translation().x();
+      user.head_m.y = truth.X_BaseHead.translation().y();
+      user.head_m.z = truth.X_BaseHead.translation().z();
+      user.palm_m.x = truth.X_BasePalm.translation().x();
+      user.palm_m.y = truth.X_BasePalm.translation().y();
+      user.palm_m.z = truth.X_BasePalm.translation().z();
+      const Eigen::Matrix3d R_BaseWorld =
+          rig_.skeleton()->getBodyNode("iiwa_link_0")->getWorldTransform().linear().transpose();
+      const Eigen::Vector3d v = R_BaseWorld * user_->truth().v_WorldPalm;
+      user.palm_velocity_mps.x = v.x();
+      user.palm_velocity_mps.y = v.y();
+      user.palm_velocity_mps.z = v.z();
+      const Eigen::Vector3d n = truth.X_BasePalm.linear().col(2);  // the palm frame's z: its normal
+      user.palm_normal.x = n.x();
+      user.palm_normal.y = n.y();
+      user.palm_normal.z = n.z();
+      user.confidence = 1.0f;
+      user_pub_.publish(user);
+    }
     hwall::SimTruth msg;
     msg.header.stamp = ros::Time(state.time_s);
     msg.header.frame_id = "iiwa_link_0";
@@ -365,6 +432,12 @@ class SimNode {
   }
 
   hwall::sim::RigWorld rig_;
+  double user_period_s_;
+  double next_user_s_ = 0.0;
+  ros::Publisher user_pub_;
+  ros::ServiceServer release_service_;
+  bool logged_safety_stop_ = false;
+  bool logged_brakes_ = false;
   double real_time_factor_;
   double lockstep_timeout_s_;
   std::uint64_t commands_received_ = 0;
@@ -471,10 +544,17 @@ int main(int argc, char** argv) {
     camera.X_WorldCamera = hwall::sim::cameraLookAt(eye, target);
   }
 
+  const bool publish_user_truth = pnh.param("publish_user_truth", true);
+  const double user_period_s = pnh.param("user_period_s", 0.01);
+  if (!(std::isfinite(user_period_s) && user_period_s > 0.0 && user_period_s <= 1.0 / 30.0 + 1e-12)) {
+    ROS_FATAL("hwall_sim_node: ~user_period_s must be in (0, 1/30] s (/hwall/user at 30 Hz or more), got %g",
+              user_period_s);
+    return EXIT_FAILURE;
+  }
   std::unique_ptr<SimNode> node;
   try {
     node = std::make_unique<SimNode>(nh, config, real_time_factor, clock_period_s, tf_period_s, duration_s,
-                                     scenario_path, camera, lockstep_timeout_s);
+                                     scenario_path, camera, lockstep_timeout_s, publish_user_truth, user_period_s);
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_sim_node: %s", error.what());
     return EXIT_FAILURE;

@@ -25,6 +25,14 @@ random_link_mass_error: 0.0 # e.g. 0.1 for +-10 % on every link's mass (drawn fr
 seed: 1
 self_collision: true
 room: true                  # floor (z = 0) and four walls: collide, and the camera sees them
+# --- Realism: all off (sim.yaml has them on, with their sources). ---
+elastic_joints:
+  enabled: false
+command_link:
+  enabled: false
+safety:
+  enabled: false
+brakes: false
 # The simulated Kinect (enabled by the launch file's camera:=true).
 camera:
   rate_hz: 30.0

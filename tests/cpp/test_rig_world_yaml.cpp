@@ -55,7 +55,14 @@ TEST(RigWorldYaml, EveryFieldOfTheListIsRead) {
       "urdf_path: other.urdf\ntime_step_s: 0.002\nq0_rad: [1, 2, 3, 4, 5, 6, 7]\n"
       "joint_damping_Nm_s_rad: [1, 1, 1, 1, 1, 1, 1]\njoint_coulomb_friction_Nm: [2, 2, 2, 2, 2, 2, 2]\n"
       "command_timeout_s: 0.5\ntorque_sensor: {noise_sigma_Nm: 0.1, resolution_Nm: 0.2, bias_Nm: [3, 3, 3, 3, 3, 3, 3]}\n"
-      "random_link_mass_error: 0.25\nlink_mass_scale: {iiwa_link_4: 1.5}\nseed: 9\nself_collision: false\nroom: false\n";
+      "random_link_mass_error: 0.25\nlink_mass_scale: {iiwa_link_4: 1.5}\nseed: 9\nself_collision: false\nroom: false\n"
+      "elastic_joints: {enabled: true, stiffness_Nm_rad: [1, 1, 1, 1, 1, 1, 1], damping_Nm_s_rad: [1, 1, 1, 1, 1, 1, 1],"
+      " motor_inertia_kg_m2: [1, 1, 1, 1, 1, 1, 1], torque_feedback_gain: 2, reported_position: link}\n"
+      "command_link: {enabled: true, delay_min_s: 0.002, delay_max_s: 0.003, loss_probability: 0.1}\n"
+      "torque_rate_limit_Nm_s: [9, 9, 9, 9, 9, 9, 9]\n"
+      "safety: {enabled: true, joint_torque_limit_Nm: [5, 5, 5, 5, 5, 5, 5], cartesian_speed_limit_mps: 1.0,"
+      " stop_category: 0, stop1_damping_Nm_s_rad: 10, stop1_rest_speed_rad_s: 0.1, stop1_max_duration_s: 1}\n"
+      "brakes: true\n";
   const RigWorldConfig c = hwall::sim::parseRigWorldConfig(yaml, "test.yaml", base());
   // Every field differs from the defaults: the loader read each one the list names.
   const std::vector<std::string> changed = hwall::sim::rigWorldDifferences(base(), c);

@@ -26,6 +26,10 @@ namespace hwall::sim {
 namespace {
 
 constexpr int kArmJoints = 7;
+// The brakes of a rigid joint: an implicit spring and damper (DART's joint spring) stiff
+// enough that the arm's own weight deflects it by about 1e-4 rad (joint 2, about 60 N m).
+constexpr double kBrakeStiffness_Nm_rad = 5e5;
+constexpr double kBrakeDamping_Nm_s_rad = 2e3;
 // Links lighter than this are frames (rig_skeleton gives them 1e-12 kg): never scaled.
 constexpr double kFrameMassBelow_kg = 1e-9;
 
@@ -132,6 +136,24 @@ std::vector<std::string> validateRigWorldConfig(const RigWorldConfig& config) {
       problems.push_back("room.wall_thickness_m must be > 0");
     }
   }
+  // The realism parts: what must be given when a part is on, and relations between fields.
+  const ElasticJointsConfig& e = config.elastic_joints;
+  if (e.reported_position != "motor" && e.reported_position != "link") {
+    problems.push_back("elastic_joints/reported_position = '" + e.reported_position +
+                       "' must be 'motor' (the motor encoder over the gear ratio: what the iiwa reports) or 'link'");
+  }
+  if (e.enabled) {
+    if (e.stiffness_Nm_rad.size() != kArmJoints) problems.push_back("elastic_joints/stiffness_Nm_rad: give 7 values when elastic_joints/enabled");
+    if (e.motor_inertia_kg_m2.size() != kArmJoints) problems.push_back("elastic_joints/motor_inertia_kg_m2: give 7 values when elastic_joints/enabled");
+  }
+  if (config.safety.stop_category > 1) {
+    problems.push_back("safety/stop_category = " + std::to_string(config.safety.stop_category) +
+                       " must be 0 (STOP 0: brakes at once) or 1 (STOP 1: the drives brake, then the brakes)");
+  }
+  const CommandLinkConfig& l = config.command_link;
+  if (l.enabled && !(l.delay_max_s >= l.delay_min_s)) {
+    problems.push_back("command_link/delay_max_s must be >= command_link/delay_min_s");
+  }
   // The sensor model's own check (what TorqueSensorModel refuses): it repeats the list's
   // torque_sensor/ ranges, so it reports only what the list let through (were the list ever
   // looser than the sensor, the rig would still refuse what the sensor cannot take).
@@ -144,6 +166,17 @@ std::vector<std::string> validateRigWorldConfig(const RigWorldConfig& config) {
     }
   }
   return problems;
+}
+
+const char* toString(BrakeReason reason) {
+  switch (reason) {
+    case BrakeReason::kNone: return "released";
+    case BrakeReason::kStartUp: return "start-up or reset: waiting for the first valid command";
+    case BrakeReason::kCommandStale: return "no fresh command (the link lost or stopped): waiting for a valid command";
+    case BrakeReason::kCommandRejected: return "a malformed command: waiting for a valid command";
+    case BrakeReason::kSafetyStop: return "safety stop: waiting for releaseSafetyStop() and a valid command";
+  }
+  return "unknown";
 }
 
 const char* toString(CommandResult result) {
@@ -159,6 +192,7 @@ RigWorld::RigWorld(const RigWorldConfig& config)
     : config_(validated(config)),
       world_(dart::simulation::World::create("hwall_rig")),
       skeleton_(loadRigSkeleton(config.urdf_path)),
+      link_(config.command_link, config.seed ^ 0x11f4c0ULL),
       sensor_(config.torque_sensor, static_cast<int>(skeleton_->getNumDofs()), config.seed ^ 0x5e9507ULL) {
   if (skeleton_->getNumDofs() != static_cast<std::size_t>(kArmJoints)) {
     throw std::runtime_error("RigWorld: URDF '" + config_.urdf_path + "' has " +
@@ -183,6 +217,35 @@ RigWorld::RigWorld(const RigWorldConfig& config)
     dof->setDampingCoefficient(damping[j]);
     dof->setCoulombFriction(friction[j]);
   }
+  // Elastic joints: the friction acts on the motor (joint_elasticity.hpp); DART's joint
+  // carries the spring (resting at the motor position) and the spring's damper.
+  elastic_ = config_.elastic_joints.enabled;
+  report_motor_ = config_.elastic_joints.reported_position == "motor";
+  viscous_ = damping;
+  coulomb_ = friction;
+  if (elastic_) {
+    const ElasticJointsConfig& e = config_.elastic_joints;
+    K_ = e.stiffness_Nm_rad;
+    D_ = orZeros(e.damping_Nm_s_rad);
+    B_apparent_ = e.motor_inertia_kg_m2 / (1.0 + e.torque_feedback_gain);
+    for (int j = 0; j < kArmJoints; ++j) {
+      dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
+      dof->setCoulombFriction(0.0);
+      dof->setDampingCoefficient(D_[j]);
+      dof->setSpringStiffness(K_[j]);
+    }
+  }
+  theta_ = Eigen::VectorXd::Zero(kArmJoints);
+  thetadot_ = Eigen::VectorXd::Zero(kArmJoints);
+  q_brake_ = Eigen::VectorXd::Zero(kArmJoints);
+  tau_previous_Nm_ = Eigen::VectorXd::Zero(kArmJoints);
+  tau_drive_Nm_ = Eigen::VectorXd::Zero(kArmJoints);
+  // Cartesian velocity monitoring: the elbow, the flange and the tool's points, as a Sunrise
+  // safety configuration monitors the flange and the tool's spheres.
+  for (const char* name : {"iiwa_link_4", "iiwa_link_ee", "tool_link", "board_link", "panel"}) {
+    if (const dart::dynamics::BodyNode* body = skeleton_->getBodyNode(name)) monitored_.push_back(body);
+  }
+  point_speeds_mps_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(monitored_.size()));
 
   for (const auto& [link, factor] : config_.link_mass_scale) {
     dart::dynamics::BodyNode* body = skeleton_->getBodyNode(link);
@@ -231,6 +294,10 @@ RigWorld::RigWorld(const RigWorldConfig& config)
   state_.tau_measured_Nm = Eigen::VectorXd::Zero(kArmJoints);
   state_.tau_transmitted_Nm = Eigen::VectorXd::Zero(kArmJoints);
   state_.tau_applied_Nm = Eigen::VectorXd::Zero(kArmJoints);
+  state_.q_link_rad = Eigen::VectorXd::Zero(kArmJoints);
+  state_.qdot_link_rad_s = Eigen::VectorXd::Zero(kArmJoints);
+  state_.theta_motor_rad = Eigen::VectorXd::Zero(kArmJoints);
+  state_.thetadot_motor_rad_s = Eigen::VectorXd::Zero(kArmJoints);
   reset(orZeros(config_.q0_rad));
 }
 
@@ -258,22 +325,110 @@ void RigWorld::reset(const Eigen::Ref<const Eigen::VectorXd>& q_rad) {
   state_.qdot_rad_s.setZero();
   state_.tau_transmitted_Nm.setZero();
   state_.tau_applied_Nm.setZero();
+  state_.q_link_rad = q_rad;
+  state_.qdot_link_rad_s.setZero();
+  theta_ = q_rad;
+  thetadot_.setZero();
+  tau_previous_Nm_.setZero();
+  if (elastic_) {
+    // At rest on the springs: each spring carries the link's gravity torque, so the motors
+    // stand deflected by g(q) / K from the links (and the sensors read the gravity torques).
+    const Eigen::VectorXd g = skeleton_->getGravityForces();
+    for (int j = 0; j < kArmJoints; ++j) {
+      theta_[j] = q_rad[j] + g[static_cast<Eigen::Index>(arm_dofs_[j])] / K_[j];
+      state_.tau_transmitted_Nm[j] = g[static_cast<Eigen::Index>(arm_dofs_[j])];
+    }
+    if (report_motor_) state_.q_rad = theta_;
+  }
+  state_.theta_motor_rad = theta_;
+  state_.thetadot_motor_rad_s.setZero();
+  state_.safety_stop = false;
+  state_.safety_stopping = false;
+  state_.safety_violation = SafetyCheck{};
+  link_.clear();
+  if (state_.brakes_engaged) releaseBrakes();  // re-engaged below, where the arm now is
+  if (config_.brakes) {
+    engageBrakes(BrakeReason::kStartUp);
+  } else {
+    state_.brakes_engaged = false;
+    state_.brake_reason = BrakeReason::kNone;
+  }
   sensor_.measure(state_.tau_transmitted_Nm, state_.tau_measured_Nm);
 }
 
+void RigWorld::engageBrakes(BrakeReason reason) {
+  state_.brake_reason = reason;
+  brake_command_count_ = command_count_;
+  if (state_.brakes_engaged) return;
+  state_.brakes_engaged = true;
+  for (int j = 0; j < kArmJoints; ++j) q_brake_[j] = skeleton_->getPosition(arm_dofs_[j]);
+  thetadot_.setZero();
+}
+
+void RigWorld::releaseBrakes() {
+  state_.brakes_engaged = false;
+  state_.brake_reason = BrakeReason::kNone;
+  // The drives take over the load the brakes held (so that the rate limit starts from the
+  // holding torque rather than from zero, and the arm does not sag at the release).
+  tau_previous_Nm_ = state_.tau_transmitted_Nm;
+  if (!elastic_) {
+    for (int j = 0; j < kArmJoints; ++j) {
+      dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
+      dof->setSpringStiffness(0.0);
+      dof->setDampingCoefficient(viscous_[j]);
+    }
+  }
+}
+
+bool RigWorld::releaseSafetyStop() {
+  if (!state_.safety_stop || state_.safety_stopping) return false;
+  state_.safety_stop = false;
+  state_.safety_violation = SafetyCheck{};
+  engageBrakes(BrakeReason::kStartUp);  // the brakes stay until the next valid command
+  return true;
+}
+
+namespace {
+CommandResult checkCommand(const Eigen::Ref<const Eigen::VectorXd>& tau_Nm) {
+  if (tau_Nm.size() != kArmJoints) return CommandResult::kWrongSize;
+  if (!tau_Nm.allFinite()) return CommandResult::kNotFinite;
+  return CommandResult::kAccepted;
+}
+}  // namespace
+
 CommandResult RigWorld::setJointTorqueCommand(const Eigen::Ref<const Eigen::VectorXd>& tau_Nm) {
+  const CommandResult result = checkCommand(tau_Nm);
+  if (config_.command_link.enabled) {
+    link_.send(world_->getTime(), tau_Nm);
+    return result;
+  }
   command_time_s_ = world_->getTime();
   has_command_ = true;
-  if (tau_Nm.size() != kArmJoints) {
+  ++command_count_;
+  command_valid_ = result == CommandResult::kAccepted;
+  if (command_valid_) {
+    command_Nm_ = tau_Nm;
+  } else {
     command_Nm_.setZero();
-    return CommandResult::kWrongSize;
   }
-  if (!tau_Nm.allFinite()) {
+  return result;
+}
+
+void RigWorld::receiveCommands() {
+  if (!config_.command_link.enabled) return;
+  // The robot's servo reads its command half a cycle into the step: a packet delayed 1 to
+  // 1.5 ms is used one step after it was sent, one delayed 1.5 to 2 ms two steps after.
+  CommandPacket packet;
+  if (!link_.receive(world_->getTime() + 0.5 * tick_s(), packet)) return;
+  command_time_s_ = packet.sent_s;
+  has_command_ = true;
+  ++command_count_;
+  command_valid_ = checkCommand(packet.tau_Nm) == CommandResult::kAccepted;
+  if (command_valid_) {
+    command_Nm_ = packet.tau_Nm;
+  } else {
     command_Nm_.setZero();
-    return CommandResult::kNotFinite;
   }
-  command_Nm_ = tau_Nm;
-  return CommandResult::kAccepted;
 }
 
 void RigWorld::applyExternalForce(const std::string& body_name, const Eigen::Vector3d& f_World_N,
@@ -287,29 +442,164 @@ void RigWorld::applyExternalForce(const std::string& body_name, const Eigen::Vec
 }
 
 const RigState& RigWorld::step() {
+  receiveCommands();
   // The command is stale once its age reaches the timeout; a small epsilon keeps "age ==
   // timeout" from flipping with rounding of the accumulated sim time.
   const double age_s = world_->getTime() - command_time_s_;
   state_.command_stale = !has_command_ || age_s > config_.command_timeout_s + 1e-9;
-  state_.command_clamped = false;
+  state_.command_age_s = has_command_ ? age_s : -1.0;
+  state_.command_held = has_command_ && command_time_s_ == last_applied_command_time_s_;
+  if (state_.command_held) ++state_.held_steps;
+  last_applied_command_time_s_ = command_time_s_;
+  if (!state_.safety_stop) {
+    if (state_.brakes_engaged) {
+      // Released by a valid, fresh command that arrived after the brakes engaged.
+      if (command_count_ > brake_command_count_ && command_valid_ && !state_.command_stale) releaseBrakes();
+    } else if (config_.brakes && state_.command_stale) {
+      engageBrakes(BrakeReason::kCommandStale);
+    } else if (config_.brakes && !command_valid_) {
+      engageBrakes(BrakeReason::kCommandRejected);
+    }
+  }
+  applyMotorTorques();
+  world_->step(/*resetCommand=*/true);
+  computeTransmittedTorques();
+  updateMotorsAfterStep();
+  sensor_.measure(state_.tau_transmitted_Nm, state_.tau_measured_Nm);
+  state_.time_s = world_->getTime();
   for (int j = 0; j < kArmJoints; ++j) {
-    double tau = state_.command_stale ? 0.0 : command_Nm_[j];
+    state_.q_link_rad[j] = skeleton_->getPosition(arm_dofs_[j]);
+    state_.qdot_link_rad_s[j] = skeleton_->getVelocity(arm_dofs_[j]);
+  }
+  if (elastic_) {
+    state_.theta_motor_rad = theta_;
+    state_.thetadot_motor_rad_s = thetadot_;
+  } else {
+    state_.theta_motor_rad = state_.q_link_rad;
+    state_.thetadot_motor_rad_s = state_.qdot_link_rad_s;
+  }
+  const bool motor_side = elastic_ && report_motor_;
+  state_.q_rad = motor_side ? state_.theta_motor_rad : state_.q_link_rad;
+  state_.qdot_rad_s = motor_side ? state_.thetadot_motor_rad_s : state_.qdot_link_rad_s;
+  const CommandLinkCounters& counters = link_.counters();
+  state_.commands_sent = config_.command_link.enabled ? counters.sent : command_count_;
+  state_.commands_delivered = config_.command_link.enabled ? counters.delivered : command_count_;
+  state_.commands_lost = counters.lost;
+  state_.commands_superseded = counters.superseded;
+  monitorSafety();
+  return state_;
+}
+
+void RigWorld::applyMotorTorques() {
+  state_.command_clamped = false;
+  state_.command_rate_limited = false;
+  const double dt = tick_s();
+  if (state_.safety_stopping) {
+    // STOP 1: the drives brake the arm (gravity compensation and joint damping) to rest.
+    const Eigen::VectorXd& g = skeleton_->getGravityForces();
+    for (int j = 0; j < kArmJoints; ++j) {
+      tau_drive_Nm_[j] = g[static_cast<Eigen::Index>(arm_dofs_[j])] -
+                         config_.safety.stop1_damping_Nm_s_rad * skeleton_->getVelocity(arm_dofs_[j]);
+    }
+  } else {
+    for (int j = 0; j < kArmJoints; ++j) {
+      tau_drive_Nm_[j] = (state_.command_stale || state_.brakes_engaged) ? 0.0 : command_Nm_[j];
+    }
+  }
+  const bool rate_limit = config_.torque_rate_limit_Nm_s.size() == kArmJoints;
+  for (int j = 0; j < kArmJoints; ++j) {
+    double tau = tau_drive_Nm_[j];
     if (std::abs(tau) > effort_limit_Nm_[j]) {
       tau = std::copysign(effort_limit_Nm_[j], tau);
       state_.command_clamped = true;
     }
+    if (rate_limit && !state_.brakes_engaged) {
+      const double max_change = config_.torque_rate_limit_Nm_s[j] * dt;
+      const double change = tau - tau_previous_Nm_[j];
+      if (std::abs(change) > max_change) {
+        tau = tau_previous_Nm_[j] + std::copysign(max_change, change);
+        state_.command_rate_limited = true;
+      }
+    }
+    if (state_.brakes_engaged) tau = 0.0;  // the drives are off; the brakes hold
+    tau_previous_Nm_[j] = tau;
+    tau_drive_Nm_[j] = tau;
     state_.tau_applied_Nm[j] = tau;
-    skeleton_->setForce(arm_dofs_[j], tau);
+    dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
+    if (elastic_) {
+      // The link feels the spring, resting at the motor, and the damper's motor-side part
+      // (the link-side part -D q-dot is DART's implicit joint damping).
+      dof->setRestPosition(theta_[j]);
+      skeleton_->setForce(arm_dofs_[j], D_[j] * thetadot_[j]);
+    } else {
+      if (state_.brakes_engaged) {
+        // Rigid joints have no motor side: the brake is a stiff, damped implicit spring
+        // holding the link where it engaged.
+        dof->setRestPosition(q_brake_[j]);
+        dof->setSpringStiffness(kBrakeStiffness_Nm_rad);
+        dof->setDampingCoefficient(kBrakeDamping_Nm_s_rad);
+      }
+      skeleton_->setForce(arm_dofs_[j], tau);
+    }
   }
-  world_->step(/*resetCommand=*/true);
-  computeTransmittedTorques();
-  sensor_.measure(state_.tau_transmitted_Nm, state_.tau_measured_Nm);
-  state_.time_s = world_->getTime();
+}
+
+void RigWorld::updateMotorsAfterStep() {
+  if (!elastic_) return;
+  const double dt = tick_s();
   for (int j = 0; j < kArmJoints; ++j) {
-    state_.q_rad[j] = skeleton_->getPosition(arm_dofs_[j]);
-    state_.qdot_rad_s[j] = skeleton_->getVelocity(arm_dofs_[j]);
+    const double q = skeleton_->getPosition(arm_dofs_[j]);
+    const double qdot = skeleton_->getVelocity(arm_dofs_[j]);
+    // What the spring transmitted during the step (DART's implicit spring: theta of the
+    // step's start, the link's new state): the torque sensor's reading.
+    state_.tau_transmitted_Nm[j] = K_[j] * (theta_[j] - q) + D_[j] * (thetadot_[j] - qdot);
+    if (state_.brakes_engaged) {
+      thetadot_[j] = 0.0;  // the brake sits on the motor shaft
+      continue;
+    }
+    MotorStep m{};
+    m.theta_rad = theta_[j];
+    m.thetadot_rad_s = thetadot_[j];
+    m.q_rad = q;
+    m.qdot_rad_s = qdot;
+    m.tau_drive_Nm = tau_drive_Nm_[j];
+    m.inertia_kg_m2 = B_apparent_[j];
+    m.stiffness_Nm_rad = K_[j];
+    m.damping_Nm_s_rad = D_[j];
+    m.viscous_Nm_s_rad = viscous_[j];
+    m.coulomb_Nm = coulomb_[j];
+    m.dt_s = dt;
+    thetadot_[j] = motorVelocityAfterStep(m);
+    theta_[j] += dt * thetadot_[j];
   }
-  return state_;
+}
+
+void RigWorld::monitorSafety() {
+  if (!config_.safety.enabled) return;
+  if (state_.safety_stopping) {
+    double fastest = 0.0;
+    for (int j = 0; j < kArmJoints; ++j) fastest = std::max(fastest, std::abs(state_.qdot_link_rad_s[j]));
+    if (fastest < config_.safety.stop1_rest_speed_rad_s ||
+        state_.time_s - stop_started_s_ >= config_.safety.stop1_max_duration_s - 1e-9) {
+      state_.safety_stopping = false;
+      engageBrakes(BrakeReason::kSafetyStop);
+    }
+    return;
+  }
+  if (state_.safety_stop) return;
+  for (std::size_t p = 0; p < monitored_.size(); ++p) {
+    point_speeds_mps_[static_cast<Eigen::Index>(p)] = monitored_[p]->getLinearVelocity().norm();
+  }
+  const SafetyCheck check = checkSafety(config_.safety, state_.tau_measured_Nm, point_speeds_mps_);
+  if (check.reason == SafetyStopReason::kNone) return;
+  state_.safety_stop = true;
+  state_.safety_violation = check;
+  stop_started_s_ = state_.time_s;
+  if (config_.safety.stop_category == 0) {
+    engageBrakes(BrakeReason::kSafetyStop);
+  } else {
+    state_.safety_stopping = true;
+  }
 }
 
 void RigWorld::computeTransmittedTorques() {

@@ -188,7 +188,8 @@ RigConfigFileError::RigConfigFileError(const std::string& file, int line, const 
 const std::vector<std::string>& simNodeOwnKeys() {
   static const std::vector<std::string> keys = {"real_time_factor", "camera",         "tf_period_s",
                                                 "clock_period_s",   "duration_s",     "lockstep_timeout_s",
-                                                "scenario_path",    "session_path"};
+                                                "scenario_path",    "session_path",
+                                                "publish_user_truth", "user_period_s"};
   return keys;
 }
 

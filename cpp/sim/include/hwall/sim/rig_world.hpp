@@ -20,6 +20,9 @@
 #include <string>
 #include <vector>
 
+#include "hwall/sim/command_link.hpp"
+#include "hwall/sim/joint_elasticity.hpp"
+#include "hwall/sim/robot_safety.hpp"
 #include "hwall/sim/torque_sensor.hpp"
 
 namespace hwall::sim {
@@ -51,9 +54,10 @@ struct RigWorldConfig {
   // (from `seed`), e.g. 0.1 for +-10 %.
   std::map<std::string, double> link_mass_scale;
   double random_link_mass_error = 0.0;
-  // A command older than this (in sim time) is stale: the arm then gets zero joint torque
-  // (like the real robot's drives when the torque stream stops, minus the brakes), so a
-  // controller that stops sending lets the arm fall rather than repeat its last torque.
+  // The robot holds the last command it received for at most this long (sim time since it
+  // was sent); then the command is stale: with `brakes` the brakes engage, without them the
+  // arm gets zero joint torque, so a controller that stops sending lets the arm fall rather
+  // than repeat its last torque.
   double command_timeout_s = 0.01;
   TorqueSensorConfig torque_sensor;
   std::uint64_t seed = 1;  // torque sensor noise and random mass error
@@ -61,6 +65,19 @@ struct RigWorldConfig {
   // the flange) and between the arm and the cart.
   bool self_collision = true;
   RoomConfig room;
+
+  // The realism parts (docs/simulator.md). Each is off by default, which is the ideal rig
+  // (launch_ros1/config/sim_ideal.yaml): rigid joints, an instant link, no rate limit, no
+  // safety monitoring, no brakes. launch_ros1/config/sim.yaml switches them all on.
+  ElasticJointsConfig elastic_joints;
+  CommandLinkConfig command_link;
+  // The drives' torque rate limit (N m/s per joint, > 0): the applied torque moves toward
+  // the command by at most this times the step. None: no limit.
+  Eigen::VectorXd torque_rate_limit_Nm_s;
+  RobotSafetyConfig safety;
+  // The holding brakes: engaged at start-up and reset, when the command is stale or rejected
+  // and at the end of a safety stop; released by the next valid command that arrives.
+  bool brakes = false;
 };
 
 // Every problem of the config, one line each, naming the field and its valid range; empty
@@ -76,6 +93,15 @@ enum class CommandResult {
 };
 const char* toString(CommandResult result);
 
+enum class BrakeReason : std::uint8_t {
+  kNone,             // released: the drives hold the arm
+  kStartUp,          // since start-up or reset(), before the first valid command
+  kCommandStale,     // no command newer than command_timeout_s (the link lost or stopped)
+  kCommandRejected,  // the last command was malformed (wrong size, NaN)
+  kSafetyStop        // a safety stop (RigState::safety_violation)
+};
+const char* toString(BrakeReason reason);
+
 struct RigState {
   double time_s = 0.0;              // sim time after the step
   Eigen::VectorXd q_rad;            // joint positions after the step
@@ -89,6 +115,26 @@ struct RigState {
   Eigen::VectorXd tau_applied_Nm;   // motor torque applied during the step (after clamping)
   bool command_stale = true;        // no fresh command: zero torque was applied
   bool command_clamped = false;     // some joint's command exceeded its effort limit
+  bool command_rate_limited = false;  // some joint's torque was held back by the rate limit
+  // The link side (q, q-dot: the links' true joint positions) and the motor side (theta over
+  // the gear ratio). Rigid joints: both equal q. q_rad / qdot_rad_s above are what the robot
+  // reports: elastic_joints.reported_position's side.
+  Eigen::VectorXd q_link_rad, qdot_link_rad_s;
+  Eigen::VectorXd theta_motor_rad, thetadot_motor_rad_s;
+  // The command link: the age (sim time since it was sent) of the command the step applied
+  // (-1: none yet), whether it was held (no newer one had arrived), and counts since start.
+  double command_age_s = -1.0;
+  bool command_held = false;
+  std::uint64_t commands_sent = 0, commands_delivered = 0, commands_lost = 0, commands_superseded = 0;
+  std::uint64_t held_steps = 0;  // steps that applied a command older than the previous step's
+  // The brakes: engaged during this step (the motors do not move), and why.
+  bool brakes_engaged = false;
+  BrakeReason brake_reason = BrakeReason::kNone;
+  // The safety monitoring: a stop is in force from the violation until releaseSafetyStop();
+  // stopping: the STOP 1 braking ramp is running (the brakes follow).
+  bool safety_stop = false;
+  bool safety_stopping = false;
+  SafetyCheck safety_violation;  // what triggered the stop in force (reason kNone: none)
 };
 
 class RigWorld {
@@ -104,11 +150,14 @@ class RigWorld {
   double time_s() const { return world_->getTime(); }
   const RigWorldConfig& config() const { return config_; }
 
-  // Stores a torque command (N m per joint, joint order of jointNames()) for the steps that
-  // follow, until it becomes stale (config.command_timeout_s after the sim time of this
-  // call). Values beyond the URDF effort limits are clamped at application. A rejected
-  // command also replaces the stored one, so the arm gets zero torque (not the previous
-  // command) until a valid command arrives.
+  // Sends a torque command (N m per joint, joint order of jointNames()) at the current sim
+  // time. With the instant link it is the robot's command from the next step on; with
+  // config.command_link it arrives after the link's delay (or is lost), and each step applies
+  // the newest command that has arrived. The robot holds it until it becomes stale
+  // (config.command_timeout_s after it was sent). Values beyond the URDF effort limits are
+  // clamped at application. A rejected command (the result says why; checked at once, and
+  // again on arrival) also replaces the robot's command, so the arm gets zero torque (or
+  // the brakes) rather than the previous command until a valid command arrives.
   CommandResult setJointTorqueCommand(const Eigen::Ref<const Eigen::VectorXd>& tau_Nm);
 
   // Adds a force (world frame, N) at a point given in `body_name`'s frame for the next step
@@ -121,8 +170,14 @@ class RigWorld {
   const RigState& state() const { return state_; }
 
   // Back to q (at rest), time and command unchanged. Throws if q is not one finite value per
-  // joint or outside the joint limits.
+  // joint or outside the joint limits. With brakes, they engage (kStartUp) until the next
+  // valid command arrives; a safety stop in force is cleared (a restart of the robot).
   void reset(const Eigen::Ref<const Eigen::VectorXd>& q_rad);
+
+  // Acknowledges a safety stop (the operator's release on the real cell): the monitoring
+  // runs again; the brakes stay engaged until the next valid command arrives. False (and
+  // nothing done) when no stop is in force or the STOP 1 ramp has not ended yet.
+  bool releaseSafetyStop();
 
   // For the simulated user, camera, tests: the DART objects themselves.
   dart::simulation::WorldPtr& world() { return world_; }
@@ -134,6 +189,13 @@ class RigWorld {
 
  private:
   void computeTransmittedTorques();
+  void receiveCommands();
+  void engageBrakes(BrakeReason reason);
+  void releaseBrakes();
+  void applyMotorTorques();
+  void updateMotorsAfterStep();
+  void monitorSafety();
+  double tick_s() const { return config_.time_step_s; }
 
   RigWorldConfig config_;
   dart::simulation::WorldPtr world_;
@@ -145,6 +207,21 @@ class RigWorld {
   Eigen::VectorXd command_Nm_;
   double command_time_s_ = 0.0;
   bool has_command_ = false;
+  bool command_valid_ = false;         // the last command was accepted (not rejected)
+  std::uint64_t command_count_ = 0;    // commands received by the robot (valid or not)
+  std::uint64_t brake_command_count_ = 0;  // command_count_ when the brakes last engaged
+  double last_applied_command_time_s_ = -1.0;
+  CommandLink link_;
+  bool elastic_ = false;
+  bool report_motor_ = true;
+  Eigen::VectorXd K_, D_, B_apparent_, viscous_, coulomb_;
+  Eigen::VectorXd theta_, thetadot_;   // motor side (elastic joints)
+  Eigen::VectorXd q_brake_;            // rigid joints: where the brakes hold
+  Eigen::VectorXd tau_previous_Nm_;    // the last applied motor torque (rate limit)
+  Eigen::VectorXd tau_drive_Nm_;       // the motor torque of the current step
+  double stop_started_s_ = 0.0;
+  std::vector<const dart::dynamics::BodyNode*> monitored_;  // Cartesian velocity monitoring
+  Eigen::VectorXd point_speeds_mps_;
   TorqueSensorModel sensor_;
   RigState state_;
 };

@@ -81,6 +81,55 @@ void visitRigWorldFields(Config& c, Visitor&& v) {
   v(RigField{"self_collision", "collisions between non-adjacent links and between the arm and the cart"},
     c.self_collision);
   v(RigField{"room", "the floor (z = 0) and four walls: they collide, and the camera sees them"}, c.room.enabled);
+  // The realism parts (off: the ideal rig, sim_ideal.yaml; docs/simulator.md gives the sources).
+  v(RigField{"elastic_joints/enabled", "series-elastic joints: a motor, spring and damper per joint (false: rigid)"},
+    c.elastic_joints.enabled);
+  v(RigField{"elastic_joints/stiffness_Nm_rad", "joint spring K between motor and link (N m/rad per joint)", 0.0, kInf,
+             true, false},
+    c.elastic_joints.stiffness_Nm_rad);
+  v(RigField{"elastic_joints/damping_Nm_s_rad", "the spring's damper D (N m s/rad per joint); none: zeros", 0.0, kInf},
+    c.elastic_joints.damping_Nm_s_rad);
+  v(RigField{"elastic_joints/motor_inertia_kg_m2", "motor rotor inertia reflected through the gear, B (kg m^2 per joint)",
+             0.0, kInf, true, false},
+    c.elastic_joints.motor_inertia_kg_m2);
+  v(RigField{"elastic_joints/torque_feedback_gain",
+             "the robot's joint torque controller gain K_T: the motor looks 1 + K_T times lighter", 0.0, 100.0},
+    c.elastic_joints.torque_feedback_gain);
+  v(RigField{"elastic_joints/reported_position", "joint position the robot reports: motor (theta, the iiwa's) or link (q)"},
+    c.elastic_joints.reported_position);
+  v(RigField{"command_link/enabled", "FRI-like link: delayed, jittered, lossy commands (false: instant)"},
+    c.command_link.enabled);
+  v(RigField{"command_link/delay_min_s", "shortest delay of a command packet (s)", 0.0, 0.1}, c.command_link.delay_min_s);
+  v(RigField{"command_link/delay_max_s", "longest delay of a command packet (s); uniform in [min, max]", 0.0, 0.1},
+    c.command_link.delay_max_s);
+  v(RigField{"command_link/loss_probability", "probability that a command packet is lost", 0.0, 1.0, false, true},
+    c.command_link.loss_probability);
+  v(RigField{"torque_rate_limit_Nm_s", "the drives' torque rate limit (N m/s per joint); none: no limit", 0.0, kInf,
+             true, false},
+    c.torque_rate_limit_Nm_s);
+  v(RigField{"safety/enabled", "KUKA safety monitoring: joint torque and Cartesian speed limits stop the arm"},
+    c.safety.enabled);
+  v(RigField{"safety/joint_torque_limit_Nm", "joint torque monitoring, |measured torque| limit (N m per joint); none: off",
+             0.0, kInf, true, false},
+    c.safety.joint_torque_limit_Nm);
+  v(RigField{"safety/cartesian_speed_limit_mps",
+             "Cartesian velocity monitoring of elbow, flange, tool and board (m/s); 0: off", 0.0, kInf},
+    c.safety.cartesian_speed_limit_mps);
+  v(RigField{"safety/stop_category", "the stop a violation triggers: 0 (brakes at once) or 1 (drives brake, then brakes)",
+             0.0, 1.0},
+    c.safety.stop_category);
+  v(RigField{"safety/stop1_damping_Nm_s_rad", "STOP 1: the drives' braking, joint damping on gravity compensation",
+             0.0, kInf, true, false},
+    c.safety.stop1_damping_Nm_s_rad);
+  v(RigField{"safety/stop1_rest_speed_rad_s", "STOP 1 ends (brakes engage) when every joint is slower than this",
+             0.0, kInf, true, false},
+    c.safety.stop1_rest_speed_rad_s);
+  v(RigField{"safety/stop1_max_duration_s", "STOP 1 ends (brakes engage) at the latest after this (s)", 0.0, 10.0, true,
+             false},
+    c.safety.stop1_max_duration_s);
+  v(RigField{"brakes", "holding brakes: engaged at start-up, reset, stale or bad command, safety stop; "
+                       "released by the next valid command"},
+    c.brakes);
 }
 
 // The names of every field, in visiting order (for messages listing the known keys).
