@@ -30,6 +30,7 @@ elastic_joints:
   enabled: false
 command_link:
   enabled: false
+torque_rate_limit_Nm_s: []   # none (explicit, so that this file read over sim.yaml is ideal too)
 safety:
   enabled: false
 brakes: false

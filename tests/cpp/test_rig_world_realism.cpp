@@ -351,3 +351,17 @@ TEST(RigRealism, TheRealisticRigSwitchesEveryPartOnAndTheIdealNone) {
 }
 
 }  // namespace
+
+namespace {
+TEST(RigRealism, TheIdealFileReadOverTheRealisticOneIsTheIdealRig) {
+  // A benchmark's `--rig sim_ideal.yaml` reads it over sim.yaml: every realism part goes off.
+  RigWorldConfig base;
+  base.urdf_path = kUrdf;
+  const std::string dir = std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/";
+  const RigWorldConfig over =
+      hwall::sim::loadRigWorldConfigFile(dir + "sim_ideal.yaml", hwall::sim::loadRigWorldConfigFile(dir + "sim.yaml", base));
+  EXPECT_FALSE(over.elastic_joints.enabled || over.command_link.enabled || over.safety.enabled || over.brakes);
+  EXPECT_EQ(over.torque_rate_limit_Nm_s.size(), 0);
+  EXPECT_EQ(over.command_timeout_s, ideal().command_timeout_s);
+}
+}  // namespace
