@@ -1,0 +1,42 @@
+// Does a reachability map belong to the robot the controller drives? A map is built from one
+// URDF (arm, tool, board, mounting) and says so in its header: robot.urdf_sha256, the SHA-256
+// of that URDF's text (docs/map_format.md). A map used under another URDF claims points
+// reachable that are not (a 0.4 m tool sent the board to a joint limit), so the nodes refuse
+// to start unless the map's hash is the hash of the URDF they load.
+//
+// The hash is the map builder's (hwall_py/mapbuild/kinematics.py: ArmModel): SHA-256 of the
+// file read as UTF-8 text with Python's universal newlines (CRLF and CR become LF), encoded
+// back to UTF-8. For an LF-only file that is the SHA-256 of its bytes (sha256sum).
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include "hwall/map/map_data.hpp"
+
+namespace hwall::map {
+
+// 64 zeros: the urdf_sha256 of a map not built from a URDF (synthetic maps).
+inline const std::string kNoUrdfSha256(64, '0');
+
+// SHA-256 (64 lowercase hex digits) of `bytes`.
+std::string sha256Hex(const std::string& bytes);
+
+// The text the map builder hashes: `bytes` with CRLF and lone CR turned into LF. Throws
+// std::invalid_argument if `bytes` is not valid UTF-8 (the builder could not have read it).
+std::string urdfTextForHash(const std::string& bytes);
+
+// The map builder's robot.urdf_sha256 of the URDF file at `urdf_path`. Throws
+// std::runtime_error naming the file if it cannot be read or is not UTF-8 text.
+std::string urdfSha256(const std::string& urdf_path);
+
+// Empty if the map was built from a URDF whose hash is `urdf_sha256`; otherwise the whole
+// message for the operator: both files, both hashes, why the map cannot be used and the
+// command that rebuilds it for this URDF.
+std::string mapUrdfMismatch(const RobotIdentity& map_robot, const std::string& map_path,
+                            const std::string& urdf_path, const std::string& urdf_sha256);
+
+// Throws std::runtime_error(mapUrdfMismatch(...)) when the map does not belong to the URDF.
+void requireMapMatchesUrdf(const MapData& map, const std::string& map_path, const std::string& urdf_path);
+
+}  // namespace hwall::map

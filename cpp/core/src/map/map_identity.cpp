@@ -1,0 +1,119 @@
+#include "hwall/map/map_identity.hpp"
+
+#include <openssl/evp.h>
+
+#include <array>
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <sstream>
+
+namespace hwall::map {
+
+std::string sha256Hex(const std::string& bytes) {
+  std::array<unsigned char, EVP_MAX_MD_SIZE> digest{};
+  unsigned int length = 0;
+  if (EVP_Digest(bytes.data(), bytes.size(), digest.data(), &length, EVP_sha256(), nullptr) != 1 || length != 32)
+    throw std::runtime_error("sha256Hex: OpenSSL's EVP_Digest(SHA-256) failed");
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string hex;
+  hex.reserve(64);
+  for (unsigned int i = 0; i < length; ++i) {
+    hex.push_back(kHex[digest[i] >> 4]);
+    hex.push_back(kHex[digest[i] & 0xF]);
+  }
+  return hex;
+}
+
+namespace {
+
+// Offset of the first byte that is not strict UTF-8 (Python's "utf-8" codec: no overlong
+// forms, no surrogates, nothing above U+10FFFF), or npos.
+std::size_t firstInvalidUtf8(const std::string& s) {
+  const auto* b = reinterpret_cast<const unsigned char*>(s.data());
+  const std::size_t n = s.size();
+  std::size_t i = 0;
+  while (i < n) {
+    const unsigned c = b[i];
+    std::size_t len = 0;
+    unsigned lo = 0x80, hi = 0xBF;  // allowed range of the second byte
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if (c >= 0xC2 && c <= 0xDF) {
+      len = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      len = 3;
+      if (c == 0xE0) lo = 0xA0;   // overlong
+      if (c == 0xED) hi = 0x9F;   // surrogates
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      len = 4;
+      if (c == 0xF0) lo = 0x90;   // overlong
+      if (c == 0xF4) hi = 0x8F;   // above U+10FFFF
+    } else {
+      return i;
+    }
+    if (i + len > n) return i;
+    if (b[i + 1] < lo || b[i + 1] > hi) return i;
+    for (std::size_t k = 2; k < len; ++k)
+      if (b[i + k] < 0x80 || b[i + k] > 0xBF) return i;
+    i += len;
+  }
+  return std::string::npos;
+}
+
+}  // namespace
+
+std::string urdfTextForHash(const std::string& bytes) {
+  const std::size_t bad = firstInvalidUtf8(bytes);
+  if (bad != std::string::npos)
+    throw std::invalid_argument("not UTF-8 text (invalid byte at offset " + std::to_string(bad) + ")");
+  std::string text;
+  text.reserve(bytes.size());
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    if (bytes[i] != '\r') {
+      text.push_back(bytes[i]);
+      continue;
+    }
+    text.push_back('\n');
+    if (i + 1 < bytes.size() && bytes[i + 1] == '\n') ++i;  // CRLF is one newline
+  }
+  return text;
+}
+
+std::string urdfSha256(const std::string& urdf_path) {
+  std::ifstream in(urdf_path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read the URDF '" + urdf_path + "' (no such file, or no permission)");
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw std::runtime_error("cannot read the URDF '" + urdf_path + "' (read error)");
+  try {
+    return sha256Hex(urdfTextForHash(bytes));
+  } catch (const std::invalid_argument& error) {
+    throw std::runtime_error("the URDF '" + urdf_path + "' is " + error.what() + ": fix or regenerate the file");
+  }
+}
+
+std::string mapUrdfMismatch(const RobotIdentity& map_robot, const std::string& map_path,
+                            const std::string& urdf_path, const std::string& urdf_sha256) {
+  if (map_robot.urdf_sha256 == urdf_sha256) return "";
+  std::ostringstream out;
+  out << "the reachability map '" << map_path << "' does not belong to the URDF '" << urdf_path << "': ";
+  if (map_robot.urdf_sha256 == kNoUrdfSha256)
+    out << "its robot.urdf_sha256 is all zeros (a synthetic map, not built from any URDF)";
+  else
+    out << "it was built from a URDF with SHA-256 " << map_robot.urdf_sha256 << " (robot '" << map_robot.robot_name
+        << "', tool '" << map_robot.tool_name << "')";
+  out << ", and '" << urdf_path << "' has SHA-256 " << urdf_sha256
+      << ". A map of another robot, tool or mounting claims points reachable that this arm cannot reach. "
+         "Rebuild the map for this URDF: hwall map build --urdf "
+      << urdf_path << " -o <new map>.hwmap (docs/map_builder.md), then pass that map; or pass the URDF the map "
+                      "was built from.";
+  return out.str();
+}
+
+void requireMapMatchesUrdf(const MapData& map, const std::string& map_path, const std::string& urdf_path) {
+  const std::string problem = mapUrdfMismatch(map.robot, map_path, urdf_path, urdfSha256(urdf_path));
+  if (!problem.empty()) throw std::runtime_error(problem);
+}
+
+}  // namespace hwall::map
