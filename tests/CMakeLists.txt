@@ -21,6 +21,8 @@ foreach(test_source ${HWALL_CPP_TESTS})
   endif()
   # Test support shared by tests and benchmarks (hwall/testing/...).
   target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/testing)
+  # The nodes' ROS-free helpers (lock_free_handoff.hpp, control_loop.hpp).
+  target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/cpp/nodes)
   target_compile_definitions(${test_name} PRIVATE HWALL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   hwall_set_warnings(${test_name})
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
