@@ -1,7 +1,10 @@
 #!/usr/bin/python3
 """rostest for hwall_map_node: its service must answer like the exact geometry of the
 synthetic ball map it serves (conservatively), publish the map on /hwall/markers, and refuse
-a corrupt map file with a message that names the problem."""
+a corrupt map file, or a map that was not built from its URDF (an all-zero hash, another
+robot's map, the shipped map under a URDF with a 0.4 m tool), with a message that names the
+problem, both files and how to fix it."""
+import hashlib
 import json
 import math
 import os
@@ -26,6 +29,8 @@ class MapNodeTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("test_map_node")
         cls.fixtures = rospy.get_param("~fixtures")
+        cls.rig_urdf = rospy.get_param("~rig_urdf")
+        cls.shipped_map = rospy.get_param("~shipped_map")
         with open(os.path.join(cls.fixtures, "sphere.json")) as f:
             cls.ball = json.load(f)
         rospy.wait_for_service(SERVICE, timeout=30.0)
@@ -91,10 +96,34 @@ class MapNodeTest(unittest.TestCase):
         open(bad, "wb").write(bytes(data))
         node = find_node("hwall", "hwall_map_node")
         self.assertTrue(node, "hwall_map_node not found in the package")
-        run = subprocess.run([node[0], "__name:=corrupt_map", f"_map_path:={bad}"],
+        run = subprocess.run([node[0], "__name:=corrupt_map", f"_map_path:={bad}", f"_urdf_path:={self.rig_urdf}"],
                              capture_output=True, text=True, timeout=60)
         self.assertEqual(run.returncode, 1, run.stdout + run.stderr)
         self.assertIn("checksum", (run.stdout + run.stderr).lower())
+
+    def refusal(self, map_path, urdf_path, name):
+        node = find_node("hwall", "hwall_map_node")
+        self.assertTrue(node, "hwall_map_node not found in the package")
+        run = subprocess.run([node[0], f"__name:={name}", f"_map_path:={map_path}", f"_urdf_path:={urdf_path}"],
+                             capture_output=True, text=True, timeout=60)
+        output = run.stdout + run.stderr
+        self.assertEqual(run.returncode, 1, output)
+        with open(urdf_path, encoding="utf-8") as f:
+            urdf_sha = hashlib.sha256(f.read().encode("utf-8")).hexdigest()
+        for part in (map_path, urdf_path, urdf_sha, "hwall map build --urdf " + urdf_path):
+            self.assertIn(part, output)
+        return output
+
+    def test_refuses_a_map_with_no_urdf_identity(self):
+        output = self.refusal(os.path.join(self.fixtures, "sphere.hwmap"), self.rig_urdf, "zero_hash_map")
+        self.assertIn("all zeros", output)
+
+    def test_refuses_another_robots_map(self):
+        output = self.refusal(os.path.join(self.fixtures, "other_robot.hwmap"), self.rig_urdf, "other_robot_map")
+        self.assertIn(hashlib.sha256(b"another robot").hexdigest(), output)
+
+    def test_refuses_the_shipped_map_under_a_longer_tool(self):
+        self.refusal(self.shipped_map, os.path.join(self.fixtures, "long_tool.urdf"), "long_tool_map")
 
 
 if __name__ == "__main__":
