@@ -24,3 +24,16 @@ geometry_msgs/Pose panel_reference    # where the controller wants the panel, ba
 float64 panel_speed_mps               # measured speed of the panel centre
 float64 door_displacement_m           # dx: arc displacement of the door at the contact point
 float64 contact_time                  # state time (s) of the last contact onset; -1 if none
+# The controller's deadline monitor (HapticController status().timing): its own updates.
+float64 period_s                      # last measured period between robot states (stamps), s
+uint32 late_periods                   # periods longer than the tick (a late or lost state), since start
+float64 work_max_s                    # longest measured work of one tick (state in -> command out), s
+uint32 deadline_misses                # ticks whose work exceeded the deadline, since start
+# The safety monitors (speed and separation against the user's hand; goal progress).
+bool goal_stalled                     # the board has not reached its goal and is not moving toward it
+float64 hand_separation_m             # distance board to tracked hand, m; -1 if the hand is not tracked
+float64 ssm_speed_limit_mps           # the board's speed limit toward the hand from that separation, m/s
+# The node's state watchdog (hwall_controller_node ~state_timeout_s) and its hand-overs.
+bool state_stream_lost                # no /iiwa/joint_states for longer than ~state_timeout_s
+float64 state_gap_s                   # how long the stream has been silent when lost, s; else 0
+uint32 targets_dropped                # targets replaced by newer ones before the control thread took them

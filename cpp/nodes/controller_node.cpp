@@ -1,45 +1,73 @@
 // hwall_controller_node: the haptic controller (hwall::control::HapticController) on ROS,
-// ticked by the robot's joint state stream (1 kHz).
+// ticked by the robot's joint state stream (1 kHz). docs/nodes.md describes it in full.
+// Parameters (each range enforced at start, with a message naming the parameter):
 //   ~urdf_path (string, required)     the rig's URDF (description/hwall_rig.urdf)
-//   ~map_path (string, required)      the reachability map (.hwmap) for this URDF
-//   ~status_rate_hz (double, 100)     /hwall/status at most this often (state time)
+//   ~map_path (string, required)      the reachability map (.hwmap) built from that URDF: its
+//                                     robot.urdf_sha256 must be the URDF's SHA-256, or the
+//                                     node refuses to start (hwall/map/map_identity.hpp)
+//   ~status_rate_hz (double, 100; 1 .. 1000)  /hwall/status at most this often (state time),
+//                                     plus one on each change of mode
+//   ~state_timeout_s (double, 0.05; 0.005 .. 1.0)  the state watchdog: no joint state for
+//                                     longer (wall clock; sim time under /use_sim_time) and
+//                                     /hwall/status says "robot state stream lost for ... s"
 //   every field of hwall::control::ControllerConfig under its own name, the observer's under
 //   observer/, the static estimator's under static_estimator/, the board motion limits under
-//   motion/ (hwall::control::visitFields lists them,
+//   motion/ (hwall::control::visitFields lists them with their ranges,
 //   launch_ros1/config/controller.yaml explains them; a missing one keeps the header's
 //   default, a key under ~ that is no parameter stops the node)
 // Subscribes /iiwa/joint_states (sensor_msgs/JointState: position, velocity, effort =
 // measured joint torque; mapped by joint names onto the model's joints once, then messages
 // with other names are rejected) and runs one controller update per message, publishing
 // /iiwa/command/joint_torque (std_msgs/Float64MultiArray, in the joint order of the state
-// messages). Subscribes /hwall/target (hwall/HapticTarget, header.frame_id must be the
-// model's base frame, iiwa_link_0). Publishes /hwall/status (hwall/HapticStatus). Service
-// ~reset_fault (std_srvs/Trigger) leaves a SAFE_STOP once the robot state is good again.
+// messages). Subscribes /hwall/target (hwall/HapticTarget) and /hwall/user (hwall/UserState),
+// both with header.frame_id the model's base frame (iiwa_link_0) or rejected. Publishes
+// /hwall/status (hwall/HapticStatus). Service ~reset_fault (std_srvs/Trigger) leaves a
+// SAFE_STOP once the robot state is good again.
+//
+// Threads (the 1 kHz path does nothing but the control):
+//   control    its own callback queue: /iiwa/joint_states -> take the hand-overs, update(),
+//              publish the torque command (preallocated), hand a status snapshot on
+//              (control_loop.hpp: lock-free, allocation-free);
+//   target     its own callback queue: /hwall/target -> prepareTarget (map lookups, door
+//              geometry) -> the newest-wins hand-over;
+//   service    the global queue: /hwall/user -> the hand hand-over; ~reset_fault -> a request
+//              the control thread answers at its next tick;
+//   status     builds and publishes /hwall/status from the snapshots, logs every change of
+//              mode and fault, runs the state watchdog, logs dropped targets (throttled).
 // The first good state starts the controller (the board holds where it is); shutdown stops
 // it. Time is the state messages' stamps: run with /use_sim_time against the simulator.
 // The node only wires parameters, topics and timing: the control lives in hwall_core.
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <cstdlib>
-#include <iterator>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
-#include <geometry_msgs/Pose.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Float64MultiArray.h>
 #include <std_srvs/Trigger.h>
 
+#include "control_loop.hpp"
+#include "controller_api_shim.hpp"  // TEMPORARY: see the file (deleted when rt's API is merged)
 #include "hwall/HapticStatus.h"
 #include "hwall/HapticTarget.h"
+#include "hwall/UserState.h"
 #include "hwall/control/controller_config.hpp"
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/map/map_file.hpp"
+#include "hwall/map/map_identity.hpp"
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_model.hpp"
+#include "node_params.hpp"
 #include "pose_msg.hpp"
 #include "unknown_params.hpp"
 
@@ -49,6 +77,12 @@ using hwall::control::ControllerConfig;
 using hwall::control::ControllerStatus;
 using hwall::control::Fault;
 using hwall::control::Mode;
+// TEMPORARY (controller_api_shim.hpp): hwall::control::HapticController and
+// hwall::control::PreparedTarget once rt's API is merged.
+using Controller = hwall::nodes::ShimController;
+using PreparedTarget = hwall::nodes::PreparedTarget;
+using Loop = hwall::nodes::ControlLoop<Controller, PreparedTarget>;
+using hwall::nodes::RangeCheck;
 
 // HapticStatus.mode carries Mode's values: the message's constants and the enum must agree.
 constexpr bool sameMode(Mode mode, std::uint8_t message_constant) {
@@ -70,6 +104,23 @@ static_assert(sameKind(hwall::control::TargetKind::kStaticWall, hwall::HapticTar
               "TargetKind::kStaticWall != HapticTarget.STATIC_WALL");
 static_assert(sameKind(hwall::control::TargetKind::kDoor, hwall::HapticTarget::DOOR), "TargetKind::kDoor != HapticTarget.DOOR");
 
+// The node's own parameters beside ControllerConfig's fields, with their ranges.
+// status_rate_hz: 100 Hz is what the VR side reads; above the 1 kHz state rate a status per
+// state is all there can be. state_timeout_s: 5 ms is 5 state periods (FRI's delay and jitter
+// are 1 to 2 ms: issue 11); 50 ms, 50 lost states, is far beyond any jitter and well inside
+// the 0.1 to 3 s outages the VR side must hear of; above 1 s the VR side would hear too late.
+constexpr RangeCheck kStatusRate{"status_rate_hz", 1.0, 1000.0, "Hz", "100 suits the VR side"};
+constexpr RangeCheck kStateTimeout{"state_timeout_s", 0.005, 1.0, "s",
+                                   "0.05 = 50 lost states at 1 kHz"};
+const std::vector<std::string>& nodeOwnKeys() {
+  static const std::vector<std::string> keys = [] {
+    std::vector<std::string> k = hwall::control::controllerNodeOwnKeys();
+    for (const char* own : {"state_timeout_s"})
+      if (std::find(k.begin(), k.end(), own) == k.end()) k.push_back(own);
+    return k;
+  }();
+  return keys;
+}
 
 // ROS key of a ControllerConfig field: "observer.gain_per_s" -> "observer/gain_per_s".
 std::string paramKey(const char* field_name) {
@@ -128,7 +179,7 @@ class ParamReader {
 // Parameters under the node's namespace that are neither a field nor the node's own: a typo
 // would otherwise keep the default without a word.
 std::string unknownParams(const ros::NodeHandle& pnh) {
-  std::vector<std::string> known = hwall::control::controllerNodeOwnKeys();
+  std::vector<std::string> known = nodeOwnKeys();
   hwall::control::visitFields(ControllerConfig{}, [&](const hwall::control::FieldSpec& f, const auto&) {
     known.push_back(paramKey(f.name));
   });
@@ -149,7 +200,7 @@ ControllerConfig readConfig(const ros::NodeHandle& pnh, std::string& errors) {
 }
 
 // At most one message a second per kind, on the wall clock: ROS_*_THROTTLE follows
-// ros::Time, i.e. sim time, which may run many times faster than the wall.
+// ros::Time, i.e. sim time, which may run many times faster than the wall. One thread each.
 class WallThrottle {
  public:
   bool ready() {
@@ -163,15 +214,57 @@ class WallThrottle {
   std::chrono::steady_clock::time_point last_{};
 };
 
+std::int64_t steadyNow_ns() {
+  // steady_clock::now() is clock_gettime(CLOCK_MONOTONIC): a vDSO read, no system call, no
+  // allocation; the same clock as ControlLoop::waitForStatus.
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string joinNames(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& name : names) out += (out.empty() ? "" : ", ") + name;
+  return out.empty() ? "none" : out;
+}
+
+struct NodeParams {
+  double status_rate_hz = 100.0;
+  double state_timeout_s = 0.05;
+};
+
+// A fault the node found in an input it did not pass on (a target or user state in the
+// wrong frame): written by the thread of that input, read by the status thread.
+class NodeFault {
+ public:
+  void set(std::string text) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    text_ = std::move(text);
+  }
+  void clear() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    text_.clear();
+  }
+  void appendTo(std::string& out) const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!text_.empty()) out.append(out.empty() ? "" : "; ").append(text_);
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::string text_;
+};
+
 class ControllerNode {
  public:
   ControllerNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const hwall::model::RobotModel& model,
                  std::shared_ptr<const hwall::map::ReachabilityLookup> map, const ControllerConfig& config,
-                 double status_rate_hz)
+                 const NodeParams& params)
       : model_(model),
         controller_(model, std::move(map), config),
-        status_period_s_(1.0 / status_rate_hz),
+        loop_(controller_, 1.0 / params.status_rate_hz),
+        params_(params),
         n_(model.numJoints()) {
+    // Everything the control thread touches per tick is sized here, once.
     state_.q_rad.resize(n_);
     state_.qdot_rad_s.resize(n_);
     state_.tau_measured_Nm.resize(n_);
@@ -180,37 +273,54 @@ class ControllerNode {
     msg_index_.resize(static_cast<std::size_t>(n_));
     command_msg_.data.resize(static_cast<std::size_t>(n_));
     status_msg_.header.frame_id = model.baseFrame();
-    status_msg_.fault.reserve(kFaultCapacity);
-    fault_text_.reserve(kFaultCapacity);
-    node_fault_.reserve(kFaultCapacity);
+    status_msg_.hand_separation_m = -1.0;  // unknown until the controller reports it
 
     command_pub_ = nh.advertise<std_msgs::Float64MultiArray>("/iiwa/command/joint_torque", 10);
     status_pub_ = nh.advertise<hwall::HapticStatus>("/hwall/status", 100);
-    // tcpNoDelay: a 1 kHz loop cannot wait for Nagle's algorithm to fill a packet. (The
-    // command's subscriber, the robot driver, sets the same hint on its side.)
-    state_sub_ = nh.subscribe("/iiwa/joint_states", 10, &ControllerNode::onJointState, this,
-                              ros::TransportHints().tcpNoDelay());
-    target_sub_ = nh.subscribe("/hwall/target", 10, &ControllerNode::onTarget, this,
-                               ros::TransportHints().tcpNoDelay());
+
+    // The control thread's queue: the joint states only. tcpNoDelay: a 1 kHz loop cannot
+    // wait for Nagle's algorithm to fill a packet (the robot driver sets the same hint).
+    ros::NodeHandle control_nh(nh);
+    control_nh.setCallbackQueue(&control_queue_);
+    state_sub_ = control_nh.subscribe("/iiwa/joint_states", 10, &ControllerNode::onJointState, this,
+                                      ros::TransportHints().tcpNoDelay());
+    // The target thread's queue. 10 waiting messages at most (roscpp drops the oldest beyond);
+    // the hand-over to the control thread keeps only the newest.
+    ros::NodeHandle target_nh(nh);
+    target_nh.setCallbackQueue(&target_queue_);
+    target_sub_ = target_nh.subscribe("/hwall/target", 10, &ControllerNode::onTarget, this,
+                                      ros::TransportHints().tcpNoDelay());
+    // The global queue (service thread): the user's hand and the reset service.
+    user_sub_ = nh.subscribe("/hwall/user", 10, &ControllerNode::onUser, this, ros::TransportHints().tcpNoDelay());
     reset_srv_ = pnh.advertiseService("reset_fault", &ControllerNode::onResetFault, this);
   }
 
-  void stop() {
-    if (started_) controller_.stop();
-    started_ = false;
+  void run() {
+    status_thread_ = std::thread([this] { statusThread(); });
+    control_spinner_.start();
+    target_spinner_.start();
+    service_spinner_.start();
+    ros::waitForShutdown();
+    control_spinner_.stop();
+    target_spinner_.stop();
+    service_spinner_.stop();
+    stop_status_.store(true);
+    status_thread_.join();
+    if (loop_.started()) controller_.stop();
   }
 
  private:
-  static constexpr std::size_t kFaultCapacity = 512;
-
+  // --- control thread ---------------------------------------------------------------
+  // Per message: no allocation in our code (the vectors are sized, the hand-overs are fixed
+  // buffers, the command message is preallocated and filled in place), no lock, no log.
+  // roscpp itself deserializes the message before this call and serializes the command in
+  // publish(): those allocations are the ROS transport's, outside the control step
+  // (tests/cpp/test_control_loop.cpp counts the step's).
   void onJointState(const sensor_msgs::JointState::ConstPtr& msg) {
-    if (!namesKnown() && !learnJointNames(*msg)) return;
-    if (msg->name != state_names_) {
-      if (name_throttle_.ready()) {
-        ROS_ERROR("hwall_controller_node: rejected a joint state on /iiwa/joint_states: its joint names differ from "
-                  "the first message's (%s); the driver must keep its names and order",
-                  joinNames(state_names_).c_str());
-      }
+    const std::int64_t arrived_ns = steadyNow_ns();
+    if (!names_known_.load(std::memory_order_relaxed) && !learnJointNames(*msg)) return;
+    if (msg->name != state_names_) {  // element-wise compare: no allocation
+      names_rejected_.fetch_add(1, std::memory_order_relaxed);
       return;
     }
     const std::size_t count = msg->name.size();
@@ -226,37 +336,27 @@ class ControllerNode {
     state_.t_s = msg->header.stamp.toSec();
     wrong_size_state_.t_s = state_.t_s;
 
-    if (!started_) {
-      // The torque stream starts only from a good state: the board then holds where it is.
+    if (!loop_.started()) {
+      // Before the torque stream: start() may allocate and its error is kept for the status
+      // thread to log (this thread does not log).
       if (!sizes_ok) return;
       try {
-        controller_.start(state_);
+        loop_.start(state_, arrived_ns);
       } catch (const std::invalid_argument& error) {
-        if (start_throttle_.ready()) ROS_ERROR("hwall_controller_node: waiting for a good robot state: %s", error.what());
-        return;
+        std::lock_guard<std::mutex> lock(start_error_mutex_);
+        start_error_ = error.what();
       }
-      started_ = true;
-      next_status_s_ = state_.t_s;
-      ROS_INFO("hwall_controller_node: started at t = %.3f s; the board holds where it is", state_.t_s);
-      publishStatus(controller_.status());
       return;  // start() took this state: the first update is the next one's
     }
 
-    const Eigen::VectorXd& tau_Nm = controller_.update(sizes_ok ? state_ : wrong_size_state_);
+    const Eigen::VectorXd& tau_Nm = loop_.step(sizes_ok ? state_ : wrong_size_state_, arrived_ns);
     for (int j = 0; j < n_; ++j) command_msg_.data[msg_index_[static_cast<std::size_t>(j)]] = tau_Nm[j];
     command_pub_.publish(command_msg_);
-
-    const ControllerStatus& status = controller_.status();
-    logTransitions(status);
-    if (state_.t_s >= next_status_s_) {
-      next_status_s_ = std::max(next_status_s_ + status_period_s_, state_.t_s);
-      publishStatus(status);
-    }
+    loop_.noteWork(static_cast<double>(steadyNow_ns() - arrived_ns) * 1e-9);
   }
 
-  bool namesKnown() const { return !state_names_.empty(); }
-
-  // Maps the model's joints onto the first state message's names (once).
+  // Maps the model's joints onto the first state message's names (once, before the torque
+  // stream: the copy of the names allocates then and never again).
   bool learnJointNames(const sensor_msgs::JointState& msg) {
     const std::vector<std::string>& model_names = model_.jointNames();
     bool ok = msg.name.size() == model_names.size();
@@ -266,34 +366,30 @@ class ControllerNode {
       if (ok) msg_index_[static_cast<std::size_t>(j)] = static_cast<std::size_t>(it - msg.name.begin());
     }
     if (!ok) {
-      if (name_throttle_.ready()) {
-        ROS_ERROR("hwall_controller_node: rejected a joint state on /iiwa/joint_states: names (%s) are not the "
-                  "model's joints (%s); remap the driver's joint names",
-                  joinNames(msg.name).c_str(), joinNames(model_names).c_str());
-      }
+      std::lock_guard<std::mutex> lock(start_error_mutex_);
+      start_error_ = "rejected a joint state on /iiwa/joint_states: names (" + joinNames(msg.name) +
+                     ") are not the model's joints (" + joinNames(model_names) + "); remap the driver's joint names";
       return false;
     }
     state_names_ = msg.name;
+    names_known_.store(true, std::memory_order_release);
     return true;
   }
 
-  static std::string joinNames(const std::vector<std::string>& names) {
-    std::string out;
-    for (const std::string& name : names) out += (out.empty() ? "" : ", ") + name;
-    return out.empty() ? "none" : out;
-  }
-
+  // --- target thread ----------------------------------------------------------------
   void onTarget(const hwall::HapticTarget::ConstPtr& msg) {
     if (msg->header.frame_id != model_.baseFrame()) {
       // Not handed to the controller: it keeps the last accepted target (and its watchdog
       // holds the board if no good target follows).
-      node_fault_ = "target rejected: header.frame_id '" + msg->header.frame_id + "' is not the robot base '" +
-                    model_.baseFrame() + "' (send targets in " + model_.baseFrame() + ")";
-      if (frame_throttle_.ready()) ROS_ERROR("hwall_controller_node: %s", node_fault_.c_str());
+      const std::string why = "target rejected: header.frame_id '" + msg->header.frame_id +
+                              "' is not the robot base '" + model_.baseFrame() + "' (send targets in " +
+                              model_.baseFrame() + ")";
+      if (target_frame_throttle_.ready()) ROS_ERROR("hwall_controller_node: %s", why.c_str());
+      target_fault_.set(why);
       return;
     }
-    node_fault_.clear();
-    if (!started_) return;  // the source repeats its target at 100 Hz: the next one counts
+    target_fault_.clear();
+    if (!loop_.started()) return;  // the source repeats its target at 100 Hz: the next one counts
     hwall::control::HapticTarget target;
     // An unknown kind stays unknown: the controller rejects it and says so.
     target.kind = static_cast<hwall::control::TargetKind>(msg->kind);
@@ -305,30 +401,156 @@ class ControllerNode {
     target.door_width_m = msg->door_width_m;
     target.door_stiffness_N_per_m = msg->door_stiffness_n_per_m;
     target.door_damping_Ns_per_m = msg->door_damping_n_s_per_m;
-    controller_.setTarget(target, state_.t_s);
+    // Map lookups and door geometry here, on this thread; the control thread applies it.
+    loop_.postTarget(controller_.prepareTarget(target));
+  }
+
+  // --- service thread ---------------------------------------------------------------
+  void onUser(const hwall::UserState::ConstPtr& msg) {
+    if (msg->header.frame_id != model_.baseFrame()) {
+      const std::string why = "user state rejected: header.frame_id '" + msg->header.frame_id +
+                              "' is not the robot base '" + model_.baseFrame() +
+                              "' (the tracker must publish /hwall/user in " + model_.baseFrame() + ")";
+      if (user_frame_throttle_.ready()) ROS_ERROR("hwall_controller_node: %s", why.c_str());
+      user_fault_.set(why);
+      return;
+    }
+    hwall::control::UserHand hand;
+    hand.t_s = msg->header.stamp.toSec();
+    // confidence 0 (or NaN) means "not tracked: ignore the positions" (UserState.msg).
+    hand.tracked = msg->confidence > 0.0f;
+    hand.p_BaseHand_m = Eigen::Vector3d(msg->palm_m.x, msg->palm_m.y, msg->palm_m.z);
+    hand.v_BaseHand_mps = Eigen::Vector3d(msg->palm_velocity_mps.x, msg->palm_velocity_mps.y, msg->palm_velocity_mps.z);
+    if (hand.tracked && !(hand.p_BaseHand_m.allFinite() && hand.v_BaseHand_mps.allFinite() && std::isfinite(hand.t_s))) {
+      const std::string why = "user state rejected: a tracked palm with a NaN or infinite position or velocity";
+      if (user_frame_throttle_.ready()) ROS_ERROR("hwall_controller_node: %s", why.c_str());
+      user_fault_.set(why);
+      return;
+    }
+    user_fault_.clear();
+    loop_.postUserHand(hand);
   }
 
   bool onResetFault(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
-    const ControllerStatus& status = controller_.status();
-    if (!started_) {
-      response.success = false;
+    response.success = false;
+    if (!loop_.started()) {
       response.message = "not started: no good robot state yet";
-    } else if (status.mode != Mode::kSafeStop) {
-      response.success = false;
-      response.message = std::string("not in SAFE_STOP (mode ") + hwall::control::toString(status.mode) + ")";
-    } else if (controller_.resetFault()) {
-      response.success = true;
-      response.message = "left SAFE_STOP: the board holds where it is";
-      ROS_WARN("hwall_controller_node: SAFE_STOP reset by ~reset_fault");
-    } else {
-      response.success = false;
-      response.message = std::string("still unsafe: ") + hwall::control::toString(status.fault);
+      return true;
+    }
+    // The control thread answers at its next state. 1 s of wall time covers any scheduling
+    // delay of a live stream; past it the stream is gone and the watchdog already says so.
+    const std::uint64_t request = loop_.requestReset();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+    hwall::nodes::ResetReply reply;
+    while (!loop_.resetReply(request, reply)) {
+      if (std::chrono::steady_clock::now() > deadline || !ros::ok()) {
+        response.message = "no robot state within 1 s: the controller answers a reset at its next joint state";
+        return true;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    switch (reply.outcome) {
+      case hwall::nodes::ResetOutcome::kReset:
+        response.success = true;
+        response.message = "left SAFE_STOP: the board holds where it is";
+        ROS_WARN("hwall_controller_node: SAFE_STOP reset by ~reset_fault");
+        break;
+      case hwall::nodes::ResetOutcome::kNotInSafeStop:
+        response.message = std::string("not in SAFE_STOP (mode ") + hwall::control::toString(reply.mode) + ")";
+        break;
+      case hwall::nodes::ResetOutcome::kStillUnsafe:
+        response.message = std::string("still unsafe: ") + hwall::control::toString(reply.fault);
+        break;
     }
     return true;
   }
 
-  // Logs each change of mode, and of fault at most once a second: nothing else is logged
-  // from the 1 kHz path.
+  // --- status thread ----------------------------------------------------------------
+  void statusThread() {
+    const std::int64_t period_ns = static_cast<std::int64_t>(1e9 / params_.status_rate_hz);
+    // Wake at least every 10 ms (or each status period if shorter) for the watchdog.
+    const std::int64_t wake_ns = std::min<std::int64_t>(period_ns, 10000000);
+    std::int64_t next_lost_status_ns = 0;
+    hwall::nodes::StatusSnapshot snapshot;
+    while (!stop_status_.load()) {
+      loop_.waitForStatus(wake_ns);
+      logStartProblems();
+      bool published = false;
+      while (loop_.popStatus(snapshot)) {
+        if (snapshot.first)
+          ROS_INFO("hwall_controller_node: started at t = %.3f s; the board holds where it is", snapshot.t_s);
+        logTransitions(snapshot.status);
+        publishStatus(snapshot, ros::Time(snapshot.t_s), 0.0);
+        published = true;
+      }
+      logDrops(snapshot);
+      if (!loop_.started()) continue;
+      // The watchdog: the state stream's silence, in the state's own time base.
+      const double gap_s = stateGap_s();
+      const bool lost = gap_s > params_.state_timeout_s;
+      if (lost != stream_lost_) {
+        stream_lost_ = lost;
+        if (lost)
+          ROS_ERROR("hwall_controller_node: robot state stream lost: no /iiwa/joint_states for %.3f s (limit "
+                    "~state_timeout_s = %.3f s); no torque command goes out until it is back",
+                    gap_s, params_.state_timeout_s);
+        else
+          ROS_WARN("hwall_controller_node: robot state stream back after %.3f s", longest_gap_s_);
+      }
+      longest_gap_s_ = lost ? gap_s : 0.0;
+      if (lost && !published) {
+        const std::int64_t now_ns = steadyNow_ns();
+        if (now_ns >= next_lost_status_ns) {
+          next_lost_status_ns = now_ns + period_ns;
+          publishStatus(last_snapshot_, ros::Time::now(), gap_s);
+        }
+      }
+    }
+  }
+
+  // Time since the last state: on the wall clock; under /use_sim_time in sim time (a
+  // simulator whose /clock runs without states has lost its stream; one that pauses its
+  // /clock pauses the robot with it).
+  double stateGap_s() const {
+    if (ros::Time::isSimTime()) return std::max(0.0, ros::Time::now().toSec() - loop_.lastStateTime_s());
+    return std::max(0.0, static_cast<double>(steadyNow_ns() - loop_.lastStateWall_ns()) * 1e-9);
+  }
+
+  void logStartProblems() {
+    std::string error;
+    {
+      std::lock_guard<std::mutex> lock(start_error_mutex_);
+      error.swap(start_error_);
+    }
+    if (!error.empty() && start_throttle_.ready())
+      ROS_ERROR("hwall_controller_node: waiting for a good robot state: %s", error.c_str());
+    const std::uint64_t rejected = names_rejected_.load(std::memory_order_relaxed);
+    if (rejected != names_rejected_logged_ && name_throttle_.ready()) {
+      ROS_ERROR("hwall_controller_node: rejected %llu joint states on /iiwa/joint_states: their joint names differ "
+                "from the first message's (%s); the driver must keep its names and order",
+                static_cast<unsigned long long>(rejected - names_rejected_logged_), joinNames(state_names_).c_str());
+      names_rejected_logged_ = rejected;
+    }
+  }
+
+  void logDrops(const hwall::nodes::StatusSnapshot&) {
+    const std::uint64_t dropped = loop_.targetsDropped();
+    if (dropped != targets_dropped_logged_ && drop_throttle_.ready()) {
+      ROS_WARN("hwall_controller_node: %llu targets replaced by newer ones before the control thread took them "
+               "(newest wins; %llu in all): the target source sends faster than the robot's state rate",
+               static_cast<unsigned long long>(dropped - targets_dropped_logged_),
+               static_cast<unsigned long long>(dropped));
+      targets_dropped_logged_ = dropped;
+    }
+    const std::uint64_t statuses = loop_.statusesDropped();
+    if (statuses != statuses_dropped_logged_ && drop_throttle_statuses_.ready()) {
+      ROS_WARN("hwall_controller_node: %llu status snapshots dropped: this thread fell behind the control thread",
+               static_cast<unsigned long long>(statuses - statuses_dropped_logged_));
+      statuses_dropped_logged_ = statuses;
+    }
+  }
+
+  // Logs each change of mode, and of fault at most once a second.
   void logTransitions(const ControllerStatus& status) {
     if (status.mode != logged_mode_) {
       const Mode from = logged_mode_;
@@ -353,9 +575,12 @@ class ControllerNode {
     }
   }
 
-  void publishStatus(const ControllerStatus& status) {
+  // gap_s > 0: the state stream is lost (the watchdog's status, stamped now).
+  void publishStatus(const hwall::nodes::StatusSnapshot& snapshot, const ros::Time& stamp, double gap_s) {
+    last_snapshot_ = snapshot;
+    const ControllerStatus& status = snapshot.status;
     hwall::HapticStatus& m = status_msg_;
-    m.header.stamp = ros::Time(state_.t_s);
+    m.header.stamp = stamp;
     m.mode = static_cast<std::uint8_t>(status.mode);
     m.target_id = status.target_id;
     m.reachable = status.reachable;
@@ -381,32 +606,59 @@ class ControllerNode {
     hwall::nodes::toPoseMsg(status.X_BasePanelRef, m.panel_reference);
     m.panel_speed_mps = status.V_BasePanel.head<3>().norm();
     m.contact_time = status.contact_time_s;
-    // The controller's fault, then the node's own (a target it did not pass on).
-    fault_text_.assign(hwall::control::toString(status.fault));
-    if (!node_fault_.empty()) fault_text_.append(fault_text_.empty() ? "" : "; ").append(node_fault_);
-    m.fault.assign(fault_text_);
+    m.state_stream_lost = gap_s > 0.0;
+    m.state_gap_s = gap_s;
+    m.targets_dropped = static_cast<std::uint32_t>(std::min<std::uint64_t>(snapshot.targets_dropped, UINT32_MAX));
+    // The controller's fault, then the watchdog's, then the node's own (inputs it refused).
+    std::string fault(hwall::control::toString(status.fault));
+    if (gap_s > 0.0) {
+      char text[160];
+      std::snprintf(text, sizeof text,
+                    "robot state stream lost for %.2f s (no /iiwa/joint_states; limit ~state_timeout_s %.3f s)", gap_s,
+                    params_.state_timeout_s);
+      fault.append(fault.empty() ? "" : "; ").append(text);
+    }
+    target_fault_.appendTo(fault);
+    user_fault_.appendTo(fault);
+    m.fault = fault;
     status_pub_.publish(m);
   }
 
   const hwall::model::RobotModel& model_;
-  hwall::control::HapticController controller_;
-  double status_period_s_;
-  int n_;
-  bool started_ = false;
-  double next_status_s_ = 0.0;
+  Controller controller_;
+  Loop loop_;
+  const NodeParams params_;
+  const int n_;
+  // The control thread's own.
   std::vector<std::string> state_names_;   // of the first good state message
   std::vector<std::size_t> msg_index_;     // model joint j is message entry msg_index_[j]
   hwall::control::RobotState state_;
   hwall::control::RobotState wrong_size_state_;
   std_msgs::Float64MultiArray command_msg_;
+  std::atomic<bool> names_known_{false};
+  std::atomic<std::uint64_t> names_rejected_{0};
+  std::mutex start_error_mutex_;  // only before the torque stream starts
+  std::string start_error_;
+  // The other threads'.
+  NodeFault target_fault_, user_fault_;
+  WallThrottle target_frame_throttle_, user_frame_throttle_;           // target, service thread
+  WallThrottle start_throttle_, name_throttle_, fault_throttle_, drop_throttle_, drop_throttle_statuses_;  // status
   hwall::HapticStatus status_msg_;
-  std::string fault_text_;
-  std::string node_fault_;
+  hwall::nodes::StatusSnapshot last_snapshot_;
   Mode logged_mode_ = Mode::kIdle;
   Fault logged_fault_ = Fault::kNone;
-  WallThrottle name_throttle_, start_throttle_, frame_throttle_, fault_throttle_;
+  std::uint64_t names_rejected_logged_ = 0, targets_dropped_logged_ = 0, statuses_dropped_logged_ = 0;
+  bool stream_lost_ = false;
+  double longest_gap_s_ = 0.0;
+  std::atomic<bool> stop_status_{false};
+  std::thread status_thread_;
+  // Queues and their threads (declared after everything their callbacks use).
+  ros::CallbackQueue control_queue_, target_queue_;
+  ros::AsyncSpinner control_spinner_{1, &control_queue_};
+  ros::AsyncSpinner target_spinner_{1, &target_queue_};
+  ros::AsyncSpinner service_spinner_{1};  // the global queue
   ros::Publisher command_pub_, status_pub_;
-  ros::Subscriber state_sub_, target_sub_;
+  ros::Subscriber state_sub_, target_sub_, user_sub_;
   ros::ServiceServer reset_srv_;
 };
 
@@ -428,15 +680,15 @@ int main(int argc, char** argv) {
               "URDF (e.g. _map_path:=$(rospack find hwall)/maps/iiwa7_board_roll_fixed.hwmap)");
     return EXIT_FAILURE;
   }
-  const double status_rate_hz = pnh.param("status_rate_hz", 100.0);
-  if (!(std::isfinite(status_rate_hz) && status_rate_hz > 0.0)) {
-    ROS_FATAL("hwall_controller_node: ~status_rate_hz must be > 0 (100 suits the VR side), got %g", status_rate_hz);
-    return EXIT_FAILURE;
-  }
+  NodeParams params;
   std::string param_errors;
-  const ControllerConfig config = readConfig(pnh, param_errors);
+  hwall::nodes::readInRange(pnh, kStatusRate, params.status_rate_hz, param_errors);
+  hwall::nodes::readInRange(pnh, kStateTimeout, params.state_timeout_s, param_errors);
+  std::string config_errors;
+  const ControllerConfig config = readConfig(pnh, config_errors);
+  param_errors += config_errors;
   if (!param_errors.empty()) {
-    ROS_FATAL("hwall_controller_node: bad parameters (see launch_ros1/config/controller.yaml):\n%s",
+    ROS_FATAL("hwall_controller_node: bad parameters (see docs/nodes.md and launch_ros1/config/controller.yaml):\n%s",
               param_errors.c_str());
     return EXIT_FAILURE;
   }
@@ -451,15 +703,17 @@ int main(int argc, char** argv) {
                 problems.c_str());
       return EXIT_FAILURE;
     }
-    auto map = std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(map_path));
-    node = std::make_unique<ControllerNode>(nh, pnh, *model, std::move(map), config, status_rate_hz);
+    hwall::map::MapData map_data = hwall::map::readMapFile(map_path);
+    // A map of another URDF claims points this arm cannot reach: refuse it before anything moves.
+    hwall::map::requireMapMatchesUrdf(map_data, map_path, urdf_path);
+    auto map = std::make_shared<const hwall::map::ReachabilityLookup>(std::move(map_data));
+    node = std::make_unique<ControllerNode>(nh, pnh, *model, std::move(map), config, params);
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_controller_node: %s", error.what());
     return EXIT_FAILURE;
   }
   ROS_INFO("hwall_controller_node: %s, map %s, %d joints; waiting for /iiwa/joint_states", urdf_path.c_str(),
            map_path.c_str(), model->numJoints());
-  ros::spin();
-  node->stop();
+  node->run();
   return EXIT_SUCCESS;
 }

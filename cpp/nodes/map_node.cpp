@@ -1,12 +1,19 @@
 // hwall_map_node: serves a reachability map to ROS.
 //   ~map_path (string, required)   the .hwmap file
-//   ~margin_m (double, optional)   s-margin of the conservative lookup; default: the map's own
-//   ~marker_sample (int, optional) orientation sample drawn on /hwall/markers; default: middle
+//   ~urdf_path (string, required)  the rig's URDF: the map's robot.urdf_sha256 must be its
+//                                  SHA-256 or the node refuses to start (a map of another
+//                                  robot or tool answers "reachable" where this arm is not)
+//   ~margin_m (double, optional; 0 .. 0.05 m)  s-margin of the conservative lookup; default:
+//                                  the map's own
+//   ~marker_sample (int, optional; 0 .. samples - 1) orientation sample drawn on
+//                                  /hwall/markers; default: the middle one
+// Any other key under ~ stops the node (a typo would keep a default without a word).
 // Service ~query (hwall/QueryReachability); latched /hwall/markers (visualization_msgs/MarkerArray).
 // The node only wires parameters and topics: reading, validation and lookup live in hwall_core.
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <geometry_msgs/Point.h>
 #include <ros/ros.h>
@@ -15,7 +22,10 @@
 #include "hwall/QueryReachability.h"
 #include "hwall/map/map_file.hpp"
 #include "hwall/map/map_geometry.hpp"
+#include "hwall/map/map_identity.hpp"
 #include "hwall/map/map_lookup.hpp"
+#include "node_params.hpp"
+#include "unknown_params.hpp"
 
 namespace {
 
@@ -89,16 +99,38 @@ int main(int argc, char** argv) {
               "(e.g. _map_path:=maps/<name>.hwmap)");
     return EXIT_FAILURE;
   }
+  std::string urdf_path;
+  if (!pnh.getParam("urdf_path", urdf_path) || urdf_path.empty()) {
+    ROS_FATAL("hwall_map_node: parameter ~urdf_path is not set; give the URDF of the robot the map is for "
+              "(e.g. _urdf_path:=$(rospack find hwall)/description/hwall_rig.urdf): the map's "
+              "robot.urdf_sha256 must be its SHA-256");
+    return EXIT_FAILURE;
+  }
+  const std::vector<std::string> unknown =
+      hwall::nodes::unknownPrivateParams(pnh, {"map_path", "urdf_path", "margin_m", "marker_sample"});
+  if (!unknown.empty()) {
+    std::string keys;
+    for (const std::string& key : unknown) keys += "  ~" + key + "\n";
+    ROS_FATAL("hwall_map_node: parameters that are not this node's (a typo? see launch_ros1/config/map_server.yaml):\n%s",
+              keys.c_str());
+    return EXIT_FAILURE;
+  }
   hwall::map::MapData map;
   try {
     map = hwall::map::readMapFile(map_path);
+    hwall::map::requireMapMatchesUrdf(map, map_path, urdf_path);
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_map_node: %s", error.what());
     return EXIT_FAILURE;
   }
-  const double margin_m = pnh.param("margin_m", map.lookup_margin_m);
-  if (!(margin_m >= 0.0)) {
-    ROS_FATAL("hwall_map_node: ~margin_m must be >= 0 m, got %g", margin_m);
+  // 0 .. 0.05 m: a margin beyond one grid spacing of the shipped maps (50 mm) removes whole
+  // cells of the map rather than guarding its interval ends (the map's own default: 2 mm).
+  constexpr hwall::nodes::RangeCheck kMargin{"margin_m", 0.0, 0.05, "m", "default: the map's margins.lookup_margin_m"};
+  double margin_m = map.lookup_margin_m;
+  std::string param_errors;
+  hwall::nodes::readInRange(pnh, kMargin, margin_m, param_errors);
+  if (!param_errors.empty()) {
+    ROS_FATAL("hwall_map_node: bad parameters:\n%s", param_errors.c_str());
     return EXIT_FAILURE;
   }
   const int default_sample = static_cast<int>(map.orientation_count() / 2);
