@@ -1,6 +1,9 @@
 // The rig every simulator benchmark runs: the demo's, read from launch_ros1/config/sim.yaml
 // (the file hwall_sim_node loads in sim.launch and session.launch) by the same field list
-// as the node, so the figures describe the rig the demo runs. A benchmark that needs a
+// as the node, so the figures describe the rig the demo runs. sim.yaml is the realistic rig
+// (issue 11); launch_ros1/config/sim_ideal.yaml is the ideal one (rigid joints, a perfect
+// command link), whose figures the benchmarks print beside the realistic ones in the same run
+// (idealRigConfig, idealLoopConfig, printIdealRig). A benchmark that needs a
 // variant (a mass error, a noiseless sensor) changes the loaded config and prints it with
 // printRig(), which names the file and every field that differs from it.
 #pragma once
@@ -16,6 +19,7 @@
 namespace hwall::bench {
 
 inline std::string demoRigConfigPath() { return std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/sim.yaml"; }
+inline std::string idealRigConfigPath() { return std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/sim_ideal.yaml"; }
 inline std::string demoControllerConfigPath() {
   return std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/controller.yaml";
 }
@@ -28,6 +32,13 @@ inline hwall::sim::RigWorldConfig demoRigConfig() {
   return hwall::sim::loadRigWorldConfigFile(demoRigConfigPath(), base);
 }
 
+// sim_ideal.yaml over the defaults, with the shipped URDF.
+inline hwall::sim::RigWorldConfig idealRigConfig() {
+  hwall::sim::RigWorldConfig base;
+  base.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
+  return hwall::sim::loadRigWorldConfigFile(idealRigConfigPath(), base);
+}
+
 // The closed loop on the demo's rig (sim.yaml), the demo's controller (controller.yaml, as
 // session.launch loads it for hwall_controller_node) and the shipped map.
 inline hwall::sim::ClosedLoopConfig demoLoopConfig() {
@@ -38,12 +49,27 @@ inline hwall::sim::ClosedLoopConfig demoLoopConfig() {
   return config;
 }
 
+// The same loop on the ideal rig (sim_ideal.yaml).
+inline hwall::sim::ClosedLoopConfig idealLoopConfig() {
+  hwall::sim::ClosedLoopConfig config = demoLoopConfig();
+  config.rig = idealRigConfig();
+  return config;
+}
+
 // "# rig (<label>): launch_ros1/config/sim.yaml" and, for a variant, one line per field
 // that differs from the file ("# MODIFIED rig field: name: file value -> used value").
 inline void printRig(const char* label, const hwall::sim::RigWorldConfig& used) {
   const auto differences = hwall::sim::rigWorldDifferences(demoRigConfig(), used);
   std::printf("# rig (%s): %s%s\n", label, demoRigConfigPath().c_str(),
               differences.empty() ? " (the demo's rig, unchanged)" : " with the changes below (a VARIANT of the demo's rig)");
+  for (const std::string& d : differences) std::printf("# MODIFIED rig field (%s): %s\n", label, d.c_str());
+}
+
+// printRig's line for a rig that is sim_ideal.yaml or a variant of it.
+inline void printIdealRig(const char* label, const hwall::sim::RigWorldConfig& used) {
+  const auto differences = hwall::sim::rigWorldDifferences(idealRigConfig(), used);
+  std::printf("# rig (%s): %s%s\n", label, idealRigConfigPath().c_str(),
+              differences.empty() ? " (the ideal rig, unchanged)" : " with the changes below (a VARIANT of the ideal rig)");
   for (const std::string& d : differences) std::printf("# MODIFIED rig field (%s): %s\n", label, d.c_str());
 }
 
