@@ -17,6 +17,10 @@
 namespace hwall::sim {
 namespace {
 
+// The board's body in the rig (the URDF's board_link, a 0.4 x 0.3 x 0.005 m box).
+constexpr const char* kBoardBody = "board_link";
+constexpr double kBoardHalfLength_m = 0.2;
+
 std::shared_ptr<const hwall::map::ReachabilityLookup> loadMap(const std::string& path) {
   if (path.empty()) {
     throw std::invalid_argument("ClosedLoop: map_path is empty; give a reachability map (maps/iiwa7_board_roll_fixed.hwmap)");
@@ -37,7 +41,8 @@ ClosedLoop::ClosedLoop(const ClosedLoopConfig& config, const hwall::model::Robot
       user_(user ? std::make_unique<SimulatedUser>(std::move(*user)) : nullptr),
       model_(model),
       map_(std::move(map)),
-      controller_(model_, map_, config.controller) {
+      controller_(model_, map_, config.controller),
+      faults_(config.faults, model_.numJoints()) {
   if (!(config.target_period_s > 0.0)) {
     throw std::invalid_argument("ClosedLoop: target_period_s must be > 0 (e.g. 0.01 for 100 Hz)");
   }
@@ -95,9 +100,45 @@ void ClosedLoop::applyExternalForce(const std::string& body, const Eigen::Vector
   rig_.applyExternalForce(body, f_World_N, p_Body_m);
 }
 
+void ClosedLoop::applyBoardFaults(double t_s) {
+  f_World_scripted_N_.setZero();
+  if (faults_.empty()) return;
+  const Eigen::Isometry3d& X_WorldPanel = panel_body_->getWorldTransform();
+  const Eigen::Vector3d n_World = X_WorldPanel.linear().col(2);  // the board's normal, toward the user
+  const double push_N = faults_.magnitude(FaultKind::kBoardPush, t_s);
+  const double pull_N = faults_.magnitude(FaultKind::kBoardPull, t_s);
+  const double hit_N = faults_.magnitude(FaultKind::kBoardSideHit, t_s);
+  if (push_N > 0.0 || pull_N > 0.0) {
+    const Eigen::Vector3d f = (pull_N - push_N) * n_World;
+    rig_.applyExternalForce(kBoardBody, f);
+    f_World_scripted_N_ += f;
+  }
+  if (hit_N > 0.0) {
+    // The +x end of board_link (its long side, 0.4 m: the URDF's box), pushed toward the centre.
+    const Eigen::Isometry3d& X_WorldBoard = rig_.skeleton()->getBodyNode(kBoardBody)->getWorldTransform();
+    const Eigen::Vector3d f = -hit_N * X_WorldBoard.linear().col(0);
+    rig_.applyExternalForce(kBoardBody, f, Eigen::Vector3d(kBoardHalfLength_m, 0.0, 0.0));
+    f_World_scripted_N_ += f;
+  }
+  if (push_N > 0.0 || pull_N > 0.0 || hit_N > 0.0) ++counters_.force_ticks;
+}
+
+void ClosedLoop::sendTarget(const hwall::control::HapticTarget& target, double t_seen_s) {
+  sent_target_ = target;
+  controller_.setTarget(target, t_seen_s);
+}
+
 void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& corrupt) {
-  if (user_) user_->preStep(rig_.time_s());
-  rig_.setJointTorqueCommand(tau_Nm_);
+  const double t_begin_s = rig_.time_s();
+  if (user_) user_->preStep(t_begin_s);
+  applyBoardFaults(t_begin_s);
+  // The last update's command goes to the rig once (the rig holds and ages it, as its command
+  // link says) unless the fault layer loses it on the way.
+  if (command_pending_) {
+    if (faults_.active(FaultKind::kCommandLoss, t_begin_s)) ++counters_.commands_lost;
+    else rig_.setJointTorqueCommand(tau_Nm_);
+    command_pending_ = false;
+  }
   const RigState& s = rig_.step();
   if (user_) user_->postStep(*rig_.world());
   readTruth();  // the world after the step (nothing moves it again this tick)
@@ -105,39 +146,89 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
   state_.q_rad = s.q_rad;
   state_.qdot_rad_s = s.qdot_rad_s;
   state_.tau_measured_Nm = s.tau_measured_Nm;
+  const double t_s = state_.t_s;
+  // The clock the controller sees (a time_jump moves it; the rig's own time runs on).
+  counters_.time_offset_s = faults_.timeOffset_s(t_s);
+  const double t_seen_s = t_s + counters_.time_offset_s;
+  state_seen_ = !faults_.active(FaultKind::kStateDropout, t_s);
+  // Target messages carry the time of the controller's last state (the node stamps them so).
+  const double t_target_s = state_seen_ ? t_seen_s : last_seen_t_s_;
   // A target message arrives between two robot states (ROS callbacks run before the tick).
-  target_sent_ = streaming_ && state_.t_s >= next_target_s_ - 1e-9;
+  target_sent_ = streaming_ && t_s >= next_target_s_ - 1e-9;
   if (target_sent_) {
-    controller_.setTarget(target_, state_.t_s);
     next_target_s_ += config_.target_period_s;
+    if (faults_.active(FaultKind::kTargetLoss, t_s)) {
+      ++counters_.targets_lost;
+      target_sent_ = false;
+    } else if (faults_.active(FaultKind::kMapRestart, t_s)) {
+      ++counters_.targets_blanked;
+      sendTarget(hwall::control::HapticTarget{}, t_target_s);
+    } else {
+      sendTarget(target_, t_target_s);
+    }
+  }
+  const int flood = static_cast<int>(faults_.magnitude(FaultKind::kTargetFlood, t_s));
+  for (int i = 0; i < flood; ++i) {
+    // Copies of the streamed target whose contact point wanders by up to 5 mm (a VR side
+    // resending a noisy prediction as fast as it can).
+    hwall::control::HapticTarget noisy = target_;
+    const double phase = 0.7 * static_cast<double>(flood_count_++);
+    noisy.p_BaseContact_m += 0.005 * Eigen::Vector3d(std::sin(phase), std::cos(1.3 * phase), 0.5 * std::sin(2.1 * phase));
+    sendTarget(noisy, t_target_s);
+    ++counters_.targets_flooded;
   }
   if (user_) {
     // The hand from the simulator's truth of this step (the simulated rig's /hwall/user
     // until the depth-camera tracker exists).
     hwall::control::UserHand hand;
-    hand.t_s = state_.t_s;
+    hand.t_s = t_seen_s;
     hand.tracked = true;
     hand.p_BaseHand_m = truth_.p_BasePalm_m;
     hand.v_BaseHand_mps = truth_.v_BasePalm_mps;
     controller_.setUserHand(hand);
   }
+  if (!state_seen_) {
+    // No state reaches the controller: no update, no new command (the rig ages the last one).
+    ++counters_.states_dropped;
+    return;
+  }
   const hwall::control::RobotState* seen = &state_;
-  if (corrupt) {
+  if (corrupt || !faults_.empty()) {
     seen_ = state_;
-    corrupt(seen_);
+    seen_.t_s = t_seen_s;
+    if (faults_.sensorFaultActive(t_s)) {
+      faults_.addSensorFaults(t_s, seen_.tau_measured_Nm);
+      ++counters_.sensor_ticks;
+    }
+    if (corrupt) corrupt(seen_);
     seen = &seen_;
   }
   timespec cpu_begin{}, cpu_end{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_begin);
   const auto begin = std::chrono::steady_clock::now();
-  const Eigen::VectorXd& tau = controller_.update(*seen);
+  const Eigen::VectorXd* tau = &controller_.update(*seen);
   const auto end = std::chrono::steady_clock::now();
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_end);
-  update_us_.push_back(std::chrono::duration<double, std::micro>(end - begin).count());
-  update_cpu_us_.push_back(1e6 * static_cast<double>(cpu_end.tv_sec - cpu_begin.tv_sec) +
-                           1e-3 * static_cast<double>(cpu_end.tv_nsec - cpu_begin.tv_nsec));
+  last_update_us_ = std::chrono::duration<double, std::micro>(end - begin).count();
+  last_update_cpu_us_ = 1e6 * static_cast<double>(cpu_end.tv_sec - cpu_begin.tv_sec) +
+                        1e-3 * static_cast<double>(cpu_end.tv_nsec - cpu_begin.tv_nsec);
+  if (config_.keep_update_times) {
+    update_us_.push_back(last_update_us_);
+    update_cpu_us_.push_back(last_update_cpu_us_);
+  }
+  if (faults_.active(FaultKind::kStateDuplicate, t_s)) {
+    tau = &controller_.update(*seen);  // the same message delivered twice
+    ++counters_.states_duplicated;
+  }
+  if (faults_.active(FaultKind::kStateOutOfOrder, t_s) && have_prev_seen_) {
+    tau = &controller_.update(prev_seen_);  // the previous state arriving late, after this one
+    ++counters_.states_reordered;
+  }
   last_seen_t_s_ = seen->t_s;
-  tau_Nm_ = tau;
+  prev_seen_ = *seen;
+  have_prev_seen_ = true;
+  tau_Nm_ = *tau;
+  command_pending_ = true;
 }
 
 bool ClosedLoop::finished() const { return user_ != nullptr && user_->finished(rig_.time_s()); }
@@ -159,6 +250,8 @@ void ClosedLoop::readTruth() {
     truth_.v_BasePalm_mps = X_BaseWorld.linear() * u.v_WorldPalm;
   }
   truth_.f_perp_N = -truth_.X_BasePanel.linear().col(2).dot(truth_.f_Base_onBoard_N);
+  truth_.f_Base_scripted_N = X_BaseWorld.linear() * f_World_scripted_N_;
+  truth_.f_perp_scripted_N = -truth_.X_BasePanel.linear().col(2).dot(truth_.f_Base_scripted_N);
 }
 
 }  // namespace hwall::sim

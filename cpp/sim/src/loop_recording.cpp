@@ -25,7 +25,7 @@ void LoopRecording::record(const ClosedLoop& loop) {
   const hwall::control::ControllerStatus& s = loop.status();
   const double t_s = loop.state().t_s;
   if (loop.targetSent()) {
-    const hwall::control::HapticTarget& m = loop.target();
+    const hwall::control::HapticTarget& m = loop.sentTarget();
     hwall::eval::TargetSeries& tg = series_.target;
     tg.t_s.push_back(t_s);
     tg.kind.push_back(static_cast<std::int64_t>(m.kind));

@@ -18,6 +18,11 @@
 //   ClosedLoop loop(config, scenario);   // or without a user: ClosedLoop loop(config);
 //   loop.streamTarget(target);           // sent at the next tick, then every target_period_s
 //   while (!loop.finished()) { loop.tick(); read loop.truth(), loop.status(); }
+//
+// With config.faults (fault_injection.hpp) the loop injects the scheduled faults: it withholds,
+// repeats or reorders the states the controller sees, edits their torque readings and stamps,
+// drops commands on their way to the rig, drops, blanks or floods the target stream and pushes
+// the board; faultCounters() says what it did.
 #pragma once
 
 #include <Eigen/Core>
@@ -32,6 +37,7 @@
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_model.hpp"
+#include "hwall/sim/fault_injection.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"
@@ -48,6 +54,11 @@ struct ClosedLoopConfig {
   std::string map_path;                          // the reachability map (maps/*.hwmap); unused when a map is given
   double target_period_s = 0.01;                 // the VR side's 100 Hz
   std::size_t expected_ticks = 0;                // reserve for the update() timings
+  // false: updateDurations_us()/updateCpuTimes_us() stay empty (a long soak's memory stays
+  // flat); lastUpdate_us()/lastUpdateCpu_us() still hold the last tick's.
+  bool keep_update_times = true;
+  // Scripted faults (fault_injection.hpp; none by default). Validated by the constructor.
+  FaultSchedule faults;
 };
 
 // Ground truth after a tick, in the robot base frame (iiwa_link_0), from DART.
@@ -60,6 +71,10 @@ struct LoopTruth {
   bool palm_on_board = false; // any palm-board contact in the last step
   Eigen::Vector3d p_BasePalm_m = Eigen::Vector3d::Zero();         // the palm (zero without a user)
   Eigen::Vector3d v_BasePalm_mps = Eigen::Vector3d::Zero();       // its velocity
+  // The fault layer's scripted force on the board during the last step (board_push, _pull,
+  // _side_hit; zero without one), and its part along -n (into the board, as f_perp_N).
+  Eigen::Vector3d f_Base_scripted_N = Eigen::Vector3d::Zero();
+  double f_perp_scripted_N = 0.0;
 };
 
 class ClosedLoop {
@@ -93,7 +108,10 @@ class ClosedLoop {
   // (a bad driver); the rig itself is untouched.
   void tick(const std::function<void(hwall::control::RobotState&)>& corrupt = {});
   // Replaces the torque command of the last update (it acts during the next tick).
-  void overrideTorqueCommand(const Eigen::VectorXd& tau_Nm) { tau_Nm_ = tau_Nm; }
+  void overrideTorqueCommand(const Eigen::VectorXd& tau_Nm) {
+    tau_Nm_ = tau_Nm;
+    command_pending_ = true;
+  }
 
   // The operator's reset of a SAFE_STOP (HapticController::resetFault).
   bool resetFault() { return controller_.resetFault(); }
@@ -106,6 +124,9 @@ class ClosedLoop {
   // Whether the last tick passed the streamed target to the controller (before its update).
   bool targetSent() const { return target_sent_; }
   const hwall::control::HapticTarget& target() const { return target_; }
+  // The message the last tick sent when targetSent() (the streamed target, or "no target"
+  // during a map_restart fault).
+  const hwall::control::HapticTarget& sentTarget() const { return sent_target_; }
   const Eigen::VectorXd& torqueCommand_Nm() const { return tau_Nm_; }
   double time_s() const { return rig_.time_s(); }
   const LoopTruth& truth() const { return truth_; }
@@ -124,11 +145,19 @@ class ClosedLoop {
   const ClosedLoopConfig& config() const { return config_; }
   const std::vector<double>& updateDurations_us() const { return update_us_; }
   const std::vector<double>& updateCpuTimes_us() const { return update_cpu_us_; }
+  double lastUpdate_us() const { return last_update_us_; }
+  double lastUpdateCpu_us() const { return last_update_cpu_us_; }
+  const FaultInjector& faults() const { return faults_; }
+  const FaultCounters& faultCounters() const { return counters_; }
+  // Whether the controller got a state (and so sent a command) in the last tick.
+  bool stateSeen() const { return state_seen_; }
   // Where a base-frame point is in the world (the user's scripts are in the world frame).
   Eigen::Vector3d worldFromBase(const Eigen::Vector3d& p_Base_m) const;
 
  private:
   void readTruth();
+  void applyBoardFaults(double t_s);
+  void sendTarget(const hwall::control::HapticTarget& target, double t_seen_s);
 
   ClosedLoopConfig config_;
   RigWorld rig_;
@@ -141,6 +170,7 @@ class ClosedLoop {
   hwall::control::RobotState state_;
   hwall::control::RobotState seen_;  // the corrupted copy (kept to reuse its storage)
   hwall::control::HapticTarget target_;
+  hwall::control::HapticTarget sent_target_;
   bool streaming_ = false;
   double next_target_s_ = 0.0;
   bool target_sent_ = false;
@@ -149,6 +179,16 @@ class ClosedLoop {
   std::vector<double> update_us_;
   std::vector<double> update_cpu_us_;
   LoopTruth truth_;
+  FaultInjector faults_;
+  FaultCounters counters_;
+  hwall::control::RobotState prev_seen_;  // the state the controller saw the tick before (out_of_order)
+  bool have_prev_seen_ = false;
+  bool command_pending_ = true;  // a command the rig has not been sent yet
+  bool state_seen_ = false;
+  std::uint32_t flood_count_ = 0;
+  double last_update_us_ = 0.0;
+  double last_update_cpu_us_ = 0.0;
+  Eigen::Vector3d f_World_scripted_N_ = Eigen::Vector3d::Zero();
 };
 
 }  // namespace hwall::sim
