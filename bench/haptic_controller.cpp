@@ -2,6 +2,11 @@
 // rig of the demo, read from launch_ros1/config/sim.yaml by bench_rig.hpp, simulated user,
 // HapticController with the demo's launch_ros1/config/controller.yaml, targets at 100 Hz, one tick of
 // command delay). The rig's source and any field a run changes are printed ("# rig").
+// The touch session and the door run twice in the same run: on the realistic rig (sim.yaml),
+// whose figures are named real_* (real_hold_stiffness_n_per_m, real_contact_detect_ms, ...),
+// and on the ideal rig (launch_ros1/config/sim_ideal.yaml), whose figures keep the names they
+// had before issue 11 (hold_stiffness_n_per_m, ...); --real-only skips the ideal rig. The
+// update() timings, the replay and the mass-error session are the realistic rig's.
 // Three runs:
 //
 // 1. Touch session: a programmatic scenario (YAML text through the project's scenario parser)
@@ -723,7 +728,7 @@ void printTicks(const char* prefix, const std::vector<double>& us, const std::ve
 // The touch figures of a session, over all touches or only the clean ones (no SAFE_STOP in
 // the touch's window); `suffix` goes on every name. The per-touch values are hwall::eval's
 // (the session report's); percentiles are nearest-rank (hwall::eval::percentile).
-void printTouchFigures(const SessionResult& run, const char* suffix, bool clean_only) {
+void printTouchFigures(const SessionResult& run, const char* prefix, const char* suffix, bool clean_only) {
   using hwall::eval::percentile;
   SessionResult sel;
   for (const TouchResult& r : run.touches) {
@@ -732,56 +737,56 @@ void printTouchFigures(const SessionResult& run, const char* suffix, bool clean_
   const char* x = suffix;
   const std::vector<double> onset = collect(sel, [](const TouchResult& r) { return r.metrics.threshold_crossed_s; });
   const std::vector<double> first = collect(sel, [](const TouchResult& r) { return r.metrics.contact_onset_s; });
-  std::printf("touches%s: %zu; palm touched the board in %zu, true force passed the threshold in %zu\n", x,
+  std::printf("%stouches%s: %zu; palm touched the board in %zu, true force passed the threshold in %zu\n", prefix, x,
               sel.touches.size(), countFinite(first), countFinite(onset));
-  if (!clean_only) std::printf("board_speed_max_mps%s: %.3f   (true board, whole session)\n", x, run.board_speed_max_mps);
+  if (!clean_only) std::printf("%sboard_speed_max_mps%s: %.3f   (true board, whole session)\n", prefix, x, run.board_speed_max_mps);
   const std::vector<double> lead = collect(sel, [](const TouchResult& r) { return r.lead_s; });
-  std::printf("board_arrived_before_hand%s: %zu of %zu   (status().board_arrived before the palm's first touch; min lead "
+  std::printf("%sboard_arrived_before_hand%s: %zu of %zu   (status().board_arrived before the palm's first touch; min lead "
               "%.3f s, p50 %.3f s)\n",
-              x, countFinite(lead), countFinite(first), minOf(lead), percentile(lead, 0.5));
+              prefix, x, countFinite(lead), countFinite(first), minOf(lead), percentile(lead, 0.5));
 
   const std::vector<double> detect = collect(sel, [](const TouchResult& r) { return r.metrics.detection_delay_ms; });
   const std::size_t early = static_cast<std::size_t>(std::count_if(detect.begin(), detect.end(), [](double d) { return d < 0.0; }));
-  std::printf("contact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the true force passed the "
+  std::printf("%scontact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the true force passed the "
               "threshold: a false contact, the estimate passed the threshold without the hand)\n",
-              x, percentile(detect, 0.50), countFinite(detect), early);
-  std::printf("contact_detect_p99_ms%s: %.2f\n", x, percentile(detect, 0.99));
-  std::printf("contact_detect_ms%s: %.2f   (max over touches: controller onset - first truth sample whose 5-sample median "
-              "is >= the threshold)\n", x, maxOf(detect));
+              prefix, x, percentile(detect, 0.50), countFinite(detect), early);
+  std::printf("%scontact_detect_p99_ms%s: %.2f\n", prefix, x, percentile(detect, 0.99));
+  std::printf("%scontact_detect_ms%s: %.2f   (max over touches: controller onset - first truth sample whose 5-sample median "
+              "is >= the threshold)\n", prefix, x, maxOf(detect));
 
   const std::vector<double> speed = collect(sel, [](const TouchResult& r) { return r.metrics.contact_speed_mps; });
   const std::vector<double> speed0 = collect(sel, [](const TouchResult& r) { return r.speed_before_mps; });
-  std::printf("contact_speed_p50_mps%s: %.4f\n", x, percentile(speed, 0.50));
-  std::printf("contact_speed_max_mps%s: %.4f\n", x, maxOf(speed));
-  std::printf("board_speed_before_touch_p99_mps%s: %.4f   (DART, the tick before the palm's first touch)\n", x,
+  std::printf("%scontact_speed_p50_mps%s: %.4f\n", prefix, x, percentile(speed, 0.50));
+  std::printf("%scontact_speed_max_mps%s: %.4f\n", prefix, x, maxOf(speed));
+  std::printf("%sboard_speed_before_touch_p99_mps%s: %.4f   (DART, the tick before the palm's first touch)\n", prefix, x,
               percentile(speed0, 0.99));
-  std::printf("contact_speed_p99_mps%s: %.4f   (status board speed in the last status before the true contact onset, "
-              "p99 over touches)\n", x, percentile(speed, 0.99));
+  std::printf("%scontact_speed_p99_mps%s: %.4f   (status board speed in the last status before the true contact onset, "
+              "p99 over touches)\n", prefix, x, percentile(speed, 0.99));
 
   const std::vector<double> k = collect(sel, [](const TouchResult& r) { return r.metrics.stiffness_N_per_m; });
   const std::vector<double> defl = collect(sel, [](const TouchResult& r) { return r.metrics.deflection_mm; });
-  std::printf("hold_stiffness_p50_n_per_m%s: %.0f\n", x, percentile(k, 0.5));
-  std::printf("hold_stiffness_n_per_m%s: %.0f   (min over %zu touches' fits: 1 / slope of n_ref.(p_ref - p) on the true "
-              "force, HOLD, board still)\n", x, minOf(k), countFinite(k));
-  std::printf("deflection_mm_at_30n_p50%s: %.3f\n", x, percentile(defl, 0.5));
-  std::printf("deflection_mm_at_30n%s: %.3f   (max over touches: n_ref.(p_ref - p) at the status of the peak true force, "
-              "the 30 N plateau)\n", x, maxOf(defl));
+  std::printf("%shold_stiffness_p50_n_per_m%s: %.0f\n", prefix, x, percentile(k, 0.5));
+  std::printf("%shold_stiffness_n_per_m%s: %.0f   (min over %zu touches' fits: 1 / slope of n_ref.(p_ref - p) on the true "
+              "force, HOLD, board still)\n", prefix, x, minOf(k), countFinite(k));
+  std::printf("%sdeflection_mm_at_30n_p50%s: %.3f\n", prefix, x, percentile(defl, 0.5));
+  std::printf("%sdeflection_mm_at_30n%s: %.3f   (max over touches: n_ref.(p_ref - p) at the status of the peak true force, "
+              "the 30 N plateau)\n", prefix, x, maxOf(defl));
 
   const std::vector<double> col_n = collect(sel, [](const TouchResult& r) { return std::abs(r.metrics.colocation_normal_mm); });
   const std::vector<double> col_t = collect(sel, [](const TouchResult& r) { return r.metrics.colocation_inplane_mm; });
   const std::vector<double> col = collect(sel, [](const TouchResult& r) { return r.metrics.colocation_mm; });
   const std::vector<double> col1 = collect(sel, [](const TouchResult& r) { return r.first_touch_col_mm; });
-  std::printf("colocation_normal_max_mm%s: %.3f   (|n_ref . (p_panel - p_contact)| before the true contact onset)\n", x,
+  std::printf("%scolocation_normal_max_mm%s: %.3f   (|n_ref . (p_panel - p_contact)| before the true contact onset)\n", prefix, x,
               maxOf(col_n));
-  std::printf("colocation_inplane_max_mm%s: %.3f\n", x, maxOf(col_t));
-  std::printf("colocation_p50_mm%s: %.3f\n", x, percentile(col, 0.50));
-  std::printf("colocation_p99_mm%s: %.3f\n", x, percentile(col, 0.99));
-  std::printf("colocation_first_touch_max_mm%s: %.3f   (DART, 3-D, when the palm first touches)\n", x, maxOf(col1));
+  std::printf("%scolocation_inplane_max_mm%s: %.3f\n", prefix, x, maxOf(col_t));
+  std::printf("%scolocation_p50_mm%s: %.3f\n", prefix, x, percentile(col, 0.50));
+  std::printf("%scolocation_p99_mm%s: %.3f\n", prefix, x, percentile(col, 0.99));
+  std::printf("%scolocation_first_touch_max_mm%s: %.3f   (DART, 3-D, when the palm first touches)\n", prefix, x, maxOf(col1));
   const std::vector<double> tilt1 = collect(sel, [](const TouchResult& r) { return r.first_touch_tilt_deg; });
-  std::printf("tilt_first_touch_deg%s: p50 %.2f, max %.2f   (the board normal against the wall's, when the palm first touches)\n", x,
+  std::printf("%stilt_first_touch_deg%s: p50 %.2f, max %.2f   (the board normal against the wall's, when the palm first touches)\n", prefix, x,
               percentile(tilt1, 0.5), maxOf(tilt1));
-  std::printf("colocation_mm%s: %.3f   (max over touches, 3-D, board centre (status) - contact point, the last status "
-              "before the true contact onset)\n", x, maxOf(col));
+  std::printf("%scolocation_mm%s: %.3f   (max over touches, 3-D, board centre (status) - contact point, the last status "
+              "before the true contact onset)\n", prefix, x, maxOf(col));
 }
 
 void writeDoorCsv(const std::string& path, const std::vector<DoorSample>& samples) {
@@ -836,7 +841,7 @@ std::vector<double> triangularMeans(const std::vector<DoorSample>& ds, double Do
 // the one the target gives, k dx + b dx'; the door also has the controller's virtual mass m
 // (door_virtual_mass_kg), so the error is printed against m ddx + b dx' + k dx too: the two
 // differ where the door accelerates (a tap, the door swinging back into the hand).
-void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, const ClosedLoopConfig& config) {
+void printDoorFigures(const char* prefix, const DoorSettings& door, const DoorResult& door_run, const ClosedLoopConfig& config) {
   const double dt_s = config.rig.time_step_s;
   const std::vector<DoorSample>& ds = door_run.samples;
   const std::vector<double> f_N = triangularMeans(ds, &DoorSample::f_true_N, dt_s);
@@ -865,36 +870,36 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
     const double kdx_model = k * s.dx_model_m;
     if (kdx_model >= 10.0) rel_model.push_back(100.0 * std::abs(f_N[i] - kdx_model - b * s.dxdot_mps) / kdx_model);
   }
-  std::printf("door_swing_samples: %zu (k*dx >= 10 N: %zu)\n", door_run.samples.size(), rel_kb.size());
-  std::printf("door_max_angle_deg: %.1f   (true board; controller's door state %.1f)\n", door_run.max_angle_rad / kDeg,
+  std::printf("%sdoor_swing_samples: %zu (k*dx >= 10 N: %zu)\n", prefix, door_run.samples.size(), rel_kb.size());
+  std::printf("%sdoor_max_angle_deg: %.1f   (true board; controller's door state %.1f)\n", prefix, door_run.max_angle_rad / kDeg,
               door_run.model_max_angle_rad / kDeg);
-  std::printf("door_peak_force_n: %.2f\n", f_max);
-  std::printf("door_force_error_p95_pct: %.2f   (|f_true - (k dx + b dx')| / (k dx), k dx >= 10 N)\n", percentile(rel_kb, 0.95));
-  std::printf("door_force_error_k_only_max_pct: %.2f   (against k dx alone)\n", maxOf(rel_k));
-  std::printf("door_force_error_raw_max_pct: %.2f   (per-tick true force, contact flicker included)\n", maxOf(rel_raw));
-  std::printf("door_force_error_model_state_max_pct: %.2f   (dx from the controller's door state, not the true board)\n",
+  std::printf("%sdoor_peak_force_n: %.2f\n", prefix, f_max);
+  std::printf("%sdoor_force_error_p95_pct: %.2f   (|f_true - (k dx + b dx')| / (k dx), k dx >= 10 N)\n", prefix, percentile(rel_kb, 0.95));
+  std::printf("%sdoor_force_error_k_only_max_pct: %.2f   (against k dx alone)\n", prefix, maxOf(rel_k));
+  std::printf("%sdoor_force_error_raw_max_pct: %.2f   (per-tick true force, contact flicker included)\n", prefix, maxOf(rel_raw));
+  std::printf("%sdoor_force_error_model_state_max_pct: %.2f   (dx from the controller's door state, not the true board)\n", prefix,
               maxOf(rel_model));
-  std::printf("door_force_error_low_p95_n: %.3f   (absolute, k dx < 10 N)\n", percentile(abs_kb_low, 0.95));
-  std::printf("door_force_error_low_max_n: %.3f\n", maxOf(abs_kb_low));
-  std::printf("door_force_error_with_mass_max_pct: %.2f   (against m ddx + b dx' + k dx, m = %.2f kg, k dx >= 10 N)\n",
+  std::printf("%sdoor_force_error_low_p95_n: %.3f   (absolute, k dx < 10 N)\n", prefix, percentile(abs_kb_low, 0.95));
+  std::printf("%sdoor_force_error_low_max_n: %.3f\n", prefix, maxOf(abs_kb_low));
+  std::printf("%sdoor_force_error_with_mass_max_pct: %.2f   (against m ddx + b dx' + k dx, m = %.2f kg, k dx >= 10 N)\n", prefix,
               maxOf(rel_mass), m);
-  std::printf("door_force_error_with_mass_low_p95_n: %.3f   (k dx < 10 N)\n", percentile(abs_mass_low, 0.95));
-  std::printf("door_force_error_with_mass_low_max_n: %.3f\n", maxOf(abs_mass_low));
-  std::printf("door_force_error_true_board_max_pct: %.2f   (DART: max over the scripted swing, k dx >= 10 N, against k dx "
-              "+ b dx' on the true board)\n",
+  std::printf("%sdoor_force_error_with_mass_low_p95_n: %.3f   (k dx < 10 N)\n", prefix, percentile(abs_mass_low, 0.95));
+  std::printf("%sdoor_force_error_with_mass_low_max_n: %.3f\n", prefix, maxOf(abs_mass_low));
+  std::printf("%sdoor_force_error_true_board_max_pct: %.2f   (DART: max over the scripted swing, k dx >= 10 N, against k dx "
+              "+ b dx' on the true board)\n", prefix,
               maxOf(rel_kb));
-  std::printf("door_force_error_true_board_of_tolerance: %.2f   (DART: max over the swing of |f_true - (k dx + b dx')| / "
-              "max(5 %% of k dx, 0.5 N): <= 1 is within the target)\n",
+  std::printf("%sdoor_force_error_true_board_of_tolerance: %.2f   (DART: max over the swing of |f_true - (k dx + b dx')| / "
+              "max(5 %% of k dx, 0.5 N): <= 1 is within the target)\n", prefix,
               maxOf(of_tolerance));
   // The door figures of the session report (hwall::eval on the run's recording): dx the
   // controller's door state, the swing its DOOR statuses in true contact with dx > 1 mm and
   // not closing, the true force through the same +-10 ms triangle.
   const hwall::eval::TouchMetrics& e = door_run.metrics;
-  std::printf("door_force_error_max_n: %.3f   (max |f_true - (k dx + b dx')| over the swing, the report's definition)\n",
+  std::printf("%sdoor_force_error_max_n: %.3f   (max |f_true - (k dx + b dx')| over the swing, the report's definition)\n", prefix,
               e.door_error_max_N);
-  std::printf("door_force_error_pct: %.2f   (that error in %% of k dx where 5 %% of k dx > 0.5 N, max over the swing)\n",
+  std::printf("%sdoor_force_error_pct: %.2f   (that error in %% of k dx where 5 %% of k dx > 0.5 N, max over the swing)\n", prefix,
               e.door_error_pct);
-  std::printf("door_within_tolerance: %d   (1: within 5 %% of k dx or 0.5 N at every swing status)\n",
+  std::printf("%sdoor_within_tolerance: %d   (1: within 5 %% of k dx or 0.5 N at every swing status)\n", prefix,
               e.door_within_tolerance);
 }
 
@@ -904,6 +909,10 @@ void printDoorFigures(const DoorSettings& door, const DoorResult& door_run, cons
 // (tests/python/test_session_report.py).
 std::string g_recording_dir;
 std::string g_rig_file;  // --rig FILE: a variant of sim.yaml (printed field by field)
+bool g_real_only = false;  // --real-only: skip the ideal rig's runs (investigations)
+// The default --touches: the grid's first touches (shuffled) on each of the two rigs; the whole
+// grid (--touches 0) takes twice as long.
+constexpr int kDefaultTouches = 30;
 
 std::string jsonNumber(double v) {
   if (std::isnan(v)) return "NaN";
@@ -952,7 +961,7 @@ void writeRecording(const std::string& dir, const hwall::sim::LoopRecording& rec
 }  // namespace
 
 int main(int argc, char** argv) {
-  int max_touches = -1;
+  int max_touches = kDefaultTouches;
   bool door_only = false;
   bool session_only = false;
   for (int i = 1; i < argc; ++i) {
@@ -968,6 +977,8 @@ int main(int argc, char** argv) {
       g_door_csv = argv[++i];
     } else if (std::strcmp(argv[i], "--door-only") == 0) {
       door_only = true;
+    } else if (std::strcmp(argv[i], "--real-only") == 0) {
+      g_real_only = true;
     } else if (std::strcmp(argv[i], "--session-only") == 0) {
       session_only = true;
     } else if (std::strcmp(argv[i], "--recording") == 0 && i + 1 < argc) {
@@ -987,8 +998,10 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only] [--rig FILE]\n"
-                   "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING]\n"
-                   "  --touches N: only the first N touches; --trace: print the controller's mode and fault changes;\n"
+                   "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING] [--real-only]\n"
+                   "  --touches N: only the first N touches of the shuffled grid (default 30 on each rig; 0: all);\n"
+                   "  --trace: print the controller's mode and fault changes;\n"
+                   "  --real-only: the realistic rig (sim.yaml) alone, without the ideal rig's figures beside it;\n"
                    "  --set: change a ControllerConfig field (investigations only; the default is what counts);\n"
                    "  --tick-csv / --door-csv: write the update() times / the door swing's samples\n"
                    "  --door-only: run the door alone and print its figures (no touch sessions)\n"
@@ -1002,7 +1015,7 @@ int main(int argc, char** argv) {
   }
   try {
     const auto bench_begin = std::chrono::steady_clock::now();
-    ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml), controller (controller.yaml) and map
+    ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml: realistic), controller (controller.yaml) and map
     if (!g_rig_file.empty()) config.rig = hwall::sim::loadRigWorldConfigFile(g_rig_file, config.rig);
     for (const std::string& o : g_overrides) {
       const std::size_t eq = o.find('=');
@@ -1013,16 +1026,30 @@ int main(int argc, char** argv) {
       std::printf("# MODIFIED ControllerConfig: %s = %s (controller.yaml: %s)\n", name.c_str(),
                   hwall::control::controllerConfigFieldText(config.controller, name).c_str(), before.c_str());
     }
+    // The ideal rig (sim_ideal.yaml) with the same controller: its figures beside the realistic ones.
+    ClosedLoopConfig ideal_config = config;
+    ideal_config.rig = hwall::bench::idealRigConfig();
+    const bool run_ideal = !g_real_only;
     const TouchScript script;
     printLoadAverage("at start");
     printConfig(config.controller, config.rig, !g_overrides.empty());
+    if (run_ideal) hwall::bench::printIdealRig("touch session and door, ideal", ideal_config.rig);
+    std::printf("# figures: real_* on the realistic rig (sim.yaml); the same names without real_ on the ideal rig "
+                "(sim_ideal.yaml), in this run%s\n", run_ideal ? "" : " (--real-only: NOT run)");
     const DoorSettings door;
     if (door_only) {
       const DoorResult door_run = runDoor(config, door, script);
       printDoorRun(door, door_run);
+      DoorResult ideal_door;
+      if (run_ideal) {
+        ideal_door = runDoor(ideal_config, door, script);
+        std::printf("# ideal rig:\n");
+        printDoorRun(door, ideal_door);
+      }
       std::printf("# --- figures (door only) ---\n");
       printTicks("door_", door_run.update_us, door_run.update_cpu_us);
-      printDoorFigures(door, door_run, config);
+      printDoorFigures("real_", door, door_run, config);
+      if (run_ideal) printDoorFigures("", door, ideal_door, ideal_config);
       if (!g_recording_dir.empty())
         writeRecording(g_recording_dir, door_run.recording, door_run.session_metrics, config.controller);
       return 0;
@@ -1034,10 +1061,11 @@ int main(int argc, char** argv) {
       const hwall::map::ReachabilityLookup map(hwall::map::readMapFile(config.map_path));
       touches = makeTouches(map, &unreachable);
     }
+    const std::size_t grid_touches = touches.size();
     if (max_touches > 0 && static_cast<std::size_t>(max_touches) < touches.size()) touches.resize(static_cast<std::size_t>(max_touches));
-    std::printf("# touches: %zu (grid: yaw -30..30 deg step 15, z_base 0.15..0.60 m, s -0.25/0/0.25 m, d 0.72/0.82 m; "
-                "%d unreachable points skipped), shuffled order\n",
-                touches.size(), unreachable);
+    std::printf("# touches: %zu of the grid's %zu (--touches N; default %d) (grid: yaw -30..30 deg step 15, z_base "
+                "0.15..0.60 m, s -0.25/0/0.25 m, d 0.72/0.82 m; %d unreachable points skipped), shuffled order\n",
+                touches.size(), grid_touches, kDefaultTouches, unreachable);
     std::printf("# user: stands %.2f m in front, walk %.1f m/s, turn %.1f s, look %.1f s, reach %.1f s aimed %.0f mm behind "
                 "the contact point; push along -n %.0f -> %.0f N in %.1f s, %.1f s plateau; release %.2f m in %.1f s; lower %.1f s\n",
                 script.stand_off_m, script.walk_speed_mps, script.turn_s, script.look_s, script.reach_s,
@@ -1046,14 +1074,23 @@ int main(int argc, char** argv) {
     std::printf("# targets: static wall at the scripted touch point (base = world - 0.84 m z), sent at 100 Hz from the "
                 "start of the walk to it\n");
 
-    // 1. Touch session.
+    const auto printSession = [](const char* label, const SessionResult& run) {
+      std::printf("# session (%s rig): %.1f s sim in %.1f s wall; %d SAFE_STOPs (%d ticks, %d operator resets, %d times the "
+                  "arm moved back inside its limits first), torque-clamped ticks %d, UNREACHABLE ticks %d, controller "
+                  "onsets before their touch's reach %d\n",
+                  label, run.sim_s, run.wall_s, run.safe_stops, run.safe_stop_ticks, run.resets, run.arm_moves,
+                  run.clamped_ticks, run.unexpected_modes, run.false_onsets);
+    };
+    // 1. Touch session, realistic rig, then the same touches on the ideal rig.
     const SessionResult main_run = runTouchSession(config, touches, script);
-    std::printf("# session: %.1f s sim in %.1f s wall; %d SAFE_STOPs (%d ticks, %d operator resets, %d times the arm "
-                "moved back inside its limits first), torque-clamped ticks %d, UNREACHABLE ticks %d, controller onsets "
-                "before their touch's reach %d\n",
-                main_run.sim_s, main_run.wall_s, main_run.safe_stops, main_run.safe_stop_ticks, main_run.resets,
-                main_run.arm_moves, main_run.clamped_ticks, main_run.unexpected_modes, main_run.false_onsets);
+    printSession("realistic", main_run);
     printTouchTable(touches, main_run);
+    SessionResult ideal_run;
+    if (run_ideal) {
+      ideal_run = runTouchSession(ideal_config, touches, script);
+      printSession("ideal", ideal_run);
+      printTouchTable(touches, ideal_run);
+    }
     if (!g_tick_csv.empty()) {
       std::FILE* f = std::fopen(g_tick_csv.c_str(), "w");
       if (f == nullptr) throw std::runtime_error("cannot write --tick-csv file '" + g_tick_csv + "'");
@@ -1063,35 +1100,55 @@ int main(int argc, char** argv) {
       std::fclose(f);
     }
     if (!g_recording_dir.empty()) writeRecording(g_recording_dir, main_run.recording, main_run.metrics, config.controller);
+    const auto printForceRms = [&]() {
+      std::printf("real_force_rms_n_observer: %.3f   (the touch session's static holds: RMS of the observer's normal force "
+                  "- the true force, hwall::eval's definition, %d samples)\n",
+                  main_run.metrics.force_rms_observer_N, main_run.metrics.quasi_static_samples);
+      if (run_ideal)
+        std::printf("ideal_force_rms_n_observer: %.3f   (the same on the ideal rig, %d samples; bench_force_estimation's "
+                    "force_rms_n_observer is its own static-load test)\n",
+                    ideal_run.metrics.force_rms_observer_N, ideal_run.metrics.quasi_static_samples);
+    };
     if (session_only) {
       std::printf("# --- figures (touch session only) ---\n");
       printTicks("", main_run.update_us, main_run.update_cpu_us);
-      printTouchFigures(main_run, "", false);
-      printTouchFigures(main_run, "_clean", true);
+      printTouchFigures(main_run, "real_", "", false);
+      printTouchFigures(main_run, "real_", "_clean", true);
+      if (run_ideal) {
+        printTouchFigures(ideal_run, "", "", false);
+        printTouchFigures(ideal_run, "", "_clean", true);
+      }
+      printForceRms();
       return 0;
     }
 
-    // 2. Mass model error: every third touch.
+    // 2. Mass model error: every third touch, on the realistic rig.
     std::vector<Touch> subset;
     for (std::size_t i = 0; i < touches.size(); i += 3) subset.push_back(touches[i]);
     ClosedLoopConfig mass_config = config;
     mass_config.rig.random_link_mass_error = 0.05;
     hwall::bench::printRig("mass-error session", mass_config.rig);
     const SessionResult mass_run = runTouchSession(mass_config, subset, script);
-    std::printf("# mass-error session (random_link_mass_error 0.05, seed %llu, every third touch): %.1f s sim in %.1f s "
-                "wall; %d SAFE_STOPs (%d resets, %d arm moves), onsets before reach %d\n",
+    std::printf("# mass-error session (realistic rig, random_link_mass_error 0.05, seed %llu, every third touch): %.1f s "
+                "sim in %.1f s wall; %d SAFE_STOPs (%d resets, %d arm moves), onsets before reach %d\n",
                 static_cast<unsigned long long>(mass_config.rig.seed), mass_run.sim_s, mass_run.wall_s,
                 mass_run.safe_stops, mass_run.resets, mass_run.arm_moves, mass_run.false_onsets);
     printTouchTable(subset, mass_run);
 
-    // 3. Door.
+    // 3. Door, realistic and ideal.
     const DoorResult door_run = runDoor(config, door, script);
     printDoorRun(door, door_run);
+    DoorResult ideal_door;
+    if (run_ideal) {
+      ideal_door = runDoor(ideal_config, door, script);
+      std::printf("# ideal rig:\n");
+      printDoorRun(door, ideal_door);
+    }
 
     // ---- figures ----
     std::printf("# --- figures ---\n");
     printTicks("", main_run.update_us, main_run.update_cpu_us);
-    std::printf("tick_count: %zu\n", main_run.update_us.size());
+    std::printf("tick_count: %zu   (the realistic session's ticks)\n", main_run.update_us.size());
     {
       double max_diff_Nm = 0.0;
       std::size_t allocations = 0, allocating_ticks = 0;
@@ -1122,12 +1179,18 @@ int main(int argc, char** argv) {
     }
     printTicks("door_", door_run.update_us, door_run.update_cpu_us);
 
-    printTouchFigures(main_run, "", false);
-    printTouchFigures(main_run, "_clean", true);
-    printTouchFigures(mass_run, "_mass_error", false);
-    printTouchFigures(mass_run, "_mass_error_clean", true);
+    printTouchFigures(main_run, "real_", "", false);
+    printTouchFigures(main_run, "real_", "_clean", true);
+    if (run_ideal) {
+      printTouchFigures(ideal_run, "", "", false);
+      printTouchFigures(ideal_run, "", "_clean", true);
+    }
+    printForceRms();
+    printTouchFigures(mass_run, "real_", "_mass_error", false);
+    printTouchFigures(mass_run, "real_", "_mass_error_clean", true);
 
-    printDoorFigures(door, door_run, config);
+    printDoorFigures("real_", door, door_run, config);
+    if (run_ideal) printDoorFigures("", door, ideal_door, ideal_config);
     printLoadAverage("at end");
     std::printf("bench_wall_s: %.1f\n",
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - bench_begin).count());
