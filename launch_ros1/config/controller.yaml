@@ -7,6 +7,9 @@
 status_rate_hz: 100.0               # /hwall/status at most this often (state time)
 
 tick_s: 0.001                       # the robot's state period: one update per state message (1 kHz)
+max_period_s: 0.002                 # longer measured periods are a gap: bounded step, observer restarts
+late_period_s: 0.0015               # status timing counts periods above this ...
+update_work_budget_s: 0.0005        # ... and update() work above this (the node measures it)
 
 # Cartesian impedance of the panel frame (origin: centre of the touch surface; axes: base).
 approach_stiffness_N_per_m: 6000.0        # while moving to and waiting at the contact point

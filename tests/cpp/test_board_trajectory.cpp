@@ -207,8 +207,21 @@ TEST(BoardTrajectory, ResetRestsAtThePose) {
   EXPECT_EQ(trajectory.remainingTime_s(), 0.0);
   EXPECT_EQ(trajectory.step(kTick_s), TrajectoryResult::kArrived);
   EXPECT_EQ(trajectory.state().pos, Eigen::Vector4d(0.8, 0.1, 0.4, 0.3));
-  EXPECT_THROW(trajectory.reset({kNaN, 0.0, 0.0}, 0.0), std::invalid_argument);
-  EXPECT_THROW(trajectory.reset({0.0, 0.0, 0.0}, kInf), std::invalid_argument);
+  // A non-finite pose is rejected without a throw (reset runs in the control loop) and
+  // changes nothing, even while moving.
+  const Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  EXPECT_TRUE(noexcept(trajectory.reset(origin, 0.0)));
+  trajectory.setGoal({0.9, 0.1, 0.4}, 0.3);
+  trajectory.step(kTick_s);
+  const BoardState before = trajectory.state();
+  const Eigen::Vector4d goal_before = trajectory.goal();
+  EXPECT_EQ(trajectory.reset({kNaN, 0.0, 0.0}, 0.0), TrajectoryResult::kInvalidInput);
+  EXPECT_EQ(trajectory.reset({0.0, 0.0, 0.0}, kInf), TrajectoryResult::kInvalidInput);
+  EXPECT_EQ(trajectory.state().pos, before.pos);
+  EXPECT_EQ(trajectory.state().vel, before.vel);
+  EXPECT_EQ(trajectory.goal(), goal_before);
+  EXPECT_FALSE(trajectory.arrived());
+  EXPECT_EQ(trajectory.reset({0.8, 0.1, 0.4}, 0.3), TrajectoryResult::kArrived);
 }
 
 TEST(BoardTrajectory, RestToRestReachesTheGoalExactlyAtRest) {

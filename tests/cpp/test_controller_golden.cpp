@@ -15,6 +15,14 @@
 // States were stored in float32 and the expected answers computed from those rounded
 // states, so the replay feeds exactly what the recorded controller saw.
 //
+// Answers regenerated once on purpose (issue 11: update() integrates the measured period,
+// the momentum observer is our own on the tick's M, C, g, J): the old answers and the new
+// differ by at most 2.3e-8 N m (in the door phase: the door's admittance integrates the
+// periods of float64 stamps, which differ from tick_s by rounding, ~1e-16 s, and the stiff
+// hold amplifies that), with every mode, fault and flag the same. Regenerate only for a
+// change of the torques made on purpose, said in its commit:
+//   HWALL_GOLDEN_REGENERATE=/tmp/new.bin build/tests/test_controller_golden; cp /tmp/new.bin tests/cpp/data/...
+//
 // File: "HWGOLD1\n", uint32 record count, then records (little-endian): a type byte, then
 //   'B' start / 'S' update: float64 t_s, float32 q[7], qdot[7], tau_measured[7],
 //        float64 tau_command[7] (zeros for 'B'), uint8 mode, uint8 fault, uint8 flags
@@ -26,6 +34,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iterator>
@@ -38,6 +47,8 @@
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/model/robot_model.hpp"
+// Heap allocations on the control thread's calls are counted while g_count_allocations is set.
+#include "hwall/testing/count_allocations.hpp"
 
 namespace {
 
@@ -76,6 +87,13 @@ class Reader {
     return v;
   }
   bool atEnd() const { return pos_ == bytes_.size(); }
+  std::size_t position() const { return pos_; }
+  // Overwrites bytes at `at` (the regeneration below writes the new answers into a copy).
+  template <class T>
+  void put(std::size_t at, const T& value) {
+    std::memcpy(bytes_.data() + at, &value, sizeof(T));
+  }
+  const std::vector<char>& bytes() const { return bytes_; }
 
  private:
   std::vector<char> bytes_;
@@ -91,6 +109,9 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
   HapticController controller(model, map, config);
 
   Reader in(kTracePath);
+  Reader regenerated(kTracePath);
+  Eigen::VectorXd controller_tau = Eigen::VectorXd::Zero(kJoints);
+  g_allocations = 0;
   char magic[8];
   for (char& c : magic) c = in.get<char>();
   ASSERT_EQ(std::string(magic, 8), "HWGOLD1\n");
@@ -107,6 +128,7 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
       s.q_rad = in.floats(kJoints);
       s.qdot_rad_s = in.floats(kJoints);
       s.tau_measured_Nm = in.floats(kJoints);
+      const std::size_t answers_at = in.position();
       Eigen::VectorXd expected(kJoints);
       for (int i = 0; i < kJoints; ++i) expected[i] = in.get<double>();
       const auto mode = static_cast<Mode>(in.get<std::uint8_t>());
@@ -115,7 +137,11 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
       if (type == 'B') {
         controller.start(s);
       } else {
+        g_count_allocations = true;
         const Eigen::VectorXd& tau = controller.update(s);
+        controller_tau = tau;  // same size: no allocation
+        controller.noteUpdateWork(1e-5);
+        g_count_allocations = false;
         ++updates;
         const double error_Nm = (tau - expected).cwiseAbs().maxCoeff();
         if (!(error_Nm <= worst_Nm)) {
@@ -124,6 +150,13 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
         }
       }
       const auto& st = controller.status();
+      if (type == 'S') {  // this controller's answers, for a regeneration
+        for (int i = 0; i < kJoints; ++i) regenerated.put(answers_at + 8 * i, controller_tau[i]);
+        regenerated.put(answers_at + 8 * kJoints, static_cast<std::uint8_t>(st.mode));
+        regenerated.put(answers_at + 8 * kJoints + 1, static_cast<std::uint8_t>(st.fault));
+        regenerated.put(answers_at + 8 * kJoints + 2,
+                        static_cast<std::uint8_t>((st.in_contact ? 1 : 0) | (st.board_arrived ? 2 : 0)));
+      }
       mode_mismatches += st.mode != mode || st.fault != fault;
       flag_mismatches += st.in_contact != bool(flags & 1) || st.board_arrived != bool(flags & 2);
       modes.insert(mode);
@@ -140,9 +173,16 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
       t.door_width_m = in.get<double>();
       t.door_stiffness_N_per_m = in.get<double>();
       t.door_damping_Ns_per_m = in.get<double>();
-      controller.setTarget(t, t_s);
+      // The node's split: prepared off the control thread, applied on it.
+      const hwall::control::PreparedTarget prepared = controller.prepareTarget(t);
+      g_count_allocations = true;
+      controller.applyTarget(prepared, t_s);
+      g_count_allocations = false;
     } else if (type == 'R') {
-      EXPECT_EQ(controller.resetFault(), bool(in.get<std::uint8_t>())) << "record " << r;
+      g_count_allocations = true;
+      const bool reset = controller.resetFault();
+      g_count_allocations = false;
+      EXPECT_EQ(reset, bool(in.get<std::uint8_t>())) << "record " << r;
     } else {
       FAIL() << "unknown record type " << int(type) << " at record " << r;
     }
@@ -155,7 +195,17 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
   // The recording exercises every mode and the yield (else the check above proves little).
   EXPECT_EQ(modes.size(), 6u);
   EXPECT_TRUE(saw_yield);
+  // The control thread's calls (update, applyTarget, resetFault, noteUpdateWork) over every
+  // mode, contact, yield, door, safe stop and reset: no heap allocation.
+  EXPECT_EQ(g_allocations, 0) << "heap allocations on the control thread";
   std::printf("golden replay: %d updates, largest torque difference %.3g N m\n", updates, worst_Nm);
+  // HWALL_GOLDEN_REGENERATE=path writes the trace with this controller's answers (same
+  // inputs): only for a change of the torques made on purpose, explained in its commit.
+  if (const char* path = std::getenv("HWALL_GOLDEN_REGENERATE")) {
+    std::ofstream out(path, std::ios::binary);
+    out.write(regenerated.bytes().data(), static_cast<std::streamsize>(regenerated.bytes().size()));
+    std::printf("wrote the regenerated trace to %s\n", path);
+  }
 }
 
 }  // namespace

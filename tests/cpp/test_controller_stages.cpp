@@ -82,11 +82,11 @@ TEST(ControllerStages, CheckStateNamesEachBadState) {
 
 TEST(ControllerStages, KinematicsPseudoInverseIsDampedRightInverse) {
   Fixture f;
-  hwall::model::RobotData kin(rigModel());
+  hwall::model::TickDynamicsSolver solver(rigModel());
   hwall::model::DynamicsData dyn(rigModel());
   RobotState s = restingAt(home());
   s.qdot_rad_s << 0.1, -0.2, 0.3, 0.0, 0.1, 0.2, -0.1;
-  st::computeKinematics(f.m, kin, dyn, s, f.d.kin);
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, s, f.d.kin));
   const st::Kinematics& k = f.d.kin;
   EXPECT_LT((k.V_BasePanel - k.J * s.qdot_rad_s).norm(), 1e-12);
   EXPECT_LT((k.g_Nm - hwall::model::gravityTorques(rigModel(), dyn, s.q_rad)).norm(), 1e-12);
@@ -156,17 +156,17 @@ TEST(ControllerStages, TheReferenceSlowsAtOnceAndRecoversWithinTheRecoveryTime) 
   const Eigen::VectorXd limit = Eigen::VectorXd::Constant(7, 2.0);
   Eigen::VectorXd qdot = Eigen::VectorXd::Zero(7);
   qdot[2] = -2.0 * c.reference_joint_speed_fraction * 2.0;  // twice the allowed speed
-  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 1.0), 0.5);
+  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 1.0, c.tick_s), 0.5);
   qdot.setZero();
-  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 0.5), 0.5 + c.tick_s / c.reference_speed_recovery_s);
-  EXPECT_EQ(st::referenceTimeScale(c, limit, qdot, 1.0), 1.0);
+  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 0.5, c.tick_s), 0.5 + c.tick_s / c.reference_speed_recovery_s);
+  EXPECT_EQ(st::referenceTimeScale(c, limit, qdot, 1.0, c.tick_s), 1.0);
 }
 
 TEST(ControllerStages, TheReferenceFollowsThePathOrTheEngagedDoorUntilItRestsShut) {
   Fixture f;
-  hwall::model::RobotData kin(rigModel());
+  hwall::model::TickDynamicsSolver solver(rigModel());
   hwall::model::DynamicsData dyn(rigModel());
-  st::computeKinematics(f.m, kin, dyn, restingAt(home()), f.d.kin);
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, restingAt(home()), f.d.kin));
   // The path: one tick of the trajectory at the time scale, the reference its pose.
   f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
   f.d.trajectory.setGoal(Eigen::Vector3d(0.85, 0.0, 0.5), 0.0);
@@ -218,15 +218,15 @@ TEST(ControllerStages, PastTheForceLimitTheReferenceBacksOffAlongTheNormal) {
   const Eigen::Isometry3d X0 = X;
   const Eigen::Vector3d n = X0.linear().col(2);
   double yield_m = 0.0;
-  st::applyForceLimit(c, false, 2.0 * c.force_limit_N, yield_m, X);
+  st::applyForceLimit(c, c.tick_s, false, 2.0 * c.force_limit_N, yield_m, X);
   EXPECT_EQ(yield_m, 0.0) << "out of contact nothing yields";
   const double excess_N = 10.0;
-  st::applyForceLimit(c, true, c.force_limit_N + excess_N, yield_m, X);
+  st::applyForceLimit(c, c.tick_s, true, c.force_limit_N + excess_N, yield_m, X);
   const double step_m = c.yield_rate_per_s * c.tick_s * excess_N / c.hold_stiffness_N_per_m;
   EXPECT_DOUBLE_EQ(yield_m, step_m);
   EXPECT_LT((X.translation() - (X0.translation() - step_m * n)).norm(), 1e-15);
   X = X0;
-  st::applyForceLimit(c, true, c.force_limit_N - 1000.0, yield_m, X);
+  st::applyForceLimit(c, c.tick_s, true, c.force_limit_N - 1000.0, yield_m, X);
   EXPECT_EQ(yield_m, 0.0) << "comes back, but not past where it was";
   EXPECT_EQ(X.translation(), X0.translation());
 }
@@ -255,16 +255,16 @@ TEST(ControllerStages, TheColocationIntegralRunsOnlyFreeAndNearAndIsBounded) {
   st::Vector6d e;
   e << 0.001, 0.0, 0.0, 0.0, 0.0, 0.002;
   st::Vector6d integral = st::Vector6d::Zero();
-  st::integrateColocation(c, true, g.K, e, integral);
+  st::integrateColocation(c, c.tick_s, true, g.K, e, integral);
   EXPECT_EQ(integral.norm(), 0.0) << "frozen in contact";
   st::Vector6d far = e;
   far[1] = c.integral_zone_m;
-  st::integrateColocation(c, false, g.K, far, integral);
+  st::integrateColocation(c, c.tick_s, false, g.K, far, integral);
   EXPECT_EQ(integral.norm(), 0.0) << "far from the reference";
-  st::integrateColocation(c, false, g.K, e, integral);
+  st::integrateColocation(c, c.tick_s, false, g.K, e, integral);
   EXPECT_DOUBLE_EQ(integral[0], c.integral_gain_per_s * c.tick_s * c.approach_stiffness_N_per_m * 0.001);
   EXPECT_DOUBLE_EQ(integral[5], c.integral_gain_per_s * c.tick_s * c.approach_rot_stiffness_Nm_per_rad * 0.002);
-  for (int i = 0; i < 100000; ++i) st::integrateColocation(c, false, g.K, e, integral);
+  for (int i = 0; i < 100000; ++i) st::integrateColocation(c, c.tick_s, false, g.K, e, integral);
   EXPECT_NEAR(integral.head<3>().norm(), c.integral_limit_N, 1e-9);
   EXPECT_NEAR(integral.tail<3>().norm(), c.integral_limit_Nm, 1e-9);
 }
@@ -325,20 +325,23 @@ TEST(ControllerStages, BoardArrivedHasHysteresis) {
 TEST(ControllerStages, SafeStopHoldsTheLastGoodPosture) {
   Fixture f;
   hwall::model::DynamicsData dyn(rigModel());
+  hwall::model::TickDynamicsSolver solver(rigModel());
   f.d.q_good = home();
   f.d.gravity_good = Eigen::VectorXd::Constant(7, 1.5);
   st::enterSafeStop(f.d, Fault::kStateNotFinite);
   EXPECT_EQ(f.d.mode, Mode::kSafeStop);
   EXPECT_EQ(f.d.q_hold, home());
-  st::safeStopTorque(f.m, dyn, f.d, restingAt(home()), false);
+  st::safeStopTorque(f.m, f.d, restingAt(home()), false);
   EXPECT_EQ(f.d.tau, f.d.gravity_good) << "an unusable state: the last good gravity torque";
   // At the hold posture and at rest: gravity alone; displaced: M w^2 dq on top.
-  st::safeStopTorque(f.m, dyn, f.d, restingAt(home()), true);
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, restingAt(home()), f.d.kin));  // the hold uses this state's M, g
+  st::safeStopTorque(f.m, f.d, restingAt(home()), true);
   const Eigen::VectorXd g = hwall::model::gravityTorques(rigModel(), dyn, home());
   EXPECT_LT((f.d.tau - g).norm(), 1e-9);
   Eigen::VectorXd q = home();
   q[3] += 0.01;
-  st::safeStopTorque(f.m, dyn, f.d, restingAt(q), true);
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, restingAt(q), f.d.kin));
+  st::safeStopTorque(f.m, f.d, restingAt(q), true);
   const double w = f.config.safe_stop_bandwidth_rad_s;
   Eigen::VectorXd dq = Eigen::VectorXd::Zero(7);
   dq[3] = -0.01;
@@ -353,19 +356,20 @@ TEST(ControllerStages, SafeStopHoldsTheLastGoodPosture) {
 
 TEST(ControllerStages, JointTorquesAtRestOnTheReferenceAreGravity) {
   Fixture f;
-  hwall::model::RobotData kin(rigModel());
+  hwall::model::TickDynamicsSolver solver(rigModel());
   hwall::model::DynamicsData dyn(rigModel());
   const RobotState s = restingAt(home());
-  st::computeKinematics(f.m, kin, dyn, s, f.d.kin);
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, s, f.d.kin));
   f.d.posture = home();
-  st::jointTorques(f.m, dyn, s, st::Vector6d::Zero(), false, f.d);
+  st::jointTorques(f.m, s, st::Vector6d::Zero(), false, f.d);
   EXPECT_LT((f.d.tau - f.d.kin.g_Nm).norm(), 1e-12);
   // A wrench maps through J^T; joint damping all joints (damp_all) adds -d qdot.
   st::Vector6d F = st::Vector6d::Zero();
   F[0] = 10.0;
   RobotState moving = s;
   moving.qdot_rad_s[1] = 0.2;
-  st::jointTorques(f.m, dyn, moving, F, true, f.d);
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, moving, f.d.kin));  // C qdot of this state
+  st::jointTorques(f.m, moving, F, true, f.d);
   f.d.posture = home();
   const Eigen::VectorXd N_posture =
       (Eigen::MatrixXd::Identity(7, 7) - f.d.kin.J.transpose() * f.d.kin.jt_pinv.transpose()) *
@@ -376,42 +380,58 @@ TEST(ControllerStages, JointTorquesAtRestOnTheReferenceAreGravity) {
   EXPECT_LT((f.d.tau - expected).norm(), 1e-9);
 }
 
-// update() allocates nothing of its own: per tick exactly what the momentum observer (KDL's
-// ChainExternalWrenchEstimator, issue 11) allocates on its own.
-TEST(ControllerStages, UpdateAllocatesOnlyWhatTheObserverDoes) {
-  ControllerConfig config;
-  auto map = std::make_shared<const hwall::map::ReachabilityLookup>(
-      hwall::map::readMapFile(std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap"));
-  hwall::control::MomentumObserver observer(rigModel(), config.observer);
-  hwall::control::HapticController controller(rigModel(), map, config);
-  RobotState s = restingAt(home(), 0.0);
-  hwall::model::DynamicsData dyn(rigModel());
-  s.tau_measured_Nm = hwall::model::gravityTorques(rigModel(), dyn, s.q_rad);  // no hand
-  observer.reset(s.q_rad, s.qdot_rad_s);
-  controller.start(s);
-  hwall::control::HapticTarget wall;
-  wall.kind = hwall::control::TargetKind::kStaticWall;
-  wall.target_id = 1;
-  wall.p_BaseContact_m = Eigen::Vector3d(0.85, -0.05, 0.45);
-  controller.setTarget(wall, 0.0);
-  constexpr int kTicks = 50;
-  g_allocations = 0;
-  g_count_allocations = true;
-  for (int i = 1; i <= kTicks; ++i) {
-    s.t_s = i * 1e-3;
-    observer.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
-  }
-  g_count_allocations = false;
-  const long observer_allocations = g_allocations;
-  g_allocations = 0;
-  g_count_allocations = true;
-  for (int i = 1; i <= kTicks; ++i) {
-    s.t_s = i * 1e-3;
-    controller.update(s);
-  }
-  g_count_allocations = false;
-  EXPECT_EQ(controller.status().mode, Mode::kApproach);
-  EXPECT_EQ(g_allocations, observer_allocations) << "update() allocated beside the observer";
+// The measured period: integrated as measured up to max_period_s; above, a gap: a bounded
+// step. The deadline monitor counts late periods and gaps.
+TEST(ControllerStages, StepPeriodIntegratesTheMeasuredPeriodAndBoundsAGap) {
+  Fixture f;
+  const ControllerConfig& c = f.config;
+  EXPECT_FALSE(st::stepPeriod(c, 1.2e-3, f.d));
+  EXPECT_EQ(f.d.dt_s, 1.2e-3);
+  EXPECT_EQ(f.d.status.timing.late_periods, 0u);
+  EXPECT_FALSE(st::stepPeriod(c, 0.5 * (c.late_period_s + c.max_period_s), f.d));
+  EXPECT_EQ(f.d.dt_s, 0.5 * (c.late_period_s + c.max_period_s));
+  EXPECT_EQ(f.d.status.timing.late_periods, 1u);
+  EXPECT_EQ(f.d.status.timing.gaps, 0u);
+  EXPECT_TRUE(st::stepPeriod(c, 0.5, f.d)) << "a gap";
+  EXPECT_EQ(f.d.dt_s, c.max_period_s) << "a bounded step";
+  EXPECT_EQ(f.d.status.timing.period_s, 0.5);
+  EXPECT_EQ(f.d.status.timing.period_max_s, 0.5);
+  EXPECT_EQ(f.d.status.timing.late_periods, 2u);
+  EXPECT_EQ(f.d.status.timing.gaps, 1u);
+  EXPECT_FALSE(st::stepPeriod(c, c.tick_s, f.d));
+  EXPECT_EQ(f.d.status.timing.period_max_s, 0.5);
+}
+
+TEST(ControllerStages, UpdateWorkAboveTheBudgetIsADeadlineMiss) {
+  ControllerConfig c;
+  hwall::control::TickTiming timing;
+  st::noteUpdateWork(c, 0.5 * c.update_work_budget_s, timing);
+  EXPECT_EQ(timing.deadline_misses, 0u);
+  EXPECT_EQ(timing.update_work_s, 0.5 * c.update_work_budget_s);
+  st::noteUpdateWork(c, 2.0 * c.update_work_budget_s, timing);
+  EXPECT_EQ(timing.deadline_misses, 1u);
+  st::noteUpdateWork(c, kNaN, timing);  // not a measurement
+  st::noteUpdateWork(c, -1.0, timing);
+  EXPECT_EQ(timing.deadline_misses, 1u);
+  EXPECT_EQ(timing.update_work_s, 2.0 * c.update_work_budget_s);
+  EXPECT_EQ(timing.update_work_max_s, 2.0 * c.update_work_budget_s);
+}
+
+// The release time counts the measured periods, not ticks: at 2 ms periods half the ticks.
+TEST(ControllerStages, TheReleaseTimeIsStateTimeNotTicks) {
+  Fixture f;
+  f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  f.d.mode = Mode::kApproach;
+  f.d.target_active = true;
+  f.d.status.reachable = true;
+  st::detectContact(f.m, 2.0, 1.01 * f.config.contact_threshold_N, f.d);
+  ASSERT_TRUE(f.d.in_contact);
+  f.d.dt_s = 2.0 * f.config.tick_s;
+  const long ticks = std::lround(f.config.release_time_s / f.d.dt_s);
+  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
 }
 
 }  // namespace

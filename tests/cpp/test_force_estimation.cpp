@@ -481,46 +481,149 @@ TEST(ForceEstimation, StaticEstimateFromAControllersPiecesEqualsTheOneFromQ) {
   EXPECT_TRUE(from_pieces.update(J, X, g, tau).valid);
 }
 
-TEST(ForceEstimation, UpdatesDoNotAllocateBeyondKdlsOwnObserver) {
+TEST(ForceEstimation, UpdatesDoNotAllocate) {
   const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
   MomentumObserver observer(model, MomentumObserverConfig{});
   StaticWrenchEstimator fixed(model);
-  const MomentumObserverConfig c;
-  KDL::ChainExternalWrenchEstimator bare(model.chain(), KDL::Vector(0, 0, -9.81), c.sample_frequency_Hz,
-                                         c.gain_per_s, c.filter_constant, c.pinv_eps, c.pinv_max_iterations);
+  hwall::model::TickDynamicsSolver solver(model);
+  hwall::model::TickDynamics tick;
+  tick.resize(7);
+  hwall::control::JacobianSquare square;
   Eigen::VectorXd q = homePosture(), qdot = Eigen::VectorXd::Constant(7, 0.1), tau = Eigen::VectorXd::Constant(7, 2.0);
-  KDL::JntArray kq(7), kqdot(7), ktau(7);
-  KDL::Wrench wrench;
-  observer.reset(q, qdot);
   double checksum = 0.0;
 
   g_allocations = 0;
   g_count_allocations = true;
-  for (int tick = 0; tick < 1000; ++tick) {
-    q[2] = 1e-4 * tick;
+  observer.reset(q, qdot);
+  for (int k = 0; k < 1000; ++k) {
+    q[2] = 1e-4 * k;
     checksum += fixed.update(q, tau).normal_force_N;
+    checksum += observer.update(q, qdot, tau).normal_force_N;
+    // The controller's way: the tick's terms once, shared, over a measured period.
+    ASSERT_TRUE(solver.compute(q, qdot, tick));
+    ASSERT_TRUE(square.compute(tick.J));
+    observer.reset(tick, qdot);
+    checksum += observer.update(tick, square, qdot, tau, 1e-3 + 1e-6 * (k % 7)).normal_force_N;
+    checksum += fixed.update(tick.J, square, tick.X_BaseTip, tick.gravity_Nm, tau).normal_force_N;
   }
   g_count_allocations = false;
-  EXPECT_EQ(g_allocations, 0) << "StaticWrenchEstimator::update";
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_TRUE(std::isfinite(checksum));
+}
 
-  // KDL 1.5.1's JntToExtWrench itself allocates (Eigen temporaries of its products); the
-  // wrapper must add nothing to that.
-  g_allocations = 0;
-  g_count_allocations = true;
-  for (int tick = 0; tick < 1000; ++tick) {
+// Our observer against KDL's ChainExternalWrenchEstimator (the reference, kept for this test):
+// the same discretisation, so at KDL's constant period the wrench and the joint torques
+// agree to rounding along a trajectory that moves every joint (Mdot and Coriolis matter)
+// under a changing wrench at the panel (plus a torque offset the observer sees as external).
+TEST(ForceEstimation, OurObserverEqualsKdlsEstimatorAlongATrajectory) {
+  const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
+  const MomentumObserverConfig c;
+  MomentumObserver observer(model, c);
+  KDL::ChainExternalWrenchEstimator kdl(model.chain(), KDL::Vector(0, 0, -9.81), c.sample_frequency_Hz, c.gain_per_s,
+                                        c.filter_constant, c.pinv_eps, c.pinv_max_iterations);
+  hwall::model::TickDynamicsSolver solver(model);
+  hwall::model::TickDynamics tick;
+  tick.resize(7);
+  hwall::control::JacobianSquare square;
+  const double dt = 1.0 / c.sample_frequency_Hz;
+  Eigen::VectorXd amplitude(7), omega(7);
+  amplitude << 0.3, 0.2, 0.4, 0.25, 0.5, 0.3, 0.6;
+  omega << 1.1, 2.3, 1.7, 3.1, 2.9, 4.3, 5.0;
+  auto stateAt = [&](double t, Eigen::VectorXd& q, Eigen::VectorXd& qdot) {
+    q = homePosture() + amplitude.cwiseProduct((omega * t).array().sin().matrix());
+    qdot = amplitude.cwiseProduct(omega).cwiseProduct((omega * t).array().cos().matrix());
+  };
+  Eigen::VectorXd q, qdot;
+  stateAt(0.0, q, qdot);
+  KDL::JntArray kq(7), kqdot(7), ktau(7), kzero(7), kext(7);
+  KDL::Wrench kwrench;
+  // KDL's start (as this project used it): one call at rest stores M(q), then the momentum.
+  kq.data = q;
+  kqdot.data = qdot;
+  kdl.JntToExtWrench(kq, kzero, kzero, kwrench);
+  kdl.setInitialMomentum(kq, kqdot);
+  observer.reset(q, qdot);
+  double worst_N = 0.0, worst_Nm = 0.0, largest_N = 0.0;
+  for (int k = 1; k <= 3000; ++k) {
+    const double t = k * dt;
+    stateAt(t, q, qdot);
+    ASSERT_TRUE(solver.compute(q, qdot, tick));
+    ASSERT_TRUE(square.compute(tick.J));
+    // Sensor torques: the rigid-body ones (with an acceleration the observer cannot know)
+    // minus J^T F for a wrench that turns and grows, plus an offset.
+    Vector6d F;
+    F << 20.0 * std::sin(3.0 * t), -10.0 + 5.0 * std::cos(2.0 * t), 15.0 * t, 1.0, -0.5 * std::sin(t), 0.3;
+    const Eigen::VectorXd tau = tick.gravity_Nm + tick.coriolis_Nm + 0.5 * tick.M_kg_m2 * qdot - tick.J.transpose() * F;
+    const WrenchEstimate& ours = observer.update(tick, square, qdot, tau, dt);
+    ASSERT_TRUE(ours.valid) << "tick " << k;
     kq.data = q;
     kqdot.data = qdot;
     ktau.data = tau;
-    bare.JntToExtWrench(kq, kqdot, ktau, wrench);
+    ASSERT_EQ(kdl.JntToExtWrench(kq, kqdot, ktau, kwrench), 0);
+    kdl.getEstimatedJntTorque(kext);
+    Vector6d F_kdl_Panel;
+    for (int i = 0; i < 6; ++i) F_kdl_Panel[i] = kwrench(i);  // KDL: tip axes
+    Vector6d F_kdl;
+    F_kdl << tick.X_BaseTip.linear() * F_kdl_Panel.head<3>(), tick.X_BaseTip.linear() * F_kdl_Panel.tail<3>();
+    worst_N = std::max(worst_N, (ours.F_Base - F_kdl).cwiseAbs().maxCoeff());
+    worst_Nm = std::max(worst_Nm, (observer.externalJointTorques_Nm() - kext.data).cwiseAbs().maxCoeff());
+    largest_N = std::max(largest_N, F_kdl.cwiseAbs().maxCoeff());
   }
-  g_count_allocations = false;
-  const long kdl_allocations = g_allocations;
-  g_allocations = 0;
-  g_count_allocations = true;
-  for (int tick = 0; tick < 1000; ++tick) checksum += observer.update(q, qdot, tau).normal_force_N;
-  g_count_allocations = false;
-  EXPECT_EQ(g_allocations, kdl_allocations) << "MomentumObserver::update beyond KDL's";
-  EXPECT_TRUE(std::isfinite(checksum));
+  EXPECT_LE(worst_N, 1e-9);
+  EXPECT_LE(worst_Nm, 1e-9);
+  EXPECT_GT(largest_N, 10.0) << "the comparison saw a real wrench";
+  std::printf("ours vs KDL over 3 s: wrench %.3g, joint torques %.3g (largest wrench component %.1f)\n", worst_N,
+              worst_Nm, largest_N);
+}
+
+// Over measured periods the observer finds the wrench while the arm accelerates: periods
+// that wander from 0.5 to 2 ms (jitter, a lost packet); stepping the same observer by the
+// nominal 1 ms instead (what KDL's estimator does) misreads M qdd as an external torque.
+TEST(ForceEstimation, OverJitteryPeriodsTheMeasuredPeriodFindsTheWrench) {
+  const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
+  MomentumObserver measured(model, MomentumObserverConfig{}), nominal(model, MomentumObserverConfig{});
+  hwall::model::TickDynamicsSolver solver(model);
+  hwall::model::TickDynamics tick;
+  tick.resize(7);
+  hwall::control::JacobianSquare square;
+  Eigen::VectorXd amplitude(7), omega(7);
+  amplitude << 0.2, 0.15, 0.2, 0.2, 0.3, 0.2, 0.3;
+  omega << 2.0, 3.0, 2.5, 3.5, 3.0, 4.0, 4.5;
+  auto stateAt = [&](double t, Eigen::VectorXd& q, Eigen::VectorXd& qdot, Eigen::VectorXd& qdd) {
+    const Eigen::ArrayXd phase = (omega * t).array();
+    q = homePosture() + amplitude.cwiseProduct(phase.sin().matrix());
+    qdot = amplitude.cwiseProduct(omega).cwiseProduct(phase.cos().matrix());
+    qdd = -amplitude.cwiseProduct(omega).cwiseProduct(omega).cwiseProduct(phase.sin().matrix());
+  };
+  Vector6d F = Vector6d::Zero();
+  F << 0.0, 5.0, -20.0, 0.0, 0.0, 0.0;
+  Eigen::VectorXd q, qdot, qdd;
+  stateAt(0.0, q, qdot, qdd);
+  ASSERT_TRUE(solver.compute(q, qdot, tick));
+  measured.reset(tick, qdot);
+  nominal.reset(tick, qdot);
+  const double periods[] = {0.5e-3, 1e-3, 2e-3, 1.3e-3, 0.7e-3};
+  double t = 0.0, worst_measured_N = 0.0, worst_nominal_N = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    const double dt = periods[k % 5];
+    t += dt;
+    stateAt(t, q, qdot, qdd);
+    ASSERT_TRUE(solver.compute(q, qdot, tick));
+    ASSERT_TRUE(square.compute(tick.J));
+    const Eigen::VectorXd tau = tick.M_kg_m2 * qdd + tick.coriolis_Nm + tick.gravity_Nm - tick.J.transpose() * F;
+    const WrenchEstimate& a = measured.update(tick, square, qdot, tau, dt);
+    const WrenchEstimate& b = nominal.update(tick, square, qdot, tau, 1e-3);
+    ASSERT_TRUE(a.valid && b.valid);
+    if (t < 0.1) continue;  // settled
+    worst_measured_N = std::max(worst_measured_N, (a.F_Base - F).head<3>().norm());
+    worst_nominal_N = std::max(worst_nominal_N, (b.F_Base - F).head<3>().norm());
+  }
+  std::printf("largest force error over jittery periods: measured %.3f N, nominal 1 ms %.3f N\n", worst_measured_N,
+              worst_nominal_N);
+  // The measured period leaves the discretisation's error (backward-difference Mdot,
+  // rectangle rule) only.
+  EXPECT_LT(worst_measured_N, 0.5);
+  EXPECT_GT(worst_nominal_N, 5.0 * worst_measured_N);
 }
 
 }  // namespace

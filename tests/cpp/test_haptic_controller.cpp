@@ -19,6 +19,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "hwall/control/haptic_controller.hpp"
@@ -29,6 +30,8 @@
 #include "hwall/model/robot_model.hpp"
 #include "hwall/sim/closed_loop.hpp"
 #include "hwall/sim/rig_world.hpp"
+// Heap allocations are counted while g_count_allocations is set.
+#include "hwall/testing/count_allocations.hpp"
 
 // Readable gtest messages for the controller's enums (found by argument-dependent lookup).
 namespace hwall::control {
@@ -1200,6 +1203,157 @@ TEST(HapticControllerConfig, ModeNamesAreDistinct) {
     for (std::size_t j = 0; j < i; ++j)
       EXPECT_NE(std::string(hwall::control::toString(modes[i])), hwall::control::toString(modes[j]));
   }
+}
+
+// ---------------------------------------------------------------------------------------
+// The real-time contract (issue 11): measured period, noexcept, prepared targets, timing.
+
+RobotState restingHome(double t_s) {
+  RobotState s;
+  s.t_s = t_s;
+  s.q_rad = rigConfig().q0_rad;
+  s.qdot_rad_s = Eigen::VectorXd::Zero(7);
+  hwall::model::DynamicsData dyn(rigModel());
+  s.tau_measured_Nm = hwall::model::gravityTorques(rigModel(), dyn, s.q_rad);  // no hand
+  return s;
+}
+
+TEST(HapticControllerContract, TheControlThreadsCallsAreNoexcept) {
+  HapticController controller(rigModel(), rigMap(), ControllerConfig{});
+  const RobotState s = restingHome(0.0);
+  const hwall::control::PreparedTarget prepared;
+  EXPECT_TRUE(noexcept(controller.update(s)));
+  EXPECT_TRUE(noexcept(controller.applyTarget(prepared, 0.0)));
+  EXPECT_TRUE(noexcept(controller.resetFault()));
+  EXPECT_TRUE(noexcept(controller.noteUpdateWork(1e-5)));
+  const hwall::control::UserHand hand;
+  EXPECT_TRUE(noexcept(controller.setUserHand(hand)));
+  // A prepared target is handed over by value: a copy allocates nothing (no heap members).
+  HapticTarget door;
+  door.kind = TargetKind::kDoor;
+  door.p_BaseContact_m = kDoorContact_m;
+  door.p_BaseHinge_m = kDoorHinge_m;
+  door.door_width_m = 0.6;
+  door.door_stiffness_N_per_m = 150.0;
+  const hwall::control::PreparedTarget source = controller.prepareTarget(door);
+  ASSERT_TRUE(source.door.has_value());
+  hwall::control::PreparedTarget copy;
+  g_allocations = 0;
+  g_count_allocations = true;
+  copy = source;
+  const hwall::control::PreparedTarget constructed(copy);
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_TRUE(constructed.door.has_value());
+}
+
+// The board's reference advances by the states' stamps: 100 states 2 ms apart take it as far
+// as 200 states 1 ms apart (a fixed tick would leave it half-way).
+TEST(HapticControllerContract, UpdateIntegratesTheMeasuredPeriod) {
+  ControllerConfig config;
+  HapticController at_1ms(rigModel(), rigMap(), config), at_2ms(rigModel(), rigMap(), config);
+  at_1ms.start(restingHome(0.0));
+  at_2ms.start(restingHome(0.0));
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.p_BaseContact_m = kWallB_m;
+  at_1ms.setTarget(wall, 0.0);
+  at_2ms.setTarget(wall, 0.0);
+  const Eigen::Vector3d p_start = at_1ms.status().X_BasePanelRef.translation();
+  for (int k = 1; k <= 200; ++k) at_1ms.update(restingHome(k * 1e-3));
+  for (int k = 1; k <= 100; ++k) at_2ms.update(restingHome(k * 2e-3));
+  ASSERT_EQ(at_2ms.status().mode, Mode::kApproach);
+  const Eigen::Vector3d p_1ms = at_1ms.status().X_BasePanelRef.translation();
+  const Eigen::Vector3d p_2ms = at_2ms.status().X_BasePanelRef.translation();
+  EXPECT_GT((p_1ms - p_start).norm(), 0.01) << "the reference moved";
+  EXPECT_LT((p_2ms - p_1ms).norm(), 1e-4) << "2 ms periods: " << (p_2ms - p_start).norm() << " m, 1 ms: "
+                                          << (p_1ms - p_start).norm() << " m";
+  EXPECT_NEAR(at_2ms.status().timing.period_s, 2e-3, 1e-12);
+  EXPECT_EQ(at_2ms.status().timing.late_periods, 100u) << "2 ms is above late_period_s";
+  EXPECT_EQ(at_1ms.status().timing.late_periods, 0u);
+}
+
+// A gap in the stream (a period above max_period_s) is a bounded step, not a jump, and not
+// a fault: the reference moves by max_period_s worth of path only; the observer restarts.
+TEST(HapticControllerContract, AGapIsABoundedStep) {
+  ControllerConfig config;
+  HapticController gapped(rigModel(), rigMap(), config), steady(rigModel(), rigMap(), config);
+  gapped.start(restingHome(0.0));
+  steady.start(restingHome(0.0));
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.p_BaseContact_m = kWallB_m;
+  gapped.setTarget(wall, 0.0);
+  steady.setTarget(wall, 0.0);
+  for (int k = 1; k <= 50; ++k) {
+    gapped.update(restingHome(k * 1e-3));
+    steady.update(restingHome(k * 1e-3));
+  }
+  gapped.update(restingHome(0.05 + 0.2));  // 200 ms without a state
+  steady.update(restingHome(0.05 + config.max_period_s));
+  EXPECT_EQ(gapped.status().mode, Mode::kApproach);
+  EXPECT_EQ(gapped.status().fault, Fault::kNone);
+  EXPECT_EQ(gapped.status().timing.gaps, 1u);
+  EXPECT_FALSE(gapped.status().wrench.valid) << "the observer restarted";
+  EXPECT_LT((gapped.status().X_BasePanelRef.translation() - steady.status().X_BasePanelRef.translation()).norm(), 1e-9);
+  gapped.update(restingHome(0.05 + 0.2 + 1e-3));
+  EXPECT_TRUE(gapped.status().wrench.valid);
+  EXPECT_LT(std::abs(gapped.status().wrench.normal_force_N), 0.5) << "no hand, no force after the restart";
+}
+
+// prepareTarget + applyTarget is setTarget; the prepared target carries its result (door
+// included), and applying it allocates nothing.
+TEST(HapticControllerContract, PreparedTargetsActLikeSetTarget) {
+  ControllerConfig config;
+  HapticController split(rigModel(), rigMap(), config), whole(rigModel(), rigMap(), config);
+  split.start(restingHome(0.0));
+  whole.start(restingHome(0.0));
+  HapticTarget door;
+  door.kind = TargetKind::kDoor;
+  door.target_id = 7;
+  door.p_BaseContact_m = kDoorContact_m;
+  door.p_BaseHinge_m = kDoorHinge_m;
+  door.door_width_m = 0.6;
+  door.door_stiffness_N_per_m = 150.0;
+  door.door_damping_Ns_per_m = 5.0;
+  const hwall::control::PreparedTarget prepared = split.prepareTarget(door);
+  EXPECT_EQ(prepared.rejected, Fault::kNone);
+  EXPECT_TRUE(prepared.door.has_value());
+  EXPECT_TRUE(prepared.reachable);
+  hwall::control::PreparedTarget handed_over;
+  handed_over = prepared;  // the node's lock-free hand-over copies it
+  split.applyTarget(handed_over, 0.0);
+  whole.setTarget(door, 0.0);
+  for (int k = 1; k <= 100; ++k) {
+    const Eigen::VectorXd a = split.update(restingHome(k * 1e-3));
+    const Eigen::VectorXd b = whole.update(restingHome(k * 1e-3));
+    ASSERT_EQ(a, b) << "tick " << k;
+  }
+  EXPECT_EQ(split.status().mode, Mode::kDoor);
+  HapticTarget bad = door;
+  bad.door_width_m = kNaN;
+  EXPECT_EQ(split.prepareTarget(bad).rejected, Fault::kTargetNotFinite);
+  split.applyTarget(split.prepareTarget(bad), 0.101);
+  split.update(restingHome(0.101));
+  EXPECT_EQ(split.status().fault, Fault::kTargetNotFinite);
+}
+
+TEST(HapticControllerContract, NoteUpdateWorkFeedsTheDeadlineMonitor) {
+  ControllerConfig config;
+  HapticController controller(rigModel(), rigMap(), config);
+  controller.start(restingHome(0.0));
+  controller.update(restingHome(1e-3));
+  controller.noteUpdateWork(0.2 * config.update_work_budget_s);
+  controller.update(restingHome(2e-3));
+  controller.noteUpdateWork(3.0 * config.update_work_budget_s);
+  const hwall::control::TickTiming& timing = controller.status().timing;
+  EXPECT_EQ(timing.deadline_misses, 1u);
+  EXPECT_EQ(timing.update_work_max_s, 3.0 * config.update_work_budget_s);
+  EXPECT_NEAR(timing.period_max_s, 1e-3, 1e-12);
+  controller.start(restingHome(1.0));
+  EXPECT_EQ(controller.status().timing.deadline_misses, 0u) << "start() clears the monitor";
 }
 
 }  // namespace

@@ -408,10 +408,9 @@ BoardTrajectory::BoardTrajectory(const BoardMotionLimits& limits) : limits_(limi
   validate(limits_);
 }
 
-void BoardTrajectory::reset(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) {
+TrajectoryResult BoardTrajectory::reset(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) noexcept {
   if (!p_BasePanel_m.allFinite() || !std::isfinite(yaw_rad)) {
-    throw std::invalid_argument(
-        "BoardTrajectory::reset: the pose is not finite; reset to a measured board pose");
+    return TrajectoryResult::kInvalidInput;
   }
   path_ = BoardState{};
   path_.pos = toPath(p_BasePanel_m, yaw_rad, 0.0);
@@ -423,9 +422,10 @@ void BoardTrajectory::reset(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad
   moving_ = false;
   goal_pending_ = false;
   updateCartesian();
+  return TrajectoryResult::kArrived;
 }
 
-TrajectoryResult BoardTrajectory::setGoal(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) {
+TrajectoryResult BoardTrajectory::setGoal(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) noexcept {
   if (!p_BasePanel_m.allFinite() || !std::isfinite(yaw_rad)) {
     return TrajectoryResult::kInvalidInput;
   }
@@ -492,7 +492,7 @@ void BoardTrajectory::follow(const Eigen::Matrix<double, 4, 6>& coeff, double du
   moving_ = true;
 }
 
-void BoardTrajectory::stop() {
+void BoardTrajectory::stop() noexcept {
   goal_pending_ = false;
   if (!moving_) {
     goal_ = path_.pos;
@@ -508,7 +508,7 @@ void BoardTrajectory::stop() {
   updateCartesian();
 }
 
-TrajectoryResult BoardTrajectory::step(double dt_s) {
+TrajectoryResult BoardTrajectory::step(double dt_s) noexcept {
   if (!std::isfinite(dt_s) || dt_s <= 0.0) {
     return TrajectoryResult::kInvalidInput;
   }

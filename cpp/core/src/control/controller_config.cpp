@@ -107,6 +107,13 @@ void checkRelations(std::ostringstream& out, const ControllerConfig& c) {
   if (c.observer.gain_per_s * c.tick_s >= 1.0)
     out << "observer.gain_per_s times tick_s must be < 1 (got " << c.observer.gain_per_s << " per s at a " << c.tick_s
         << " s tick): the discrete observer is unstable beyond\n";
+  // Tick timing (issue 11).
+  if (!(c.tick_s <= c.late_period_s && c.late_period_s <= c.max_period_s))
+    out << "late_period_s must be in [tick_s, max_period_s] (got " << c.late_period_s << " s for a " << c.tick_s
+        << " s tick and max_period_s " << c.max_period_s << ")\n";
+  if (c.observer.gain_per_s * c.max_period_s >= 1.0)
+    out << "max_period_s times observer.gain_per_s must be < 1 (got " << c.max_period_s << " s at "
+        << c.observer.gain_per_s << " per s): the observer's longest step must stay monotone\n";
   if (std::abs(c.observer.sample_frequency_Hz * c.tick_s - 1.0) > 1e-6)
     out << "observer.sample_frequency_Hz must be 1 / tick_s (got " << c.observer.sample_frequency_Hz << " Hz for a "
         << c.tick_s << " s tick)\n";

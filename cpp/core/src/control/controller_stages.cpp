@@ -20,10 +20,10 @@ void ControllerData::resize(int n) {
   tau_null.setZero(n);
   qdot_ref.setZero(n);
   null_projector.setZero(n, n);
+  kin.rigid.resize(n);
   kin.J.setZero(6, n);
   kin.g_Nm.setZero(n);
   kin.jt_pinv.setZero(n, 6);
-  kin.JJt.setZero();
   gains = ImpedanceGains{};
   integral_F.setZero();
 }
@@ -49,6 +49,24 @@ bool isSafeStopFault(Fault fault) {
          fault == Fault::kJointPositionLimit || fault == Fault::kStateTimeGoesBack;
 }
 
+bool stepPeriod(const ControllerConfig& c, double period_s, ControllerData& d) {
+  TickTiming& timing = d.status.timing;
+  timing.period_s = period_s;
+  timing.period_max_s = std::max(timing.period_max_s, period_s);
+  if (period_s > c.late_period_s) ++timing.late_periods;
+  const bool gap = period_s > c.max_period_s;
+  if (gap) ++timing.gaps;
+  d.dt_s = gap ? c.max_period_s : period_s;
+  return gap;
+}
+
+void noteUpdateWork(const ControllerConfig& c, double work_s, TickTiming& timing) {
+  if (!std::isfinite(work_s) || work_s < 0.0) return;  // not a measurement
+  timing.update_work_s = work_s;
+  timing.update_work_max_s = std::max(timing.update_work_max_s, work_s);
+  if (work_s > c.update_work_budget_s) ++timing.deadline_misses;
+}
+
 void enterSafeStop(ControllerData& d, Fault why) {
   if (d.mode != Mode::kSafeStop) d.q_hold = d.q_good;
   d.mode = Mode::kSafeStop;
@@ -56,37 +74,42 @@ void enterSafeStop(ControllerData& d, Fault why) {
   d.in_contact = false;
 }
 
-void safeStopTorque(const ControllerModel& m, model::DynamicsData& dyn, ControllerData& d, const RobotState& s,
-                    bool state_usable) {
+void safeStopTorque(const ControllerModel& m, ControllerData& d, const RobotState& s, bool state_usable) {
   if (!state_usable) {
     d.tau = d.gravity_good;
     return;
   }
   const double w = m.config.safe_stop_bandwidth_rad_s;
   d.tau_null.noalias() = (w * w) * (d.q_hold - s.q_rad) - (2.0 * w) * s.qdot_rad_s;
-  d.tau.noalias() = model::massMatrix(m.robot, dyn, s.q_rad) * d.tau_null;
-  const Eigen::VectorXd& g = model::gravityTorques(m.robot, dyn, s.q_rad);
-  d.gravity_good = g;
-  d.tau += g + model::coriolisTorques(m.robot, dyn, s.q_rad, s.qdot_rad_s);
+  d.tau.noalias() = d.kin.rigid.M_kg_m2 * d.tau_null;
+  d.gravity_good = d.kin.g_Nm;
+  d.tau += d.kin.g_Nm + d.kin.rigid.coriolis_Nm;
 }
 
-void computeKinematics(const ControllerModel& m, model::RobotData& kin_data, model::DynamicsData& dyn,
-                       const RobotState& s, Kinematics& k) {
-  k.X_BasePanel = model::forwardKinematics(m.robot, kin_data, s.q_rad);
-  k.J = model::tipJacobian(m.robot, kin_data, s.q_rad);
-  k.V_BasePanel = k.J * s.qdot_rad_s;
-  k.g_Nm = model::gravityTorques(m.robot, dyn, s.q_rad);
-  k.JJt.noalias() = k.J * k.J.transpose();
-  k.JJt.diagonal().array() += m.config.pinv_damping_squared;
-  k.JJt_llt.compute(k.JJt);
-  k.jt_pinv.transpose() = k.JJt_llt.solve(k.J);  // (J J^T + lambda^2 I)^-1 J, i.e. (J^+)^T
+bool computeKinematics(const ControllerModel& m, model::TickDynamicsSolver& solver, const RobotState& s,
+                       Kinematics& k) {
+  if (!solver.compute(s.q_rad, s.qdot_rad_s, k.rigid) || !k.square.compute(k.rigid.J)) return false;
+  k.X_BasePanel = k.rigid.X_BaseTip;
+  k.J = k.rigid.J;
+  k.g_Nm = k.rigid.gravity_Nm;
+  k.V_BasePanel.noalias() = k.J * s.qdot_rad_s;
+  // (J J^T + lambda^2 I)^-1 = U diag(1 / (sigma^2 + lambda^2)) U^T from the eigen-decomposition
+  // the estimators use too; jt_pinv^T = (J J^T + lambda^2 I)^-1 J, i.e. (J^+)^T.
+  const Matrix6d& U = k.square.eigen.eigenvectors();
+  Vector6d inverse;
+  for (int i = 0; i < 6; ++i)
+    inverse[i] = 1.0 / (std::max(k.square.eigen.eigenvalues()[i], 0.0) + m.config.pinv_damping_squared);
+  Matrix6d JJt_damped_inverse;
+  JJt_damped_inverse.noalias() = U * inverse.asDiagonal() * U.transpose();
+  k.jt_pinv.noalias() = k.J.transpose() * JJt_damped_inverse;  // symmetric: (A^-1 J)^T = J^T A^-1
+  return true;
 }
 
 double estimateWrench(MomentumObserver& observer, StaticWrenchEstimator& static_estimator, const Kinematics& k,
-                      const RobotState& s, ControllerStatus& status) {
-  const WrenchEstimate& w = observer.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+                      const RobotState& s, double dt_s, ControllerStatus& status) {
+  const WrenchEstimate& w = observer.update(k.rigid, k.square, s.qdot_rad_s, s.tau_measured_Nm, dt_s);
   status.wrench = w;
-  status.wrench_static = static_estimator.update(k.J, k.X_BasePanel, k.g_Nm, s.tau_measured_Nm);
+  status.wrench_static = static_estimator.update(k.J, k.square, k.X_BasePanel, k.g_Nm, s.tau_measured_Nm);
   return w.valid ? w.normal_force_N : 0.0;
 }
 
@@ -138,27 +161,28 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, Contro
       d.door_engaged = true;
     }
   } else if (d.in_contact) {
-    d.below_release_s = f_perp_N < c.release_threshold_N ? d.below_release_s + c.tick_s : 0.0;
-    if (d.below_release_s >= c.release_time_s) {
+    d.below_release_s = f_perp_N < c.release_threshold_N ? d.below_release_s + d.dt_s : 0.0;
+    // 1e-9 s: a sum of measured periods (differences of float64 stamps) lands a rounding
+    // error short of the release time it reaches in whole periods.
+    if (d.below_release_s >= c.release_time_s - 1e-9) {
       d.in_contact = false;
       d.yield_m = 0.0;
       if (d.mode == Mode::kHold) d.mode = d.target_active && d.status.reachable ? Mode::kApproach : Mode::kIdle;
       if (d.mode == Mode::kApproach && d.target_active) {
         d.following = true;
-        d.trajectory.setGoal(d.target.p_BaseContact_m,
-                             m.map.map().yaw_samples_rad[static_cast<std::size_t>(d.status.sample_index)]);
+        d.trajectory.setGoal(d.target.p_BaseContact_m, d.target_sample_yaw_rad);
       }
     }
   }
 }
 
 double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velocity_limit_rad_s,
-                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale) {
+                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale, double dt_s) {
   double ratio = 0.0;
   for (int i = 0; i < qdot_ref_rad_s.size(); ++i)
     ratio = std::max(ratio, std::abs(qdot_ref_rad_s[i]) / (c.reference_joint_speed_fraction * velocity_limit_rad_s[i]));
   const double wanted = ratio > 1.0 ? 1.0 / ratio : 1.0;
-  return std::min(wanted, previous_scale + c.tick_s / c.reference_speed_recovery_s);
+  return std::min(wanted, previous_scale + dt_s / c.reference_speed_recovery_s);
 }
 
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d) {
@@ -166,7 +190,7 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
   const bool door_moves = d.mode == Mode::kDoor && d.door && d.door_engaged;
   if (door_moves) {
     DoorModel& door = *d.door;
-    door.step(c.tick_s, d.in_contact ? f_perp_N : 0.0);
+    door.step(d.dt_s, d.in_contact ? f_perp_N : 0.0);
     const Eigen::Isometry3d X_door = door.X_BasePanel();
     d.trajectory.reset(X_door.translation(), door.yawAt(door.state().angle_rad));
     // The hand has left and the spring has closed the door again: wait for the next push.
@@ -179,8 +203,8 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
     // The path's Cartesian limits do not bound the joints' speeds (near a singularity or
     // when the wrist turns the board, a joint turns several times faster than the board).
     d.qdot_ref.noalias() = d.kin.jt_pinv * d.trajectory.twist();
-    d.time_scale = referenceTimeScale(c, m.robot.limits().velocity_rad_s, d.qdot_ref, d.time_scale);
-    d.trajectory.step(c.tick_s * d.time_scale);
+    d.time_scale = referenceTimeScale(c, m.robot.limits().velocity_rad_s, d.qdot_ref, d.time_scale, d.dt_s);
+    d.trajectory.step(d.dt_s * d.time_scale);
   }
   d.ref.X_BasePanel = d.trajectory.pose();
   d.ref.V = d.trajectory.twist() * d.time_scale;
@@ -201,14 +225,14 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
   }
 }
 
-void applyForceLimit(const ControllerConfig& c, bool in_contact, double f_perp_N, double& yield_m,
+void applyForceLimit(const ControllerConfig& c, double dt_s, bool in_contact, double f_perp_N, double& yield_m,
                      Eigen::Isometry3d& X_BasePanelRef) {
   const Eigen::Vector3d n_Base = X_BasePanelRef.linear().col(2);
   if (!in_contact) return;
   const double excess_N = f_perp_N - c.force_limit_N;
   const double k_lin = c.hold_stiffness_N_per_m;
-  if (excess_N > 0.0) yield_m += c.yield_rate_per_s * c.tick_s * excess_N / k_lin;
-  else yield_m = std::max(0.0, yield_m + c.yield_rate_per_s * c.tick_s * excess_N / k_lin);
+  if (excess_N > 0.0) yield_m += c.yield_rate_per_s * dt_s * excess_N / k_lin;
+  else yield_m = std::max(0.0, yield_m + c.yield_rate_per_s * dt_s * excess_N / k_lin);
   X_BasePanelRef.translation() -= yield_m * n_Base;
 }
 
@@ -231,13 +255,13 @@ Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X) {
   return e;
 }
 
-void integrateColocation(const ControllerConfig& c, bool in_contact, const Matrix6d& K, const Vector6d& e,
-                         Vector6d& integral_F) {
+void integrateColocation(const ControllerConfig& c, double dt_s, bool in_contact, const Matrix6d& K,
+                         const Vector6d& e, Vector6d& integral_F) {
   // Removes the static error of the gravity model while the board is near its goal and
   // free; frozen in contact (it would fight the hand). Rotation too: joint friction against
   // the rotational stiffness leaves the yaw short.
   if (in_contact || !(e.head<3>().norm() < c.integral_zone_m) || !(c.integral_gain_per_s > 0.0)) return;
-  integral_F += c.integral_gain_per_s * c.tick_s * K.diagonal().cwiseProduct(e);
+  integral_F += c.integral_gain_per_s * dt_s * K.diagonal().cwiseProduct(e);
   const double norm_N = integral_F.head<3>().norm();
   if (norm_N > c.integral_limit_N) integral_F.head<3>() *= c.integral_limit_N / norm_N;
   const double norm_Nm = integral_F.tail<3>().norm();
@@ -248,15 +272,14 @@ Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Iso
                          ControllerData& d) {
   d.gains = impedanceGains(c, stiff);
   const Vector6d e = poseError(d.ref.X_BasePanel, X);
-  integrateColocation(c, d.in_contact, d.gains.K, e, d.integral_F);
+  integrateColocation(c, d.dt_s, d.in_contact, d.gains.K, e, d.integral_F);
   Vector6d F = d.gains.K * e + d.gains.D * (d.ref.V - V) + d.integral_F;
   F.head<3>() += c.effective_mass_kg * d.ref.A.head<3>();
   F.tail<3>() += c.effective_inertia_kg_m2 * d.ref.A.tail<3>();
   return F;
 }
 
-void jointTorques(const ControllerModel& m, model::DynamicsData& dyn, const RobotState& s, const Vector6d& F,
-                  bool damp_all, ControllerData& d) {
+void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d& F, bool damp_all, ControllerData& d) {
   const ControllerConfig& c = m.config;
   d.tau_task.noalias() = d.kin.J.transpose() * F;
   // Nullspace posture: projector I - J^T (J^+)^T.
@@ -269,7 +292,7 @@ void jointTorques(const ControllerModel& m, model::DynamicsData& dyn, const Robo
   // reached 0.76 N against the door law on the bench, 0.47 N with it).
   if (!damp_all) d.tau_null.noalias() -= c.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
   d.tau.noalias() = d.null_projector * d.tau_null;
-  d.tau += d.tau_task + d.kin.g_Nm + model::coriolisTorques(m.robot, dyn, s.q_rad, s.qdot_rad_s);
+  d.tau += d.tau_task + d.kin.g_Nm + d.kin.rigid.coriolis_Nm;
   if (damp_all) d.tau.noalias() -= c.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
 }
 

@@ -1,9 +1,6 @@
 #include "hwall/control/force_estimation.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <kdl/chainexternalwrenchestimator.hpp>
-#include <kdl/frames.hpp>
-#include <kdl/jntarray.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -21,20 +18,14 @@
 // frame) and J the panel Jacobian with that reference point. Motor friction and damping act
 // before the sensor and do not appear. Hence:
 // - at rest, J^T F_env = g(q) - tau_measured  (StaticWrenchEstimator);
-// - KDL's observer models M qdd + C qdot + g = tau + tau_ext with tau its torque input; fed
-//   tau_measured, its tau_ext is J^T F_env and its wrench F_env itself (MomentumObserver).
+// - the momentum observer models M qdd + C qdot + g = tau + tau_ext with tau its torque
+//   input (KDL's convention too); fed tau_measured, its tau_ext is J^T F_env and its wrench
+//   F_env itself (MomentumObserver).
 
 namespace hwall::control {
 namespace {
 
 bool hasSize(const Eigen::Ref<const Eigen::VectorXd>& v, int n) { return v.size() == n; }
-
-Vector6d rotateWrench(const Eigen::Matrix3d& R_AB, const Vector6d& F_B) {
-  Vector6d F_A;
-  F_A.head<3>() = R_AB * F_B.head<3>();
-  F_A.tail<3>() = R_AB * F_B.tail<3>();
-  return F_A;
-}
 
 void requireConfig(bool ok, const std::string& message) {
   if (!ok) throw std::invalid_argument("MomentumObserverConfig: " + message);
@@ -64,51 +55,50 @@ double normalForce_N(const Eigen::Vector3d& f_Base_N, const Eigen::Isometry3d& X
   return -X_BasePanel.linear().col(2).dot(f_Base_N);
 }
 
+bool JacobianSquare::compute(const Eigen::Ref<const Eigen::Matrix<double, 6, Eigen::Dynamic>>& J) noexcept {
+  if (J.cols() == 0 || !J.allFinite()) return false;
+  JJt.noalias() = J * J.transpose();
+  eigen.compute(JJt);  // fixed 6 x 6: no allocation
+  return eigen.info() == Eigen::Success;
+}
+
 // ---------------------------------------------------------------------------------------------
 // MomentumObserver
 
 struct MomentumObserver::Impl {
-  Impl(const hwall::model::RobotModel& m, const MomentumObserverConfig& config)
-      : model(m),
-        chain(m.sharedChain()),
-        observer(*chain, KDL::Vector(config.g_Base_m_s2.x(), config.g_Base_m_s2.y(), config.g_Base_m_s2.z()),
-                 config.sample_frequency_Hz, config.gain_per_s, config.filter_constant, config.pinv_eps,
-                 config.pinv_max_iterations),
-        kinematics(m),
-        q(m.numJoints()),
-        qdot(m.numJoints()),
-        tau(m.numJoints()),
-        zeros(m.numJoints()),
-        tau_ext(m.numJoints()),
-        tau_ext_Nm(Eigen::VectorXd::Zero(m.numJoints())) {}
-
-  bool finiteOfSize(const Eigen::Ref<const Eigen::VectorXd>& a, const Eigen::Ref<const Eigen::VectorXd>& b) const {
-    const int n = model.numJoints();
-    return hasSize(a, n) && hasSize(b, n) && a.allFinite() && b.allFinite();
+  Impl(const hwall::model::RobotModel& m, const MomentumObserverConfig& c)
+      : config(c),
+        n(m.numJoints()),
+        solver(m, c.g_Base_m_s2),
+        M_previous(Eigen::MatrixXd::Zero(n, n)),
+        p0(Eigen::VectorXd::Zero(n)),
+        integral(Eigen::VectorXd::Zero(n)),
+        beta(Eigen::VectorXd::Zero(n)),
+        r(Eigen::VectorXd::Zero(n)),
+        tau_ext_Nm(Eigen::VectorXd::Zero(n)) {
+    own_tick.resize(n);
   }
 
-  void restart(const Eigen::Ref<const Eigen::VectorXd>& q_rad, const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s) {
-    q.data = q_rad;
-    qdot.data = qdot_rad_s;
-    // KDL differentiates M(q) against the M of its previous call (zero before the first, some
-    // old posture after a gap) and setInitialMomentum does not update that memory: the first
-    // update would see a huge Mdot * qdot kick. One call at rest (qdot = 0, so that Mdot is
-    // multiplied by zero) stores M(q); setInitialMomentum then clears the integral and the
-    // filter that call touched and sets the momentum offset M(q) qdot.
-    observer.JntToExtWrench(q, zeros, zeros, wrench_Panel);
-    observer.setInitialMomentum(q, qdot);
+  bool finiteOfSize(const Eigen::Ref<const Eigen::VectorXd>& v) const { return hasSize(v, n) && v.allFinite(); }
+
+  void restart(const Eigen::Ref<const Eigen::MatrixXd>& M, const Eigen::Ref<const Eigen::VectorXd>& qdot) {
+    M_previous = M;
+    p0.noalias() = M * qdot;
+    integral.setZero();
     tau_ext_Nm.setZero();
     estimate = WrenchEstimate{};
     started = true;
   }
 
-  const hwall::model::RobotModel model;  // a copy (shares the chain): the caller's may go
-  std::shared_ptr<const KDL::Chain> chain;  // KDL's observer keeps a reference to it
-  KDL::ChainExternalWrenchEstimator observer;
-  hwall::model::RobotData kinematics;
-  KDL::JntArray q, qdot, tau, zeros, tau_ext;
-  KDL::Wrench wrench_Panel;
-  Eigen::VectorXd tau_ext_Nm;
+  const MomentumObserverConfig config;
+  const int n;
+  hwall::model::TickDynamicsSolver solver;  // for reset(q, qdot) and update(q, qdot, tau) only
+  hwall::model::TickDynamics own_tick;
+  JacobianSquare own_square;
+  Eigen::MatrixXd M_previous;  // M_{k-1}
+  Eigen::VectorXd p0, integral, beta, r;
+  Eigen::VectorXd tau_ext_Nm;  // rf
+  Vector6d J_rf = Vector6d::Zero();
   WrenchEstimate estimate;
   bool started = false;
 };
@@ -119,53 +109,85 @@ MomentumObserver::MomentumObserver(const hwall::model::RobotModel& model, const 
 MomentumObserver::~MomentumObserver() = default;
 
 void MomentumObserver::reset(const Eigen::Ref<const Eigen::VectorXd>& q_rad,
-                             const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s) {
+                             const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s) noexcept {
   Impl& d = *impl_;
-  if (!d.finiteOfSize(q_rad, qdot_rad_s)) {
-    // Not thrown: reset is called from the control loop after a gap. A bad state cannot
-    // start the observer, so the next good update() starts it instead.
+  // Not thrown: reset is called from the control loop after a gap. A bad state cannot start
+  // the observer, so the next good update() starts it instead.
+  if (!d.finiteOfSize(q_rad) || !d.finiteOfSize(qdot_rad_s) || !d.solver.compute(q_rad, qdot_rad_s, d.own_tick)) {
     d.started = false;
     d.estimate.valid = false;
     return;
   }
-  d.restart(q_rad, qdot_rad_s);
+  d.restart(d.own_tick.M_kg_m2, qdot_rad_s);
+}
+
+void MomentumObserver::reset(const hwall::model::TickDynamics& tick,
+                             const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s) noexcept {
+  Impl& d = *impl_;
+  const Eigen::MatrixXd& M_kg_m2 = tick.M_kg_m2;
+  if (M_kg_m2.rows() != d.n || M_kg_m2.cols() != d.n || !M_kg_m2.allFinite() || !d.finiteOfSize(qdot_rad_s)) {
+    d.started = false;
+    d.estimate.valid = false;
+    return;
+  }
+  d.restart(M_kg_m2, qdot_rad_s);
+}
+
+const WrenchEstimate& MomentumObserver::update(const hwall::model::TickDynamics& tick, const JacobianSquare& square,
+                                               const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s,
+                                               const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm,
+                                               double dt_s) noexcept {
+  Impl& d = *impl_;
+  const int n = d.n;
+  if (!d.finiteOfSize(qdot_rad_s) || !d.finiteOfSize(tau_measured_Nm) || !(std::isfinite(dt_s) && dt_s > 0.0) ||
+      tick.M_kg_m2.rows() != n || tick.M_kg_m2.cols() != n || tick.J.cols() != n || !hasSize(tick.coriolis_Nm, n) ||
+      !hasSize(tick.gravity_Nm, n) || !tick.M_kg_m2.allFinite() || !tick.coriolis_Nm.allFinite() ||
+      !tick.gravity_Nm.allFinite()) {
+    d.estimate.valid = false;  // the last estimate's numbers stay, flagged
+    return d.estimate;
+  }
+  if (!d.started) d.restart(tick.M_kg_m2, qdot_rad_s);  // update() before any (good) reset()
+  const Eigen::MatrixXd& M = tick.M_kg_m2;
+  // beta = tau - g - C qdot + Mdot qdot with Mdot = (M_k - M_{k-1}) / dt (KDL's order of
+  // operations, so that the two agree to rounding).
+  d.M_previous = (M - d.M_previous) / dt_s;  // Mdot, in M_previous's storage (no allocation)
+  d.beta.noalias() = d.M_previous * qdot_rad_s;
+  d.beta += tau_measured_Nm - tick.gravity_Nm - tick.coriolis_Nm;
+  d.M_previous = M;
+  d.integral += (d.beta + d.tau_ext_Nm) * dt_s;
+  d.r.noalias() = M * qdot_rad_s;
+  d.r = d.config.gain_per_s * (d.r - d.integral - d.p0);
+  d.tau_ext_Nm = d.config.filter_constant * d.tau_ext_Nm + (1.0 - d.config.filter_constant) * d.r;
+
+  // pinv(J^T) rf = U diag(1 / sigma^2) U^T J rf over the singular values sigma >= pinv_eps
+  // (J = U S V^T, J J^T = U S^2 U^T; KDL drops those below eps the same way).
+  d.J_rf.noalias() = tick.J * d.tau_ext_Nm;
+  Vector6d coefficients;
+  coefficients.noalias() = square.eigen.eigenvectors().transpose() * d.J_rf;
+  const double eps2 = d.config.pinv_eps * d.config.pinv_eps;
+  for (int i = 0; i < 6; ++i) {
+    const double sigma2 = square.eigen.eigenvalues()[i];
+    coefficients[i] = sigma2 < eps2 ? 0.0 : coefficients[i] / sigma2;
+  }
+  d.estimate.F_Base.noalias() = square.eigen.eigenvectors() * coefficients;
+  d.estimate.normal_force_N = normalForce_N(d.estimate.F_Base.head<3>(), tick.X_BaseTip);
+  d.estimate.valid = d.estimate.F_Base.allFinite();
+  return d.estimate;
 }
 
 const WrenchEstimate& MomentumObserver::update(const Eigen::Ref<const Eigen::VectorXd>& q_rad,
                                                const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s,
-                                               const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm) {
+                                               const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm) noexcept {
   Impl& d = *impl_;
-  if (!d.finiteOfSize(q_rad, qdot_rad_s) || !hasSize(tau_measured_Nm, d.model.numJoints()) ||
-      !tau_measured_Nm.allFinite()) {
-    d.estimate.valid = false;  // the last estimate's numbers stay, flagged
-    return d.estimate;
-  }
-  if (!d.started) d.restart(q_rad, qdot_rad_s);  // update() before any (good) reset()
-  d.q.data = q_rad;
-  d.qdot.data = qdot_rad_s;
-  d.tau.data = tau_measured_Nm;
-  if (d.observer.JntToExtWrench(d.q, d.qdot, d.tau, d.wrench_Panel) < 0) {
-    // Only the SVD of J^T can fail here (sizes were checked); the momentum integral was
-    // updated consistently before it, so the next tick can still succeed.
+  if (!d.finiteOfSize(q_rad) || !d.finiteOfSize(qdot_rad_s) || !d.finiteOfSize(tau_measured_Nm) ||
+      !d.solver.compute(q_rad, qdot_rad_s, d.own_tick) || !d.own_square.compute(d.own_tick.J)) {
     d.estimate.valid = false;
     return d.estimate;
   }
-  d.observer.getEstimatedJntTorque(d.tau_ext);
-  d.tau_ext_Nm = d.tau_ext.data;
-
-  // KDL gives the wrench at the end-effector (panel) origin but in the panel's axes
-  // (it rotates its Jacobian into the tip frame); the header's wrench is in base axes.
-  const Eigen::Isometry3d X_BasePanel =
-      hwall::model::forwardKinematics(d.model, d.kinematics, q_rad);
-  Vector6d F_Panel;
-  for (int i = 0; i < 6; ++i) F_Panel[i] = d.wrench_Panel(i);  // force 0-2, torque 3-5
-  d.estimate.F_Base = rotateWrench(X_BasePanel.linear(), F_Panel);
-  d.estimate.normal_force_N = normalForce_N(d.estimate.F_Base.head<3>(), X_BasePanel);
-  d.estimate.valid = true;
-  return d.estimate;
+  return update(d.own_tick, d.own_square, qdot_rad_s, tau_measured_Nm, 1.0 / d.config.sample_frequency_Hz);
 }
 
-const Eigen::VectorXd& MomentumObserver::externalJointTorques_Nm() const { return impl_->tau_ext_Nm; }
+const Eigen::VectorXd& MomentumObserver::externalJointTorques_Nm() const noexcept { return impl_->tau_ext_Nm; }
 
 // ---------------------------------------------------------------------------------------------
 // StaticWrenchEstimator
@@ -197,8 +219,9 @@ struct StaticWrenchEstimator::Impl {
   hwall::model::DynamicsData dynamics;
   Eigen::VectorXd tau_ext_Nm;
   // J's singular values and left vectors, from the 6 x 6 eigenproblem of J J^T: fixed size,
-  // so nothing allocates, and a quarter of the cost of a JacobiSVD of the 6 x 7 J.
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eigen_JJt;
+  // so nothing allocates, and a quarter of the cost of a JacobiSVD of the 6 x 7 J (for the
+  // updates not given the controller's).
+  JacobianSquare square;
   WrenchEstimate estimate;
 };
 
@@ -225,7 +248,19 @@ const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen
 const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen::Matrix<double, 6, Eigen::Dynamic>>& J,
                                                     const Eigen::Isometry3d& X_BasePanel,
                                                     const Eigen::Ref<const Eigen::VectorXd>& gravity_Nm,
-                                                    const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm) {
+                                                    const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm) noexcept {
+  Impl& d = *impl_;
+  if (!d.square.compute(J)) {
+    d.estimate.valid = false;
+    return d.estimate;
+  }
+  return update(J, d.square, X_BasePanel, gravity_Nm, tau_measured_Nm);
+}
+
+const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen::Matrix<double, 6, Eigen::Dynamic>>& J,
+                                                    const JacobianSquare& square, const Eigen::Isometry3d& X_BasePanel,
+                                                    const Eigen::Ref<const Eigen::VectorXd>& gravity_Nm,
+                                                    const Eigen::Ref<const Eigen::VectorXd>& tau_measured_Nm) noexcept {
   Impl& d = *impl_;
   const int n = d.model.numJoints();
   if (J.cols() != n || !hasSize(gravity_Nm, n) || !hasSize(tau_measured_Nm, n) || !J.allFinite() ||
@@ -237,22 +272,19 @@ const WrenchEstimate& StaticWrenchEstimator::update(const Eigen::Ref<const Eigen
   d.tau_ext_Nm = gravity_Nm - tau_measured_Nm;
   // With J = U S V^T: J J^T = U S^2 U^T and pinv(J^T) = U S^-2 U^T J, so
   // F = U diag(1 / (sigma^2 + damping^2)) U^T (J tau_ext).
-  Eigen::Matrix<double, 6, 6> JJt;
-  JJt.noalias() = J * J.transpose();
-  d.eigen_JJt.compute(JJt);
   Vector6d J_tau;
   J_tau.noalias() = J * d.tau_ext_Nm;
   Vector6d coefficients;
-  coefficients.noalias() = d.eigen_JJt.eigenvectors().transpose() * J_tau;
+  coefficients.noalias() = square.eigen.eigenvectors().transpose() * J_tau;
   // The damping of StaticWrenchEstimatorConfig (force_estimation.hpp), in squares.
   const double damp_below2 = d.config.damp_below_sigma * d.config.damp_below_sigma;
   const double max_damping2 = d.config.max_damping * d.config.max_damping;
   for (int i = 0; i < 6; ++i) {
-    const double sigma2 = std::max(d.eigen_JJt.eigenvalues()[i], 0.0);  // round-off can give -1e-17
+    const double sigma2 = std::max(square.eigen.eigenvalues()[i], 0.0);  // round-off can give -1e-17
     const double damping2 = sigma2 < damp_below2 ? max_damping2 * (1.0 - sigma2 / damp_below2) : 0.0;
     coefficients[i] /= sigma2 + damping2;  // damping2 > 0 whenever sigma2 < damp_below2: never 0 / 0
   }
-  d.estimate.F_Base.noalias() = d.eigen_JJt.eigenvectors() * coefficients;
+  d.estimate.F_Base.noalias() = square.eigen.eigenvectors() * coefficients;
   d.estimate.normal_force_N = normalForce_N(d.estimate.F_Base.head<3>(), X_BasePanel);
   d.estimate.valid = true;
   return d.estimate;

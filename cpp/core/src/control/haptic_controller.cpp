@@ -57,8 +57,7 @@ struct HapticController::Impl {
       : model(robot),
         map(std::move(lookup_map)),
         config(c),
-        kin(model),
-        dyn(model, c.observer.g_Base_m_s2),
+        solver(model, c.observer.g_Base_m_s2),
         observer(model, c.observer),
         static_estimator(model, c.observer.g_Base_m_s2, c.static_estimator),
         m(stages::makeControllerModel(model, *map, config)),
@@ -72,7 +71,7 @@ struct HapticController::Impl {
     return map->lookup(yaw_rad, p_BasePanel, margin);
   }
 
-  void rejectTarget(Fault why) {
+  void rejectTarget(Fault why) noexcept {
     d.fault = why;
     if (d.mode == Mode::kSafeStop) return;
     if (!d.in_contact) {
@@ -112,7 +111,54 @@ struct HapticController::Impl {
     return DoorModel(p);
   }
 
-  void setTarget(const HapticTarget& t, double t_s) {
+  // Any thread: reads only model, map and config.
+  PreparedTarget prepareTarget(const HapticTarget& t) const {
+    PreparedTarget out;
+    out.target = t;
+    if (t.kind == TargetKind::kNone) return out;
+    // ---- Validation: the one place a target's fields are checked (kind, finiteness,
+    // ranges); a rejected target leaves here with out.rejected set. ----
+    if (t.kind != TargetKind::kStaticWall && t.kind != TargetKind::kDoor) {
+      out.rejected = Fault::kTargetBadKind;
+      return out;
+    }
+    const bool is_door = t.kind == TargetKind::kDoor;
+    bool finite = std::isfinite(t.wall_yaw_rad) && t.p_BaseContact_m.allFinite();
+    if (is_door)
+      finite = finite && t.p_BaseHinge_m.allFinite() && std::isfinite(t.door_width_m) &&
+               std::isfinite(t.door_stiffness_N_per_m) && std::isfinite(t.door_damping_Ns_per_m);
+    if (!finite) {
+      out.rejected = Fault::kTargetNotFinite;
+      return out;
+    }
+    const auto& samples = map->map().yaw_samples_rad;
+    if (t.p_BaseContact_m.norm() > config.max_target_distance_m || t.sample_index < -1 ||
+        t.sample_index >= static_cast<std::int32_t>(samples.size())) {
+      out.rejected = Fault::kTargetOutOfRange;
+      return out;
+    }
+    // ---- end of validation ----
+
+    // The orientation sample: the VR side's, or the nearest one.
+    std::int32_t sample = t.sample_index;
+    if (sample < 0) sample = map->snap(t.wall_yaw_rad).sample_index;
+    out.sample_index = sample;
+    out.sample_yaw_rad = samples[static_cast<std::size_t>(sample)];
+    out.redirection_rad = geometry::wrapToPi(out.sample_yaw_rad - t.wall_yaw_rad);
+    if (is_door) {
+      out.door = makeDoor(t, out.sample_yaw_rad);
+      if (!out.door) {
+        out.rejected = Fault::kTargetBadDoor;
+        return out;
+      }
+    }
+    out.reachable = lookup(out.sample_yaw_rad, t.p_BaseContact_m).reachable;
+    return out;
+  }
+
+  // Control thread: no allocation, no map lookups.
+  void applyTarget(const PreparedTarget& prepared, double t_s) noexcept {
+    const HapticTarget& t = prepared.target;
     if (d.mode == Mode::kSafeStop) {
       d.last_target_s = t_s;  // keep the watchdog quiet; the target is not acted on
       return;
@@ -128,71 +174,62 @@ struct HapticController::Impl {
       d.status.target_id = t.target_id;
       return;
     }
-    if (t.kind != TargetKind::kStaticWall && t.kind != TargetKind::kDoor) return rejectTarget(Fault::kTargetBadKind);
+    if (prepared.rejected != Fault::kNone) return rejectTarget(prepared.rejected);
     const bool is_door = t.kind == TargetKind::kDoor;
-    bool finite = std::isfinite(t.wall_yaw_rad) && t.p_BaseContact_m.allFinite();
-    if (is_door)
-      finite = finite && t.p_BaseHinge_m.allFinite() && std::isfinite(t.door_width_m) &&
-               std::isfinite(t.door_stiffness_N_per_m) && std::isfinite(t.door_damping_Ns_per_m);
-    if (!finite) return rejectTarget(Fault::kTargetNotFinite);
-    const auto& samples = map->map().yaw_samples_rad;
-    if (t.p_BaseContact_m.norm() > config.max_target_distance_m || t.sample_index < -1 ||
-        t.sample_index >= static_cast<std::int32_t>(samples.size()))
-      return rejectTarget(Fault::kTargetOutOfRange);
-
-    // The orientation sample: the VR side's, or the nearest one.
-    std::int32_t sample = t.sample_index;
-    if (sample < 0) sample = map->snap(t.wall_yaw_rad).sample_index;
-    const double sample_yaw = samples[static_cast<std::size_t>(sample)];
-
-    std::optional<DoorModel> new_door;
-    if (is_door) {
-      new_door = makeDoor(t, sample_yaw);
-      if (!new_door) return rejectTarget(Fault::kTargetBadDoor);
-    }
-
-    const map::LookupResult r = lookup(sample_yaw, t.p_BaseContact_m);
     d.last_target_s = t_s;
     if (!stages::isSafeStopFault(d.fault)) d.fault = Fault::kNone;
     const bool new_target = !d.target_active || t.target_id != d.status.target_id || t.kind != d.target.kind;
     d.target = t;
+    d.target_sample_yaw_rad = prepared.sample_yaw_rad;
     d.target_active = true;
     d.status.target_id = t.target_id;
-    d.status.sample_index = sample;
-    d.status.redirection_rad = geometry::wrapToPi(sample_yaw - t.wall_yaw_rad);
-    d.status.reachable = r.reachable;
+    d.status.sample_index = prepared.sample_index;
+    d.status.redirection_rad = prepared.redirection_rad;
+    d.status.reachable = prepared.reachable;
 
     if (d.in_contact) return;  // the hand is on the board: it does not move away under it
-    if (!r.reachable) {
+    if (!prepared.reachable) {
       if (d.mode != Mode::kUnreachable) stages::holdHere(d);
       d.mode = Mode::kUnreachable;
       d.following = false;
       return;
     }
     // Until the hand first touches it, the closed door follows the predicted contact point.
-    if (is_door && (new_target || !d.door || !d.door_engaged)) d.door = std::move(new_door);
+    if (is_door && (new_target || !d.door || !d.door_engaged)) d.door = prepared.door;
     if (!is_door) d.door.reset();
     d.mode = is_door ? Mode::kDoor : Mode::kApproach;
     d.following = true;
     if (new_target) d.door_engaged = false;
-    d.trajectory.setGoal(t.p_BaseContact_m, sample_yaw);
+    d.trajectory.setGoal(t.p_BaseContact_m, prepared.sample_yaw_rad);
   }
 
   // One tick: the stages of controller_stages.hpp in order.
-  const Eigen::VectorXd& update(const RobotState& s) {
+  const Eigen::VectorXd& update(const RobotState& s) noexcept {
     const Fault state_fault = stages::checkState(m, s, d.started, d.last_t_s);
     d.last_state_good = state_fault == Fault::kNone;
     if (state_fault != Fault::kNone) return unusableState(s, state_fault);
+    const bool gap = stages::stepPeriod(config, s.t_s - d.last_t_s, d);
     d.last_t_s = s.t_s;
     d.q_good = s.q_rad;
 
-    stages::computeKinematics(m, kin, dyn, s, d.kin);
-    d.f_perp_N = stages::estimateWrench(observer, static_estimator, d.kin, s, d.status);
+    // KDL fails only on sizes (checked) or a changed chain: stop safely if it ever does.
+    if (!stages::computeKinematics(m, solver, s, d.kin)) return unusableState(s, Fault::kStateNotFinite);
+    if (gap) {
+      // The momentum integral has no measurement for the gap: the observer restarts at this
+      // state (as at start) and has no estimate this tick.
+      observer.reset(d.kin.rigid, s.qdot_rad_s);
+      d.status.wrench.valid = false;
+      d.status.wrench_static = static_estimator.update(d.kin.J, d.kin.square, d.kin.X_BasePanel, d.kin.g_Nm,
+                                                       s.tau_measured_Nm);
+      d.f_perp_N = 0.0;
+    } else {
+      d.f_perp_N = stages::estimateWrench(observer, static_estimator, d.kin, s, d.dt_s, d.status);
+    }
     d.gravity_good = d.kin.g_Nm;
     const Eigen::Isometry3d& X = d.kin.X_BasePanel;
     const stages::Vector6d& V = d.kin.V_BasePanel;
     if (d.mode == Mode::kSafeStop) {
-      stages::safeStopTorque(m, dyn, d, s, true);
+      stages::safeStopTorque(m, d, s, true);
       stages::clampTorque(m.tau_limit_Nm, d.tau);
       stages::fillStatus(config, X, V, d);
       return d.tau;
@@ -201,10 +238,10 @@ struct HapticController::Impl {
     stages::watchTarget(config, s.t_s, d);
     stages::detectContact(m, s.t_s, d.f_perp_N, d);
     stages::stepReference(m, d.f_perp_N, d);
-    stages::applyForceLimit(config, d.in_contact, d.f_perp_N, d.yield_m, d.ref.X_BasePanel);
+    stages::applyForceLimit(config, d.dt_s, d.in_contact, d.f_perp_N, d.yield_m, d.ref.X_BasePanel);
     const bool stiff = d.in_contact || d.mode == Mode::kHold || (d.mode == Mode::kDoor && d.door_engaged);
     const stages::Vector6d F = stages::impedanceWrench(config, stiff, X, V, d);
-    stages::jointTorques(m, dyn, s, F, stiff || d.mode == Mode::kDoor, d);
+    stages::jointTorques(m, s, F, stiff || d.mode == Mode::kDoor, d);
     stages::addJointLimitTorques(config, model.limits(), s, d.tau);
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
     if (clamped && d.fault == Fault::kNone) d.fault = Fault::kTorqueClamped;
@@ -215,10 +252,12 @@ struct HapticController::Impl {
 
   // A state the controller cannot act on: SAFE_STOP. A state over a limit is still usable
   // for the joint hold; one of the wrong size or with a NaN is not.
-  const Eigen::VectorXd& unusableState(const RobotState& s, Fault why) {
-    const bool usable = why == Fault::kJointVelocityLimit || why == Fault::kJointPositionLimit;
+  const Eigen::VectorXd& unusableState(const RobotState& s, Fault why) noexcept {
+    bool usable = why == Fault::kJointVelocityLimit || why == Fault::kJointPositionLimit;
+    // The hold needs this state's M, g and C qdot.
+    usable = usable && stages::computeKinematics(m, solver, s, d.kin);
     stages::enterSafeStop(d, why);
-    stages::safeStopTorque(m, dyn, d, s, usable);
+    stages::safeStopTorque(m, d, s, usable);
     if (usable) d.last_t_s = s.t_s;
     stages::clampTorque(m.tau_limit_Nm, d.tau);
     d.status.mode = d.mode;
@@ -226,11 +265,12 @@ struct HapticController::Impl {
     return d.tau;
   }
 
-  // Reference at rest at the measured board pose.
-  void resetReferenceTo(const Eigen::VectorXd& q_rad) {
-    const Eigen::Isometry3d X = model::forwardKinematics(model, kin, q_rad);
+  // Reference at rest at the measured board pose (false: the pose cannot be computed).
+  bool resetReferenceTo(const Eigen::VectorXd& q_rad) noexcept {
+    Eigen::Isometry3d X;
+    if (!solver.pose(q_rad, X)) return false;
     const Eigen::Vector3d n_Base = X.linear().col(2);
-    d.trajectory.reset(X.translation(), std::atan2(n_Base.y(), n_Base.x()));
+    return d.trajectory.reset(X.translation(), std::atan2(n_Base.y(), n_Base.x())) != TrajectoryResult::kInvalidInput;
   }
 
   void start(const RobotState& s) {
@@ -243,11 +283,12 @@ struct HapticController::Impl {
     d.started = false;
     const Fault f = stages::checkState(m, s, d.started, d.last_t_s);
     if (f != Fault::kNone) throw std::invalid_argument(std::string("HapticController::start: ") + toString(f));
+    if (!stages::computeKinematics(m, solver, s, d.kin) || !resetReferenceTo(s.q_rad))
+      throw std::invalid_argument("HapticController::start: KDL cannot evaluate the robot model at this state");
     d.posture = config.posture_q_rad.size() == n ? config.posture_q_rad : s.q_rad;
-    observer.reset(s.q_rad, s.qdot_rad_s);
-    resetReferenceTo(s.q_rad);
+    observer.reset(d.kin.rigid, s.qdot_rad_s);
     d.ref.X_BasePanel = d.trajectory.pose();
-    d.gravity_good = model::gravityTorques(model, dyn, s.q_rad);
+    d.gravity_good = d.kin.g_Nm;
     d.q_good = s.q_rad;
     d.q_hold = s.q_rad;
     d.integral_F.setZero();
@@ -259,18 +300,19 @@ struct HapticController::Impl {
     d.door.reset();
     d.door_engaged = false;
     d.yield_m = 0.0;
+    d.dt_s = config.tick_s;
     d.last_t_s = s.t_s;
     d.last_target_s = s.t_s;
     d.last_state_good = true;
     d.status = ControllerStatus{};
-    stages::fillStatus(config, model::forwardKinematics(model, kin, s.q_rad), stages::Vector6d::Zero(), d);
+    stages::fillStatus(config, d.kin.X_BasePanel, stages::Vector6d::Zero(), d);
     d.started = true;
   }
 
-  bool resetFault() {
+  bool resetFault() noexcept {
     if (d.mode != Mode::kSafeStop || !d.last_state_good) return false;
     // The last state must have been good: q_good and last_t_s come from it.
-    resetReferenceTo(d.q_good);
+    if (!resetReferenceTo(d.q_good)) return false;
     d.integral_F.setZero();
     d.mode = Mode::kIdle;
     d.fault = Fault::kNone;
@@ -284,8 +326,7 @@ struct HapticController::Impl {
   model::RobotModel model;
   std::shared_ptr<const map::ReachabilityLookup> map;
   ControllerConfig config;
-  model::RobotData kin;
-  model::DynamicsData dyn;
+  model::TickDynamicsSolver solver;
   MomentumObserver observer;
   StaticWrenchEstimator static_estimator;
   stages::ControllerModel m;
@@ -308,8 +349,14 @@ HapticController::HapticController(const model::RobotModel& model,
 HapticController::~HapticController() = default;
 
 void HapticController::start(const RobotState& state) { impl_->start(state); }
-void HapticController::setTarget(const HapticTarget& target, double t_s) { impl_->setTarget(target, t_s); }
-const Eigen::VectorXd& HapticController::update(const RobotState& state) {
+PreparedTarget HapticController::prepareTarget(const HapticTarget& target) const { return impl_->prepareTarget(target); }
+void HapticController::applyTarget(const PreparedTarget& prepared, double t_s) noexcept {
+  impl_->applyTarget(prepared, t_s);
+}
+void HapticController::setTarget(const HapticTarget& target, double t_s) {
+  impl_->applyTarget(impl_->prepareTarget(target), t_s);
+}
+const Eigen::VectorXd& HapticController::update(const RobotState& state) noexcept {
   if (!impl_->d.started) {
     // Not started: nothing is known of the arm; the only safe output is no torque change.
     impl_->d.tau.setZero();
@@ -317,10 +364,13 @@ const Eigen::VectorXd& HapticController::update(const RobotState& state) {
   }
   return impl_->update(state);
 }
+void HapticController::noteUpdateWork(double work_s) noexcept {
+  stages::noteUpdateWork(impl_->config, work_s, impl_->d.status.timing);
+}
 void HapticController::setUserHand(const UserHand& hand) noexcept { impl_->d.hand = hand; }
-bool HapticController::resetFault() { return impl_->resetFault(); }
-void HapticController::stop() { impl_->d.started = false; }
-const ControllerStatus& HapticController::status() const { return impl_->d.status; }
-const ControllerConfig& HapticController::config() const { return impl_->config; }
+bool HapticController::resetFault() noexcept { return impl_->resetFault(); }
+void HapticController::stop() noexcept { impl_->d.started = false; }
+const ControllerStatus& HapticController::status() const noexcept { return impl_->d.status; }
+const ControllerConfig& HapticController::config() const noexcept { return impl_->config; }
 
 }  // namespace hwall::control

@@ -18,7 +18,8 @@
 // board moves fast, stopping first and going from rest can be the sooner way (see plan()).
 // The limits hold at every instant, re-plans included.
 //
-// Ruckig-like: plain structs in and out, no allocation after construction.
+// Ruckig-like: plain structs in and out, no allocation after construction; only the
+// constructor and validate() throw (bad limits).
 #pragma once
 
 #include <Eigen/Core>
@@ -72,20 +73,20 @@ class BoardTrajectory {
   // Throws std::invalid_argument naming the limit when one is not finite and positive.
   static void validate(const BoardMotionLimits& limits);
 
-  // At rest at this pose; the goal becomes this pose. Throws std::invalid_argument on a
-  // non-finite pose.
-  void reset(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad);
+  // At rest at this pose; the goal becomes this pose. A non-finite pose is rejected
+  // (kInvalidInput, nothing changes): the control loop calls this, so it does not throw.
+  TrajectoryResult reset(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) noexcept;
   // New goal (yaw is taken to the nearest equivalent angle of the current reference yaw, so
   // the board never turns the long way round). Non-finite input is rejected
   // (kInvalidInput, nothing changes).
-  TrajectoryResult setGoal(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad);
+  TrajectoryResult setGoal(const Eigen::Vector3d& p_BasePanel_m, double yaw_rad) noexcept;
   // Stop as soon as the limits allow: a new goal at rest where a jerk-limited stop from the
   // current state ends (used by the safety logic). The stop is the minimum-jerk brake with a
   // free end (v0 T / 2 + a0 T^2 / 12 ahead) of the shortest duration that keeps the limits, or
   // the rest of the current quintic when that ends sooner.
-  void stop();
+  void stop() noexcept;
   // Advance the reference by dt_s (> 0; otherwise kInvalidInput and nothing changes).
-  TrajectoryResult step(double dt_s);
+  TrajectoryResult step(double dt_s) noexcept;
 
   const BoardState& state() const { return state_; }
   Eigen::Isometry3d pose() const { return boardPose(state_.pos.head<3>(), state_.pos[3]); }

@@ -25,6 +25,21 @@ namespace hwall::control {
 
 struct ControllerConfig {
   double tick_s = 1e-3;
+  // ---- Tick timing (issue 11): the measured period and the deadline monitor --------------
+  // update() integrates the measured period: the state's t_s minus the last usable state's.
+  // Up to max_period_s it is integrated as measured; a longer one is a gap in the stream (a
+  // lost packet is 2 ms at 1 kHz): the tick steps the reference, the door, the integrals and
+  // the timers by max_period_s only (nothing jumps after a gap), and the momentum observer
+  // restarts at the state (its integral has no measurement for the gap). Not a fault: the
+  // state is good (a watchdog on the stream decides about gaps). observer.gain_per_s *
+  // max_period_s < 1 keeps the observer's step monotone.
+  double max_period_s = 2e-3;
+  // status.timing counts periods above late_period_s (FRI's 1 ms plus half a period of
+  // jitter) and update() work above update_work_budget_s (the caller's measurement, passed
+  // with noteUpdateWork: half the 1 ms period, the rest is the node's sending and receiving).
+  double late_period_s = 1.5e-3;
+  double update_work_budget_s = 5e-4;
+  // ---- end of tick timing ------------------------------------------------------------------
   // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
   // N m/rad; damping as ratio of critical for an effective mass / inertia.
   // Approach: stiff enough that the board has settled at the contact point before the hand
@@ -168,6 +183,10 @@ template <class Config, class Visitor>
 void visitFields(Config&& c, Visitor&& visit) {
   using namespace range;
   visit(FieldSpec{"tick_s", kPositive, "the robot's state period: one update per state message"}, c.tick_s);
+  // Tick timing (issue 11): measured period and deadline monitor.
+  visit(FieldSpec{"max_period_s", kPositive, "longer measured periods are a gap: a bounded step of this, the observer restarts"}, c.max_period_s);
+  visit(FieldSpec{"late_period_s", kPositive, "status.timing.late_periods counts measured periods above this"}, c.late_period_s);
+  visit(FieldSpec{"update_work_budget_s", kPositive, "status.timing.deadline_misses counts update() work above this (noteUpdateWork)"}, c.update_work_budget_s);
   visit(FieldSpec{"approach_stiffness_N_per_m", kPositive, "translational stiffness while moving to and waiting at the contact point"}, c.approach_stiffness_N_per_m);
   visit(FieldSpec{"approach_rot_stiffness_Nm_per_rad", kPositive, "rotational stiffness, same"}, c.approach_rot_stiffness_Nm_per_rad);
   visit(FieldSpec{"hold_stiffness_N_per_m", kPositive, "translational stiffness of a static wall in contact"}, c.hold_stiffness_N_per_m);
@@ -248,6 +267,7 @@ void visitFields(Config&& c, Visitor&& visit) {
 //   contact_threshold_N < force_limit_N, release_threshold_N < door_contact_threshold_N,
 //   arrived_*_m/_rad/_mps <= the matching arrived_*_leave_*,
 //   observer.gain_per_s * tick_s < 1, observer.sample_frequency_Hz = 1 / tick_s,
+//   tick_s <= late_period_s <= max_period_s, observer.gain_per_s * max_period_s < 1,
 //   posture_q_rad empty or one value per joint.
 std::string validateControllerConfig(const ControllerConfig& config, int num_joints);
 

@@ -3,7 +3,8 @@
 // struct that holds the controller's state and workspaces). update() is their sequence:
 //
 //   checkState            the robot state usable?  (no: enterSafeStop + safeStopTorque)
-//   computeKinematics     FK, Jacobian, twist, gravity, damped pseudo-inverse
+//   stepPeriod            the measured period -> this tick's step dt_s; the deadline monitor
+//   computeKinematics     FK, Jacobian, M, C qdot, g (once each), twist, damped pseudo-inverse
 //   estimateWrench        momentum observer and static estimator -> f_perp
 //   (SAFE_STOP: safeStopTorque)
 //   watchTarget           a target that stopped coming is not followed any more
@@ -16,8 +17,9 @@
 //   clampTorque           torque_limit_fraction of the effort limits
 //   fillStatus            status, board_arrived
 //
-// Each stage reads and writes only what its signature names; none allocates (the caller
-// sizes ControllerData once, see ControllerData::resize).
+// Each stage reads and writes only what its signature names; none allocates or throws (the
+// caller sizes ControllerData once, see ControllerData::resize). Stages that integrate take
+// the tick's step dt_s (stepPeriod), not the nominal tick_s.
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -51,15 +53,16 @@ struct ControllerModel {
 ControllerModel makeControllerModel(const model::RobotModel& robot, const map::ReachabilityLookup& map,
                                     const ControllerConfig& config);
 
-// The robot at this tick, from the state alone.
+// The robot at this tick, from the state alone: each rigid-body term computed once
+// (model::TickDynamicsSolver) and shared by the law, the SAFE_STOP hold and both estimators.
 struct Kinematics {
-  Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();
-  Matrix6Xd J;                   // panel Jacobian, base frame, panel origin
+  model::TickDynamics rigid;     // X_BaseTip (the panel), J, M, C qdot, g at the state
+  Eigen::Isometry3d X_BasePanel = Eigen::Isometry3d::Identity();  // = rigid.X_BaseTip
+  Matrix6Xd J;                   // panel Jacobian, base frame, panel origin (= rigid.J)
   Vector6d V_BasePanel = Vector6d::Zero();
-  Eigen::VectorXd g_Nm;          // gravity torques
+  Eigen::VectorXd g_Nm;          // gravity torques (= rigid.gravity_Nm)
   Eigen::MatrixXd jt_pinv;       // the damped J^+ = J^T (J J^T + lambda^2 I)^-1, n x 6
-  Matrix6d JJt = Matrix6d::Zero();
-  Eigen::LLT<Matrix6d> JJt_llt;
+  JacobianSquare square;         // J J^T and its eigen-decomposition
 };
 
 // The reference of this tick (base frame).
@@ -77,7 +80,7 @@ struct ImpedanceGains {
 
 // The controller's state and workspaces.
 struct ControllerData {
-  explicit ControllerData(const ControllerConfig& config) : trajectory(config.motion) {}
+  explicit ControllerData(const ControllerConfig& config) : trajectory(config.motion) { dt_s = config.tick_s; }
   void resize(int num_joints);  // every vector and matrix, once
 
   // Mode logic.
@@ -94,7 +97,9 @@ struct ControllerData {
   double time_scale = 1.0;  // reference time per real time (joint speed limit)
   double last_t_s = 0.0;
   double last_target_s = 0.0;
+  double dt_s = 0.0;          // this tick's step: the measured period, at most max_period_s
   HapticTarget target;
+  double target_sample_yaw_rad = 0.0;  // the accepted target's orientation sample
   UserHand hand;  // the last measurement of the user's hand (setUserHand)
   ControllerStatus status;
   BoardTrajectory trajectory;
@@ -116,23 +121,31 @@ struct ControllerData {
 Fault checkState(const ControllerModel& m, const RobotState& s, bool started, double last_t_s);
 bool isSafeStopFault(Fault fault);
 
+// The measured period (s.t_s - last_t_s, > 0 after checkState) into status.timing (late
+// periods, gaps) and d.dt_s: the period, at most config.max_period_s. Returns whether the
+// period was a gap (above max_period_s): the caller restarts the momentum observer.
+bool stepPeriod(const ControllerConfig& c, double period_s, ControllerData& d);
+// update()'s work time as measured by the caller into status.timing.
+void noteUpdateWork(const ControllerConfig& c, double work_s, TickTiming& timing);
+
 // Enters SAFE_STOP holding the last good posture (a state past a limit may be a glitch or
 // the arm drifting out; either way the posture before it is where the arm should stay).
 void enterSafeStop(ControllerData& d, Fault why);
 // SAFE_STOP's joint hold at q_hold, critically damped at safe_stop_bandwidth_rad_s through
-// the mass matrix, plus gravity and Coriolis; with an unusable state only the last good
-// gravity torque (it cannot be computed). Writes d.tau.
-void safeStopTorque(const ControllerModel& m, model::DynamicsData& dyn, ControllerData& d, const RobotState& s,
-                    bool state_usable);
+// the mass matrix, plus gravity and Coriolis (d.kin, computed at this state); with an
+// unusable state only the last good gravity torque (it cannot be computed). Writes d.tau.
+void safeStopTorque(const ControllerModel& m, ControllerData& d, const RobotState& s, bool state_usable);
 
-// FK, Jacobian, twist, gravity and the damped pseudo-inverse (pinv_damping_squared).
-void computeKinematics(const ControllerModel& m, model::RobotData& kin_data, model::DynamicsData& dyn,
-                       const RobotState& s, Kinematics& k);
+// FK, Jacobian, M, C qdot and g (once each), the twist and the damped pseudo-inverse
+// (pinv_damping_squared) from J J^T's eigen-decomposition. false when KDL cannot evaluate
+// the state (a programming error once checkState passed; the caller stops safely).
+bool computeKinematics(const ControllerModel& m, model::TickDynamicsSolver& solver, const RobotState& s,
+                       Kinematics& k);
 
-// The main and the baseline estimates into status; returns f_perp (0 while the observer's
-// estimate is not valid).
+// The main and the baseline estimates into status, from this tick's terms over the step
+// dt_s; returns f_perp (0 while the observer's estimate is not valid).
 double estimateWrench(MomentumObserver& observer, StaticWrenchEstimator& static_estimator, const Kinematics& k,
-                      const RobotState& s, ControllerStatus& status);
+                      const RobotState& s, double dt_s, ControllerStatus& status);
 
 // Freezes the reference where it is now (the safest "do not move"): at rest.
 void holdHere(ControllerData& d);
@@ -151,15 +164,15 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, Contro
 
 // The rate the path runs at: 1, or slower at once where the reference would ask a joint for
 // more than reference_joint_speed_fraction of its limit; recovers within
-// reference_speed_recovery_s. qdot_ref: the reference's joint speeds.
+// reference_speed_recovery_s. qdot_ref: the reference's joint speeds; dt_s: the tick's step.
 double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velocity_limit_rad_s,
-                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale);
+                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale, double dt_s);
 // The reference of this tick into d.ref: the door's leaf (engaged door) or the path.
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d);
 
 // Past force_limit_N (in contact) the reference backs off along its normal at
 // yield_rate_per_s, and comes back once the push is below it. Updates yield_m and X_ref.
-void applyForceLimit(const ControllerConfig& c, bool in_contact, double f_perp_N, double& yield_m,
+void applyForceLimit(const ControllerConfig& c, double dt_s, bool in_contact, double f_perp_N, double& yield_m,
                      Eigen::Isometry3d& X_BasePanelRef);
 
 // Approach or hold gains, damping 2 zeta sqrt(k m_eff).
@@ -167,18 +180,17 @@ ImpedanceGains impedanceGains(const ControllerConfig& c, bool stiff);
 // Position and rotation-vector error of X against X_ref.
 Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X);
 // Co-location integral: while free and within integral_zone_m of the reference, integral_F
-// grows by integral_gain_per_s K e per second, bounded by integral_limit_N / _Nm.
-void integrateColocation(const ControllerConfig& c, bool in_contact, const Matrix6d& K, const Vector6d& e,
-                         Vector6d& integral_F);
+// grows by integral_gain_per_s K e per second (over dt_s), bounded by integral_limit_N / _Nm.
+void integrateColocation(const ControllerConfig& c, double dt_s, bool in_contact, const Matrix6d& K,
+                         const Vector6d& e, Vector6d& integral_F);
 // K e + D (V_ref - V) + integral_F + effective mass/inertia times A_ref. Sets d.gains and
 // d.integral_F on the way; stiff: hold gains.
 Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Isometry3d& X, const Vector6d& V,
                          ControllerData& d);
 
 // tau = J^T F + N^T tau_posture + g + C qdot, with joint damping on every joint (damp_all) or
-// its nullspace part only. Writes d.tau.
-void jointTorques(const ControllerModel& m, model::DynamicsData& dyn, const RobotState& s, const Vector6d& F,
-                  bool damp_all, ControllerData& d);
+// its nullspace part only (g and C qdot: d.kin's). Writes d.tau.
+void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d& F, bool damp_all, ControllerData& d);
 
 // The joint speed brake and the joint-limit springs and dampers, added to tau.
 void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& limits, const RobotState& s,

@@ -8,8 +8,25 @@
 // Lifecycle (franka_ros-like): construct with the model, the map and the config (all
 // allocation and validation here; throws std::invalid_argument naming the bad parameter),
 // start(state) once the first robot state is in (the board holds where it is), then per tick
-// setTarget(...) when a target message arrives and update(state) for the torque command;
-// stop() before the stream ends. update() does not allocate, block, throw or log.
+// update(state) for the torque command, and when a target message arrives
+// applyTarget(prepareTarget(target), t) (setTarget does both); stop() before the stream ends.
+//
+// Real-time contract (tests/cpp/test_haptic_controller.cpp checks each part):
+// - update(), applyTarget(), setUserHand(), noteUpdateWork() and resetFault() are noexcept
+//   and allocate nothing: they are the control thread's.
+// - prepareTarget() is const and may allocate (validation, up to 35 map lookups for a
+//   door's swing, the door's geometry): it reads only the model, the map and the config, so
+//   any thread may call it while the control thread runs update(). Its result is a plain
+//   copyable struct with no heap members: hand it over by value (a lock-free single-slot or
+//   ring buffer), then applyTarget() on the control thread.
+// - update() integrates the measured period: state.t_s minus the last usable state's t_s.
+//   A period <= 0 is the fault kStateTimeGoesBack (SAFE_STOP); up to config.max_period_s it
+//   is integrated as measured; above, the tick is a bounded step of max_period_s and the
+//   momentum observer restarts at the state (ControllerConfig's tick timing block).
+// - status().timing is the deadline monitor: the periods measured, those later than
+//   config.late_period_s, and update()'s work as the caller measured it with its own clock
+//   (the core has none) and reported with noteUpdateWork(), with the misses of
+//   config.update_work_budget_s.
 //
 // Modes (HapticStatus.mode):
 //   IDLE         no target: hold the current board pose, compliant.
@@ -43,6 +60,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 
 #include "hwall/control/board_trajectory.hpp"
 #include "hwall/control/controller_config.hpp"
@@ -109,6 +127,18 @@ struct RobotState {
   Eigen::VectorXd tau_measured_Nm;
 };
 
+// The deadline monitor (ControllerStatus.timing). Periods come from the states' stamps;
+// update()'s work from the caller (noteUpdateWork). Counters since start().
+struct TickTiming {
+  double period_s = 0.0;              // the last update's measured period (0 before the first)
+  double period_max_s = 0.0;
+  std::uint32_t late_periods = 0;     // measured periods above config.late_period_s
+  std::uint32_t gaps = 0;             // ... above config.max_period_s (bounded step, observer restart)
+  double update_work_s = 0.0;         // the last noteUpdateWork()
+  double update_work_max_s = 0.0;
+  std::uint32_t deadline_misses = 0;  // update works above config.update_work_budget_s
+};
+
 struct ControllerStatus {
   Mode mode = Mode::kIdle;
   Fault fault = Fault::kNone;
@@ -127,6 +157,19 @@ struct ControllerStatus {
   bool board_arrived = false;     // the reference is at its goal, the board near it and slow (ControllerConfig's
                                   // arrived_* bounds, with hysteresis)
   double contact_time_s = -1.0;   // state time of the last contact onset
+  TickTiming timing;
+};
+
+// A target checked and looked up off the control thread (prepareTarget), ready for
+// applyTarget. Plain copyable, no heap members (Eigen fixed-size and scalars only).
+struct PreparedTarget {
+  HapticTarget target;                // as received
+  Fault rejected = Fault::kNone;      // kNone: accepted; else why it is rejected
+  std::int32_t sample_index = -1;     // the orientation sample (the VR side's or the snapped one)
+  double sample_yaw_rad = 0.0;
+  double redirection_rad = 0.0;       // wrap(sample_yaw - wall_yaw)
+  bool reachable = false;             // the map's answer at the contact point
+  std::optional<DoorModel> door;      // door targets: the door, its swing cut by the map
 };
 
 class HapticController {
@@ -141,19 +184,28 @@ class HapticController {
   // The board holds where it is (IDLE). Throws std::invalid_argument on a bad first state
   // (the node must not start the torque stream without a good state).
   void start(const RobotState& state);
-  // A target message (at state time t_s). Bad targets are rejected: the board holds and
-  // status().fault says why. A kind NONE target releases the board (IDLE).
+  // A target message, checked and looked up (any thread; may allocate; reads only the
+  // model, the map and the config). Bad targets come back with `rejected` set.
+  PreparedTarget prepareTarget(const HapticTarget& target) const;
+  // The prepared target takes effect (control thread, at state time t_s; no allocation, no
+  // map lookups). A rejected one: the board holds and status().fault says why. A kind NONE
+  // target releases the board (IDLE).
+  void applyTarget(const PreparedTarget& prepared, double t_s) noexcept;
+  // applyTarget(prepareTarget(target), t_s): for tests and the closed loop (allocates).
   void setTarget(const HapticTarget& target, double t_s);
   // The latest measurement of the user's hand (any time between ticks, same thread as update).
   void setUserHand(const UserHand& hand) noexcept;
-  // One tick: the joint torque command (N m) for the next period.
-  const Eigen::VectorXd& update(const RobotState& state);
+  // One tick: the joint torque command (N m) for the next period, over the measured period.
+  const Eigen::VectorXd& update(const RobotState& state) noexcept;
+  // update()'s work time as the caller measured it (its own clock, seconds), after update():
+  // into status().timing (the deadline monitor).
+  void noteUpdateWork(double work_s) noexcept;
   // Leave SAFE_STOP (the operator's reset) if the last state was good; returns whether it did.
-  bool resetFault();
-  void stop();
+  bool resetFault() noexcept;
+  void stop() noexcept;
 
-  const ControllerStatus& status() const;
-  const ControllerConfig& config() const;
+  const ControllerStatus& status() const noexcept;
+  const ControllerConfig& config() const noexcept;
 
  private:
   struct Impl;

@@ -7,7 +7,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <kdl/chaindynparam.hpp>
+#include <kdl/chainfksolverpos_recursive.hpp>
+#include <kdl/chainjnttojacsolver.hpp>
+#include <kdl/frames.hpp>
+#include <kdl/jacobian.hpp>
 #include <kdl/jntarray.hpp>
 #include <kdl/jntspaceinertiamatrix.hpp>
 
@@ -59,5 +64,50 @@ const Eigen::VectorXd& gravityTorques(const RobotModel& model, DynamicsData& dat
 const Eigen::VectorXd& coriolisTorques(const RobotModel& model, DynamicsData& data,
                                        const Eigen::Ref<const Eigen::VectorXd>& q_rad,
                                        const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s);
+
+// The rigid-body terms of one control tick at the state's (q, qdot), each computed once and
+// shared by everything in the tick that needs them (the control law, the SAFE_STOP hold, the
+// momentum observer, the static estimator): KDL's FK, tip Jacobian, mass matrix, Coriolis and
+// gravity torques.
+struct TickDynamics {
+  void resize(int num_joints);  // every matrix and vector, once (no allocation afterwards)
+
+  Eigen::Isometry3d X_BaseTip = Eigen::Isometry3d::Identity();
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J;  // tip Jacobian, base frame, tip origin
+  Eigen::MatrixXd M_kg_m2;                     // M(q)
+  Eigen::VectorXd coriolis_Nm;                 // C(q, qdot) qdot
+  Eigen::VectorXd gravity_Nm;                  // g(q)
+};
+
+// Computes TickDynamics without throwing or allocating (the control loop's version of
+// forwardKinematics, tipJacobian, massMatrix, coriolisTorques and gravityTorques, which throw
+// on a wrong size). One per thread; construction allocates.
+class TickDynamicsSolver {
+ public:
+  explicit TickDynamicsSolver(const RobotModel& model,
+                              const Eigen::Vector3d& g_Base_m_s2 = Eigen::Vector3d(0.0, 0.0, -9.81));
+  TickDynamicsSolver(const TickDynamicsSolver&) = delete;
+  TickDynamicsSolver& operator=(const TickDynamicsSolver&) = delete;
+
+  // All of `out` at (q, qdot). false, with `out` partly written, when q, qdot or `out` do not
+  // have one value per joint (resize it first) or a KDL solver fails.
+  bool compute(const Eigen::Ref<const Eigen::VectorXd>& q_rad, const Eigen::Ref<const Eigen::VectorXd>& qdot_rad_s,
+               TickDynamics& out) noexcept;
+  // The tip pose only; false on a wrong size.
+  bool pose(const Eigen::Ref<const Eigen::VectorXd>& q_rad, Eigen::Isometry3d& X_BaseTip) noexcept;
+  int numJoints() const { return static_cast<int>(q_.rows()); }
+
+ private:
+  bool load(const Eigen::Ref<const Eigen::VectorXd>& q_rad) noexcept;
+
+  std::shared_ptr<const KDL::Chain> chain_;
+  KDL::ChainFkSolverPos_recursive fk_solver_;
+  KDL::ChainJntToJacSolver jacobian_solver_;
+  KDL::ChainDynParam dynamics_solver_;
+  KDL::JntArray q_, qdot_, torque_;
+  KDL::JntSpaceInertiaMatrix mass_;
+  KDL::Jacobian jacobian_;
+  KDL::Frame X_frame_;
+};
 
 }  // namespace hwall::model
