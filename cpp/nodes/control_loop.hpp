@@ -72,7 +72,7 @@ class ControlLoop {
   // before the torque stream: it may allocate.
   void start(const hwall::control::RobotState& state, std::int64_t wall_ns) {
     controller_.start(state);
-    next_status_s_ = state.t_s;
+    next_status_s_ = state.t_s + status_period_s_;  // this start's status is the first
     noteState(state.t_s, wall_ns);
     started_.store(true, std::memory_order_release);
     pushStatus(state.t_s, true);

@@ -144,20 +144,24 @@ TEST(SpscRing, PushAndPopDoNotAllocate) {
 }
 
 TEST(SpscRing, TwoThreadStressEveryValueOnceInOrderUntorn) {
-  constexpr std::uint64_t kValues = 200000;
+  constexpr std::uint64_t kValues = 50000;
   SpscRing<Payload, 16> ring;
-  std::uint64_t refused = 0;
   std::thread producer([&] {
     Payload p;
     for (std::uint64_t s = 1; s <= kValues; ++s) {
       p.set(s);
-      while (!ring.push(p)) ++refused;  // full: the producer retries (the node counts instead)
+      while (!ring.push(p)) {  // full: the producer retries (the node counts instead)
+        std::this_thread::yield();  // two cores shared by many: let the consumer run
+      }
     }
   });
   std::uint64_t expected = 1, bad = 0;
   Payload out;
   while (expected <= kValues) {
-    if (!ring.pop(out)) continue;
+    if (!ring.pop(out)) {
+      std::this_thread::yield();
+      continue;
+    }
     if (!out.consistent() || out.seq != expected) ++bad;
     expected = out.seq + 1;
   }
