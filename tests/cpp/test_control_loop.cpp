@@ -243,3 +243,49 @@ TEST(ControlLoop, ATargetFloodFromAnotherThreadNeverBlocksTheTicks) {
 }
 
 }  // namespace
+
+// The loop with the node's real controller (today through controller_api_shim.hpp) adds no
+// behaviour of its own: the same states and targets give the same torques, modes and
+// targets as calling the controller directly, the target applied at the next tick's time.
+#include "controller_api_shim.hpp"
+#include "hwall/map/map_file.hpp"
+
+namespace {
+
+TEST(ControlLoopWithTheController, GivesTheControllersOwnTorques) {
+  using hwall::control::HapticTarget;
+  using hwall::control::TargetKind;
+  const std::string source = HWALL_SOURCE_DIR;
+  const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(source + "/description/hwall_rig.urdf");
+  const auto map = std::make_shared<const hwall::map::ReachabilityLookup>(
+      hwall::map::readMapFile(source + "/maps/iiwa7_board_roll_fixed.hwmap"));
+  const hwall::control::ControllerConfig config;
+  hwall::nodes::ShimController direct(model, map, config), looped(model, map, config);
+  ControlLoop<hwall::nodes::ShimController, hwall::nodes::PreparedTarget> loop(looped, 0.01);
+
+  RobotState s = stateAt(0.0);
+  s.q_rad << 0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0;
+  direct.start(s);
+  loop.start(s, 0);
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 4;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.55, 0.0, 0.45);
+  for (int k = 1; k <= 300; ++k) {
+    s.t_s = k * 0.001;
+    s.q_rad[0] = 0.001 * std::sin(0.01 * k);  // a state that changes
+    if (k == 50) {
+      loop.postTarget(looped.prepareTarget(wall));
+      direct.setTarget(wall, s.t_s);  // what the loop does at its next tick
+    }
+    const Eigen::VectorXd tau_direct = direct.update(s);
+    const Eigen::VectorXd& tau_loop = loop.step(s, k);
+    ASSERT_EQ(tau_loop, tau_direct) << "tick " << k;
+    ASSERT_EQ(looped.status().mode, direct.status().mode) << "tick " << k;
+    ASSERT_EQ(looped.status().target_id, direct.status().target_id) << "tick " << k;
+  }
+  EXPECT_EQ(direct.status().target_id, 4u);
+  EXPECT_NE(direct.status().mode, Mode::kIdle);  // the target did something
+}
+
+}  // namespace
