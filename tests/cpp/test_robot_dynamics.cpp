@@ -257,4 +257,49 @@ TEST(RobotDynamics, PerTickFunctionsDoNotAllocate) {
   EXPECT_GT(g_allocations, 0);
 }
 
+// The control tick's one-pass evaluation (TickDynamicsSolver) equals KDL's separate solvers
+// (FK, Jacobian, ChainDynParam's M, C qdot and g) at random postures and speeds, and does not
+// allocate.
+TEST(TickDynamics, OnePassEqualsKdlsSolvers) {
+  const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
+  hwall::model::TickDynamicsSolver solver(model);
+  hwall::model::TickDynamics tick;
+  tick.resize(model.numJoints());
+  DynamicsData dynamics(model);
+  hwall::model::RobotData kinematics(model);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  double worst_M = 0.0, worst_C = 0.0, worst_g = 0.0, worst_J = 0.0, worst_X = 0.0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Eigen::VectorXd q(7), qdot(7);
+    for (int i = 0; i < 7; ++i) {
+      q[i] = 0.9 * unit(rng) * model.limits().upper_rad[i];
+      qdot[i] = 1.5 * unit(rng);
+    }
+    g_allocations = 0;
+    g_count_allocations = true;
+    const bool ok = solver.compute(q, qdot, tick);
+    g_count_allocations = false;
+    ASSERT_TRUE(ok);
+    EXPECT_EQ(g_allocations, 0);
+    worst_M = std::max(worst_M, (tick.M_kg_m2 - massMatrix(model, dynamics, q)).cwiseAbs().maxCoeff());
+    worst_C = std::max(worst_C, (tick.coriolis_Nm - coriolisTorques(model, dynamics, q, qdot)).cwiseAbs().maxCoeff());
+    worst_g = std::max(worst_g, (tick.gravity_Nm - gravityTorques(model, dynamics, q)).cwiseAbs().maxCoeff());
+    worst_J = std::max(worst_J, (tick.J - hwall::model::tipJacobian(model, kinematics, q)).cwiseAbs().maxCoeff());
+    worst_X = std::max(worst_X,
+                       (tick.X_BaseTip.matrix() - hwall::model::forwardKinematics(model, kinematics, q).matrix())
+                           .cwiseAbs()
+                           .maxCoeff());
+  }
+  EXPECT_LT(worst_M, 1e-12);
+  EXPECT_LT(worst_C, 1e-11);
+  EXPECT_LT(worst_g, 1e-11);
+  EXPECT_LT(worst_J, 1e-13);
+  EXPECT_LT(worst_X, 1e-13);
+  std::printf("one pass vs KDL: M %.2g, C qdot %.2g, g %.2g, J %.2g, X %.2g\n", worst_M, worst_C, worst_g, worst_J,
+              worst_X);
+  Eigen::VectorXd six = Eigen::VectorXd::Zero(6);
+  EXPECT_FALSE(solver.compute(six, six, tick)) << "wrong size: false, no throw";
+}
+
 }  // namespace

@@ -86,6 +86,7 @@ class TickDynamicsSolver {
  public:
   explicit TickDynamicsSolver(const RobotModel& model,
                               const Eigen::Vector3d& g_Base_m_s2 = Eigen::Vector3d(0.0, 0.0, -9.81));
+  ~TickDynamicsSolver();
   TickDynamicsSolver(const TickDynamicsSolver&) = delete;
   TickDynamicsSolver& operator=(const TickDynamicsSolver&) = delete;
 
@@ -108,6 +109,10 @@ class TickDynamicsSolver {
   KDL::JntSpaceInertiaMatrix mass_;
   KDL::Jacobian jacobian_;
   KDL::Frame X_frame_;
+  // The chain's segments as plain tables, and the one-pass evaluation's workspace
+  // (robot_dynamics.cpp).
+  struct Tables;
+  std::unique_ptr<Tables> tables_;
 };
 
 }  // namespace hwall::model
