@@ -57,7 +57,6 @@
 #include <std_srvs/Trigger.h>
 
 #include "control_loop.hpp"
-#include "controller_api_shim.hpp"  // TEMPORARY: see the file (deleted when rt's API is merged)
 #include "hwall/HapticStatus.h"
 #include "hwall/HapticTarget.h"
 #include "hwall/UserState.h"
@@ -77,10 +76,8 @@ using hwall::control::ControllerConfig;
 using hwall::control::ControllerStatus;
 using hwall::control::Fault;
 using hwall::control::Mode;
-// TEMPORARY (controller_api_shim.hpp): hwall::control::HapticController and
-// hwall::control::PreparedTarget once rt's API is merged.
-using Controller = hwall::nodes::ShimController;
-using PreparedTarget = hwall::nodes::PreparedTarget;
+using Controller = hwall::control::HapticController;
+using PreparedTarget = hwall::control::PreparedTarget;
 using Loop = hwall::nodes::ControlLoop<Controller, PreparedTarget>;
 using hwall::nodes::RangeCheck;
 
@@ -606,6 +603,10 @@ class ControllerNode {
     hwall::nodes::toPoseMsg(status.X_BasePanelRef, m.panel_reference);
     m.panel_speed_mps = status.V_BasePanel.head<3>().norm();
     m.contact_time = status.contact_time_s;
+    m.period_s = status.timing.period_s;
+    m.late_periods = status.timing.late_periods;
+    m.work_max_s = status.timing.update_work_max_s;
+    m.deadline_misses = status.timing.deadline_misses;
     m.state_stream_lost = gap_s > 0.0;
     m.state_gap_s = gap_s;
     m.targets_dropped = static_cast<std::uint32_t>(std::min<std::uint64_t>(snapshot.targets_dropped, UINT32_MAX));

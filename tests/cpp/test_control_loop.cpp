@@ -244,10 +244,9 @@ TEST(ControlLoop, ATargetFloodFromAnotherThreadNeverBlocksTheTicks) {
 
 }  // namespace
 
-// The loop with the node's real controller (today through controller_api_shim.hpp) adds no
+// The loop with the node's real controller adds no
 // behaviour of its own: the same states and targets give the same torques, modes and
 // targets as calling the controller directly, the target applied at the next tick's time.
-#include "controller_api_shim.hpp"
 #include "hwall/map/map_file.hpp"
 
 namespace {
@@ -260,8 +259,8 @@ TEST(ControlLoopWithTheController, GivesTheControllersOwnTorques) {
   const auto map = std::make_shared<const hwall::map::ReachabilityLookup>(
       hwall::map::readMapFile(source + "/maps/iiwa7_board_roll_fixed.hwmap"));
   const hwall::control::ControllerConfig config;
-  hwall::nodes::ShimController direct(model, map, config), looped(model, map, config);
-  ControlLoop<hwall::nodes::ShimController, hwall::nodes::PreparedTarget> loop(looped, 0.01);
+  hwall::control::HapticController direct(model, map, config), looped(model, map, config);
+  ControlLoop<hwall::control::HapticController, hwall::control::PreparedTarget> loop(looped, 0.01);
 
   RobotState s = stateAt(0.0);
   s.q_rad << 0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0;
