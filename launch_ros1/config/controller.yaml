@@ -75,7 +75,7 @@ door_rest_angle_rad: 1.0e-4         # a released door this close to shut and ...
 door_rest_rate_rad_s: 1.0e-3        # ... this slow is shut: it waits for the next push
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
 
-# Momentum observer (KDL::ChainExternalWrenchEstimator): the main force estimate.
+# Momentum observer (our own, KDL::ChainExternalWrenchEstimator's discretisation): the main force estimate.
 observer:
   sample_frequency_Hz: 1000.0       # must be 1 / tick_s
   gain_per_s: 400.0                 # bandwidth: about a 2.5 ms time constant
