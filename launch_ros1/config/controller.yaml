@@ -7,6 +7,12 @@
 status_rate_hz: 100.0               # /hwall/status at most this often (state time)
 
 tick_s: 0.001                       # the robot's state period: one update per state message (1 kHz)
+# The state stream's time base: a state not within max_state_gap_s after the last accepted one
+# (a repeat, one from the past or the far future) is skipped, the last command holds; this
+# many such states in a row on a clock of their own are a clock jump: SAFE_STOP, and
+# ~reset_fault takes the new clock.
+max_state_gap_s: 0.5                # longer than the dropouts ridden through (100 ms)
+state_jump_confirm_states: 5        # 5 ms of a consistent new clock at 1 kHz
 
 # Cartesian impedance of the panel frame (origin: centre of the touch surface; axes: base).
 approach_stiffness_N_per_m: 6000.0        # while moving to and waiting at the contact point
@@ -45,7 +51,7 @@ contact_threshold_moving_N: 8.0     # the threshold while the board's reference 
 contact_moving_speed_mps: 0.05      #   "moves": faster than this (a board that still slows to a halt counts as still)
 release_threshold_N: 1.5            # below it for release_time_s: released (back to APPROACH)
 release_time_s: 0.25
-force_limit_N: 140.0                # ISO/TS 15066 quasi-static limit for the hand/palm: past it the board yields
+force_limit_N: 140.0                # ISO/TS 15066 quasi-static limit for the hand/palm: past it the board yields (at most 140)
 yield_rate_per_s: 50.0              # how fast the reference backs off along the normal past the limit
 
 # status.board_arrived: the reference at its goal and the board this close and this slow; it
@@ -60,6 +66,9 @@ arrived_speed_leave_mps: 0.025      # half the contact speed target
 # Targets (/hwall/target).
 target_timeout_s: 0.5               # no target message for this long: stale, the board holds
 max_target_distance_m: 1.6          # contact points farther from the base are rejected
+door_max_stiffness_N_per_m: 1000.0  # a door target's spring at most this: in series with the hold stiffness
+                                    #   (20000 N/m) it feels 4.8 % soft, inside the 5 % door force target
+door_max_damping_Ns_per_m: 200.0    # a door target's damper at most this: a 0.7 m/s push meets 140 N (ISO/TS 15066)
 door_virtual_mass_kg: 0.2           # the door leaf as felt at the contact point (its inertia m ddx is felt beside k dx)
 door_contact_threshold_N: 2.0       # f_perp that starts the door's swing (lower than a wall's: a door yields anyway)
 door_max_angle_rad: 1.2             # the door opens at most this far (and only where the map says the board can follow)
@@ -71,6 +80,27 @@ door_min_swing_rad: 1.0e-3          # ... but opens at least this far
 door_rest_angle_rad: 1.0e-4         # a released door this close to shut and ...
 door_rest_rate_rad_s: 1.0e-3        # ... this slow is shut: it waits for the next push
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
+
+# Speed and separation monitoring against the user's hand (/hwall/user; in the simulated rig
+# from the simulator's truth): the board's speed toward the hand is held to what lets it brake
+# to ssm_contact_speed_mps before the hand can touch it (docs/controller.md).
+ssm_contact_speed_mps: 0.05         # issue 11: <= 0.05 m/s when contact becomes possible
+ssm_reaction_time_s: 0.05           # the impedance's lag behind its reference (1 / (zeta w) = 32 ms) plus the command link
+ssm_decel_mps2: 2.5                 # the braking the limit plans with: half of motion/accel_mps2
+ssm_hand_radius_m: 0.05             # the hand as a ball about the palm centre (palm breadth 85 to 95 mm)
+ssm_tracking_margin_m: 0.02         # the tracker's error, added to the hand
+ssm_board_half_width_m: 0.2         # the board (description/hwall_rig.urdf: 0.4 x 0.3 m)
+ssm_board_half_height_m: 0.15
+ssm_hand_timeout_s: 0.1             # a hand measured longer ago is unknown (3 frames at 30 Hz): no limit
+
+# Stalled goal: out of contact, short of its goal, slower than stall_speed_mps and no closer
+# by stall_progress_m / _rad for stall_window_s: status.goal_stalled (issue 11: within 0.5 s).
+path_lead_slow_m: 0.01              # the path slows while the board lags it by more than this ...
+path_lead_stop_m: 0.015             # ... and pauses here: a blocked board pushes 6000 N/m x 15 mm + 30 N integral = 120 N
+stall_window_s: 0.3
+stall_progress_m: 0.001
+stall_progress_rad: 0.002
+stall_speed_mps: 0.02
 
 # Momentum observer (KDL::ChainExternalWrenchEstimator): the main force estimate.
 observer:
@@ -99,7 +129,8 @@ motion:
   path: cylindrical                 # r, azimuth, z about the base axis: arcs round the robot
                                     #   (cartesian: straight chords, which cut the workspace's inner
                                     #   edge between far apart touches and run the elbow into its limit)
-  speed_mps: 1.0                    # cylindrical: the azimuth's too, along the arc at the move's radius
+  speed_mps: 1.0                    # cylindrical: the azimuth's too, along the arc at the move's radius; at most 1.4
+                                    #   (ISO/TS 15066 transient hand contact: 280 N / sqrt(0.52 kg * 75 N/mm))
   accel_mps2: 5.0
   jerk_mps3: 50.0
   yaw_rate_rad_s: 1.5

@@ -3,7 +3,9 @@
 // their fields, and a bad file is refused with its line and the field.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
+#include <type_traits>
 
 #include "hwall/control/controller_config.hpp"
 #include "hwall/sim/controller_config_yaml.hpp"
@@ -66,6 +68,31 @@ TEST(ControllerConfigYaml, BadFilesAreRefusedWithLineAndField) {
   expectRefused("posture_q_rad: [[1]]\n", 1, "posture_q_rad");
   expectRefused("[1, 2]\n", 1, "mapping");
   expectRefused("a: [\n", 2, "not valid YAML");
+}
+
+TEST(ControllerConfigRanges, UnsafeValuesAreRefusedNamingFieldValueAndRange) {
+  // Issue 11: motion/speed_mps 50 and force_limit_N 10^6 (which switched off the ISO/TS
+  // 15066 yield) started without complaint.
+  ControllerConfig c;
+  c.motion.speed_mps = 50.0;
+  c.force_limit_N = 1e6;
+  c.door_max_stiffness_N_per_m = 4000.0;  // in its own range, but too stiff under the hold stiffness
+  const std::string problems = hwall::control::validateControllerConfig(c, 7);
+  EXPECT_NE(problems.find("motion.speed_mps must be finite and in (0, 1.4] (got 50)"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("force_limit_N must be finite and in (0, 140] (got 1e+06)"), std::string::npos) << problems;
+  EXPECT_NE(problems.find("door_max_stiffness_N_per_m must be <= hold_stiffness_N_per_m / 19"), std::string::npos)
+      << problems;
+  EXPECT_EQ(hwall::control::validateControllerConfig(ControllerConfig{}, 7), "");
+}
+
+TEST(ControllerConfigRanges, EveryNumberFieldHasAnUpperBound) {
+  std::string unbounded;
+  hwall::control::visitFields(ControllerConfig{}, [&](const hwall::control::FieldSpec& f, const auto& value) {
+    using T = std::decay_t<decltype(value)>;
+    if constexpr (!std::is_same_v<T, hwall::control::BoardPath>)
+      if (!std::isfinite(f.range.max)) unbounded += std::string(f.name) + " ";
+  });
+  EXPECT_EQ(unbounded, "");
 }
 
 }  // namespace

@@ -11,7 +11,8 @@
 // (release, APPROACH); a door target, the board on the closed door, a 15 N push opens it, the
 // release lets it close; a NONE target (IDLE), an unreachable wall (UNREACHABLE), a NaN
 // target (rejected), a reachable wall sent once (APPROACH, then stale: IDLE); three NaN
-// states (SAFE_STOP), good ones, the reset (IDLE); one state with time going back (SAFE_STOP).
+// states (SAFE_STOP), good ones, the reset (IDLE); one state with time going back (SAFE_STOP
+// then; since issue 11 that state is skipped, which the replay checks instead).
 // States were stored in float32 and the expected answers computed from those rounded
 // states, so the replay feeds exactly what the recorded controller saw.
 //
@@ -99,6 +100,9 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
   double worst_Nm = 0.0, worst_t_s = 0.0;
   std::set<Mode> modes;
   bool saw_yield = false;
+  double last_t_s = -1e300;
+  bool after_time_back = false;
+  Eigen::VectorXd last_tau;
   for (std::uint32_t r = 0; r < records; ++r) {
     const char type = in.get<char>();
     if (type == 'B' || type == 'S') {
@@ -114,15 +118,31 @@ TEST(ControllerGolden, ReplayGivesTheRecordedTorquesAndModes) {
       const auto flags = in.get<std::uint8_t>();
       if (type == 'B') {
         controller.start(s);
+      } else if (after_time_back || s.t_s <= last_t_s) {
+        // Issue 11 changed this on purpose: the recording ends with one state whose time goes
+        // back, then good ones. It was a SAFE_STOP; now that state is skipped (the last command
+        // holds, kStateTimeRejected) and the good ones after it run on (state_time.hpp). From
+        // there on the recorded answers are the old rule's: the new one is checked instead.
+        const Eigen::VectorXd previous = controller.update(s).eval();
+        if (!after_time_back) {
+          EXPECT_EQ(controller.status().fault, hwall::control::Fault::kStateTimeRejected);
+          EXPECT_EQ(previous, last_tau) << "a skipped state must hold the last command";
+        }
+        EXPECT_NE(controller.status().mode, Mode::kSafeStop) << "at t = " << s.t_s;
+        after_time_back = true;
+        ++updates;
+        continue;
       } else {
         const Eigen::VectorXd& tau = controller.update(s);
         ++updates;
+        last_tau = tau;
         const double error_Nm = (tau - expected).cwiseAbs().maxCoeff();
         if (!(error_Nm <= worst_Nm)) {
           worst_Nm = error_Nm;
           worst_t_s = s.t_s;
         }
       }
+      last_t_s = s.t_s;
       const auto& st = controller.status();
       mode_mismatches += st.mode != mode || st.fault != fault;
       flag_mismatches += st.in_contact != bool(flags & 1) || st.board_arrived != bool(flags & 2);

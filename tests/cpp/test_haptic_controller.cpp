@@ -37,7 +37,8 @@ void PrintTo(Fault fault, std::ostream* out) {
   static const char* const kNames[] = {"kNone", "kStateNotFinite", "kStateWrongSize", "kJointVelocityLimit",
                                        "kJointPositionLimit", "kStateTimeGoesBack", "kTargetNotFinite",
                                        "kTargetBadKind", "kTargetOutOfRange", "kTargetBadDoor", "kTargetStale",
-                                       "kTorqueClamped"};
+                                       "kTorqueClamped", "kStateTimeRejected", "kStateTimeJump", "kTargetBadYaw",
+                                       "kTargetSampleMismatch", "kTargetOutsideMap", "kGoalStalled"};
   const auto index = static_cast<std::size_t>(fault);
   *out << (index < sizeof(kNames) / sizeof(kNames[0]) ? kNames[index] : "unknown fault ") << " ("
        << static_cast<int>(fault) << ")";
@@ -634,10 +635,8 @@ std::vector<BadState> badStates() {
        [lim](RobotState& s, const ClosedLoop&) { s.q_rad[1] = lim.upper_rad[1] + 0.01; }},
       {"PositionPastLowerLimit", Fault::kJointPositionLimit,
        [lim](RobotState& s, const ClosedLoop&) { s.q_rad[5] = lim.lower_rad[5] - 0.01; }},
-      {"TimeRepeated", Fault::kStateTimeGoesBack,
-       [](RobotState& s, const ClosedLoop& l) { s.t_s = l.lastSeenTime_s(); }},
-      {"TimeGoesBack", Fault::kStateTimeGoesBack,
-       [](RobotState& s, const ClosedLoop& l) { s.t_s = l.lastSeenTime_s() - 0.5; }},
+      // One state with a repeated or an old time is skipped, not a safe stop (issue 11):
+      // test_state_time.cpp.
   };
 }
 

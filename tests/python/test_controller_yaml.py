@@ -58,7 +58,7 @@ def test_the_schema_lists_the_fields():
     # A schema that listed nothing would let every check below pass.
     assert len(SCHEMA) >= 60, sorted(SCHEMA)
     hold = SCHEMA["hold_stiffness_N_per_m"]
-    assert hold["default"] == 20000.0 and hold["min"] == 0.0 and hold["min_open"] and hold["max"] is None
+    assert hold["default"] == 20000.0 and hold["min"] == 0.0 and hold["min_open"] and hold["max"] == 50000.0
     assert SCHEMA["observer.gain_per_s"]["key"] == "observer/gain_per_s"
     assert SCHEMA["motion.path"]["choices"] == ["cylindrical", "cartesian"]
     for name, field in SCHEMA.items():
@@ -108,3 +108,21 @@ def test_the_validation_names_a_bad_value_and_an_unknown_key():
     assert "hold_stiffness_N_per_m must be finite and > 0" in problems
     assert "hold_stifness_N_per_m is not a ControllerConfig field" in problems
     assert "motion.path has the wrong type" in _core.validate_controller_params({"motion.path": "diagonal"})
+
+
+def test_every_number_field_has_an_upper_bound():
+    # Issue 11: every parameter gets a range a real cell can run safely (map_margin_m's "< 0:
+    # the map's own" has no lower one, but an upper one).
+    unbounded = [name for name, f in SCHEMA.items() if f["type"] in ("float", "int", "vector", "vector3") and f["max"] is None]
+    assert not unbounded, f"fields without an upper bound: {unbounded}"
+
+
+@pytest.mark.parametrize("name,value,range_text", [
+    ("motion.speed_mps", 50.0, "in (0, 1.4]"),   # issue 11: started without complaint
+    ("force_limit_N", 1e6, "in (0, 140]"),       # ... and switched off the ISO/TS 15066 yield
+    ("hold_stiffness_N_per_m", 1e7, "in (0, 50000]"),
+    ("tick_s", 0.1, "in (0, 0.01]"),
+])
+def test_unsafe_values_are_refused_naming_field_value_and_range(name, value, range_text):
+    problems = _core.validate_controller_params({name: value})
+    assert f"{name} must be finite and {range_text} (got {value:g})" in problems, problems

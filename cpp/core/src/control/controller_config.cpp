@@ -107,6 +107,19 @@ void checkRelations(std::ostringstream& out, const ControllerConfig& c) {
   if (c.observer.gain_per_s * c.tick_s >= 1.0)
     out << "observer.gain_per_s times tick_s must be < 1 (got " << c.observer.gain_per_s << " per s at a " << c.tick_s
         << " s tick): the discrete observer is unstable beyond\n";
+  if (!(c.max_state_gap_s >= 2.0 * c.tick_s))
+    out << "max_state_gap_s must be >= 2 tick_s (got " << c.max_state_gap_s << " s at a " << c.tick_s
+        << " s tick): a state one lost message late must still count as on time\n";
+  if (!(c.door_max_stiffness_N_per_m * 19.0 <= c.hold_stiffness_N_per_m))
+    out << "door_max_stiffness_N_per_m must be <= hold_stiffness_N_per_m / 19 (got " << c.door_max_stiffness_N_per_m
+        << " under " << c.hold_stiffness_N_per_m << " N/m): the board renders a door in series with its hold "
+        << "stiffness, and a stiffer door would feel more than 5 % soft\n";
+  if (!(c.path_lead_stop_m > c.path_lead_slow_m))
+    out << "path_lead_stop_m must be above path_lead_slow_m (got " << c.path_lead_stop_m << " <= " << c.path_lead_slow_m
+        << ")\n";
+  if (!(c.integral_limit_N < c.force_limit_N))
+    out << "integral_limit_N must be below force_limit_N (got " << c.integral_limit_N << " >= " << c.force_limit_N
+        << "): the co-location integral alone must not push past the hand limit\n";
   if (std::abs(c.observer.sample_frequency_Hz * c.tick_s - 1.0) > 1e-6)
     out << "observer.sample_frequency_Hz must be 1 / tick_s (got " << c.observer.sample_frequency_Hz << " Hz for a "
         << c.tick_s << " s tick)\n";

@@ -46,7 +46,7 @@ Fault checkState(const ControllerModel& m, const RobotState& s, bool started, do
 
 bool isSafeStopFault(Fault fault) {
   return fault == Fault::kStateNotFinite || fault == Fault::kStateWrongSize || fault == Fault::kJointVelocityLimit ||
-         fault == Fault::kJointPositionLimit || fault == Fault::kStateTimeGoesBack;
+         fault == Fault::kJointPositionLimit || fault == Fault::kStateTimeGoesBack || fault == Fault::kStateTimeJump;
 }
 
 void enterSafeStop(ControllerData& d, Fault why) {
@@ -179,7 +179,8 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
     // The path's Cartesian limits do not bound the joints' speeds (near a singularity or
     // when the wrist turns the board, a joint turns several times faster than the board).
     d.qdot_ref.noalias() = d.kin.jt_pinv * d.trajectory.twist();
-    d.time_scale = referenceTimeScale(c, m.robot.limits().velocity_rad_s, d.qdot_ref, d.time_scale);
+    d.time_scale = std::min(referenceTimeScale(c, m.robot.limits().velocity_rad_s, d.qdot_ref, d.time_scale),
+                            std::min(d.separation_scale, d.lead_scale));  // issue 11's monitors: the hand, a blocked path
     d.trajectory.step(c.tick_s * d.time_scale);
   }
   d.ref.X_BasePanel = d.trajectory.pose();

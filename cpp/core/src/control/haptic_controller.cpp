@@ -4,11 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <stdexcept>
 #include <string>
 
 #include "hwall/control/controller_stages.hpp"
+#include "hwall/control/state_time.hpp"
+#include "hwall/control/target_validation.hpp"
 #include "hwall/geometry/angles.hpp"
 #include "hwall/model/robot_dynamics.hpp"
 
@@ -38,7 +41,8 @@ const char* toString(Fault fault) noexcept {
     case Fault::kJointPositionLimit:
       return "a joint is past its position limit: safe stop; move it back inside its range, then reset the fault";
     case Fault::kStateTimeGoesBack:
-      return "robot state time did not advance: safe stop; check the driver's clock (/use_sim_time?)";
+      return "robot state clock went back (several states agree, e.g. a restarted simulator): safe stop; reset the "
+             "fault to take the new clock";
     case Fault::kTargetNotFinite: return "target rejected: a NaN or inf in its fields; the board holds";
     case Fault::kTargetBadKind: return "target rejected: unknown kind (use NONE, STATIC_WALL or DOOR); the board holds";
     case Fault::kTargetOutOfRange:
@@ -47,6 +51,23 @@ const char* toString(Fault fault) noexcept {
       return "target rejected: door parameters invalid (width, stiffness, damping, hinge distance); the board holds";
     case Fault::kTargetStale: return "target stale: no target message within target_timeout_s; the board holds";
     case Fault::kTorqueClamped: return "a joint torque command reached its limit";
+    case Fault::kStateTimeRejected:
+      return "robot state skipped: its time is not within max_state_gap_s after the last one (a repeat, one from the "
+             "past or the far future); the last command held";
+    case Fault::kStateTimeJump:
+      return "robot state clock jumped ahead by more than max_state_gap_s (several states agree): safe stop; check the "
+             "driver's clock (/use_sim_time?), then reset the fault to take the new clock";
+    case Fault::kTargetBadYaw:
+      return "target rejected: wall_yaw_rad beyond +-2 pi or farther than the map's redirection bound from every yaw "
+             "sample (status.target_problem); the board holds";
+    case Fault::kTargetSampleMismatch:
+      return "target rejected: its sample_index contradicts wall_yaw_rad (status.target_problem names both); send -1 "
+             "or the nearest sample; the board holds";
+    case Fault::kTargetOutsideMap:
+      return "target rejected: contact point outside the reachability map's grid; the board holds";
+    case Fault::kGoalStalled:
+      return "board stalled short of its goal (status.goal_error_m, since status.stalled_since_s): blocked, or the arm "
+             "cannot get there; clear the way or send the wall elsewhere";
   }
   return "unknown fault";
 }
@@ -128,30 +149,28 @@ struct HapticController::Impl {
       d.status.target_id = t.target_id;
       return;
     }
-    if (t.kind != TargetKind::kStaticWall && t.kind != TargetKind::kDoor) return rejectTarget(Fault::kTargetBadKind);
+    // Every rule a target must keep (target_validation.hpp), with the sample and the map's answer.
+    const TargetVerdict verdict = validateTarget(config, *map, t);
+    if (verdict.fault != Fault::kNone) {
+      d.status.target_problem = verdict.message;
+      return rejectTarget(verdict.fault);
+    }
     const bool is_door = t.kind == TargetKind::kDoor;
-    bool finite = std::isfinite(t.wall_yaw_rad) && t.p_BaseContact_m.allFinite();
-    if (is_door)
-      finite = finite && t.p_BaseHinge_m.allFinite() && std::isfinite(t.door_width_m) &&
-               std::isfinite(t.door_stiffness_N_per_m) && std::isfinite(t.door_damping_Ns_per_m);
-    if (!finite) return rejectTarget(Fault::kTargetNotFinite);
-    const auto& samples = map->map().yaw_samples_rad;
-    if (t.p_BaseContact_m.norm() > config.max_target_distance_m || t.sample_index < -1 ||
-        t.sample_index >= static_cast<std::int32_t>(samples.size()))
-      return rejectTarget(Fault::kTargetOutOfRange);
-
-    // The orientation sample: the VR side's, or the nearest one.
-    std::int32_t sample = t.sample_index;
-    if (sample < 0) sample = map->snap(t.wall_yaw_rad).sample_index;
-    const double sample_yaw = samples[static_cast<std::size_t>(sample)];
+    const std::int32_t sample = verdict.sample_index;
+    const double sample_yaw = verdict.sample_yaw_rad;
 
     std::optional<DoorModel> new_door;
     if (is_door) {
       new_door = makeDoor(t, sample_yaw);
-      if (!new_door) return rejectTarget(Fault::kTargetBadDoor);
+      if (!new_door) {
+        std::snprintf(d.status.target_problem.data(), d.status.target_problem.size(), "%s",
+                      "door geometry invalid (validateDoorParams): the contact must lie within door_width_m of the "
+                      "hinge and at least 5 cm from it, the hinge in the closed board's plane");
+        return rejectTarget(Fault::kTargetBadDoor);
+      }
     }
 
-    const map::LookupResult r = lookup(sample_yaw, t.p_BaseContact_m);
+    const map::LookupResult& r = verdict.lookup;
     d.last_target_s = t_s;
     if (!stages::isSafeStopFault(d.fault)) d.fault = Fault::kNone;
     const bool new_target = !d.target_active || t.target_id != d.status.target_id || t.kind != d.target.kind;
@@ -161,6 +180,7 @@ struct HapticController::Impl {
     d.status.sample_index = sample;
     d.status.redirection_rad = geometry::wrapToPi(sample_yaw - t.wall_yaw_rad);
     d.status.reachable = r.reachable;
+    d.status.target_problem[0] = '\0';
 
     if (d.in_contact) return;  // the hand is on the board: it does not move away under it
     if (!r.reachable) {
@@ -180,7 +200,16 @@ struct HapticController::Impl {
 
   // One tick: the stages of controller_stages.hpp in order.
   const Eigen::VectorXd& update(const RobotState& s) {
-    const Fault state_fault = stages::checkState(m, s, d.started, d.last_t_s);
+    // The state's time first (state_time.hpp): an outlier is skipped, a confirmed clock jump
+    // moves the time base and safe-stops (a NaN time is checkState's).
+    Fault time_fault = Fault::kNone;
+    if (std::isfinite(s.t_s)) {
+      const StateTimeVerdict time = checkStateTime(config, s.t_s, d.started, d.last_t_s, d.state_time);
+      if (time == StateTimeVerdict::kRejected) return skipState();
+      time_fault = stateTimeFault(time);
+    }
+    Fault state_fault = stages::checkState(m, s, d.started, d.last_t_s);
+    if (state_fault == Fault::kNone) state_fault = time_fault;
     d.last_state_good = state_fault == Fault::kNone;
     if (state_fault != Fault::kNone) return unusableState(s, state_fault);
     d.last_t_s = s.t_s;
@@ -200,6 +229,8 @@ struct HapticController::Impl {
 
     stages::watchTarget(config, s.t_s, d);
     stages::detectContact(m, s.t_s, d.f_perp_N, d);
+    stages::monitorSeparation(config, s.t_s, d);
+    stages::limitPathLead(config, d);
     stages::stepReference(m, d.f_perp_N, d);
     stages::applyForceLimit(config, d.in_contact, d.f_perp_N, d.yield_m, d.ref.X_BasePanel);
     const bool stiff = d.in_contact || d.mode == Mode::kHold || (d.mode == Mode::kDoor && d.door_engaged);
@@ -209,14 +240,25 @@ struct HapticController::Impl {
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
     if (clamped && d.fault == Fault::kNone) d.fault = Fault::kTorqueClamped;
     if (!clamped && d.fault == Fault::kTorqueClamped) d.fault = Fault::kNone;
+    stages::watchGoal(config, s.t_s, d);
     stages::fillStatus(config, X, V, d);
+    return d.tau;
+  }
+
+  // A state off the time base (state_time.hpp): as if it never came. The last command holds
+  // (as the robot holds it for a lost command); the fault says so.
+  const Eigen::VectorXd& skipState() {
+    if (!stages::isSafeStopFault(d.fault)) d.fault = Fault::kStateTimeRejected;
+    d.status.fault = d.fault;
     return d.tau;
   }
 
   // A state the controller cannot act on: SAFE_STOP. A state over a limit is still usable
   // for the joint hold; one of the wrong size or with a NaN is not.
   const Eigen::VectorXd& unusableState(const RobotState& s, Fault why) {
-    const bool usable = why == Fault::kJointVelocityLimit || why == Fault::kJointPositionLimit;
+    // A clock jump's state is good but for its time (the time base has moved to it).
+    const bool usable = why == Fault::kJointVelocityLimit || why == Fault::kJointPositionLimit ||
+                        why == Fault::kStateTimeJump || why == Fault::kStateTimeGoesBack;
     stages::enterSafeStop(d, why);
     stages::safeStopTorque(m, dyn, d, s, usable);
     if (usable) d.last_t_s = s.t_s;
@@ -262,6 +304,10 @@ struct HapticController::Impl {
     d.last_t_s = s.t_s;
     d.last_target_s = s.t_s;
     d.last_state_good = true;
+    d.state_time = StateTimeOutliers{};
+    d.goal = GoalMonitor{};
+    d.separation_scale = 1.0;
+    d.lead_scale = 1.0;
     d.status = ControllerStatus{};
     stages::fillStatus(config, model::forwardKinematics(model, kin, s.q_rad), stages::Vector6d::Zero(), d);
     d.started = true;

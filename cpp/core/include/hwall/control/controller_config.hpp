@@ -25,6 +25,13 @@ namespace hwall::control {
 
 struct ControllerConfig {
   double tick_s = 1e-3;
+  // The state stream's time base (state_time.hpp): a state more than max_state_gap_s after
+  // the last accepted one, or not after it, is an outlier and is skipped; this many outliers
+  // in a row on a clock of their own are a clock jump (SAFE_STOP, resetFault takes the new
+  // clock). 0.5 s: longer than any dropout the controller rides through (the 100 ms of issue
+  // 11's fault list), short enough that no stale state is integrated as a period.
+  double max_state_gap_s = 0.5;
+  int state_jump_confirm_states = 5;  // 5 ms of a consistent new clock at 1 kHz
   // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
   // N m/rad; damping as ratio of critical for an effective mass / inertia.
   // Approach: stiff enough that the board has settled at the contact point before the hand
@@ -104,6 +111,13 @@ struct ControllerConfig {
   // Targets.
   double target_timeout_s = 0.5;
   double max_target_distance_m = 1.6;
+  // A door target's spring and damper (HapticTarget) at most these. The board renders the
+  // door through its hold impedance, in series with it: a door spring k under the hold
+  // stiffness K feels like k K / (k + K), 1000 N/m under 20000 N/m 4.8 % soft, inside issue
+  // 11's 5 % door force error. 200 N s/m: a push at 0.7 m/s (a quick hand) meets 140 N, the
+  // ISO/TS 15066 quasi-static hand limit (force_limit_N).
+  double door_max_stiffness_N_per_m = 1000.0;
+  double door_max_damping_Ns_per_m = 200.0;
   double door_virtual_mass_kg = 0.2;         // m ddx is felt beside k dx: 1 kg gave 0.5 N at a hand's 0.5 m/s^2
   double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
   double door_max_angle_rad = 1.2;
@@ -123,6 +137,42 @@ struct ControllerConfig {
   double door_rest_angle_rad = 1e-4;
   double door_rest_rate_rad_s = 1e-3;
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
+  // Speed and separation monitoring against the user's hand (separation_monitor.hpp). The
+  // board's speed toward the hand may be at most what lets it brake to ssm_contact_speed_mps
+  // (issue 11's 0.05 m/s) before the hand can touch it: with the hand's own approach speed,
+  // the controller's reaction time (the impedance's lag behind the reference: its damped
+  // time constant 1 / (zeta w) = 32 ms at 6000 N/m, 4 kg, plus the 1 to 2 ms command link
+  // and the hand measurement's age, which the monitor adds) and a braking deceleration (half
+  // of motion.accel_mps2: the board follows a slowing reference with headroom). The hand is
+  // a ball of ssm_hand_radius_m (a palm of 85 to 95 mm breadth) grown by the tracker's
+  // error, the board a ssm_board_half_width_m x ssm_board_half_height_m rectangle (the rig's
+  // 0.4 x 0.3 m board, description/hwall_rig.urdf). A hand not tracked, or measured longer
+  // than ssm_hand_timeout_s ago (3 frames of the 30 Hz depth camera), is unknown: no limit.
+  double ssm_contact_speed_mps = 0.05;
+  double ssm_reaction_time_s = 0.05;
+  double ssm_decel_mps2 = 2.5;
+  double ssm_hand_radius_m = 0.05;
+  double ssm_tracking_margin_m = 0.02;
+  double ssm_board_half_width_m = 0.2;
+  double ssm_board_half_height_m = 0.15;
+  double ssm_hand_timeout_s = 0.1;
+  // Stalled goal (goal_monitor.hpp): out of contact, short of its goal (beyond the arrived_*_leave
+  // bounds), slower than stall_speed_mps and with neither the distance nor the angle to the
+  // goal shrinking by stall_progress_m / _rad for stall_window_s, the board is stalled
+  // (status.goal_stalled, Fault::kGoalStalled). 0.3 s: issue 11 asks for a report within
+  // 0.5 s of the board stopping; a board that settles at its goal does so at 1 mm per 30 ms
+  // or faster (the approach impedance's time constant), so a 1 mm gain in 0.3 s is progress.
+  // The path pauses while the board lags its reference by more than path_lead_slow_m (slowing
+  // to a stop at path_lead_stop_m): a blocked board then meets 6000 N/m x 15 mm = 90 N (plus
+  // the integral's 30 N: 120 N, under the 140 N hand limit) instead of a pull that grows
+  // until the torques clamp (on the rig the arm then whipped round the obstacle to a joint
+  // velocity limit). Free approaches on the tests' rig lag by at most 4.4 mm.
+  double path_lead_slow_m = 0.01;
+  double path_lead_stop_m = 0.015;
+  double stall_window_s = 0.3;
+  double stall_progress_m = 0.001;
+  double stall_progress_rad = 0.002;
+  double stall_speed_mps = 0.02;
   MomentumObserverConfig observer;
   StaticWrenchEstimatorConfig static_estimator;  // the baseline estimate, status.wrench_static
   // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
@@ -164,80 +214,109 @@ struct FieldSpec {
 // Calls visitor(spec, field) for every field of `config` (ControllerConfig or const
 // ControllerConfig), in a fixed order. Field types: double, int, Eigen::VectorXd (size 0 or
 // one per joint), Eigen::Vector3d, BoardPath.
+// Every field's range is one a real cell can run safely; where a standard or the robot's
+// data sheet sets the bound it is named (docs/controller.md, "Parameter ranges"):
+//   ISO/TS 15066 Annex A, hands and fingers: quasi-static 140 N, transient 280 N, effective
+//     spring constant 75 N/mm, effective mass 0.6 kg; the largest speed of a transient
+//     contact v = F / sqrt(mu k), mu the reduced mass of the hand and the board's effective
+//     mass (4 kg): 280 / sqrt(0.52 * 75000) = 1.4 m/s;
+//   the iiwa 7 R800 (reference/iiwa7_r800.md): wrist joints A6, A7 180 deg/s = 3.14 rad/s,
+//     moving links and tool 16.1 kg, reach from the base 0.34 + 0.8 + 0.25 (flange, tool,
+//     board) = 1.4 m, FRI periods 1 to 10 ms.
+// Elsewhere the bound is a factor of about 10 around the benchmarked default (nothing
+// beyond it was ever run) or a physical limit of the quantity, said in the doc.
 template <class Config, class Visitor>
 void visitFields(Config&& c, Visitor&& visit) {
   using namespace range;
-  visit(FieldSpec{"tick_s", kPositive, "the robot's state period: one update per state message"}, c.tick_s);
-  visit(FieldSpec{"approach_stiffness_N_per_m", kPositive, "translational stiffness while moving to and waiting at the contact point"}, c.approach_stiffness_N_per_m);
-  visit(FieldSpec{"approach_rot_stiffness_Nm_per_rad", kPositive, "rotational stiffness, same"}, c.approach_rot_stiffness_Nm_per_rad);
-  visit(FieldSpec{"hold_stiffness_N_per_m", kPositive, "translational stiffness of a static wall in contact"}, c.hold_stiffness_N_per_m);
-  visit(FieldSpec{"hold_rot_stiffness_Nm_per_rad", kPositive, "rotational stiffness, same"}, c.hold_rot_stiffness_Nm_per_rad);
-  visit(FieldSpec{"damping_ratio", kPositive, "Cartesian damping, ratio of critical for the effective mass and inertia"}, c.damping_ratio);
-  visit(FieldSpec{"effective_mass_kg", kPositive, "the arm's apparent mass at the panel (damping, feed-forward)"}, c.effective_mass_kg);
-  visit(FieldSpec{"effective_inertia_kg_m2", kPositive, "the arm's apparent inertia at the panel"}, c.effective_inertia_kg_m2);
-  visit(FieldSpec{"integral_gain_per_s", kNonNegative, "free-motion co-location integral (0: off)"}, c.integral_gain_per_s);
-  visit(FieldSpec{"integral_limit_N", kNonNegative, "bound of the integral's force"}, c.integral_limit_N);
-  visit(FieldSpec{"integral_limit_Nm", kNonNegative, "bound of the integral's torque"}, c.integral_limit_Nm);
-  visit(FieldSpec{"integral_zone_m", kPositive, "the integral runs only this close to the reference"}, c.integral_zone_m);
-  visit(FieldSpec{"posture_stiffness_Nm_per_rad", kNonNegative, "nullspace posture spring"}, c.posture_stiffness_Nm_per_rad);
-  visit(FieldSpec{"posture_damping_Nm_s_per_rad", kNonNegative, "nullspace posture damper"}, c.posture_damping_Nm_s_per_rad);
-  visit(FieldSpec{"posture_q_rad", kFinite, "nullspace posture, one angle per joint; empty: the posture at start"}, c.posture_q_rad);
-  visit(FieldSpec{"pinv_damping_squared", kPositive, "lambda^2 of the damped Jacobian pseudo-inverse"}, c.pinv_damping_squared);
-  visit(FieldSpec{"joint_damping_Nm_s_per_rad", kNonNegative, "joint damping: all joints in contact, nullspace part in free motion"}, c.joint_damping_Nm_s_per_rad);
+  visit(FieldSpec{"tick_s", openClosed(0.0, 0.01), "the robot's state period (FRI: 1 to 10 ms): one update per state message"}, c.tick_s);
+  visit(FieldSpec{"max_state_gap_s", openClosed(0.0, 1.0), "a state later than this after the last accepted one is an outlier (skipped)"}, c.max_state_gap_s);
+  visit(FieldSpec{"state_jump_confirm_states", FieldRange{1.0, 100.0}, "this many outliers in a row on one clock: a clock jump (SAFE_STOP)"}, c.state_jump_confirm_states);
+  visit(FieldSpec{"approach_stiffness_N_per_m", openClosed(0.0, 20000.0), "translational stiffness while moving to and waiting at the contact point (at most the hold's default)"}, c.approach_stiffness_N_per_m);
+  visit(FieldSpec{"approach_rot_stiffness_Nm_per_rad", openClosed(0.0, 1000.0), "rotational stiffness, same"}, c.approach_rot_stiffness_Nm_per_rad);
+  visit(FieldSpec{"hold_stiffness_N_per_m", openClosed(0.0, 50000.0), "translational stiffness of a static wall in contact (2.5 x the benchmarked default)"}, c.hold_stiffness_N_per_m);
+  visit(FieldSpec{"hold_rot_stiffness_Nm_per_rad", openClosed(0.0, 1000.0), "rotational stiffness, same"}, c.hold_rot_stiffness_Nm_per_rad);
+  visit(FieldSpec{"damping_ratio", openClosed(0.0, 2.0), "Cartesian damping, ratio of critical for the effective mass and inertia"}, c.damping_ratio);
+  visit(FieldSpec{"effective_mass_kg", openClosed(0.0, 16.1), "the arm's apparent mass at the panel (damping, feed-forward); at most the moving links' and tool's 16.1 kg"}, c.effective_mass_kg);
+  visit(FieldSpec{"effective_inertia_kg_m2", openClosed(0.0, 1.5), "the arm's apparent inertia at the panel (10 x the default)"}, c.effective_inertia_kg_m2);
+  visit(FieldSpec{"integral_gain_per_s", FieldRange{0.0, 20.0}, "free-motion co-location integral (0: off; at most half the approach bandwidth, 39 rad/s)"}, c.integral_gain_per_s);
+  visit(FieldSpec{"integral_limit_N", FieldRange{0.0, 140.0}, "bound of the integral's force (at most the ISO/TS 15066 quasi-static hand limit)"}, c.integral_limit_N);
+  visit(FieldSpec{"integral_limit_Nm", FieldRange{0.0, 30.0}, "bound of the integral's torque"}, c.integral_limit_Nm);
+  visit(FieldSpec{"integral_zone_m", openClosed(0.0, 0.1), "the integral runs only this close to the reference"}, c.integral_zone_m);
+  visit(FieldSpec{"posture_stiffness_Nm_per_rad", FieldRange{0.0, 100.0}, "nullspace posture spring"}, c.posture_stiffness_Nm_per_rad);
+  visit(FieldSpec{"posture_damping_Nm_s_per_rad", FieldRange{0.0, 20.0}, "nullspace posture damper"}, c.posture_damping_Nm_s_per_rad);
+  visit(FieldSpec{"posture_q_rad", FieldRange{-geometry::kPi, geometry::kPi}, "nullspace posture, one angle per joint; empty: the posture at start"}, c.posture_q_rad);
+  visit(FieldSpec{"pinv_damping_squared", openClosed(0.0, 0.1), "lambda^2 of the damped Jacobian pseudo-inverse"}, c.pinv_damping_squared);
+  visit(FieldSpec{"joint_damping_Nm_s_per_rad", FieldRange{0.0, 50.0}, "joint damping: all joints in contact, nullspace part in free motion"}, c.joint_damping_Nm_s_per_rad);
   visit(FieldSpec{"joint_speed_brake_fraction", openClosed(0.0, 1.0), "a joint faster than this fraction of its speed limit is braked"}, c.joint_speed_brake_fraction);
-  visit(FieldSpec{"joint_speed_brake_Nm_s_per_rad", kNonNegative, "the brake, per rad/s above that"}, c.joint_speed_brake_Nm_s_per_rad);
-  visit(FieldSpec{"joint_limit_zone_rad", kPositive, "joint-limit repulsion this close to a position limit"}, c.joint_limit_zone_rad);
-  visit(FieldSpec{"joint_limit_stiffness_Nm_per_rad", kNonNegative, "joint-limit spring"}, c.joint_limit_stiffness_Nm_per_rad);
-  visit(FieldSpec{"joint_limit_damping_Nm_s_per_rad", kNonNegative, "joint-limit damper, toward the limit only"}, c.joint_limit_damping_Nm_s_per_rad);
+  visit(FieldSpec{"joint_speed_brake_Nm_s_per_rad", FieldRange{0.0, 200.0}, "the brake, per rad/s above that"}, c.joint_speed_brake_Nm_s_per_rad);
+  visit(FieldSpec{"joint_limit_zone_rad", openClosed(0.0, 0.5), "joint-limit repulsion this close to a position limit"}, c.joint_limit_zone_rad);
+  visit(FieldSpec{"joint_limit_stiffness_Nm_per_rad", FieldRange{0.0, 3000.0}, "joint-limit spring"}, c.joint_limit_stiffness_Nm_per_rad);
+  visit(FieldSpec{"joint_limit_damping_Nm_s_per_rad", FieldRange{0.0, 500.0}, "joint-limit damper, toward the limit only"}, c.joint_limit_damping_Nm_s_per_rad);
   visit(FieldSpec{"velocity_limit_fraction", openClosed(0.0, 1.0), "SAFE_STOP above this fraction of a joint's velocity limit"}, c.velocity_limit_fraction);
   visit(FieldSpec{"reference_joint_speed_fraction", openClosed(0.0, 1.0), "the path slows where a joint would pass this fraction of its limit"}, c.reference_joint_speed_fraction);
-  visit(FieldSpec{"reference_speed_recovery_s", kPositive, "time the slowed path takes back to full speed"}, c.reference_speed_recovery_s);
+  visit(FieldSpec{"reference_speed_recovery_s", openClosed(0.0, 2.0), "time the slowed path takes back to full speed"}, c.reference_speed_recovery_s);
   visit(FieldSpec{"torque_limit_fraction", openClosed(0.0, 1.0), "torque commands clamped to this fraction of the effort limits"}, c.torque_limit_fraction);
-  visit(FieldSpec{"safe_stop_bandwidth_rad_s", kPositive, "SAFE_STOP joint hold, critically damped at this bandwidth"}, c.safe_stop_bandwidth_rad_s);
-  visit(FieldSpec{"contact_threshold_N", kPositive, "f_perp above it: in contact"}, c.contact_threshold_N);
-  visit(FieldSpec{"contact_threshold_moving_N", kPositive, "the threshold while the reference moves"}, c.contact_threshold_moving_N);
-  visit(FieldSpec{"contact_moving_speed_mps", kNonNegative, "the reference 'moves': faster than this"}, c.contact_moving_speed_mps);
-  visit(FieldSpec{"release_threshold_N", kPositive, "below it for release_time_s: released"}, c.release_threshold_N);
-  visit(FieldSpec{"release_time_s", kPositive, "how long below the release threshold"}, c.release_time_s);
-  visit(FieldSpec{"force_limit_N", kPositive, "ISO/TS 15066 hand limit: past it the board yields"}, c.force_limit_N);
-  visit(FieldSpec{"yield_rate_per_s", kPositive, "how fast the reference backs off past the limit"}, c.yield_rate_per_s);
-  visit(FieldSpec{"arrived_position_m", kPositive, "board_arrived within this distance of the reference"}, c.arrived_position_m);
-  visit(FieldSpec{"arrived_position_leave_m", kPositive, "... and stays arrived until this far"}, c.arrived_position_leave_m);
-  visit(FieldSpec{"arrived_angle_rad", kPositive, "board_arrived within this rotation of the reference"}, c.arrived_angle_rad);
-  visit(FieldSpec{"arrived_angle_leave_rad", kPositive, "... and stays arrived until this far"}, c.arrived_angle_leave_rad);
-  visit(FieldSpec{"arrived_speed_mps", kPositive, "board_arrived slower than this"}, c.arrived_speed_mps);
-  visit(FieldSpec{"arrived_speed_leave_mps", kPositive, "... and stays arrived until this fast"}, c.arrived_speed_leave_mps);
-  visit(FieldSpec{"target_timeout_s", kPositive, "no target message for this long: stale, the board holds"}, c.target_timeout_s);
-  visit(FieldSpec{"max_target_distance_m", kPositive, "contact points farther from the base are rejected"}, c.max_target_distance_m);
-  visit(FieldSpec{"door_virtual_mass_kg", kPositive, "the door leaf as felt at the contact point"}, c.door_virtual_mass_kg);
-  visit(FieldSpec{"door_contact_threshold_N", kFinite, "f_perp that starts the door's swing"}, c.door_contact_threshold_N);
+  visit(FieldSpec{"safe_stop_bandwidth_rad_s", openClosed(0.0, 50.0), "SAFE_STOP joint hold, critically damped at this bandwidth"}, c.safe_stop_bandwidth_rad_s);
+  visit(FieldSpec{"contact_threshold_N", openClosed(0.0, 20.0), "f_perp above it: in contact"}, c.contact_threshold_N);
+  visit(FieldSpec{"contact_threshold_moving_N", openClosed(0.0, 40.0), "the threshold while the reference moves"}, c.contact_threshold_moving_N);
+  visit(FieldSpec{"contact_moving_speed_mps", FieldRange{0.0, 0.5}, "the reference 'moves': faster than this"}, c.contact_moving_speed_mps);
+  visit(FieldSpec{"release_threshold_N", openClosed(0.0, 20.0), "below it for release_time_s: released"}, c.release_threshold_N);
+  visit(FieldSpec{"release_time_s", openClosed(0.0, 2.0), "how long below the release threshold"}, c.release_time_s);
+  visit(FieldSpec{"force_limit_N", openClosed(0.0, 140.0), "past it the board yields: at most ISO/TS 15066's quasi-static hand limit, 140 N"}, c.force_limit_N);
+  visit(FieldSpec{"yield_rate_per_s", openClosed(0.0, 500.0), "how fast the reference backs off past the limit"}, c.yield_rate_per_s);
+  visit(FieldSpec{"arrived_position_m", openClosed(0.0, 0.05), "board_arrived within this distance of the reference"}, c.arrived_position_m);
+  visit(FieldSpec{"arrived_position_leave_m", openClosed(0.0, 0.05), "... and stays arrived until this far"}, c.arrived_position_leave_m);
+  visit(FieldSpec{"arrived_angle_rad", openClosed(0.0, 0.1), "board_arrived within this rotation of the reference"}, c.arrived_angle_rad);
+  visit(FieldSpec{"arrived_angle_leave_rad", openClosed(0.0, 0.1), "... and stays arrived until this far"}, c.arrived_angle_leave_rad);
+  visit(FieldSpec{"arrived_speed_mps", openClosed(0.0, 0.1), "board_arrived slower than this"}, c.arrived_speed_mps);
+  visit(FieldSpec{"arrived_speed_leave_mps", openClosed(0.0, 0.1), "... and stays arrived until this fast"}, c.arrived_speed_leave_mps);
+  visit(FieldSpec{"target_timeout_s", openClosed(0.0, 5.0), "no target message for this long: stale, the board holds"}, c.target_timeout_s);
+  visit(FieldSpec{"max_target_distance_m", openClosed(0.0, 1.6), "contact points farther from the base are rejected (the arm's reach: 1.4 m)"}, c.max_target_distance_m);
+  visit(FieldSpec{"door_max_stiffness_N_per_m", openClosed(0.0, 5000.0), "a door target's spring at most this (and at most hold_stiffness_N_per_m / 19: 5 % felt error)"}, c.door_max_stiffness_N_per_m);
+  visit(FieldSpec{"door_max_damping_Ns_per_m", openClosed(0.0, 1000.0), "a door target's damper at most this"}, c.door_max_damping_Ns_per_m);
+  visit(FieldSpec{"door_virtual_mass_kg", openClosed(0.0, 5.0), "the door leaf as felt at the contact point"}, c.door_virtual_mass_kg);
+  visit(FieldSpec{"door_contact_threshold_N", openClosed(0.0, 20.0), "f_perp that starts the door's swing"}, c.door_contact_threshold_N);
   visit(FieldSpec{"door_max_angle_rad", openClosed(0.0, geometry::kPi / 2.0), "the door opens at most this far"}, c.door_max_angle_rad);
-  visit(FieldSpec{"door_max_closing_speed_mps", kPositive, "the door closer's speed limit"}, c.door_max_closing_speed_mps);
-  visit(FieldSpec{"door_impact_damping_Ns_per_m", kNonNegative, "extra door damping as the leaf leaves its frame (0: off)"}, c.door_impact_damping_Ns_per_m);
-  visit(FieldSpec{"door_impact_damping_time_s", kPositive, "its decay time constant"}, c.door_impact_damping_time_s);
-  visit(FieldSpec{"door_swing_check_step_rad", kPositive, "the swing's reachability is checked at this step"}, c.door_swing_check_step_rad);
-  visit(FieldSpec{"door_min_swing_rad", kPositive, "a door opens at least this far even where the map cuts it"}, c.door_min_swing_rad);
-  visit(FieldSpec{"door_rest_angle_rad", kPositive, "a released door this close to shut ..."}, c.door_rest_angle_rad);
-  visit(FieldSpec{"door_rest_rate_rad_s", kPositive, "... and this slow is shut again"}, c.door_rest_rate_rad_s);
-  visit(FieldSpec{"map_margin_m", kFinite, "s-margin of the reachability lookup; < 0: the map's own"}, c.map_margin_m);
-  visit(FieldSpec{"observer.sample_frequency_Hz", kPositive, "momentum observer rate: must be 1 / tick_s"}, c.observer.sample_frequency_Hz);
-  visit(FieldSpec{"observer.gain_per_s", kPositive, "observer bandwidth (gain times tick_s < 1)"}, c.observer.gain_per_s);
+  visit(FieldSpec{"door_max_closing_speed_mps", openClosed(0.0, 0.5), "the door closer's speed limit"}, c.door_max_closing_speed_mps);
+  visit(FieldSpec{"door_impact_damping_Ns_per_m", FieldRange{0.0, 500.0}, "extra door damping as the leaf leaves its frame (0: off)"}, c.door_impact_damping_Ns_per_m);
+  visit(FieldSpec{"door_impact_damping_time_s", openClosed(0.0, 1.0), "its decay time constant"}, c.door_impact_damping_time_s);
+  visit(FieldSpec{"door_swing_check_step_rad", openClosed(0.0, 0.2), "the swing's reachability is checked at this step"}, c.door_swing_check_step_rad);
+  visit(FieldSpec{"door_min_swing_rad", openClosed(0.0, 0.1), "a door opens at least this far even where the map cuts it"}, c.door_min_swing_rad);
+  visit(FieldSpec{"door_rest_angle_rad", openClosed(0.0, 0.1), "a released door this close to shut ..."}, c.door_rest_angle_rad);
+  visit(FieldSpec{"door_rest_rate_rad_s", openClosed(0.0, 0.1), "... and this slow is shut again"}, c.door_rest_rate_rad_s);
+  visit(FieldSpec{"map_margin_m", FieldRange{-kInf, 0.1}, "s-margin of the reachability lookup; < 0: the map's own"}, c.map_margin_m);
+  visit(FieldSpec{"ssm_contact_speed_mps", openClosed(0.0, 0.25), "the board's speed toward the hand once contact is possible (ISO 10218-1's reduced speed 0.25 m/s at most)"}, c.ssm_contact_speed_mps);
+  visit(FieldSpec{"ssm_reaction_time_s", FieldRange{0.0, 0.5}, "the controller's lag from a lower speed limit to a slower board"}, c.ssm_reaction_time_s);
+  visit(FieldSpec{"ssm_decel_mps2", openClosed(0.0, 10.0), "the braking deceleration the approach speed limit plans with"}, c.ssm_decel_mps2);
+  visit(FieldSpec{"ssm_hand_radius_m", FieldRange{0.0, 0.15}, "the hand as a ball about the palm centre"}, c.ssm_hand_radius_m);
+  visit(FieldSpec{"ssm_tracking_margin_m", FieldRange{0.0, 0.2}, "the hand tracker's error, added to the hand"}, c.ssm_tracking_margin_m);
+  visit(FieldSpec{"ssm_board_half_width_m", openClosed(0.0, 0.5), "the board's half width (panel x)"}, c.ssm_board_half_width_m);
+  visit(FieldSpec{"ssm_board_half_height_m", openClosed(0.0, 0.5), "the board's half height (panel y)"}, c.ssm_board_half_height_m);
+  visit(FieldSpec{"ssm_hand_timeout_s", openClosed(0.0, 0.5), "a hand measured longer ago than this is unknown"}, c.ssm_hand_timeout_s);
+  visit(FieldSpec{"path_lead_slow_m", openClosed(0.0, 0.05), "the path slows while the board lags it by more than this ..."}, c.path_lead_slow_m);
+  visit(FieldSpec{"path_lead_stop_m", openClosed(0.0, 0.05), "... and stops at this lag (approach stiffness times it: the push on an obstacle)"}, c.path_lead_stop_m);
+  visit(FieldSpec{"stall_window_s", openClosed(0.0, 0.5), "no progress to the goal for this long: stalled (issue 11: report within 0.5 s)"}, c.stall_window_s);
+  visit(FieldSpec{"stall_progress_m", openClosed(0.0, 0.05), "progress: the distance to the goal shrinks by this"}, c.stall_progress_m);
+  visit(FieldSpec{"stall_progress_rad", openClosed(0.0, 0.1), "... or the angle to the goal by this"}, c.stall_progress_rad);
+  visit(FieldSpec{"stall_speed_mps", openClosed(0.0, 0.1), "a stalled board is slower than this"}, c.stall_speed_mps);
+  visit(FieldSpec{"observer.sample_frequency_Hz", FieldRange{100.0, 1000.0}, "momentum observer rate: must be 1 / tick_s"}, c.observer.sample_frequency_Hz);
+  visit(FieldSpec{"observer.gain_per_s", openClosed(0.0, 1000.0), "observer bandwidth (gain times tick_s < 1)"}, c.observer.gain_per_s);
   visit(FieldSpec{"observer.filter_constant", closedOpen(0.0, 1.0), "KDL's low-pass on the measured torques"}, c.observer.filter_constant);
-  visit(FieldSpec{"observer.pinv_eps", kPositive, "SVD threshold of the Jacobian pseudo-inverse"}, c.observer.pinv_eps);
-  visit(FieldSpec{"observer.pinv_max_iterations", kAtLeastOne, "SVD iterations"}, c.observer.pinv_max_iterations);
-  visit(FieldSpec{"observer.g_Base_m_s2", kFinite, "gravity in the base frame"}, c.observer.g_Base_m_s2);
-  visit(FieldSpec{"static_estimator.damp_below_sigma", kPositive, "baseline pinv(J^T): singular values below this are damped"}, c.static_estimator.damp_below_sigma);
-  visit(FieldSpec{"static_estimator.max_damping", kPositive, "... growing to this at sigma = 0"}, c.static_estimator.max_damping);
+  visit(FieldSpec{"observer.pinv_eps", openClosed(0.0, 0.01), "SVD threshold of the Jacobian pseudo-inverse"}, c.observer.pinv_eps);
+  visit(FieldSpec{"observer.pinv_max_iterations", FieldRange{1.0, 1000.0}, "SVD iterations"}, c.observer.pinv_max_iterations);
+  visit(FieldSpec{"observer.g_Base_m_s2", FieldRange{-10.0, 10.0}, "gravity in the base frame (each component; 9.81 m/s^2 at most in size)"}, c.observer.g_Base_m_s2);
+  visit(FieldSpec{"static_estimator.damp_below_sigma", openClosed(0.0, 1.0), "baseline pinv(J^T): singular values below this are damped"}, c.static_estimator.damp_below_sigma);
+  visit(FieldSpec{"static_estimator.max_damping", openClosed(0.0, 1.0), "... growing to this at sigma = 0"}, c.static_estimator.max_damping);
   visit(FieldSpec{"motion.path", kFinite, "cylindrical (arcs round the base axis) or cartesian (straight chords)"}, c.motion.path);
-  visit(FieldSpec{"motion.speed_mps", kPositive, "path speed limit per coordinate of the panel centre"}, c.motion.speed_mps);
-  visit(FieldSpec{"motion.accel_mps2", kPositive, "path acceleration limit"}, c.motion.accel_mps2);
-  visit(FieldSpec{"motion.jerk_mps3", kPositive, "path jerk limit"}, c.motion.jerk_mps3);
-  visit(FieldSpec{"motion.yaw_rate_rad_s", kPositive, "yaw rate limit"}, c.motion.yaw_rate_rad_s);
-  visit(FieldSpec{"motion.yaw_accel_rad_s2", kPositive, "yaw acceleration limit"}, c.motion.yaw_accel_rad_s2);
-  visit(FieldSpec{"motion.yaw_jerk_rad_s3", kPositive, "yaw jerk limit"}, c.motion.yaw_jerk_rad_s3);
-  visit(FieldSpec{"motion.replan_tolerance_m", kPositive, "goal moves smaller than this are ignored while moving"}, c.motion.replan_tolerance_m);
-  visit(FieldSpec{"motion.replan_tolerance_rad", kPositive, "goal turns smaller than this are ignored while moving"}, c.motion.replan_tolerance_rad);
-  visit(FieldSpec{"motion.min_arc_radius_m", kPositive, "cylindrical: the azimuth's limits are the arc's at the move's radius, at least this"}, c.motion.min_arc_radius_m);
+  visit(FieldSpec{"motion.speed_mps", openClosed(0.0, 1.4), "path speed limit per coordinate of the panel centre (ISO/TS 15066 transient hand contact: 1.4 m/s)"}, c.motion.speed_mps);
+  visit(FieldSpec{"motion.accel_mps2", openClosed(0.0, 20.0), "path acceleration limit"}, c.motion.accel_mps2);
+  visit(FieldSpec{"motion.jerk_mps3", openClosed(0.0, 500.0), "path jerk limit"}, c.motion.jerk_mps3);
+  visit(FieldSpec{"motion.yaw_rate_rad_s", openClosed(0.0, 3.14), "yaw rate limit (the wrist's 180 deg/s)"}, c.motion.yaw_rate_rad_s);
+  visit(FieldSpec{"motion.yaw_accel_rad_s2", openClosed(0.0, 80.0), "yaw acceleration limit"}, c.motion.yaw_accel_rad_s2);
+  visit(FieldSpec{"motion.yaw_jerk_rad_s3", openClosed(0.0, 800.0), "yaw jerk limit"}, c.motion.yaw_jerk_rad_s3);
+  visit(FieldSpec{"motion.replan_tolerance_m", openClosed(0.0, 0.01), "goal moves smaller than this are ignored while moving"}, c.motion.replan_tolerance_m);
+  visit(FieldSpec{"motion.replan_tolerance_rad", openClosed(0.0, 0.05), "goal turns smaller than this are ignored while moving"}, c.motion.replan_tolerance_rad);
+  visit(FieldSpec{"motion.min_arc_radius_m", openClosed(0.0, 1.4), "cylindrical: the azimuth's limits are the arc's at the move's radius, at least this"}, c.motion.min_arc_radius_m);
 }
 
 // Every problem of the config, one line each, naming the parameter and its valid range;
@@ -248,7 +327,8 @@ void visitFields(Config&& c, Visitor&& visit) {
 //   contact_threshold_N < force_limit_N, release_threshold_N < door_contact_threshold_N,
 //   arrived_*_m/_rad/_mps <= the matching arrived_*_leave_*,
 //   observer.gain_per_s * tick_s < 1, observer.sample_frequency_Hz = 1 / tick_s,
-//   posture_q_rad empty or one value per joint.
+//   posture_q_rad empty or one value per joint, max_state_gap_s >= 2 tick_s,
+//   door_max_stiffness_N_per_m <= hold_stiffness_N_per_m / 19, integral_limit_N < force_limit_N.
 std::string validateControllerConfig(const ControllerConfig& config, int num_joints);
 
 // "motion.path" values.

@@ -8,12 +8,15 @@
 //   (SAFE_STOP: safeStopTorque)
 //   watchTarget           a target that stopped coming is not followed any more
 //   detectContact         contact onset and release, and the mode changes they cause
-//   stepReference         the board's reference: the path (slowed for the joints) or the door
+//   monitorSeparation     the hand's speed and separation limit (separation_monitor.hpp)
+//   limitPathLead         the path pauses while the board cannot follow (goal_monitor.hpp)
+//   stepReference         the board's reference: the path (slowed for the joints and the hand) or the door
 //   applyForceLimit       past force_limit_N the reference backs off along the normal
 //   impedanceWrench       gains, pose error, co-location integral -> Cartesian wrench
 //   jointTorques          J^T F, nullspace posture, joint damping, gravity and Coriolis
 //   addJointLimitTorques  joint speed brake and joint-limit springs/dampers
 //   clampTorque           torque_limit_fraction of the effort limits
+//   watchGoal             the stalled goal (goal_monitor.hpp)
 //   fillStatus            status, board_arrived
 //
 // Each stage reads and writes only what its signature names; none allocates (the caller
@@ -31,6 +34,9 @@
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/control/door.hpp"
 #include "hwall/control/force_estimation.hpp"
+#include "hwall/control/goal_monitor.hpp"
+#include "hwall/control/separation_monitor.hpp"
+#include "hwall/control/state_time.hpp"
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_dynamics.hpp"
 #include "hwall/model/robot_model.hpp"
@@ -96,6 +102,14 @@ struct ControllerData {
   double last_target_s = 0.0;
   HapticTarget target;
   UserHand hand;  // the last measurement of the user's hand (setUserHand)
+  // Issue 11's monitors: the state clock's outliers (state_time.hpp), the hand's speed and
+  // separation limit and the reference's time scale it asks for (separation_monitor.hpp),
+  // the stalled goal (goal_monitor.hpp).
+  StateTimeOutliers state_time;
+  SeparationLimit separation;
+  double separation_scale = 1.0;
+  double lead_scale = 1.0;  // the path's pause while the board cannot follow (goal_monitor.hpp)
+  GoalMonitor goal;
   ControllerStatus status;
   BoardTrajectory trajectory;
   std::optional<DoorModel> door;

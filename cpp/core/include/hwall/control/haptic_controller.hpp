@@ -42,6 +42,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "hwall/control/board_trajectory.hpp"
@@ -63,7 +64,7 @@ enum class Fault : std::uint8_t {
   kStateWrongSize,      // not one value per joint: SAFE_STOP
   kJointVelocityLimit,  // |qdot_i| above velocity_limit_fraction of its limit: SAFE_STOP
   kJointPositionLimit,  // q_i past its limit: SAFE_STOP
-  kStateTimeGoesBack,   // the state's time did not advance: SAFE_STOP
+  kStateTimeGoesBack,   // the state clock went back (confirmed, state_time.hpp): SAFE_STOP, resetFault takes it
   kTargetNotFinite,     // a target with NaN/inf: rejected, the board holds
   kTargetBadKind,       // unknown kind: rejected
   kTargetOutOfRange,    // contact point farther than max_target_distance_m from the base,
@@ -71,6 +72,13 @@ enum class Fault : std::uint8_t {
   kTargetBadDoor,       // door parameters invalid (see validateDoorParams): rejected
   kTargetStale,         // no target message for target_timeout_s: the board holds
   kTorqueClamped,       // a joint torque hit its limit this tick (informational)
+  // Issue 11 (state_time.hpp, target_validation.hpp, goal_monitor.hpp):
+  kStateTimeRejected,   // a state not in (last, last + max_state_gap_s]: skipped, the last command holds
+  kStateTimeJump,       // the state clock jumped ahead (confirmed): SAFE_STOP, resetFault takes the new clock
+  kTargetBadYaw,        // wall_yaw_rad beyond +-2 pi or farther than the map's redirection bound from every sample
+  kTargetSampleMismatch,  // the VR side's sample_index is not within the redirection bound of wall_yaw_rad
+  kTargetOutsideMap,    // contact point outside the map's grid: the map knows nothing there
+  kGoalStalled,         // the board stopped short of its goal (status.goal_error_m): informational
 };
 const char* toString(Fault fault) noexcept;
 
@@ -127,6 +135,18 @@ struct ControllerStatus {
   bool board_arrived = false;     // the reference is at its goal, the board near it and slow (ControllerConfig's
                                   // arrived_* bounds, with hysteresis)
   double contact_time_s = -1.0;   // state time of the last contact onset
+  // Speed and separation monitoring (separation_monitor.hpp): the hand's distance to the
+  // board (less the hand's radius and the tracker's margin; +inf while the hand is unknown)
+  // and the board's speed limit toward it now (+inf: none).
+  double separation_m = std::numeric_limits<double>::infinity();
+  double approach_speed_limit_mps = std::numeric_limits<double>::infinity();
+  // Stalled goal (goal_monitor.hpp): the board's distance to its goal, and whether it has
+  // stopped short of it (Fault::kGoalStalled while the fault slot is free) since stalled_since_s.
+  double goal_error_m = 0.0;
+  bool goal_stalled = false;
+  double stalled_since_s = -1.0;
+  // The last rejected target's problem in words (validateTarget), naming the field and its value.
+  std::array<char, 192> target_problem{};
 };
 
 class HapticController {

@@ -1,0 +1,209 @@
+// Stalled goal (issue 11, deliverable 6): the board blocked on its way to its goal, on the
+// demo's rig (launch_ros1/config/sim.yaml) with the demo's controller (controller.yaml),
+// through hwall::sim::ClosedLoop. Cases:
+//   obstacle  seeded static-wall targets (reachable on the map, 0.2 to 0.45 m from the
+//             board's start) with an obstacle across the way: a stiff plane (50 kN/m, 200 N s/m,
+//             on board_link at the panel centre) normal to the path, placed 30 to 70 % of
+//             the way; the board presses on it and stops;
+//   hip_wall  issue 11's hip-height walls (base z 0.04 m) at a few places in front of the robot:
+//             whatever stops them short (the cart, a joint limit) is the case's obstacle.
+// Per case: the moment the board stops progressing, from the TRUTH (the first time DART's
+// panel came within 1 mm of the distance to the goal it then stayed at, measured at the
+// report), and the controller's report (status.goal_stalled first true). Printed:
+//   stalled_goal_detect_s   the largest report delay over the cases that stalled
+//   per case: where, how far short, the delay, and whether a 30 N push of a user on the
+//   stalled board (along -n, 0.5 s) was detected as contact (mode HOLD).
+// Cases in which the board reached its goal (a hip wall the arm can reach), or met the
+// obstacle with its face (contact, HOLD: the controller takes it for a hand), say so and do
+// not count; a case neither reported nor ended so within 6 s is a miss (stalled_goal_missed).
+//
+//   build/bench/bench_stalled_goal [--cases N] [--seed S]
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "bench_rig.hpp"
+#include "hwall/control/haptic_controller.hpp"
+#include "hwall/sim/closed_loop.hpp"
+
+namespace {
+
+using hwall::control::HapticTarget;
+using hwall::control::Mode;
+using hwall::control::TargetKind;
+
+struct Obstacle {  // a plane: points p with n . (p - point) > 0 are inside it
+  Eigen::Vector3d point_Base_m;
+  Eigen::Vector3d n_Base;
+};
+
+struct Case {
+  std::string name;
+  Eigen::Vector3d goal_m;
+  double yaw_rad = 0.0;
+  std::optional<Obstacle> obstacle;
+};
+
+struct Outcome {
+  bool stalled = false;
+  bool reached = false;
+  bool contact_instead = false;  // the obstacle pushed on the board's face: taken for a hand (HOLD)
+  double short_m = 0.0;
+  double detect_s = 0.0;
+  bool push_detected = false;
+  Mode mode_at_report = Mode::kIdle;
+};
+
+constexpr double kObstacleStiffness_N_per_m = 50000.0;
+constexpr double kObstacleDamping_Ns_per_m = 200.0;
+
+Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
+  hwall::sim::ClosedLoop loop(config);
+  for (int i = 0; i < 200; ++i) loop.tick();  // settle
+  HapticTarget t;
+  t.kind = TargetKind::kStaticWall;
+  t.target_id = 1;
+  t.wall_yaw_rad = c.yaw_rad;
+  t.p_BaseContact_m = c.goal_m;
+  loop.streamTarget(t);
+  std::vector<double> time_s, distance_m;
+  Outcome out;
+  const auto obstacleForce = [&] {
+    if (!c.obstacle) return;
+    const Eigen::Vector3d p = loop.truth().X_BasePanel.translation();
+    const double depth = c.obstacle->n_Base.dot(p - c.obstacle->point_Base_m);
+    if (depth <= 0.0) return;
+    const double into_mps = c.obstacle->n_Base.dot(loop.truth().v_BasePanel_mps);
+    const double f_N = std::max(0.0, kObstacleStiffness_N_per_m * depth + kObstacleDamping_Ns_per_m * into_mps);
+    loop.applyExternalForce("board_link", -f_N * c.obstacle->n_Base, Eigen::Vector3d(0.0, 0.0, 0.0025));
+  };
+  const int max_ticks = 6000;
+  int report_tick = -1;
+  for (int k = 0; k < max_ticks; ++k) {
+    obstacleForce();
+    loop.tick();
+    time_s.push_back(loop.time_s());
+    distance_m.push_back((loop.truth().X_BasePanel.translation() - c.goal_m).norm());
+    if (loop.status().goal_stalled) {
+      report_tick = k;
+      break;
+    }
+    if (loop.status().in_contact) {
+      out.contact_instead = true;
+      out.short_m = distance_m.back();
+      return out;
+    }
+    if (loop.status().board_arrived && k > 100) {
+      out.reached = true;
+      out.short_m = distance_m.back();
+      return out;
+    }
+  }
+  if (report_tick < 0) {
+    out.short_m = distance_m.back();
+    return out;
+  }
+  out.stalled = true;
+  out.mode_at_report = loop.status().mode;
+  out.short_m = distance_m.back();
+  std::size_t stop = distance_m.size() - 1;
+  for (std::size_t i = 0; i < distance_m.size(); ++i) {
+    if (distance_m[i] <= out.short_m + 1e-3) {
+      stop = i;
+      break;
+    }
+  }
+  out.detect_s = time_s.back() - time_s[stop];
+  // A user pushes the stalled board: 30 N along -n for 0.5 s.
+  for (int k = 0; k < 500; ++k) {
+    obstacleForce();
+    const Eigen::Vector3d n = loop.truth().X_BasePanel.linear().col(2);
+    loop.applyExternalForce("board_link", -30.0 * n, Eigen::Vector3d(0.0, 0.0, 0.0025));
+    loop.tick();
+    out.push_detected = out.push_detected || loop.status().in_contact;
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int cases = 6;
+  unsigned seed = 11;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--cases") && i + 1 < argc) cases = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = static_cast<unsigned>(std::atoi(argv[++i]));
+    else {
+      std::fprintf(stderr, "usage: %s [--cases N] [--seed S]\n", argv[0]);
+      return 2;
+    }
+  }
+  const hwall::sim::ClosedLoopConfig config = hwall::bench::demoLoopConfig();
+  hwall::bench::printRig("bench_stalled_goal", config.rig);
+  std::printf("# controller: %s; stall_window_s %.3f\n", hwall::bench::demoControllerConfigPath().c_str(),
+              config.controller.stall_window_s);
+
+  std::vector<Case> all;
+  {
+    // The board's start on the demo rig (home posture) is about (0.805, 0, 0.487), facing +x.
+    hwall::sim::ClosedLoop probe(config);
+    probe.tick();
+    const Eigen::Vector3d start = probe.truth().X_BasePanel.translation();
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    int made = 0;
+    for (int attempt = 0; made < cases && attempt < 1000; ++attempt) {
+      const Eigen::Vector3d goal = start + Eigen::Vector3d(-0.1 + 0.2 * u(rng), -0.4 + 0.8 * u(rng), -0.3 + 0.6 * u(rng));
+      const double yaw = (-20.0 + 40.0 * u(rng)) * M_PI / 180.0;
+      const double travel = (goal - start).norm();
+      if (travel < 0.2 || travel > 0.45) continue;
+      const auto r = probe.map().lookup(probe.map().map().yaw_samples_rad[probe.map().snap(yaw).sample_index], goal);
+      if (!r.reachable) continue;
+      const double fraction = 0.3 + 0.4 * u(rng);
+      const Eigen::Vector3d way = (goal - start).normalized();
+      Case c{"obstacle_" + std::to_string(made), goal, yaw, Obstacle{start + fraction * (goal - start), way}};
+      all.push_back(c);
+      ++made;
+    }
+  }
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.70, 0.0, 0.04), Eigen::Vector3d(0.80, -0.15, 0.04),
+                                   Eigen::Vector3d(0.65, 0.20, 0.04)})
+    all.push_back(Case{"hip_wall", p, 0.0, std::nullopt});
+
+  double detect_max_s = 0.0;
+  int stalled = 0, pushes_detected = 0, missed = 0;
+  for (const Case& c : all) {
+    const Outcome o = run(config, c);
+    std::printf("# case %-11s goal (%.3f, %.3f, %.3f) yaw %5.1f deg: ", c.name.c_str(), c.goal_m.x(), c.goal_m.y(),
+                c.goal_m.z(), c.yaw_rad * 180.0 / M_PI);
+    if (o.stalled) {
+      ++stalled;
+      pushes_detected += o.push_detected ? 1 : 0;
+      detect_max_s = std::max(detect_max_s, o.detect_s);
+      std::printf("stalled %.1f mm short in %s, reported %.3f s after it stopped; user's 30 N push %s\n",
+                  1e3 * o.short_m, hwall::control::toString(o.mode_at_report), o.detect_s,
+                  o.push_detected ? "detected as contact" : "NOT detected");
+    } else if (o.contact_instead) {
+      std::printf("blocked on its face: contact detected (HOLD) %.1f mm short, no stall: not counted\n", 1e3 * o.short_m);
+    } else if (o.reached) {
+      std::printf("reached its goal (%.1f mm), no stall: not counted\n", 1e3 * o.short_m);
+    } else {
+      ++missed;
+      std::printf("NOT reported in 6 s, %.1f mm short\n", 1e3 * o.short_m);
+    }
+  }
+  std::printf("stalled_goal_cases: %d\n", stalled);
+  std::printf("stalled_goal_detect_s: %.3f\n", detect_max_s);
+  std::printf("stalled_goal_missed: %d\n", missed);
+  std::printf("stalled_goal_push_detected: %d/%d\n", pushes_detected, stalled);
+  return 0;
+}

@@ -1,0 +1,63 @@
+#include "hwall/control/goal_monitor.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "hwall/control/controller_stages.hpp"
+#include "hwall/geometry/angles.hpp"
+
+namespace hwall::control {
+
+void monitorGoal(const ControllerConfig& c, double t_s, bool watching, const Eigen::Vector4d& goal,
+                 const Eigen::Isometry3d& X, const Eigen::Vector3d& v_mps, GoalMonitor& g) noexcept {
+  const Eigen::Vector3d n_Base = X.linear().col(2);
+  const double error_m = (goal.head<3>() - X.translation()).norm();
+  const double error_rad = std::abs(geometry::wrapToPi(goal[3] - std::atan2(n_Base.y(), n_Base.x())));
+  g.error_m = error_m;
+  const bool new_goal = !((goal - g.goal).cwiseAbs().maxCoeff() <= 1e-9);  // NaN (none yet) counts as new
+  const bool at_goal = error_m <= c.arrived_position_leave_m && error_rad <= c.arrived_angle_leave_rad;
+  if (!watching || new_goal || at_goal) {
+    g.goal = goal;
+    g.best_error_m = error_m;
+    g.best_error_rad = error_rad;
+    g.last_progress_t_s = t_s;
+    g.stalled = false;
+    return;
+  }
+  if (error_m < g.best_error_m - c.stall_progress_m || error_rad < g.best_error_rad - c.stall_progress_rad) {
+    g.best_error_m = error_m;
+    g.best_error_rad = error_rad;
+    g.last_progress_t_s = t_s;
+  }
+  g.stalled = t_s - g.last_progress_t_s >= c.stall_window_s && v_mps.norm() < c.stall_speed_mps;
+}
+
+double pathLeadTimeScale(const ControllerConfig& c, const Eigen::Vector3d& p_ref, const Eigen::Vector3d& p) noexcept {
+  const double lead_m = (p_ref - p).norm();
+  if (!(lead_m > c.path_lead_slow_m)) return 1.0;
+  return std::max(0.0, (c.path_lead_stop_m - lead_m) / (c.path_lead_stop_m - c.path_lead_slow_m));
+}
+
+namespace stages {
+
+void limitPathLead(const ControllerConfig& c, ControllerData& d) noexcept {
+  const bool reference_free = !d.in_contact && !(d.mode == Mode::kDoor && d.door_engaged);
+  d.lead_scale = reference_free ? pathLeadTimeScale(c, d.ref.X_BasePanel.translation(), d.kin.X_BasePanel.translation())
+                                : 1.0;
+}
+
+void watchGoal(const ControllerConfig& c, double t_s, ControllerData& d) noexcept {
+  const bool going = d.mode == Mode::kApproach || (d.mode == Mode::kDoor && !d.door_engaged);
+  // Held back on purpose by the speed and separation monitoring: not a stall.
+  const bool held_for_hand = d.separation_scale < 1.0;
+  const bool watching = going && d.target_active && d.status.reachable && !d.in_contact && !held_for_hand;
+  monitorGoal(c, t_s, watching, d.trajectory.goal(), d.kin.X_BasePanel, d.kin.V_BasePanel.head<3>(), d.goal);
+  d.status.goal_error_m = d.goal.error_m;
+  d.status.goal_stalled = d.goal.stalled;
+  d.status.stalled_since_s = d.goal.stalled ? d.goal.last_progress_t_s : -1.0;
+  if (d.goal.stalled && (d.fault == Fault::kNone || d.fault == Fault::kTorqueClamped)) d.fault = Fault::kGoalStalled;
+  if (!d.goal.stalled && d.fault == Fault::kGoalStalled) d.fault = Fault::kNone;
+}
+
+}  // namespace stages
+}  // namespace hwall::control
