@@ -2,7 +2,7 @@
 // demo's rig (launch_ros1/config/sim.yaml) with the demo's controller (controller.yaml),
 // through hwall::sim::ClosedLoop. Cases:
 //   obstacle  seeded static-wall targets (reachable on the map, 0.2 to 0.45 m from the
-//             board's start) with an obstacle across the way: a stiff plane (50 kN/m, 200 N s/m,
+//             board's start) with an obstacle across the way: a padded plane (5 kN/m, 100 N s/m,
 //             on board_link at the panel centre) normal to the path, placed 30 to 70 % of
 //             the way; the board presses on it and stops;
 //   hip_wall  issue 11's hip-height walls (base z 0.04 m) at a few places in front of the robot:
@@ -61,10 +61,14 @@ struct Outcome {
   double detect_s = 0.0;
   bool push_detected = false;
   Mode mode_at_report = Mode::kIdle;
+  Mode mode_at_end = Mode::kIdle;
+  int fault_at_end = 0;
 };
 
-constexpr double kObstacleStiffness_N_per_m = 50000.0;
-constexpr double kObstacleDamping_Ns_per_m = 200.0;
+// A padded obstacle (a box with foam on it): a 50 kN/m plane met at 0.4 m/s tripped a joint
+// velocity limit (SAFE_STOP) on the rebound, which is no stall.
+constexpr double kObstacleStiffness_N_per_m = 5000.0;
+constexpr double kObstacleDamping_Ns_per_m = 100.0;
 
 Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
   hwall::sim::ClosedLoop loop(config);
@@ -110,6 +114,8 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
   }
   if (report_tick < 0) {
     out.short_m = distance_m.back();
+    out.mode_at_end = loop.status().mode;
+    out.fault_at_end = static_cast<int>(loop.status().fault);
     return out;
   }
   out.stalled = true;
@@ -175,10 +181,18 @@ int main(int argc, char** argv) {
       ++made;
     }
   }
-  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.70, 0.0, 0.04), Eigen::Vector3d(0.80, -0.15, 0.04),
-                                   Eigen::Vector3d(0.65, 0.20, 0.04)})
-    all.push_back(Case{"hip_wall", p, 0.0, std::nullopt});
-
+  // Hip-height walls (base z 0.04 m, issue 11) on the map, at a few places and yaws.
+  {
+    hwall::sim::ClosedLoop probe(config);
+    for (double x : {0.55, 0.75})
+      for (double y : {-0.3, 0.0, 0.3})
+        for (double yaw_deg : {-30.0, 30.0}) {
+          const Eigen::Vector3d p(x, y, 0.04);
+          const double yaw = yaw_deg * M_PI / 180.0;
+          const auto r = probe.map().lookup(probe.map().map().yaw_samples_rad[probe.map().snap(yaw).sample_index], p);
+          if (r.reachable) all.push_back(Case{"hip_wall", p, yaw, std::nullopt});
+        }
+  }
   double detect_max_s = 0.0;
   int stalled = 0, pushes_detected = 0, missed = 0;
   for (const Case& c : all) {
@@ -198,7 +212,8 @@ int main(int argc, char** argv) {
       std::printf("reached its goal (%.1f mm), no stall: not counted\n", 1e3 * o.short_m);
     } else {
       ++missed;
-      std::printf("NOT reported in 6 s, %.1f mm short\n", 1e3 * o.short_m);
+      std::printf("NOT reported in 6 s, %.1f mm short (mode %s, fault %d)\n", 1e3 * o.short_m,
+                  hwall::control::toString(o.mode_at_end), o.fault_at_end);
     }
   }
   std::printf("stalled_goal_cases: %d\n", stalled);

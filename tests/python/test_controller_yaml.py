@@ -105,7 +105,7 @@ def test_the_yaml_passes_the_controller_validation():
 def test_the_validation_names_a_bad_value_and_an_unknown_key():
     # The checks above would pass on a validator that says nothing.
     problems = _core.validate_controller_params({"hold_stiffness_N_per_m": -1.0, "hold_stifness_N_per_m": 1.0})
-    assert "hold_stiffness_N_per_m must be finite and > 0" in problems
+    assert "hold_stiffness_N_per_m must be finite and in (0, 50000] (got -1)" in problems
     assert "hold_stifness_N_per_m is not a ControllerConfig field" in problems
     assert "motion.path has the wrong type" in _core.validate_controller_params({"motion.path": "diagonal"})
 
