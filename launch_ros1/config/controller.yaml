@@ -84,8 +84,8 @@ map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: 
 # Speed and separation monitoring against the user's hand (/hwall/user; in the simulated rig
 # from the simulator's truth): the board's speed toward the hand is held to what lets it brake
 # to ssm_contact_speed_mps before the hand can touch it (docs/controller.md).
-ssm_contact_speed_mps: 0.05         # issue 11: <= 0.05 m/s when contact becomes possible
-ssm_reaction_time_s: 0.05           # the impedance's lag behind its reference (1 / (zeta w) = 32 ms) plus the command link
+ssm_contact_speed_mps: 0.04         # issue 11 wants <= 0.05 m/s of the board, which overshoots its reference a little (0.0516 at 0.05)
+ssm_reaction_time_s: 0.1            # the board's lag behind a slowing reference: 50 ms let it meet a hand at 0.057 m/s (test_separation_monitor)
 ssm_decel_mps2: 2.5                 # the braking the limit plans with: half of motion/accel_mps2
 ssm_hand_radius_m: 0.05             # the hand as a ball about the palm centre (palm breadth 85 to 95 mm)
 ssm_tracking_margin_m: 0.02         # the tracker's error, added to the hand

@@ -134,6 +134,9 @@ hwall::sim::ClosedLoopConfig loopConfig() {
   return config;
 }
 
+// Issue 11: the board's speed toward the hand once contact is possible.
+constexpr double kIssueContactSpeed_mps = 0.05;
+
 struct ReachOutcome {
   double max_speed_toward_hand_when_possible_mps = 0.0;  // true board speed along u, separation <= 0
   bool contact_became_possible = false;
@@ -155,7 +158,7 @@ ReachOutcome runReach(const Eigen::Vector3d& goal_m, double target_lead_s, doubl
   const Reach reach{goal_m + Eigen::Vector3d(0.6, 0.15, 0.1), goal_m + Eigen::Vector3d(c.ssm_hand_radius_m, 0, 0),
                     t_target + target_lead_s - reach_s, reach_s};
   ReachOutcome out;
-  for (int i = 0; i < static_cast<int>((target_lead_s + 0.5) / 1e-3); ++i) {
+  for (int i = 0; i < static_cast<int>((target_lead_s + 2.0) / 1e-3); ++i) {
     const double t_next = loop.time_s() + 1e-3;
     UserHand hand;
     hand.t_s = t_next;
@@ -176,11 +179,14 @@ ReachOutcome runReach(const Eigen::Vector3d& goal_m, double target_lead_s, doubl
 }
 
 TEST(SeparationMonitorClosedLoop, AQuickHandThatComesFirstMeetsASlowBoard) {
-  // The target 0.45 s before contact, a 0.45 s reach: the board (about 0.3 m to go) cannot be
-  // there first; without the monitor it met the hand at speed.
-  const ReachOutcome out = runReach(Eigen::Vector3d(0.75, 0.25, 0.65), 0.45, 0.45);
+  // The wall 0.12 m in front of the board (toward the user), the hand on it 0.2 s after the
+  // target: the board, still on its way toward the hand, would meet it at speed (without the
+  // monitor at 0.28 m/s; with a 50 ms reaction time in the braking curve at 0.057 m/s); it
+  // must come on at ssm_contact_speed_mps at most once contact is possible.
+  const ReachOutcome out = runReach(Eigen::Vector3d(0.92, 0.0, 0.50), 0.2, 0.2);
   ASSERT_TRUE(out.contact_became_possible);
-  EXPECT_LE(out.max_speed_toward_hand_when_possible_mps, ControllerConfig{}.ssm_contact_speed_mps);
+  EXPECT_FALSE(out.arrived_before_possible);
+  EXPECT_LE(out.max_speed_toward_hand_when_possible_mps, kIssueContactSpeed_mps);
 }
 
 TEST(SeparationMonitorClosedLoop, AHandThatComesLateFindsTheBoardInPlace) {
@@ -188,7 +194,7 @@ TEST(SeparationMonitorClosedLoop, AHandThatComesLateFindsTheBoardInPlace) {
   const ReachOutcome out = runReach(Eigen::Vector3d(0.75, 0.25, 0.65), 1.5, 0.6);
   ASSERT_TRUE(out.contact_became_possible);
   EXPECT_TRUE(out.arrived_before_possible);
-  EXPECT_LE(out.max_speed_toward_hand_when_possible_mps, ControllerConfig{}.ssm_contact_speed_mps);
+  EXPECT_LE(out.max_speed_toward_hand_when_possible_mps, kIssueContactSpeed_mps);
 }
 
 }  // namespace

@@ -139,17 +139,19 @@ struct ControllerConfig {
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   // Speed and separation monitoring against the user's hand (separation_monitor.hpp). The
   // board's speed toward the hand may be at most what lets it brake to ssm_contact_speed_mps
-  // (issue 11's 0.05 m/s) before the hand can touch it: with the hand's own approach speed,
-  // the controller's reaction time (the impedance's lag behind the reference: its damped
-  // time constant 1 / (zeta w) = 32 ms at 6000 N/m, 4 kg, plus the 1 to 2 ms command link
-  // and the hand measurement's age, which the monitor adds) and a braking deceleration (half
+  // before the hand can touch it (0.04 m/s: issue 11 asks for 0.05 m/s of the board, which
+  // overshoots its reference's speed by a few percent: 0.0516 m/s at 0.05): with the hand's own approach speed,
+  // the controller's reaction time (the board's lag behind a slowing reference: the
+  // impedance's damped time constant 1 / (zeta w) is 32 ms at 6000 N/m and 4 kg, but with
+  // 50 ms the board met a hand that came first at 0.057 m/s in test_separation_monitor;
+  // 100 ms holds it; the hand measurement's age the monitor adds) and a braking deceleration (half
   // of motion.accel_mps2: the board follows a slowing reference with headroom). The hand is
   // a ball of ssm_hand_radius_m (a palm of 85 to 95 mm breadth) grown by the tracker's
   // error, the board a ssm_board_half_width_m x ssm_board_half_height_m rectangle (the rig's
   // 0.4 x 0.3 m board, description/hwall_rig.urdf). A hand not tracked, or measured longer
   // than ssm_hand_timeout_s ago (3 frames of the 30 Hz depth camera), is unknown: no limit.
-  double ssm_contact_speed_mps = 0.05;
-  double ssm_reaction_time_s = 0.05;
+  double ssm_contact_speed_mps = 0.04;
+  double ssm_reaction_time_s = 0.1;
   double ssm_decel_mps2 = 2.5;
   double ssm_hand_radius_m = 0.05;
   double ssm_tracking_margin_m = 0.02;
