@@ -572,6 +572,13 @@ class ControllerNode {
     }
   }
 
+  // The faults of a rejected target: the status then says the problem in words as well.
+  static bool isTargetRejection(Fault f) {
+    return f == Fault::kTargetNotFinite || f == Fault::kTargetBadKind || f == Fault::kTargetOutOfRange ||
+           f == Fault::kTargetBadDoor || f == Fault::kTargetBadYaw || f == Fault::kTargetSampleMismatch ||
+           f == Fault::kTargetOutsideMap;
+  }
+
   // gap_s > 0: the state stream is lost (the watchdog's status, stamped now).
   void publishStatus(const hwall::nodes::StatusSnapshot& snapshot, const ros::Time& stamp, double gap_s) {
     last_snapshot_ = snapshot;
@@ -607,6 +614,9 @@ class ControllerNode {
     m.late_periods = status.timing.late_periods;
     m.work_max_s = status.timing.update_work_max_s;
     m.deadline_misses = status.timing.deadline_misses;
+    m.goal_stalled = status.goal_stalled;
+    m.hand_separation_m = std::isfinite(status.separation_m) ? status.separation_m : -1.0;  // -1: hand unknown
+    m.ssm_speed_limit_mps = std::isfinite(status.approach_speed_limit_mps) ? status.approach_speed_limit_mps : -1.0;
     m.state_stream_lost = gap_s > 0.0;
     m.state_gap_s = gap_s;
     m.targets_dropped = static_cast<std::uint32_t>(std::min<std::uint64_t>(snapshot.targets_dropped, UINT32_MAX));
@@ -619,6 +629,7 @@ class ControllerNode {
                     params_.state_timeout_s);
       fault.append(fault.empty() ? "" : "; ").append(text);
     }
+    if (isTargetRejection(status.fault) && status.target_problem[0] != '\0') fault.append(fault.empty() ? "" : ": ").append(status.target_problem.data());
     target_fault_.appendTo(fault);
     user_fault_.appendTo(fault);
     m.fault = fault;
