@@ -1,3 +1,8 @@
+# THE IDEAL RIG: launch_ros1/config/sim.yaml's robot, room, friction and sensor noise with
+# every realism part off (rigid joints, an instant command link, no torque rate limit, no
+# safety monitoring, no brakes): the rig every figure described before issue 11. The
+# benchmarks print its figures beside the realistic rig's; tests/cpp/
+# test_rig_world_ideal_golden.cpp holds it to a recording of the RigWorld of before.
 # Parameters of hwall_sim_node (launch_ros1/sim.launch, session.launch). Units in the names.
 # The rig's keys are the fields of hwall::sim::RigWorldConfig (cpp/sim/include/hwall/sim/
 # rig_world_fields.hpp: name, range, meaning); the benchmarks and the closed-loop harness load
@@ -20,6 +25,15 @@ random_link_mass_error: 0.0 # e.g. 0.1 for +-10 % on every link's mass (drawn fr
 seed: 1
 self_collision: true
 room: true                  # floor (z = 0) and four walls: collide, and the camera sees them
+# --- Realism: all off (sim.yaml has them on, with their sources). ---
+elastic_joints:
+  enabled: false
+command_link:
+  enabled: false
+torque_rate_limit_Nm_s: []   # none (explicit, so that this file read over sim.yaml is ideal too)
+safety:
+  enabled: false
+brakes: false
 # The simulated Kinect (enabled by the launch file's camera:=true).
 camera:
   rate_hz: 30.0
