@@ -10,6 +10,7 @@
 #include "hwall/control/goal_monitor.hpp"
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/testing/code_rig_loop.hpp"
 
 namespace {
 
@@ -83,15 +84,7 @@ TEST(GoalMonitor, ProgressANewGoalArrivalOrSpeedIsNoStall) {
   }
 }
 
-hwall::sim::ClosedLoopConfig loopConfig() {
-  hwall::sim::ClosedLoopConfig config;
-  config.rig.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
-  config.rig.q0_rad = Eigen::VectorXd(7);
-  config.rig.q0_rad << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
-  config.rig.q0_rad *= M_PI / 180.0;
-  config.map_path = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
-  return config;
-}
+hwall::sim::ClosedLoopConfig loopConfig() { return hwall::testing::codeRigLoopConfig(); }
 
 // An obstacle across the board's sideways way (+y): a padded plane (5 kN/m, 100 N s/m) at y = kObstacleY_m.
 constexpr double kObstacleY_m = 0.10;

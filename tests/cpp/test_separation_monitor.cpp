@@ -12,6 +12,7 @@
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/control/separation_monitor.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/testing/code_rig_loop.hpp"
 
 namespace {
 
@@ -124,15 +125,7 @@ struct Reach {
   }
 };
 
-hwall::sim::ClosedLoopConfig loopConfig() {
-  hwall::sim::ClosedLoopConfig config;
-  config.rig.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
-  config.rig.q0_rad = Eigen::VectorXd(7);
-  config.rig.q0_rad << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
-  config.rig.q0_rad *= M_PI / 180.0;
-  config.map_path = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
-  return config;
-}
+hwall::sim::ClosedLoopConfig loopConfig() { return hwall::testing::codeRigLoopConfig(); }
 
 // Issue 11: the board's speed toward the hand once contact is possible.
 constexpr double kIssueContactSpeed_mps = 0.05;

@@ -10,6 +10,7 @@
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/control/state_time.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/testing/code_rig_loop.hpp"
 
 namespace {
 
@@ -64,15 +65,7 @@ TEST(StateTime, ConsistentOutliersAreAClockJumpThatMovesTheBase) {
   EXPECT_EQ(hwall::control::stateTimeFault(StateTimeVerdict::kRejected), Fault::kStateTimeRejected);
 }
 
-hwall::sim::ClosedLoopConfig loopConfig() {
-  hwall::sim::ClosedLoopConfig config;
-  config.rig.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
-  config.rig.q0_rad = Eigen::VectorXd(7);
-  config.rig.q0_rad << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
-  config.rig.q0_rad *= M_PI / 180.0;
-  config.map_path = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
-  return config;
-}
+hwall::sim::ClosedLoopConfig loopConfig() { return hwall::testing::codeRigLoopConfig(); }
 
 double panelTravel_m(hwall::sim::ClosedLoop& loop, const Eigen::Vector3d& p0) {
   return (loop.truth().X_BasePanel.translation() - p0).norm();

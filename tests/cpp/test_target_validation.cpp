@@ -14,6 +14,7 @@
 #include "hwall/geometry/angles.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/testing/code_rig_loop.hpp"
 
 namespace {
 
@@ -191,13 +192,7 @@ TEST_P(HostileTarget, IsRejectedAndTheBoardHolds) {
     case 2: t.door_width_m = kNaN; expected = Fault::kTargetNotFinite; break;
     case 3: t = door(); t.door_stiffness_N_per_m = 1e12; expected = Fault::kTargetBadDoor; break;
   }
-  hwall::sim::ClosedLoopConfig config;
-  config.rig.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
-  config.rig.q0_rad = Eigen::VectorXd(7);
-  config.rig.q0_rad << 0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0;
-  config.rig.q0_rad *= kDeg;
-  config.map_path = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
-  hwall::sim::ClosedLoop loop(config);
+  hwall::sim::ClosedLoop loop(hwall::testing::codeRigLoopConfig());
   for (int i = 0; i < 50; ++i) loop.tick();
   const Eigen::Vector3d p0 = loop.truth().X_BasePanel.translation();
   loop.streamTarget(t);
