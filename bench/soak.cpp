@@ -7,11 +7,13 @@
 // the map's samples, hip-height walls). The VR side streams each episode's target from the
 // start of its walk.
 //
-// Deadline monitor (until the controller's own status().timing exists, see the report): a
-// tick misses its deadline when update()'s measured wall time exceeds --budget-us (default
-// 1000: the whole 1 kHz period); also counted: update() thread CPU time over the budget and
-// over 200 us (tick_cpu_max's target), and state stamps whose period differs from the rig's
-// step by more than 1 us. A SAFE_STOP is unplanned (no fault is injected); the operator
+// Deadline monitor: the controller's own (status().timing, fed by ClosedLoop with update()'s
+// measured wall time through noteUpdateWork): soak_missed_deadlines is its deadline_misses
+// (work above controller.yaml's update_work_budget_s) and soak_late_periods its late periods
+// (state stamps more than late_period_s apart). Also counted by the bench itself: ticks whose
+// update() wall time or thread CPU time exceeds --budget-us (default 1000: the whole 1 kHz
+// period), CPU time over 200 us (tick_cpu_max's target), and state stamps whose period differs
+// from the rig's step by more than 1 us. A SAFE_STOP is unplanned (no fault is injected); the operator
 // resets it once the arm rests so that the session goes on, and it is counted.
 // Memory: VmRSS at the start (after the loop is built), after 10 % of the session and at the
 // end. The loop keeps no per-tick record (ClosedLoopConfig::keep_update_times = false).
@@ -249,9 +251,14 @@ int main(int argc, char** argv) {
     std::printf("soak_sim_s: %.1f\n", loop.time_s());
     std::printf("soak_wall_s: %.1f\n", wall_s);
     std::printf("soak_sim_per_wall: %.3f   (sim seconds per wall second: > 1 is faster than real time)\n", loop.time_s() / wall_s);
-    std::printf("soak_missed_deadlines: %ld   (ticks whose update() wall time > %.0f us; the controller's own deadline "
-                "monitor, status().timing, is not on main yet)\n",
-                missed_wall, budget_us);
+    const hwall::control::TickTiming& timing = loop.status().timing;
+    std::printf("soak_missed_deadlines: %u   (the controller's deadline monitor: update() work above "
+                "update_work_budget_s %.0f us; longest %.1f us)\n",
+                timing.deadline_misses, 1e6 * loop.controller().config().update_work_budget_s,
+                1e6 * timing.update_work_max_s);
+    std::printf("soak_late_periods: %u   (the controller's monitor: state periods above late_period_s; longest %.3f ms)\n",
+                timing.late_periods, 1e3 * timing.period_max_s);
+    std::printf("soak_ticks_over_budget_wall: %ld   (update() wall time > %.0f us)\n", missed_wall, budget_us);
     std::printf("soak_missed_deadlines_cpu: %ld   (update() thread CPU time > %.0f us)\n", missed_cpu, budget_us);
     std::printf("soak_ticks_over_200us_cpu: %ld\n", over_200us_cpu);
     std::printf("soak_bad_state_periods: %ld   (state stamp periods off the %.0f us step by > 1 us)\n", bad_periods, 1e6 * dt);

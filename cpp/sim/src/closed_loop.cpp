@@ -212,6 +212,8 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
   last_update_us_ = std::chrono::duration<double, std::micro>(end - begin).count();
   last_update_cpu_us_ = 1e6 * static_cast<double>(cpu_end.tv_sec - cpu_begin.tv_sec) +
                         1e-3 * static_cast<double>(cpu_end.tv_nsec - cpu_begin.tv_nsec);
+  // The controller's deadline monitor gets the work time as the node reports it (its clock).
+  controller_.noteUpdateWork(1e-6 * last_update_us_);
   if (config_.keep_update_times) {
     update_us_.push_back(last_update_us_);
     update_cpu_us_.push_back(last_update_cpu_us_);
