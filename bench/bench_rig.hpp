@@ -49,10 +49,19 @@ inline hwall::sim::ClosedLoopConfig demoLoopConfig() {
   return config;
 }
 
+// The controller's joint stiffness is a fact of the robot, not a tuning: on a rig with rigid
+// joints, or one that reports the link position, the controller gets none (it reads the
+// position as reported) - the controller one would configure for that robot.
+inline void matchControllerToRig(hwall::sim::ClosedLoopConfig& config) {
+  if (!config.rig.elastic_joints.enabled || config.rig.elastic_joints.reported_position != "motor")
+    config.controller.joint_stiffness_Nm_per_rad.resize(0);
+}
+
 // The same loop on the ideal rig (sim_ideal.yaml).
 inline hwall::sim::ClosedLoopConfig idealLoopConfig() {
   hwall::sim::ClosedLoopConfig config = demoLoopConfig();
   config.rig = idealRigConfig();
+  matchControllerToRig(config);
   return config;
 }
 

@@ -1017,6 +1017,7 @@ int main(int argc, char** argv) {
     const auto bench_begin = std::chrono::steady_clock::now();
     ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml: realistic), controller (controller.yaml) and map
     if (!g_rig_file.empty()) config.rig = hwall::sim::loadRigWorldConfigFile(g_rig_file, config.rig);
+    hwall::bench::matchControllerToRig(config);
     for (const std::string& o : g_overrides) {
       const std::size_t eq = o.find('=');
       if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
@@ -1029,6 +1030,7 @@ int main(int argc, char** argv) {
     // The ideal rig (sim_ideal.yaml) with the same controller: its figures beside the realistic ones.
     ClosedLoopConfig ideal_config = config;
     ideal_config.rig = hwall::bench::idealRigConfig();
+    hwall::bench::matchControllerToRig(ideal_config);
     const bool run_ideal = !g_real_only;
     const TouchScript script;
     printLoadAverage("at start");

@@ -11,6 +11,17 @@ max_period_s: 0.002                 # longer measured periods are a gap: bounded
 late_period_s: 0.0015               # status timing counts periods above this ...
 update_work_budget_s: 0.0005        # ... and update() work above this (the node measures it)
 
+# Elastic joints and the delayed command path (issue 11; docs/controller.md, "Elastic joints").
+# The iiwa reports the motor-side position; the law works on the link side q = theta - tau_J / K.
+# ASSUMPTION: K is the robot's identified joint stiffness. No published identification of the
+# iiwa 7 exists: these are the simulated rig's (launch_ros1/config/sim.yaml); on the real robot
+# identify them (a static push against each joint, K = delta tau_J / delta theta) and set them here.
+joint_stiffness_Nm_per_rad: [10000.0, 10000.0, 6000.0, 6000.0, 4000.0, 2000.0, 2000.0]
+link_rate_filter_s: 0.002           # low-pass of d(tau_J)/dt in the link-side velocity
+damp_motor_velocity: 1              # the joint-space damping acts on the motor velocity (collocated)
+loop_delay_s: 0.003                 # FRI's 1-2 ms plus the state's period: the damping each joint gets ...
+damping_phase_lag_rad: 0.6          # ... is at most this * M_ii / loop_delay_s (phase margin 90 - 34 deg)
+
 # Cartesian impedance of the panel frame (origin: centre of the touch surface; axes: base).
 approach_stiffness_N_per_m: 6000.0        # while moving to and waiting at the contact point
 approach_rot_stiffness_Nm_per_rad: 300.0  #   (softer left the board still settling when the hand came)

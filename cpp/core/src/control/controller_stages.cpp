@@ -20,6 +20,16 @@ void ControllerData::resize(int n) {
   tau_null.setZero(n);
   qdot_ref.setZero(n);
   null_projector.setZero(n, n);
+  link.q_rad.setZero(n);
+  link.qdot_rad_s.setZero(n);
+  link.tau_measured_Nm.setZero(n);
+  tau_J_previous.setZero(n);
+  deflection_rate_rad_s.setZero(n);
+  qdot_damped_rad_s.setZero(n);
+  D_joint.setZero(n, n);
+  JtD.setZero(n, 6);
+  law_offset_rad.setZero(n);
+  damping_scale.setOnes(n);
   kin.rigid.resize(n);
   kin.J.setZero(6, n);
   kin.g_Nm.setZero(n);
@@ -84,6 +94,67 @@ void safeStopTorque(const ControllerModel& m, ControllerData& d, const RobotStat
   d.tau.noalias() = d.kin.rigid.M_kg_m2 * d.tau_null;
   d.gravity_good = d.kin.g_Nm;
   d.tau += d.kin.g_Nm + d.kin.rigid.coriolis_Nm;
+}
+
+void linkState(const ControllerConfig& c, const RobotState& s, double dt_s, bool restart, ControllerData& d) {
+  RobotState& l = d.link;
+  l.t_s = s.t_s;
+  l.tau_measured_Nm = s.tau_measured_Nm;
+  const Eigen::VectorXd& K = c.joint_stiffness_Nm_per_rad;
+  if (K.size() != s.q_rad.size()) {
+    l.q_rad = s.q_rad;
+    l.qdot_rad_s = s.qdot_rad_s;
+    d.qdot_damped_rad_s = s.qdot_rad_s;
+    return;
+  }
+  if (restart || !d.link_started) {
+    d.deflection_rate_rad_s.setZero();
+  } else {
+    // First-order low-pass of the sensor's finite difference (its noise over one period
+    // would otherwise reach the damping: 0.05 N m / 2000 N m/rad / 1 ms = 0.025 rad/s).
+    const double alpha = dt_s / (c.link_rate_filter_s + dt_s);
+    for (Eigen::Index i = 0; i < K.size(); ++i) {
+      const double raw = (s.tau_measured_Nm[i] - d.tau_J_previous[i]) / (K[i] * dt_s);
+      d.deflection_rate_rad_s[i] += alpha * (raw - d.deflection_rate_rad_s[i]);
+    }
+  }
+  d.tau_J_previous = s.tau_measured_Nm;
+  d.link_started = true;
+  l.q_rad = s.q_rad - s.tau_measured_Nm.cwiseQuotient(K);
+  l.qdot_rad_s = s.qdot_rad_s - d.deflection_rate_rad_s;
+  d.qdot_damped_rad_s = c.damp_motor_velocity != 0 ? s.qdot_rad_s : l.qdot_rad_s;
+}
+
+Eigen::Isometry3d lawPose(const ControllerConfig& c, const Matrix6d& K_Cart, const Kinematics& k, const RobotState& s,
+                          ControllerData& d) {
+  const Eigen::VectorXd& K = c.joint_stiffness_Nm_per_rad;
+  if (K.size() != s.q_rad.size()) return k.X_BasePanel;
+  for (Eigen::Index i = 0; i < K.size(); ++i) {
+    double k_ii = 0.0;
+    for (int r = 0; r < 6; ++r) k_ii += K_Cart(r, r) * k.J(r, i) * k.J(r, i);
+    const double b = k_ii > 0.0 ? std::min(1.0, c.link_torque_feedback_max * K[i] / k_ii) : 1.0;
+    d.law_offset_rad[i] = (1.0 - b) * (s.tau_measured_Nm[i] - k.g_Nm[i]) / K[i];
+  }
+  // Small offsets (mrad): first order through J.
+  const Vector6d dX = k.J * d.law_offset_rad;
+  Eigen::Isometry3d X = k.X_BasePanel;
+  X.translation() += dX.head<3>();
+  const double angle = dX.tail<3>().norm();
+  if (angle > 0.0) X.linear() = Eigen::AngleAxisd(angle, dX.tail<3>() / angle).toRotationMatrix() * X.linear();
+  return X;
+}
+
+void boundDelayedDamping(const ControllerConfig& c, const Eigen::MatrixXd& M, Eigen::MatrixXd& D,
+                         Eigen::VectorXd& scale) {
+  scale.setOnes();
+  if (!(c.loop_delay_s > 0.0)) return;
+  for (Eigen::Index i = 0; i < D.rows(); ++i) {
+    const double bound = c.damping_phase_lag_rad * M(i, i) / c.loop_delay_s;
+    if (D(i, i) > bound && D(i, i) > 0.0) scale[i] = std::sqrt(bound / D(i, i));
+  }
+  // S D S: a congruence, so D stays symmetric positive semi-definite (passive).
+  for (Eigen::Index i = 0; i < D.rows(); ++i)
+    for (Eigen::Index j = 0; j < D.cols(); ++j) D(i, j) *= scale[i] * scale[j];
 }
 
 bool computeKinematics(const ControllerModel& m, model::TickDynamicsSolver& solver, const RobotState& s,
@@ -273,7 +344,9 @@ Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Iso
   d.gains = impedanceGains(c, stiff);
   const Vector6d e = poseError(d.ref.X_BasePanel, X);
   integrateColocation(c, d.dt_s, d.in_contact, d.gains.K, e, d.integral_F);
-  Vector6d F = d.gains.K * e + d.gains.D * (d.ref.V - V) + d.integral_F;
+  // -D V is applied in joint space (jointTorques), where the loop delay bounds it.
+  (void)V;
+  Vector6d F = d.gains.K * e + d.gains.D * d.ref.V + d.integral_F;
   F.head<3>() += c.effective_mass_kg * d.ref.A.head<3>();
   F.tail<3>() += c.effective_inertia_kg_m2 * d.ref.A.tail<3>();
   return F;
@@ -293,7 +366,13 @@ void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d&
   if (!damp_all) d.tau_null.noalias() -= c.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
   d.tau.noalias() = d.null_projector * d.tau_null;
   d.tau += d.tau_task + d.kin.g_Nm + d.kin.rigid.coriolis_Nm;
-  if (damp_all) d.tau.noalias() -= c.joint_damping_Nm_s_per_rad * s.qdot_rad_s;
+  // The damping in joint space: the Cartesian part J^T D J (D_Cart (V_ref - V) with V = J
+  // qdot) and the joint damping, bounded for the loop delay joint by joint.
+  d.JtD.noalias() = d.kin.J.transpose() * d.gains.D;  // workspaces: no temporaries
+  d.D_joint.noalias() = d.JtD * d.kin.J;
+  if (damp_all) d.D_joint.diagonal().array() += c.joint_damping_Nm_s_per_rad;
+  boundDelayedDamping(c, d.kin.rigid.M_kg_m2, d.D_joint, d.damping_scale);
+  d.tau.noalias() -= d.D_joint * d.qdot_damped_rad_s;
 }
 
 void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& lim, const RobotState& s,

@@ -204,12 +204,15 @@ struct HapticController::Impl {
   }
 
   // One tick: the stages of controller_stages.hpp in order.
-  const Eigen::VectorXd& update(const RobotState& s) noexcept {
-    const Fault state_fault = stages::checkState(m, s, d.started, d.last_t_s);
+  const Eigen::VectorXd& update(const RobotState& reported) noexcept {
+    const Fault state_fault = stages::checkState(m, reported, d.started, d.last_t_s);
     d.last_state_good = state_fault == Fault::kNone;
-    if (state_fault != Fault::kNone) return unusableState(s, state_fault);
-    const bool gap = stages::stepPeriod(config, s.t_s - d.last_t_s, d);
-    d.last_t_s = s.t_s;
+    if (state_fault != Fault::kNone) return unusableState(reported, state_fault);
+    const bool gap = stages::stepPeriod(config, reported.t_s - d.last_t_s, d);
+    d.last_t_s = reported.t_s;
+    // From here on the link side (elastic joints) or the state as reported.
+    stages::linkState(config, reported, d.dt_s, gap, d);
+    const RobotState& s = d.link;
     d.q_good = s.q_rad;
 
     // KDL fails only on sizes (checked) or a changed chain: stop safely if it ever does.
@@ -240,7 +243,8 @@ struct HapticController::Impl {
     stages::stepReference(m, d.f_perp_N, d);
     stages::applyForceLimit(config, d.dt_s, d.in_contact, d.f_perp_N, d.yield_m, d.ref.X_BasePanel);
     const bool stiff = d.in_contact || d.mode == Mode::kHold || (d.mode == Mode::kDoor && d.door_engaged);
-    const stages::Vector6d F = stages::impedanceWrench(config, stiff, X, V, d);
+    const Eigen::Isometry3d X_law = stages::lawPose(config, stages::impedanceGains(config, stiff).K, d.kin, s, d);
+    const stages::Vector6d F = stages::impedanceWrench(config, stiff, X_law, V, d);
     stages::jointTorques(m, s, F, stiff || d.mode == Mode::kDoor, d);
     stages::addJointLimitTorques(config, model.limits(), s, d.tau);
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
@@ -252,8 +256,11 @@ struct HapticController::Impl {
 
   // A state the controller cannot act on: SAFE_STOP. A state over a limit is still usable
   // for the joint hold; one of the wrong size or with a NaN is not.
-  const Eigen::VectorXd& unusableState(const RobotState& s, Fault why) noexcept {
+  const Eigen::VectorXd& unusableState(const RobotState& reported, Fault why) noexcept {
     bool usable = why == Fault::kJointVelocityLimit || why == Fault::kJointPositionLimit;
+    // A usable state is held on its link side, like q_hold (q_good).
+    if (usable) stages::linkState(config, reported, d.dt_s, false, d);
+    const RobotState& s = usable ? d.link : reported;
     // The hold needs this state's M, g and C qdot.
     usable = usable && stages::computeKinematics(m, solver, s, d.kin);
     stages::enterSafeStop(d, why);
@@ -273,8 +280,9 @@ struct HapticController::Impl {
     return d.trajectory.reset(X.translation(), std::atan2(n_Base.y(), n_Base.x())) != TrajectoryResult::kInvalidInput;
   }
 
-  void start(const RobotState& s) {
+  void start(const RobotState& reported) {
     const int n = model.numJoints();
+    const RobotState& s = reported;
     if (s.q_rad.size() != n || s.qdot_rad_s.size() != n || s.tau_measured_Nm.size() != n)
       throw std::invalid_argument("HapticController::start: the state must have " + std::to_string(n) +
                                   " values in q, qdot and tau (got " + std::to_string(s.q_rad.size()) + ", " +
@@ -283,6 +291,14 @@ struct HapticController::Impl {
     d.started = false;
     const Fault f = stages::checkState(m, s, d.started, d.last_t_s);
     if (f != Fault::kNone) throw std::invalid_argument(std::string("HapticController::start: ") + toString(f));
+    startOnLinkSide(reported);
+  }
+
+  void startOnLinkSide(const RobotState& reported) {
+    const int n = model.numJoints();
+    d.link_started = false;
+    stages::linkState(config, reported, config.tick_s, true, d);
+    const RobotState& s = d.link;
     if (!stages::computeKinematics(m, solver, s, d.kin) || !resetReferenceTo(s.q_rad))
       throw std::invalid_argument("HapticController::start: KDL cannot evaluate the robot model at this state");
     d.posture = config.posture_q_rad.size() == n ? config.posture_q_rad : s.q_rad;

@@ -40,6 +40,38 @@ struct ControllerConfig {
   double late_period_s = 1.5e-3;
   double update_work_budget_s = 5e-4;
   // ---- end of tick timing ------------------------------------------------------------------
+  // ---- Elastic joints and a delayed command path (issue 11, the realistic rig) ------------
+  // The iiwa's joints are series-elastic and it reports the MOTOR-side position theta; its
+  // torque sensors read the spring, tau_J = K (theta - q). With joint_stiffness_Nm_per_rad
+  // (one per joint; empty: rigid joints, the state is used as reported) the controller works
+  // on the link-side estimate q = theta - K^-1 tau_J, qdot = thetadot - K^-1 d(tau_J)/dt (the
+  // derivative low-passed with link_rate_filter_s): kinematics, both estimators and the
+  // impedance law all see the link (Albu-Schaeffer, Ott, Hirzinger, IJRR 2007; Ott 2008,
+  // ch. 4). ASSUMPTION: K is the robot's identified joint stiffness; no published value for
+  // the iiwa 7 exists, the values in controller.yaml are the simulated rig's (sim.yaml).
+  Eigen::VectorXd joint_stiffness_Nm_per_rad;
+  double link_rate_filter_s = 2e-3;
+  // The impedance law's position feeds the measured torque back: q = theta - K^-1 tau_J puts
+  // K^-1 times the law's joint stiffness k_ii = (J^T K_Cart J)_ii on tau_J, a positive torque
+  // feedback that oscillates at the Nyquist rate once k_ii / K_i reaches 1 (the hold's 20 kN/m
+  // is about that at A2). The law therefore uses q = theta - K^-1 (g + b_i (tau_J - g)), b_i =
+  // min(1, link_torque_feedback_max K_i / k_ii): exact for the gravity deflection (Ott's
+  // q-bar), and the external load's deflection compensated as far as that gain allows.
+  // Kinematics and the estimators use the full link-side estimate (no feedback loop).
+  double link_torque_feedback_max = 0.5;
+  // 1: the joint-space damping acts on the motor velocity thetadot (collocated with the
+  // motor torque: passive whatever the joint spring; Albu-Schaeffer et al. 2007, sec. 4);
+  // 0: on the link-side estimate. Only with joint_stiffness_Nm_per_rad.
+  int damp_motor_velocity = 1;
+  // Damping through a delayed torque path: a joint of inertia m_ii damped by d through a loop
+  // delay T has its crossover at d / m_ii and a phase margin pi/2 - T d / m_ii. Every joint's
+  // total damping (the Cartesian damping seen at the joint, J^T D J, plus joint damping) is
+  // bounded to d_ii <= damping_phase_lag_rad * m_ii / loop_delay_s (M(q)'s diagonal this
+  // tick) by scaling its row and column (which keeps the damping matrix positive
+  // semi-definite). loop_delay_s = 0: no bound (an instant command path).
+  double loop_delay_s = 0.0;
+  double damping_phase_lag_rad = 0.6;
+  // ---- end of elastic joints and delay ----------------------------------------------------
   // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
   // N m/rad; damping as ratio of critical for an effective mass / inertia.
   // Approach: stiff enough that the board has settled at the contact point before the hand
@@ -187,6 +219,13 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"max_period_s", kPositive, "longer measured periods are a gap: a bounded step of this, the observer restarts"}, c.max_period_s);
   visit(FieldSpec{"late_period_s", kPositive, "status.timing.late_periods counts measured periods above this"}, c.late_period_s);
   visit(FieldSpec{"update_work_budget_s", kPositive, "status.timing.deadline_misses counts update() work above this (noteUpdateWork)"}, c.update_work_budget_s);
+  // Elastic joints and delay (issue 11).
+  visit(FieldSpec{"joint_stiffness_Nm_per_rad", kPositive, "identified joint stiffness, one per joint: link-side q = theta - tau_J / K; empty: rigid joints"}, c.joint_stiffness_Nm_per_rad);
+  visit(FieldSpec{"damp_motor_velocity", FieldRange{0.0, 1.0, false, false}, "1: the joint damping acts on the motor velocity (collocated); 0: on the link-side velocity"}, c.damp_motor_velocity);
+  visit(FieldSpec{"link_torque_feedback_max", openClosed(0.0, 1.0), "the law's gain on the measured joint torque, K^-1 k_ii b_i, at most this"}, c.link_torque_feedback_max);
+  visit(FieldSpec{"link_rate_filter_s", kPositive, "low-pass time constant of d(tau_J)/dt in the link-side velocity"}, c.link_rate_filter_s);
+  visit(FieldSpec{"loop_delay_s", kNonNegative, "command path delay the damping must tolerate (state age + link + half a period); 0: no bound"}, c.loop_delay_s);
+  visit(FieldSpec{"damping_phase_lag_rad", open(0.0, geometry::kPi / 2.0), "phase the delay may take at each joint's damping crossover"}, c.damping_phase_lag_rad);
   visit(FieldSpec{"approach_stiffness_N_per_m", kPositive, "translational stiffness while moving to and waiting at the contact point"}, c.approach_stiffness_N_per_m);
   visit(FieldSpec{"approach_rot_stiffness_Nm_per_rad", kPositive, "rotational stiffness, same"}, c.approach_rot_stiffness_Nm_per_rad);
   visit(FieldSpec{"hold_stiffness_N_per_m", kPositive, "translational stiffness of a static wall in contact"}, c.hold_stiffness_N_per_m);

@@ -114,6 +114,17 @@ struct ControllerData {
   double f_perp_N = 0.0;
   Eigen::VectorXd tau, tau_task, tau_null, qdot_ref;
   Eigen::MatrixXd null_projector;
+  // Link-side state (elastic joints, ControllerConfig::joint_stiffness_Nm_per_rad): the
+  // state every stage after checkState works on, the last torque reading and the filtered
+  // deflection rate K^-1 d(tau_J)/dt.
+  RobotState link;
+  Eigen::VectorXd tau_J_previous, deflection_rate_rad_s;
+  Eigen::VectorXd qdot_damped_rad_s;  // the velocity the joint-space damping acts on
+  bool link_started = false;
+  // The joint-space damping J^T D J (+ joint damping) and its delay bound's row scales.
+  Eigen::MatrixXd D_joint, JtD;
+  Eigen::VectorXd law_offset_rad;  // the law's position minus the link-side estimate
+  Eigen::VectorXd damping_scale;
 };
 
 // kNone for a usable state (one value per joint, finite, time advancing once started,
@@ -135,6 +146,24 @@ void enterSafeStop(ControllerData& d, Fault why);
 // the mass matrix, plus gravity and Coriolis (d.kin, computed at this state); with an
 // unusable state only the last good gravity torque (it cannot be computed). Writes d.tau.
 void safeStopTorque(const ControllerModel& m, ControllerData& d, const RobotState& s, bool state_usable);
+
+// The state the law works on into d.link: with joint_stiffness_Nm_per_rad the link side of
+// the elastic joints, q = theta - K^-1 tau_J and qdot = thetadot - K^-1 d(tau_J)/dt (the
+// derivative low-passed with link_rate_filter_s; 0 at a restart, after a gap), else the state
+// as reported. dt_s: the tick's step.
+void linkState(const ControllerConfig& c, const RobotState& s, double dt_s, bool restart, ControllerData& d);
+
+// The panel pose the impedance law acts on (elastic joints): the link-side pose moved by J
+// dq, dq_i = (1 - b_i) K_i^-1 (tau_J,i - g_i) with b_i bounded by link_torque_feedback_max
+// (ControllerConfig). Without joint stiffness: X itself.
+Eigen::Isometry3d lawPose(const ControllerConfig& c, const Matrix6d& K_Cart, const Kinematics& k, const RobotState& s,
+                          ControllerData& d);
+
+// The bound of each joint's damping through the loop delay: d_ii <= damping_phase_lag_rad *
+// M_ii / loop_delay_s, by scaling row and column i of D (keeps D symmetric positive
+// semi-definite). Writes the scales into scale (1: within the bound); loop_delay_s = 0: none.
+void boundDelayedDamping(const ControllerConfig& c, const Eigen::MatrixXd& M, Eigen::MatrixXd& D,
+                         Eigen::VectorXd& scale);
 
 // FK, Jacobian, M, C qdot and g (once each), the twist and the damped pseudo-inverse
 // (pinv_damping_squared) from J J^T's eigen-decomposition. false when KDL cannot evaluate
@@ -183,13 +212,14 @@ Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X);
 // grows by integral_gain_per_s K e per second (over dt_s), bounded by integral_limit_N / _Nm.
 void integrateColocation(const ControllerConfig& c, double dt_s, bool in_contact, const Matrix6d& K,
                          const Vector6d& e, Vector6d& integral_F);
-// K e + D (V_ref - V) + integral_F + effective mass/inertia times A_ref. Sets d.gains and
+// K e + D V_ref + integral_F (the damping's -D V part acts in joint space: jointTorques) + effective mass/inertia times A_ref. Sets d.gains and
 // d.integral_F on the way; stiff: hold gains.
 Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Isometry3d& X, const Vector6d& V,
                          ControllerData& d);
 
-// tau = J^T F + N^T tau_posture + g + C qdot, with joint damping on every joint (damp_all) or
-// its nullspace part only (g and C qdot: d.kin's). Writes d.tau.
+// tau = J^T F - D_q qdot + N^T tau_posture + g + C qdot, D_q = J^T D J plus joint damping on
+// every joint (damp_all; else its nullspace part only acts), bounded for the loop delay
+// (boundDelayedDamping; g and C qdot: d.kin's). Writes d.tau.
 void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d& F, bool damp_all, ControllerData& d);
 
 // The joint speed brake and the joint-limit springs and dampers, added to tau.
