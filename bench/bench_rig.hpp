@@ -54,7 +54,10 @@ inline hwall::sim::ClosedLoopConfig demoLoopConfig() {
 // position as reported) - the controller one would configure for that robot.
 inline void matchControllerToRig(hwall::sim::ClosedLoopConfig& config) {
   if (!config.rig.elastic_joints.enabled || config.rig.elastic_joints.reported_position != "motor")
+  {
     config.controller.joint_stiffness_Nm_per_rad.resize(0);
+    config.controller.motor_inertia_kg_m2.resize(0);
+  }
 }
 
 // The same loop on the ideal rig (sim_ideal.yaml).

@@ -17,8 +17,10 @@ update_work_budget_s: 0.0005        # ... and update() work above this (the node
 # iiwa 7 exists: these are the simulated rig's (launch_ros1/config/sim.yaml); on the real robot
 # identify them (a static push against each joint, K = delta tau_J / delta theta) and set them here.
 joint_stiffness_Nm_per_rad: [10000.0, 10000.0, 6000.0, 6000.0, 4000.0, 2000.0, 2000.0]
-link_rate_filter_s: 0.002           # low-pass of d(tau_J)/dt in the link-side velocity
+link_rate_filter_s: 0.003           # low-pass of d(tau_J)/dt in the link-side velocity
 damp_motor_velocity: 1              # the joint-space damping acts on the motor velocity (collocated)
+motor_inertia_kg_m2: [0.325, 0.325, 0.2, 0.2, 0.2, 0.075, 0.075]  # apparent: sim.yaml's motor_inertia / (1 + torque_feedback_gain) (ASSUMPTION, as K)
+gain_transition_s: 0.05              # approach <-> hold gains ramp over 50 ms (a step was a false contact after each release, elastic rig)
 loop_delay_s: 0.003                 # FRI's 1-2 ms plus the state's period: the damping each joint gets ...
 damping_phase_lag_rad: 0.6          # ... is at most this * M_ii / loop_delay_s (phase margin 90 - 34 deg)
 
@@ -89,7 +91,8 @@ map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: 
 # Momentum observer (KDL::ChainExternalWrenchEstimator): the main force estimate.
 observer:
   sample_frequency_Hz: 1000.0       # must be 1 / tick_s
-  gain_per_s: 400.0                 # bandwidth: about a 2.5 ms time constant
+  gain_per_s: 200.0                 # bandwidth: a 5 ms time constant (400 on the elastic rig: the link-side
+                                    #   velocity's noise, K^-1 d(tau_J)/dt, kept the estimate above the release threshold)
   filter_constant: 0.5              # KDL's low-pass on the measured torques (0..1)
   pinv_eps: 1.0e-5                  # SVD threshold of the Jacobian pseudo-inverse
   pinv_max_iterations: 150

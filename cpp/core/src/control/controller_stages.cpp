@@ -149,7 +149,10 @@ void boundDelayedDamping(const ControllerConfig& c, const Eigen::MatrixXd& M, Ei
   scale.setOnes();
   if (!(c.loop_delay_s > 0.0)) return;
   for (Eigen::Index i = 0; i < D.rows(); ++i) {
-    const double bound = c.damping_phase_lag_rad * M(i, i) / c.loop_delay_s;
+    const bool motor = c.motor_inertia_kg_m2.size() == D.rows() && c.joint_stiffness_Nm_per_rad.size() == D.rows() &&
+                       c.damp_motor_velocity != 0;
+    const double inertia = motor ? c.motor_inertia_kg_m2[i] : M(i, i);
+    const double bound = c.damping_phase_lag_rad * inertia / c.loop_delay_s;
     if (D(i, i) > bound && D(i, i) > 0.0) scale[i] = std::sqrt(bound / D(i, i));
   }
   // S D S: a congruence, so D stays symmetric positive semi-definite (passive).
@@ -318,6 +321,25 @@ ImpedanceGains impedanceGains(const ControllerConfig& c, bool stiff) {
   return g;
 }
 
+ImpedanceGains blendedGains(const ControllerConfig& c, double blend) {
+  const double k_lin = c.approach_stiffness_N_per_m + blend * (c.hold_stiffness_N_per_m - c.approach_stiffness_N_per_m);
+  const double k_rot = c.approach_rot_stiffness_Nm_per_rad +
+                       blend * (c.hold_rot_stiffness_Nm_per_rad - c.approach_rot_stiffness_Nm_per_rad);
+  const double d_lin = 2.0 * c.damping_ratio * std::sqrt(k_lin * c.effective_mass_kg);
+  const double d_rot = 2.0 * c.damping_ratio * std::sqrt(k_rot * c.effective_inertia_kg_m2);
+  ImpedanceGains g;
+  g.K.diagonal() << k_lin, k_lin, k_lin, k_rot, k_rot, k_rot;
+  g.D.diagonal() << d_lin, d_lin, d_lin, d_rot, d_rot, d_rot;
+  return g;
+}
+
+double stepGainBlend(const ControllerConfig& c, double dt_s, bool stiff, double blend) {
+  const double target = stiff ? 1.0 : 0.0;
+  if (!(c.gain_transition_s > 0.0)) return target;
+  const double step = dt_s / c.gain_transition_s;
+  return target > blend ? std::min(target, blend + step) : std::max(target, blend - step);
+}
+
 Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X) {
   Vector6d e;
   e.head<3>() = X_ref.translation() - X.translation();
@@ -339,9 +361,11 @@ void integrateColocation(const ControllerConfig& c, double dt_s, bool in_contact
   if (norm_Nm > c.integral_limit_Nm) integral_F.tail<3>() *= c.integral_limit_Nm / norm_Nm;
 }
 
-Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Isometry3d& X, const Vector6d& V,
+Vector6d impedanceWrench(const ControllerConfig& c, double stiff_blend, const Eigen::Isometry3d& X, const Vector6d& V,
                          ControllerData& d) {
-  d.gains = impedanceGains(c, stiff);
+  // blend 0 / 1 gives impedanceGains' exact values (k + 0 (k' - k), k + 1 (k' - k) = k').
+  d.gains = stiff_blend >= 1.0 ? impedanceGains(c, true) : stiff_blend <= 0.0 ? impedanceGains(c, false)
+                                                                                : blendedGains(c, stiff_blend);
   const Vector6d e = poseError(d.ref.X_BasePanel, X);
   integrateColocation(c, d.dt_s, d.in_contact, d.gains.K, e, d.integral_F);
   // -D V is applied in joint space (jointTorques), where the loop delay bounds it.

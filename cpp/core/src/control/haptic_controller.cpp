@@ -243,8 +243,9 @@ struct HapticController::Impl {
     stages::stepReference(m, d.f_perp_N, d);
     stages::applyForceLimit(config, d.dt_s, d.in_contact, d.f_perp_N, d.yield_m, d.ref.X_BasePanel);
     const bool stiff = d.in_contact || d.mode == Mode::kHold || (d.mode == Mode::kDoor && d.door_engaged);
-    const Eigen::Isometry3d X_law = stages::lawPose(config, stages::impedanceGains(config, stiff).K, d.kin, s, d);
-    const stages::Vector6d F = stages::impedanceWrench(config, stiff, X_law, V, d);
+    d.stiff_blend = stages::stepGainBlend(config, d.dt_s, stiff, d.stiff_blend);
+    const Eigen::Isometry3d X_law = stages::lawPose(config, stages::blendedGains(config, d.stiff_blend).K, d.kin, s, d);
+    const stages::Vector6d F = stages::impedanceWrench(config, d.stiff_blend, X_law, V, d);
     stages::jointTorques(m, s, F, stiff || d.mode == Mode::kDoor, d);
     stages::addJointLimitTorques(config, model.limits(), s, d.tau);
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
@@ -308,6 +309,7 @@ struct HapticController::Impl {
     d.q_good = s.q_rad;
     d.q_hold = s.q_rad;
     d.integral_F.setZero();
+    d.stiff_blend = 0.0;
     d.mode = Mode::kIdle;
     d.fault = Fault::kNone;
     d.in_contact = false;

@@ -69,7 +69,17 @@ struct ControllerConfig {
   // bounded to d_ii <= damping_phase_lag_rad * m_ii / loop_delay_s (M(q)'s diagonal this
   // tick) by scaling its row and column (which keeps the damping matrix positive
   // semi-definite). loop_delay_s = 0: no bound (an instant command path).
+  // With elastic joints and damp_motor_velocity the damping acts on the motor, which above the
+  // joint's resonance (~28 Hz on the rig) moves alone: the bound's inertia is then the motor's
+  // apparent inertia behind the robot's torque loop (rotor x gear ratio^2 / (1 + torque
+  // feedback gain); ASSUMPTION as for the stiffness: the rig's, sim.yaml). Empty: M_ii.
+  Eigen::VectorXd motor_inertia_kg_m2;
   double loop_delay_s = 0.0;
+  // The switch between approach and hold gains is a ramp over this time (0: a step). A step
+  // is a torque step through the elastic joints, which the link-side velocity (a filtered
+  // derivative of tau_J) follows late: the observer saw 3 to 14 N for a few ms after each
+  // release and reported a false contact.
+  double gain_transition_s = 0.0;
   double damping_phase_lag_rad = 0.6;
   // ---- end of elastic joints and delay ----------------------------------------------------
   // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
@@ -224,6 +234,8 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"damp_motor_velocity", FieldRange{0.0, 1.0, false, false}, "1: the joint damping acts on the motor velocity (collocated); 0: on the link-side velocity"}, c.damp_motor_velocity);
   visit(FieldSpec{"link_torque_feedback_max", openClosed(0.0, 1.0), "the law's gain on the measured joint torque, K^-1 k_ii b_i, at most this"}, c.link_torque_feedback_max);
   visit(FieldSpec{"link_rate_filter_s", kPositive, "low-pass time constant of d(tau_J)/dt in the link-side velocity"}, c.link_rate_filter_s);
+  visit(FieldSpec{"motor_inertia_kg_m2", kPositive, "apparent motor inertia behind the torque loop, one per joint: the delay bound's inertia for motor damping; empty: M_ii"}, c.motor_inertia_kg_m2);
+  visit(FieldSpec{"gain_transition_s", kNonNegative, "approach <-> hold gains ramp over this time; 0: a step"}, c.gain_transition_s);
   visit(FieldSpec{"loop_delay_s", kNonNegative, "command path delay the damping must tolerate (state age + link + half a period); 0: no bound"}, c.loop_delay_s);
   visit(FieldSpec{"damping_phase_lag_rad", open(0.0, geometry::kPi / 2.0), "phase the delay may take at each joint's damping crossover"}, c.damping_phase_lag_rad);
   visit(FieldSpec{"approach_stiffness_N_per_m", kPositive, "translational stiffness while moving to and waiting at the contact point"}, c.approach_stiffness_N_per_m);

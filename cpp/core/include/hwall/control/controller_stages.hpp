@@ -112,6 +112,7 @@ struct ControllerData {
   Reference ref;
   ImpedanceGains gains;
   double f_perp_N = 0.0;
+  double stiff_blend = 0.0;  // 0: approach gains, 1: hold gains (gain_transition_s ramps it)
   Eigen::VectorXd tau, tau_task, tau_null, qdot_ref;
   Eigen::MatrixXd null_projector;
   // Link-side state (elastic joints, ControllerConfig::joint_stiffness_Nm_per_rad): the
@@ -206,6 +207,11 @@ void applyForceLimit(const ControllerConfig& c, double dt_s, bool in_contact, do
 
 // Approach or hold gains, damping 2 zeta sqrt(k m_eff).
 ImpedanceGains impedanceGains(const ControllerConfig& c, bool stiff);
+// The gains between approach (blend 0) and hold (1), stiffness interpolated linearly, damping
+// 2 zeta sqrt(k m_eff) of it.
+ImpedanceGains blendedGains(const ControllerConfig& c, double blend);
+// blend one tick (dt_s) toward stiff (1) or not (0) at 1 / gain_transition_s.
+double stepGainBlend(const ControllerConfig& c, double dt_s, bool stiff, double blend);
 // Position and rotation-vector error of X against X_ref.
 Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X);
 // Co-location integral: while free and within integral_zone_m of the reference, integral_F
@@ -213,8 +219,8 @@ Vector6d poseError(const Eigen::Isometry3d& X_ref, const Eigen::Isometry3d& X);
 void integrateColocation(const ControllerConfig& c, double dt_s, bool in_contact, const Matrix6d& K,
                          const Vector6d& e, Vector6d& integral_F);
 // K e + D V_ref + integral_F (the damping's -D V part acts in joint space: jointTorques) + effective mass/inertia times A_ref. Sets d.gains and
-// d.integral_F on the way; stiff: hold gains.
-Vector6d impedanceWrench(const ControllerConfig& c, bool stiff, const Eigen::Isometry3d& X, const Vector6d& V,
+// d.integral_F on the way; stiff_blend: blendedGains'.
+Vector6d impedanceWrench(const ControllerConfig& c, double stiff_blend, const Eigen::Isometry3d& X, const Vector6d& V,
                          ControllerData& d);
 
 // tau = J^T F - D_q qdot + N^T tau_posture + g + C qdot, D_q = J^T D J plus joint damping on
