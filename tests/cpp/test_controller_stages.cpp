@@ -369,6 +369,8 @@ TEST(ControllerStages, JointTorquesAtRestOnTheReferenceAreGravity) {
   RobotState moving = s;
   moving.qdot_rad_s[1] = 0.2;
   ASSERT_TRUE(st::computeKinematics(f.m, solver, moving, f.d.kin));  // C qdot of this state
+  // The damping acts on d.qdot_damped_rad_s (linkState's: here a rigid robot, the state's).
+  f.d.qdot_damped_rad_s = moving.qdot_rad_s;
   st::jointTorques(f.m, moving, F, true, f.d);
   f.d.posture = home();
   const Eigen::VectorXd N_posture =

@@ -225,7 +225,8 @@ Vector6d impedanceWrench(const ControllerConfig& c, double stiff_blend, const Ei
 
 // tau = J^T F - D_q qdot + N^T tau_posture + g + C qdot, D_q = J^T D J plus joint damping on
 // every joint (damp_all; else its nullspace part only acts), bounded for the loop delay
-// (boundDelayedDamping; g and C qdot: d.kin's). Writes d.tau.
+// (boundDelayedDamping; g and C qdot: d.kin's; D_q acts on d.qdot_damped_rad_s, set by
+// linkState). Writes d.tau.
 void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d& F, bool damp_all, ControllerData& d);
 
 // The joint speed brake and the joint-limit springs and dampers, added to tau.

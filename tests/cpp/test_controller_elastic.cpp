@@ -1,0 +1,153 @@
+// The controller on elastic joints and a delayed command path (issue 11): the stages that
+// make it work (linkState, lawPose, boundDelayedDamping) on their own, and the closed loop on
+// the realistic rig (launch_ros1/config/sim.yaml) with the demo's controller.yaml, where the
+// rigid-arm law of before SAFE_STOPped within a second of starting (the estimated force
+// swung +-500 N while IDLE) and never placed the board (co-location 271 mm).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "hwall/control/controller_stages.hpp"
+#include "hwall/sim/closed_loop.hpp"
+#include "hwall/sim/controller_config_yaml.hpp"
+#include "hwall/sim/rig_world_yaml.hpp"
+
+namespace {
+
+using hwall::control::ControllerConfig;
+using hwall::control::HapticTarget;
+using hwall::control::Mode;
+using hwall::control::RobotState;
+using hwall::control::TargetKind;
+namespace st = hwall::control::stages;
+
+Eigen::VectorXd stiffness() {
+  Eigen::VectorXd K(7);
+  K << 10000.0, 10000.0, 6000.0, 6000.0, 4000.0, 2000.0, 2000.0;
+  return K;
+}
+
+RobotState state(const Eigen::VectorXd& theta, const Eigen::VectorXd& thetadot, const Eigen::VectorXd& tau_J) {
+  RobotState s;
+  s.t_s = 0.0;
+  s.q_rad = theta;
+  s.qdot_rad_s = thetadot;
+  s.tau_measured_Nm = tau_J;
+  return s;
+}
+
+TEST(ControllerElastic, LinkStateIsMotorPositionLessTheSpringDeflection) {
+  ControllerConfig c;
+  c.joint_stiffness_Nm_per_rad = stiffness();
+  st::ControllerData d(c);
+  d.resize(7);
+  const Eigen::VectorXd theta = Eigen::VectorXd::LinSpaced(7, 0.1, 0.7);
+  Eigen::VectorXd tau(7);
+  tau << 40.0, -60.0, 10.0, 20.0, -2.0, 1.0, 0.5;
+  st::linkState(c, state(theta, Eigen::VectorXd::Zero(7), tau), 1e-3, true, d);
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(d.link.q_rad[i], theta[i] - tau[i] / c.joint_stiffness_Nm_per_rad[i], 1e-15);
+  EXPECT_TRUE(d.link.qdot_rad_s.isZero());  // a restart: no torque rate yet
+
+  // A torque ramp: the link's velocity is the motor's less K^-1 d(tau)/dt (low-passed), so
+  // after many filter time constants it is that exactly.
+  const Eigen::VectorXd thetadot = Eigen::VectorXd::Constant(7, 0.2);
+  const Eigen::VectorXd rate_Nm_s = Eigen::VectorXd::Constant(7, 100.0);
+  for (int k = 1; k <= 200; ++k)
+    st::linkState(c, state(theta, thetadot, tau + rate_Nm_s * (k * 1e-3)), 1e-3, false, d);
+  for (int i = 0; i < 7; ++i)
+    EXPECT_NEAR(d.link.qdot_rad_s[i], 0.2 - 100.0 / c.joint_stiffness_Nm_per_rad[i], 1e-9);
+  // Motor damping (the default) acts on the motor velocity.
+  EXPECT_TRUE(d.qdot_damped_rad_s.isApprox(thetadot));
+}
+
+TEST(ControllerElastic, RigidJointsUseTheStateAsReported) {
+  ControllerConfig c;  // no joint stiffness
+  st::ControllerData d(c);
+  d.resize(7);
+  const Eigen::VectorXd theta = Eigen::VectorXd::LinSpaced(7, 0.1, 0.7);
+  const Eigen::VectorXd tau = Eigen::VectorXd::Constant(7, 30.0);
+  st::linkState(c, state(theta, Eigen::VectorXd::Constant(7, 0.3), tau), 1e-3, true, d);
+  EXPECT_EQ(d.link.q_rad, theta);
+  EXPECT_EQ(d.link.qdot_rad_s, Eigen::VectorXd::Constant(7, 0.3));
+}
+
+TEST(ControllerElastic, DelayedDampingIsBoundedPerJointAndStaysPassive) {
+  ControllerConfig c;
+  c.loop_delay_s = 0.003;
+  c.damping_phase_lag_rad = 0.6;
+  Eigen::MatrixXd M = Eigen::MatrixXd::Identity(7, 7);
+  M.diagonal() << 2.0, 2.0, 1.0, 1.0, 0.1, 0.05, 0.02;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Random(7, 7);
+  Eigen::MatrixXd D = 50.0 * A * A.transpose() + 5.0 * Eigen::MatrixXd::Identity(7, 7);
+  const Eigen::MatrixXd D_before = D;
+  Eigen::VectorXd scale(7);
+  st::boundDelayedDamping(c, M, D, scale);
+  for (int i = 0; i < 7; ++i) {
+    const double bound = 0.6 * M(i, i) / 0.003;
+    EXPECT_LE(D(i, i), bound * (1.0 + 1e-12)) << "joint " << i;
+    if (D_before(i, i) <= bound) EXPECT_EQ(scale[i], 1.0);
+  }
+  EXPECT_TRUE(D.isApprox(D.transpose()));
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(D).eigenvalues().minCoeff(), -1e-9);
+
+  // With elastic joints and motor damping the bound's inertia is the motor's.
+  c.joint_stiffness_Nm_per_rad = stiffness();
+  c.motor_inertia_kg_m2 = Eigen::VectorXd::Constant(7, 0.075);
+  D = D_before;
+  st::boundDelayedDamping(c, M, D, scale);
+  for (int i = 0; i < 7; ++i) EXPECT_LE(D(i, i), 0.6 * 0.075 / 0.003 * (1.0 + 1e-12));
+
+  // No delay: no bound.
+  c.loop_delay_s = 0.0;
+  D = D_before;
+  st::boundDelayedDamping(c, M, D, scale);
+  EXPECT_EQ(D, D_before);
+}
+
+// The closed loop of the demo: sim.yaml's realistic rig, controller.yaml, the shipped map.
+hwall::sim::ClosedLoopConfig demoLoop() {
+  hwall::sim::RigWorldConfig base;
+  base.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
+  hwall::sim::ClosedLoopConfig config;
+  config.rig = hwall::sim::loadRigWorldConfigFile(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/sim.yaml", base);
+  config.controller =
+      hwall::sim::loadControllerConfigFile(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/controller.yaml");
+  config.map_path = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
+  config.target_period_s = 0.01;
+  return config;
+}
+
+TEST(ControllerElastic, RealisticRigPlacesTheBoardWithoutASafeStopOrAFalseContact) {
+  const hwall::sim::ClosedLoopConfig config = demoLoop();
+  ASSERT_TRUE(config.rig.elastic_joints.enabled);
+  ASSERT_TRUE(config.rig.command_link.enabled);
+  hwall::sim::ClosedLoop loop(config);
+  // IDLE for a second: the old law reached SAFE_STOP here, its estimate swinging +-500 N.
+  double f_max_N = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    loop.tick();
+    ASSERT_NE(loop.status().mode, Mode::kSafeStop) << "at t = " << loop.time_s();
+    if (k > 200 && loop.status().wrench.valid) f_max_N = std::max(f_max_N, std::abs(loop.status().wrench.normal_force_N));
+  }
+  EXPECT_LT(f_max_N, config.controller.contact_threshold_N);
+
+  // A static wall of the benchmark's grid (yaw 0, z_base 0.30 m): the board gets there and
+  // waits, no contact without a hand.
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.wall_yaw_rad = 0.0;
+  wall.sample_index = -1;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.82, 0.25, 0.30);
+  loop.streamTarget(wall);
+  for (int k = 0; k < 3000; ++k) {
+    loop.tick();
+    ASSERT_NE(loop.status().mode, Mode::kSafeStop) << "at t = " << loop.time_s();
+    ASSERT_NE(loop.status().mode, Mode::kHold) << "a false contact at t = " << loop.time_s();
+  }
+  EXPECT_EQ(loop.status().mode, Mode::kApproach);
+  EXPECT_LT((loop.truth().X_BasePanel.translation() - wall.p_BaseContact_m).norm(), 2e-3);
+}
+
+}  // namespace
