@@ -16,13 +16,16 @@ update_work_budget_s: 0.0005        # ... and update() work above this (the node
 # ASSUMPTION: K is the robot's identified joint stiffness. No published identification of the
 # iiwa 7 exists: these are the simulated rig's (launch_ros1/config/sim.yaml); on the real robot
 # identify them (a static push against each joint, K = delta tau_J / delta theta) and set them here.
+# These keys (and observer/gain_per_s) DIFFER from the header's defaults, which are a rigid robot
+# with an instant command path (the unit tests' rig); on a rigid robot leave K and the inertia out.
 joint_stiffness_Nm_per_rad: [10000.0, 10000.0, 6000.0, 6000.0, 4000.0, 2000.0, 2000.0]
 link_rate_filter_s: 0.003           # low-pass of d(tau_J)/dt in the link-side velocity
+link_torque_feedback_max: 0.5       # the law's gain on tau_J (K^-1 k_ii b_i) at most this: 1 oscillated at 500 Hz in HOLD
 damp_motor_velocity: 1              # the joint-space damping acts on the motor velocity (collocated)
 motor_inertia_kg_m2: [0.325, 0.325, 0.2, 0.2, 0.2, 0.075, 0.075]  # apparent: sim.yaml's motor_inertia / (1 + torque_feedback_gain) (ASSUMPTION, as K)
 gain_transition_s: 0.05              # approach <-> hold gains ramp over 50 ms (a step was a false contact after each release, elastic rig)
 loop_delay_s: 0.003                 # FRI's 1-2 ms plus the state's period: the damping each joint gets ...
-damping_phase_lag_rad: 0.6          # ... is at most this * M_ii / loop_delay_s (phase margin 90 - 34 deg)
+damping_phase_lag_rad: 0.6          # ... is at most this * inertia / loop_delay_s (the motor's; phase margin 90 - 34 deg)
 
 # Cartesian impedance of the panel frame (origin: centre of the touch surface; axes: base).
 approach_stiffness_N_per_m: 6000.0        # while moving to and waiting at the contact point

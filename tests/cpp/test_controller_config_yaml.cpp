@@ -25,8 +25,21 @@ std::string fieldsText(const ControllerConfig& c) {
 TEST(ControllerConfigYaml, TheDemosFileIsTheHeadersDefaults) {
   // controller.yaml lists the defaults (tests/python/test_controller_yaml.py); read through
   // the loader every field must come out as the header's.
-  const ControllerConfig loaded =
+  ControllerConfig loaded =
       hwall::sim::loadControllerConfigFile(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/controller.yaml");
+  // Except the fields controller.yaml sets for the real, elastic iiwa behind FRI (its
+  // comments say so; docs/controller.md, "Elastic joints"): the header's defaults are a rigid
+  // robot with an instant command path, which the unit tests' rig is.
+  const ControllerConfig rigid;
+  EXPECT_EQ(loaded.joint_stiffness_Nm_per_rad.size(), 7);
+  EXPECT_EQ(loaded.motor_inertia_kg_m2.size(), 7);
+  EXPECT_GT(loaded.loop_delay_s, 0.0);
+  loaded.joint_stiffness_Nm_per_rad = rigid.joint_stiffness_Nm_per_rad;
+  loaded.motor_inertia_kg_m2 = rigid.motor_inertia_kg_m2;
+  loaded.link_rate_filter_s = rigid.link_rate_filter_s;
+  loaded.gain_transition_s = rigid.gain_transition_s;
+  loaded.loop_delay_s = rigid.loop_delay_s;
+  loaded.observer.gain_per_s = rigid.observer.gain_per_s;
   EXPECT_EQ(fieldsText(loaded), fieldsText(ControllerConfig{}));
 }
 

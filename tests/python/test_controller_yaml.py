@@ -25,8 +25,18 @@ NODE_ONLY = {"status_rate_hz"}
 # Fields the YAML may leave out (it shows them in a comment): their default is "not set".
 COMMENTED = {"posture_q_rad"}
 # Keys whose YAML value may differ from the header's default, each with the reason (which the
-# YAML's own comment must give too). None at present: the benchmarks measure what the nodes run.
-DIFFERS: dict[str, str] = {}
+# YAML's own comment must give too). The header's defaults are a rigid robot with an instant
+# command path (the unit tests' rig); controller.yaml is the real, elastic iiwa behind FRI
+# (docs/controller.md, "Elastic joints and the delayed command path").
+_ELASTIC = "the real iiwa: elastic joints behind FRI's 1-2 ms (the header's default: a rigid, instant robot)"
+DIFFERS: dict[str, str] = {
+    "joint_stiffness_Nm_per_rad": _ELASTIC,
+    "motor_inertia_kg_m2": _ELASTIC,
+    "link_rate_filter_s": _ELASTIC,
+    "gain_transition_s": _ELASTIC,
+    "loop_delay_s": _ELASTIC,
+    "observer.gain_per_s": _ELASTIC,
+}
 
 SCHEMA = {field["name"]: field for field in _core.controller_config_schema()}
 
