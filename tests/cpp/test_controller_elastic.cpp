@@ -9,6 +9,9 @@
 #include <string>
 
 #include "hwall/control/controller_stages.hpp"
+#include "hwall/map/map_file.hpp"
+#include "hwall/model/robot_model.hpp"
+#include "hwall/testing/count_allocations.hpp"
 #include "hwall/sim/closed_loop.hpp"
 #include "hwall/sim/controller_config_yaml.hpp"
 #include "hwall/sim/rig_world_yaml.hpp"
@@ -148,6 +151,36 @@ TEST(ControllerElastic, RealisticRigPlacesTheBoardWithoutASafeStopOrAFalseContac
   }
   EXPECT_EQ(loop.status().mode, Mode::kApproach);
   EXPECT_LT((loop.truth().X_BasePanel.translation() - wall.p_BaseContact_m).norm(), 2e-3);
+}
+
+// The elastic-joint path (linkState, lawPose, the damping bound, the gain ramp) allocates
+// nothing in update(), with the demo's controller.yaml.
+TEST(ControllerElastic, UpdateWithTheDemosConfigDoesNotAllocate) {
+  const hwall::sim::ClosedLoopConfig config = demoLoop();
+  const auto model = hwall::model::RobotModel::fromUrdfFile(config.rig.urdf_path);
+  const auto map = std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(config.map_path));
+  hwall::control::HapticController controller(model, map, config.controller);
+  Eigen::VectorXd theta(7);
+  theta << 0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0;
+  RobotState s = state(theta, Eigen::VectorXd::Zero(7), Eigen::VectorXd::Constant(7, 1.0));
+  controller.start(s);
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.82, 0.25, 0.30);
+  const hwall::control::PreparedTarget prepared = controller.prepareTarget(wall);
+  g_allocations = 0;
+  g_count_allocations = true;
+  controller.applyTarget(prepared, 0.0);
+  for (int k = 1; k <= 100; ++k) {
+    s.t_s = k * 1e-3;
+    s.qdot_rad_s.setConstant(0.01);
+    s.tau_measured_Nm.setConstant(1.0 + 0.1 * k);
+    controller.update(s);
+  }
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_NE(controller.status().mode, Mode::kSafeStop);
 }
 
 }  // namespace
