@@ -47,6 +47,48 @@ struct ControllerConfig {
   // 11's fault list), short enough that no stale state is integrated as a period.
   double max_state_gap_s = 0.5;
   int state_jump_confirm_states = 5;  // 5 ms of a consistent new clock at 1 kHz
+  // ---- Elastic joints and a delayed command path (issue 11, the realistic rig) ------------
+  // The iiwa's joints are series-elastic and it reports the MOTOR-side position theta; its
+  // torque sensors read the spring, tau_J = K (theta - q). With joint_stiffness_Nm_per_rad
+  // (one per joint; empty: rigid joints, the state is used as reported) the controller works
+  // on the link-side estimate q = theta - K^-1 tau_J, qdot = thetadot - K^-1 d(tau_J)/dt (the
+  // derivative low-passed with link_rate_filter_s): kinematics, both estimators and the
+  // impedance law all see the link (Albu-Schaeffer, Ott, Hirzinger, IJRR 2007; Ott 2008,
+  // ch. 4). ASSUMPTION: K is the robot's identified joint stiffness; no published value for
+  // the iiwa 7 exists, the values in controller.yaml are the simulated rig's (sim.yaml).
+  Eigen::VectorXd joint_stiffness_Nm_per_rad;
+  double link_rate_filter_s = 2e-3;
+  // The impedance law's position feeds the measured torque back: q = theta - K^-1 tau_J puts
+  // K^-1 times the law's joint stiffness k_ii = (J^T K_Cart J)_ii on tau_J, a positive torque
+  // feedback that oscillates at the Nyquist rate once k_ii / K_i reaches 1 (the hold's 20 kN/m
+  // is about that at A2). The law therefore uses q = theta - K^-1 (g + b_i (tau_J - g)), b_i =
+  // min(1, link_torque_feedback_max K_i / k_ii): exact for the gravity deflection (Ott's
+  // q-bar), and the external load's deflection compensated as far as that gain allows.
+  // Kinematics and the estimators use the full link-side estimate (no feedback loop).
+  double link_torque_feedback_max = 0.5;
+  // 1: the joint-space damping acts on the motor velocity thetadot (collocated with the
+  // motor torque: passive whatever the joint spring; Albu-Schaeffer et al. 2007, sec. 4);
+  // 0: on the link-side estimate. Only with joint_stiffness_Nm_per_rad.
+  int damp_motor_velocity = 1;
+  // Damping through a delayed torque path: a joint of inertia m_ii damped by d through a loop
+  // delay T has its crossover at d / m_ii and a phase margin pi/2 - T d / m_ii. Every joint's
+  // total damping (the Cartesian damping seen at the joint, J^T D J, plus joint damping) is
+  // bounded to d_ii <= damping_phase_lag_rad * m_ii / loop_delay_s (M(q)'s diagonal this
+  // tick) by scaling its row and column (which keeps the damping matrix positive
+  // semi-definite). loop_delay_s = 0: no bound (an instant command path).
+  // With elastic joints and damp_motor_velocity the damping acts on the motor, which above the
+  // joint's resonance (~28 Hz on the rig) moves alone: the bound's inertia is then the motor's
+  // apparent inertia behind the robot's torque loop (rotor x gear ratio^2 / (1 + torque
+  // feedback gain); ASSUMPTION as for the stiffness: the rig's, sim.yaml). Empty: M_ii.
+  Eigen::VectorXd motor_inertia_kg_m2;
+  double loop_delay_s = 0.0;
+  // The switch between approach and hold gains is a ramp over this time (0: a step). A step
+  // is a torque step through the elastic joints, which the link-side velocity (a filtered
+  // derivative of tau_J) follows late: the observer saw 3 to 14 N for a few ms after each
+  // release and reported a false contact.
+  double gain_transition_s = 0.0;
+  double damping_phase_lag_rad = 0.6;
+  // ---- end of elastic joints and delay ----------------------------------------------------
   // Cartesian impedance, panel frame origin, base-frame axes. Translational N/m, rotational
   // N m/rad; damping as ratio of critical for an effective mass / inertia.
   // Approach: stiff enough that the board has settled at the contact point before the hand
@@ -252,6 +294,15 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"update_work_budget_s", openClosed(0.0, 0.01), "status.timing.deadline_misses counts update() work above this (noteUpdateWork)"}, c.update_work_budget_s);
   visit(FieldSpec{"max_state_gap_s", openClosed(0.0, 1.0), "a state later than this after the last accepted one is an outlier (skipped)"}, c.max_state_gap_s);
   visit(FieldSpec{"state_jump_confirm_states", FieldRange{1.0, 100.0}, "this many outliers in a row on one clock: a clock jump (SAFE_STOP)"}, c.state_jump_confirm_states);
+  // Elastic joints and delay (issue 11).
+  visit(FieldSpec{"joint_stiffness_Nm_per_rad", openClosed(0.0, 1.0e5), "identified joint stiffness, one per joint: link-side q = theta - tau_J / K; empty: rigid joints"}, c.joint_stiffness_Nm_per_rad);
+  visit(FieldSpec{"damp_motor_velocity", FieldRange{0.0, 1.0, false, false}, "1: the joint damping acts on the motor velocity (collocated); 0: on the link-side velocity"}, c.damp_motor_velocity);
+  visit(FieldSpec{"link_torque_feedback_max", openClosed(0.0, 1.0), "the law's gain on the measured joint torque, K^-1 k_ii b_i, at most this"}, c.link_torque_feedback_max);
+  visit(FieldSpec{"link_rate_filter_s", openClosed(0.0, 0.05), "low-pass time constant of d(tau_J)/dt in the link-side velocity"}, c.link_rate_filter_s);
+  visit(FieldSpec{"motor_inertia_kg_m2", openClosed(0.0, 20.0), "apparent motor inertia behind the torque loop, one per joint: the delay bound's inertia for motor damping; empty: M_ii"}, c.motor_inertia_kg_m2);
+  visit(FieldSpec{"gain_transition_s", FieldRange{0.0, 0.5}, "approach <-> hold gains ramp over this time; 0: a step"}, c.gain_transition_s);
+  visit(FieldSpec{"loop_delay_s", FieldRange{0.0, 0.01}, "command path delay the damping must tolerate (state age + link + half a period); 0: no bound"}, c.loop_delay_s);
+  visit(FieldSpec{"damping_phase_lag_rad", open(0.0, geometry::kPi / 2.0), "phase the delay may take at each joint's damping crossover"}, c.damping_phase_lag_rad);
   visit(FieldSpec{"approach_stiffness_N_per_m", openClosed(0.0, 20000.0), "translational stiffness while moving to and waiting at the contact point (at most the hold's default)"}, c.approach_stiffness_N_per_m);
   visit(FieldSpec{"approach_rot_stiffness_Nm_per_rad", openClosed(0.0, 1000.0), "rotational stiffness, same"}, c.approach_rot_stiffness_Nm_per_rad);
   visit(FieldSpec{"hold_stiffness_N_per_m", openClosed(0.0, 50000.0), "translational stiffness of a static wall in contact (2.5 x the benchmarked default)"}, c.hold_stiffness_N_per_m);
