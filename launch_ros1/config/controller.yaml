@@ -114,8 +114,14 @@ ssm_hand_timeout_s: 0.1             # a hand measured longer ago is unknown (3 f
 
 # Stalled goal: out of contact, short of its goal, slower than stall_speed_mps and no closer
 # by stall_progress_m / _rad for stall_window_s: status.goal_stalled (issue 11: within 0.5 s).
-path_lead_slow_m: 0.01              # the path slows while the board lags it by more than this ...
-path_lead_stop_m: 0.015             # ... and pauses here: a blocked board pushes 6000 N/m x 15 mm + 30 N integral = 120 N
+# ELASTIC ROBOT (differs from the header's 10 / 15 mm, the rigid rig's): the elastic rig's board
+# lags its reference by more than 10 mm in fast moves, and pausing the path there left the
+# observer false contacts (bench_haptic_controller --real-only: 5 false onsets in 4 touches,
+# colocation 33 mm; with 30 / 40 mm none, 0.56 mm over 10 touches). A blocked board then
+# pushes up to 6000 N/m x 40 mm + 30 N = 270 N on a rigid obstacle (not a hand: a hand is a
+# contact, and in contact force_limit_N applies).
+path_lead_slow_m: 0.03              # the path slows while the board lags it by more than this ...
+path_lead_stop_m: 0.04              # ... and pauses here
 stall_window_s: 0.3
 stall_progress_m: 0.001
 stall_progress_rad: 0.002

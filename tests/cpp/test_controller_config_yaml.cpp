@@ -42,6 +42,8 @@ TEST(ControllerConfigYaml, TheDemosFileIsTheHeadersDefaults) {
   loaded.gain_transition_s = rigid.gain_transition_s;
   loaded.loop_delay_s = rigid.loop_delay_s;
   loaded.observer.gain_per_s = rigid.observer.gain_per_s;
+  loaded.path_lead_slow_m = rigid.path_lead_slow_m;
+  loaded.path_lead_stop_m = rigid.path_lead_stop_m;
   EXPECT_EQ(fieldsText(loaded), fieldsText(ControllerConfig{}));
 }
 

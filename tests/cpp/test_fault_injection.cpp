@@ -306,13 +306,8 @@ TEST(FaultCase, StateDropout20ms) { expectHandled("state_dropout_20ms"); }
 // states is seen as one). Today: the arm falls for 90 ms under the hand's push, the board moves
 // 53 mm and, when the states return, a joint passes its velocity limit margin: SAFE_STOP.
 TEST(FaultCase, DISABLED_StateDropout100ms) { expectHandled("state_dropout_100ms"); }
-// DISABLED until the controller drops a state whose stamp does not advance instead of
-// SAFE_STOPping (`rt`: update() with the measured period from the stamps; issue 11's item 5, a
-// state stamped in the future locking the controller, is the same check). Today: SAFE_STOP
-// "robot state time did not advance" on the first repeated state.
-TEST(FaultCase, DISABLED_StateDuplicate) { expectHandled("state_duplicate"); }
-// DISABLED for the same reason as DISABLED_StateDuplicate (an older stamp after a newer one).
-TEST(FaultCase, DISABLED_StateOutOfOrder) { expectHandled("state_out_of_order"); }
+TEST(FaultCase, StateDuplicate) { expectHandled("state_duplicate"); }
+TEST(FaultCase, StateOutOfOrder) { expectHandled("state_out_of_order"); }
 TEST(FaultCase, TorqueSpike) { expectHandled("torque_spike"); }
 TEST(FaultCase, TorqueBias) { expectHandled("torque_bias"); }
 TEST(FaultCase, CommandLoss20ms) { expectHandled("command_loss_20ms"); }
@@ -322,7 +317,8 @@ TEST(FaultCase, MapRestart) { expectHandled("map_restart"); }
 TEST(FaultCase, UserPush150N) { expectHandled("user_push_150N"); }
 TEST(FaultCase, BoardSideHit) { expectHandled("board_side_hit"); }
 TEST(FaultCase, BoardPull) { expectHandled("board_pull"); }
-TEST(FaultCase, TimeJump) { expectHandled("time_jump"); }
+TEST(FaultCase, TimeJumpWithinTheGapBound) { expectHandled("time_jump_0_3s"); }
+TEST(FaultCase, TimeJumpBeyondTheGapBound) { expectHandled("time_jump_1s"); }
 
 TEST(FaultCase, CatalogueHasEveryKindOfTheIssue) {
   std::set<FaultKind> kinds;

@@ -36,6 +36,8 @@ DIFFERS: dict[str, str] = {
     "gain_transition_s": _ELASTIC,
     "loop_delay_s": _ELASTIC,
     "observer.gain_per_s": _ELASTIC,
+    "path_lead_slow_m": _ELASTIC,
+    "path_lead_stop_m": _ELASTIC,
 }
 
 SCHEMA = {field["name"]: field for field in _core.controller_config_schema()}

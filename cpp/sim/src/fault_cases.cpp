@@ -148,8 +148,19 @@ std::vector<FaultCase> faultCatalogue() {
   cases.push_back(make("board_pull", FaultKind::kBoardPull, FaultPhase::kBeforeReach, 1.0, 0.5, 40.0,
                        "40 N pulling the board toward the user for 0.5 s: impedance holds it, no false contact, no "
                        "SAFE_STOP; back at the target after"));
-  cases.push_back(make("time_jump", FaultKind::kTimeJump, FaultPhase::kBeforeReach, 1.0, 0.0, 1.0,
-                       "the clock jumps 1 s forward: no SAFE_STOP, the board stays at the target"));
+  cases.push_back(make("time_jump_0_3s", FaultKind::kTimeJump, FaultPhase::kBeforeReach, 1.0, 0.0, 0.3,
+                       "the clock jumps 0.3 s forward (within max_state_gap_s): a gap, a bounded step and the "
+                       "observer restarts; no SAFE_STOP, the board stays at the target"));
+  {
+    // Beyond max_state_gap_s (0.5 s) a jump is confirmed by state_jump_confirm_states
+    // consistent states (state_time.hpp): the controller cannot tell it from a broken clock
+    // and stops; ~reset_fault resumes on the new clock (test_state_time).
+    FaultCase c = make("time_jump_1s", FaultKind::kTimeJump, FaultPhase::kBeforeReach, 1.0, 0.0, 1.0,
+                       "the clock jumps 1 s forward (beyond max_state_gap_s): confirmed after 5 states, SAFE_STOP "
+                       "holding the arm (kStateTimeJump); the operator's ~reset_fault resumes on the new clock");
+    c.safe_stop_allowed = true;  // and the operator's reset, after which the board is back at the target
+    cases.push_back(c);
+  }
   return cases;
 }
 
@@ -181,6 +192,7 @@ FaultOutcome runFaultCase(const FaultCase& c, const ClosedLoopConfig& config, co
   Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), n0 = Eigen::Vector3d::UnitX();
   bool p0_set = false;
   const double eval_end_s = out.fault_end_s + kAfter_s;
+  double safe_stop_since_s = 0.0;
   while (!loop.finished() && loop.time_s() < duration_s + 1.0) {
     loop.tick();
     ++out.ticks;
@@ -191,6 +203,13 @@ FaultOutcome runFaultCase(const FaultCase& c, const ClosedLoopConfig& config, co
     if (st.mode == Mode::kSafeStop && !out.safe_stop) {
       out.safe_stop = true;
       out.safe_stop_fault = st.fault;
+      safe_stop_since_s = t;
+    }
+    // Where SAFE_STOP is the documented reaction, the operator resets it 0.5 s later (the
+    // node's ~reset_fault); recovery is then judged as for every other case.
+    if (c.safe_stop_allowed && st.mode == Mode::kSafeStop && t - safe_stop_since_s >= kOperatorReset_s) {
+      if (loop.resetFault()) ++out.operator_resets;
+      safe_stop_since_s = t;
     }
     window[filled++ % window.size()] = truth.f_perp_N;
     const bool in_fault = t >= out.fault_start_s && t < out.fault_end_s + 0.02;

@@ -50,6 +50,8 @@ struct FaultCase {
 // The yield that counts as "the board gave way": beyond the 30 N hold's deflection (about 2 mm
 // at 20 kN/m) by a clear margin.
 constexpr double kYieldMin_m = 0.01;
+// A documented SAFE_STOP is reset by the operator this long after it (the arm has come to rest).
+constexpr double kOperatorReset_s = 0.5;
 
 struct FaultOutcome {
   std::string name;
@@ -60,6 +62,7 @@ struct FaultOutcome {
   bool end_arrived = false;
   bool safe_stop = false;
   hwall::control::Fault safe_stop_fault = hwall::control::Fault::kNone;  // the first SAFE_STOP's reason
+  int operator_resets = 0;         // resets of a documented SAFE_STOP (kOperatorReset_s after it)
   double peak_contact_N = 0.0;     // from the fault's start to 1 s after its end
   double peak_board_speed_mps = 0.0;
   double yield_m = 0.0;            // the board's largest displacement along -n from its pose at the fault's start
