@@ -300,12 +300,10 @@ void expectHandled(const std::string& name) {
 
 TEST(FaultCase, StateDropout5ms) { expectHandled("state_dropout_5ms"); }
 TEST(FaultCase, StateDropout20ms) { expectHandled("state_dropout_20ms"); }
-// DISABLED until the realistic rig's command link lands (`rig`: the robot holds the last command
-// for a bounded time, then stops on its brakes, instead of today's zero torque after
-// command_timeout_s) and the controller takes the measured period (`rt`: a 100 ms gap between
-// states is seen as one). Today: the arm falls for 90 ms under the hand's push, the board moves
-// 53 mm and, when the states return, a joint passes its velocity limit margin: SAFE_STOP.
-TEST(FaultCase, DISABLED_StateDropout100ms) { expectHandled("state_dropout_100ms"); }
+// The realistic rig (sim.yaml): the robot holds the last command, then its brakes, over the
+// 100 ms; the controller takes the gap as a bounded step (the ideal rig's arm falls: bench_faults'
+// ideal column).
+TEST(FaultCase, StateDropout100ms) { expectHandled("state_dropout_100ms"); }
 TEST(FaultCase, StateDuplicate) { expectHandled("state_duplicate"); }
 TEST(FaultCase, StateOutOfOrder) { expectHandled("state_out_of_order"); }
 TEST(FaultCase, TorqueSpike) { expectHandled("torque_spike"); }

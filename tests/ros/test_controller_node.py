@@ -132,8 +132,10 @@ class ControllerNodeTest(unittest.TestCase):
             self.assertIn("robot state stream lost for", lost.fault)
             self.assertGreater(lost.state_gap_s, self.state_timeout_s)
             # The status keeps coming while the stream is lost (it used to go quiet), with a
-            # growing gap.
-            later = self.wait_for(lambda s: s.state_stream_lost and s.state_gap_s > lost.state_gap_s + 0.3,
+            # growing gap. The outage stays under the controller's max_state_gap_s (0.5 s):
+            # a longer one is taken for a clock jump, a resettable SAFE_STOP (state_time.hpp,
+            # test_state_time), so "resumes without a SAFE_STOP" holds below it.
+            later = self.wait_for(lambda s: s.state_stream_lost and s.state_gap_s > lost.state_gap_s + 0.1,
                                   "a later watchdog status", since=stopped)
             self.assertIn("robot state stream lost for", later.fault)
         finally:
