@@ -217,7 +217,9 @@ int main(int argc, char** argv) {
     }
   }
   std::printf("stalled_goal_cases: %d\n", stalled);
-  std::printf("stalled_goal_detect_s: %.3f\n", detect_max_s);
+  // No stalled case, no delay to report (not a 0 s detection).
+  if (stalled > 0) std::printf("stalled_goal_detect_s: %.3f\n", detect_max_s);
+  else std::printf("stalled_goal_detect_s: nan   (no case stalled: each was reached, met as a contact or missed)\n");
   std::printf("stalled_goal_missed: %d\n", missed);
   std::printf("stalled_goal_push_detected: %d/%d\n", pushes_detected, stalled);
   return 0;
