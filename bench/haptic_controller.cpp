@@ -1111,9 +1111,9 @@ int main(int argc, char** argv) {
                     "force_rms_n_observer is its own static-load test)\n",
                     ideal_run.metrics.force_rms_observer_N, ideal_run.metrics.quasi_static_samples);
     };
-    if (session_only) {
-      std::printf("# --- figures (touch session only) ---\n");
-      printTicks("", main_run.update_us, main_run.update_cpu_us);
+    // The touch session's figures on both rigs (realistic real_*, ideal unprefixed), then the
+    // observer's error: the same block with or without the rest of the benchmark.
+    const auto printSessionFigures = [&] {
       printTouchFigures(main_run, "real_", "", false);
       printTouchFigures(main_run, "real_", "_clean", true);
       if (run_ideal) {
@@ -1121,6 +1121,11 @@ int main(int argc, char** argv) {
         printTouchFigures(ideal_run, "", "_clean", true);
       }
       printForceRms();
+    };
+    if (session_only) {
+      std::printf("# --- figures (touch session only) ---\n");
+      printTicks("", main_run.update_us, main_run.update_cpu_us);
+      printSessionFigures();
       return 0;
     }
 
@@ -1181,13 +1186,7 @@ int main(int argc, char** argv) {
     }
     printTicks("door_", door_run.update_us, door_run.update_cpu_us);
 
-    printTouchFigures(main_run, "real_", "", false);
-    printTouchFigures(main_run, "real_", "_clean", true);
-    if (run_ideal) {
-      printTouchFigures(ideal_run, "", "", false);
-      printTouchFigures(ideal_run, "", "_clean", true);
-    }
-    printForceRms();
+    printSessionFigures();
     printTouchFigures(mass_run, "real_", "_mass_error", false);
     printTouchFigures(mass_run, "real_", "_mass_error_clean", true);
 
