@@ -46,15 +46,6 @@
       <origin xyz="0 0 0.07875" rpy="0 0 0"/>
       <geometry><cylinder radius="0.08" length="0.1575"/></geometry>
     </collision>
-    <visual>
-      <origin xyz="0 0 0.1575" rpy="0 0 0"/>
-      <geometry><sphere radius="0.08"/></geometry>
-      <material name="kuka_grey"/>
-    </visual>
-    <collision>
-      <origin xyz="0 0 0.1575" rpy="0 0 0"/>
-      <geometry><sphere radius="0.08"/></geometry>
-    </collision>
   </link>
   <joint name="cart_to_iiwa_link_0" type="fixed">
     <parent link="cart"/>
@@ -232,13 +223,13 @@
       <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.0087" iyz="0" izz="0.00449"/>
     </inertial>
     <visual>
-      <origin xyz="0 0 0.10775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.065" length="0.2155"/></geometry>
+      <origin xyz="0 0 0.05025" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.065" length="0.1005"/></geometry>
       <material name="kuka_orange"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.10775" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.065" length="0.2155"/></geometry>
+      <origin xyz="0 0 0.05025" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.065" length="0.1005"/></geometry>
     </collision>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -250,13 +241,22 @@
       <geometry><sphere radius="0.065"/></geometry>
     </collision>
     <visual>
-      <origin xyz="0 0 0.2155" rpy="0 0 0"/>
-      <geometry><sphere radius="0.065"/></geometry>
+      <origin xyz="0 0 0.1255" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.025" length="0.05"/></geometry>
       <material name="kuka_orange"/>
     </visual>
     <collision>
-      <origin xyz="0 0 0.2155" rpy="0 0 0"/>
-      <geometry><sphere radius="0.065"/></geometry>
+      <origin xyz="0 0 0.1255" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.025" length="0.05"/></geometry>
+    </collision>
+    <visual>
+      <origin xyz="0 0 0.2155" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.065" length="0.13"/></geometry>
+      <material name="kuka_orange"/>
+    </visual>
+    <collision>
+      <origin xyz="0 0 0.2155" rpy="1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.065" length="0.13"/></geometry>
     </collision>
   </link>
   <joint name="iiwa_joint_5" type="revolute">

@@ -5,6 +5,9 @@
 //   ~map_path (string, required)      the reachability map (.hwmap) built from that URDF: its
 //                                     robot.urdf_sha256 must be the URDF's SHA-256, or the
 //                                     node refuses to start (hwall/map/map_identity.hpp)
+//   ~map_collision_margin_m (double, 0.01), ~map_keep_out_file (string, "")  the collision
+//                                     settings the map must have been built with (its
+//                                     build.collision), or the node refuses to start
 //   ~status_rate_hz (double, 100; 1 .. 1000)  /hwall/status at most this often (state time),
 //                                     plus one on each change of mode
 //   ~state_timeout_s (double, 0.05; 0.005 .. 1.0)  the state watchdog: no joint state for
@@ -112,7 +115,7 @@ constexpr RangeCheck kStateTimeout{"state_timeout_s", 0.005, 1.0, "s",
 const std::vector<std::string>& nodeOwnKeys() {
   static const std::vector<std::string> keys = [] {
     std::vector<std::string> k = hwall::control::controllerNodeOwnKeys();
-    for (const char* own : {"state_timeout_s"})
+    for (const char* own : {"state_timeout_s", "map_collision_margin_m", "map_keep_out_file"})
       if (std::find(k.begin(), k.end(), own) == k.end()) k.push_back(own);
     return k;
   }();
@@ -718,6 +721,12 @@ int main(int argc, char** argv) {
     hwall::map::MapData map_data = hwall::map::readMapFile(map_path);
     // A map of another URDF claims points this arm cannot reach: refuse it before anything moves.
     hwall::map::requireMapMatchesUrdf(map_data, map_path, urdf_path);
+    // ... and a map built with other collision settings (or none) promises poses this rig
+    // is not configured to allow.
+    hwall::map::MapCollisionSettings collision;
+    pnh.param("map_collision_margin_m", collision.margin_m, collision.margin_m);
+    pnh.param("map_keep_out_file", collision.keep_out_path, collision.keep_out_path);
+    hwall::map::requireMapMatchesCollision(map_data, map_path, collision);
     auto map = std::make_shared<const hwall::map::ReachabilityLookup>(std::move(map_data));
     node = std::make_unique<ControllerNode>(nh, pnh, *model, std::move(map), config, params);
   } catch (const std::exception& error) {

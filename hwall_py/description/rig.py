@@ -88,15 +88,29 @@ LINK_RADIUS_M: Tuple[float, ...] = (0.08, 0.075, 0.075, 0.07, 0.07, 0.065, 0.065
 # with link 7's start, link 6's end with the tool), which a self-collision check would
 # report forever. Flat ends there keep every permanent overlap between neighbours.
 LINK_END_SPHERES: Tuple[Tuple[bool, bool], ...] = (
-    (False, True),
-    (True, True),
+    (False, False),
     (True, True),
     (True, True),
     (True, True),
     (True, True),
     (True, False),
+    (True, False),
     (False, False),
 )
+
+# The wrist (links 5..7) as the iiwa is built, so that A6 folds through its full +-120 deg
+# without the model's shapes touching (the real wrist does; a capsule of link 5 running up
+# to the A6 axis touched link 7 above about 105 deg). Link 5 is, from A5 up: its round body
+# (radius link_radius_m[5]) ending WRIST_BODY_END_BELOW_A6_M below the A6 axis, a narrower
+# neck up to the joint housing (the real link's slanted cut faces, which make room for the
+# folding wrist), and the A6 joint housing, a cylinder coaxial with A6 (unchanged by A6:
+# the flange, 0.0805 m and more from the A6 axis, never reaches it). Link 6 runs from the
+# A6 axis to A7, link 7 (the flange) from A7 to the flange plane. Clearance at |A6| = 120 deg
+# between link 5 and link 7 with these numbers: 12 mm (tests/python/test_description.py).
+WRIST_BODY_END_BELOW_A6_M = 0.115
+WRIST_NECK_RADIUS_M = 0.025
+A6_HOUSING_RADIUS_M = 0.065
+A6_HOUSING_LENGTH_M = 0.13
 
 
 def _floats(values: Sequence[float]) -> Tuple[float, ...]:
@@ -365,6 +379,26 @@ def _capsule(start: np.ndarray, end: np.ndarray, radius: float, material: str,
     return lines
 
 
+def _joint_axis_at_zero(poses: list, joint: int) -> np.ndarray:
+    """Axis of joint `joint` (1..7) in the base frame at q = 0: its link frame's z."""
+    return poses[joint][0][:, 2]
+
+
+def _wrist_link_5(a6_point: np.ndarray, a6_axis: np.ndarray, radius: float, material: str) -> list:
+    """Link 5's shapes in its own frame (origin at A5, A6 at a6_point): body with a sphere at
+    A5, neck, and the A6 housing coaxial with `a6_axis` (see WRIST_BODY_END_BELOW_A6_M)."""
+    length = float(np.linalg.norm(a6_point))
+    up = a6_point / length
+    body_end = up * (length - WRIST_BODY_END_BELOW_A6_M)
+    neck_end = up * (length - A6_HOUSING_RADIUS_M)
+    lines = _capsule(np.zeros(3), body_end, radius, material, (True, False))
+    lines += _capsule(body_end, neck_end, WRIST_NECK_RADIUS_M, material, (False, False))
+    axis = a6_axis / np.linalg.norm(a6_axis)
+    lines += _shape_pair(f'<cylinder radius="{_num(A6_HOUSING_RADIUS_M)}" length="{_num(A6_HOUSING_LENGTH_M)}"/>',
+                         a6_point, matrix_to_rpy(_rotation_z_to(axis)), material)
+    return lines
+
+
 def _fixed_joint(name: str, parent: str, child: str, xyz, rpy=(0.0, 0.0, 0.0)) -> list:
     return [
         f'  <joint name="{name}" type="fixed">',
@@ -419,7 +453,10 @@ def generate_urdf(params: RigParams = RigParams()) -> str:
         material = "kuka_grey" if i in (0, 7) else "kuka_orange"
         L.append(f'  <link name="{ARM_LINK_NAMES[i]}">')
         L += _inertial(LINK_MASS_KG[i], LINK_COM_M[i], LINK_INERTIA_DIAG_KG_M2[i])
-        L += _capsule(seg_start, seg_end, params.link_radius_m[i], material, LINK_END_SPHERES[i])
+        if i == 5:
+            L += _wrist_link_5(seg_end, R_i.T @ _joint_axis_at_zero(poses, 6), params.link_radius_m[i], material)
+        else:
+            L += _capsule(seg_start, seg_end, params.link_radius_m[i], material, LINK_END_SPHERES[i])
         L.append("  </link>")
         if i == 0:
             L += _fixed_joint("cart_to_iiwa_link_0", CART_LINK, ARM_LINK_NAMES[0], (0.0, 0.0, params.base_height_m))

@@ -29,8 +29,10 @@ from typing import Callable
 
 import numpy as np
 
+from hwall_py.description.collision import CollisionSettings, CollisionSettingsError, RigCollisionModel
 from hwall_py.maps.mapfile import Grid1D, MapContents, RobotIdentity, merge_intervals, write_map
 from hwall_py.mapbuild import grid as grids
+from hwall_py.mapbuild.collision_filter import filter_orientation
 from hwall_py.mapbuild.kinematics import ArmModel, ModelError
 from hwall_py.mapbuild.orientation import AlgorithmParams, OrientationBuilder
 from hwall_py.mapbuild.problem import IPOPT_OPTIONS, LineSolver
@@ -62,6 +64,10 @@ class BuildSettings:
     robot_name: str | None = None  # None: the URDF's <robot name>
     tool_name: str | None = None  # None: from the links beyond the last joint
     reproducible: bool = False  # True: no timing or date in the header (same inputs -> same bytes)
+    # Collision-free maps (docs/map_builder.md): None builds the joint-limit-only map of before.
+    collision: CollisionSettings | None = CollisionSettings()
+    collision_step_m: float = 0.02  # sample spacing along each interval
+    collision_random_starts: int = 4  # per sample the cheap seeds leave blocked
     params: AlgorithmParams = AlgorithmParams()
 
 
@@ -109,6 +115,14 @@ def _resolve(settings: BuildSettings, arm: ArmModel) -> tuple[np.ndarray, Grid1D
         raise BuildError(f"behind-the-wall margin {wall!r} m must be a finite number >= 0")
     if settings.lookup_margin_m is not None and not (math.isfinite(settings.lookup_margin_m) and settings.lookup_margin_m >= 0):
         raise BuildError(f"lookup margin {settings.lookup_margin_m!r} m must be a finite number >= 0")
+    if settings.collision is not None:
+        try:
+            settings.collision.validate()
+            settings.collision.keep_out()
+        except CollisionSettingsError as error:
+            raise BuildError(str(error)) from None
+        if not (math.isfinite(settings.collision_step_m) and settings.collision_step_m > 0):
+            raise BuildError(f"collision sample step {settings.collision_step_m!r} m must be a finite number > 0")
     if settings.jobs is not None and settings.jobs < 1:
         raise BuildError(f"jobs = {settings.jobs} must be at least 1")
     try:
@@ -184,7 +198,9 @@ def _worker_context(settings: BuildSettings):
         yaw_rad, d_grid, z_grid, spec = _resolve(settings, arm)
         solver = LineSolver(spec)
         ring = arm.ring_bound(float(settings.joint_margin_rad))
-        _WORKER["context"] = (spec, solver, ring, arm.reach_bound_m(), yaw_rad, d_grid, z_grid)
+        collision = None if settings.collision is None else RigCollisionModel(settings.urdf_path, settings.collision,
+                                                                              settings.base_frame)
+        _WORKER["context"] = (spec, solver, ring, arm.reach_bound_m(), yaw_rad, d_grid, z_grid, collision)
         _WORKER["context_key"] = key
     return _WORKER["context"]
 
@@ -208,7 +224,7 @@ def orientation_chains(count: int, chain_length: int = CHAIN_LENGTH) -> list[lis
 
 
 def _build_chain(settings: BuildSettings, chain: list[int], progress: Callable[[int, str, float], None] | None = None):
-    spec, solver, ring, ball, yaw_rad, d_grid, z_grid = _worker_context(settings)
+    spec, solver, ring, ball, yaw_rad, d_grid, z_grid, collision = _worker_context(settings)
     turn = spec.arm.base_turn_sign()
     results = []
     previous = None
@@ -223,7 +239,14 @@ def _build_chain(settings: BuildSettings, chain: list[int], progress: Callable[[
         builder = OrientationBuilder(spec, solver, ring, ball, yaw, d_grid.nodes(), z_grid.nodes(), settings.params, rng,
                                      report, previous=previous, base_turn_sign=turn)
         intervals = builder.run()
-        results.append((index, intervals, builder.stats.as_dict()))
+        stats = builder.stats.as_dict()
+        if collision is not None:
+            report("collisions", 0.0)
+            crng = np.random.default_rng([*_orientation_seed(settings.seed, yaw).entropy, 12])
+            intervals, cstats = filter_orientation(builder, intervals, collision, crng, settings.collision_step_m,
+                                                   settings.collision_random_starts)
+            stats["collision"] = cstats.as_dict()
+        results.append((index, intervals, stats))
         report("done", 1.0)
         previous = builder
     return results
@@ -488,6 +511,14 @@ def _canonical_build(settings, arm, stats, seconds, jobs, lookup_margin) -> str:
         "yaw_samples_deg": [float(v) for v in settings.yaw_samples_deg],
         "algorithm": settings.params.as_dict(),
         "lookup_margin_rule": "recommended from the map (p99 of the between-node sag)" if settings.lookup_margin_m is None else "given",
+        "collision": None if settings.collision is None else {
+            **settings.collision.identity(),
+            "sample_step_m": float(settings.collision_step_m),
+            "random_starts": int(settings.collision_random_starts),
+            "counts": {key: (round(sum(s["collision"][key] for s in stats), 6) if isinstance(stats[0]["collision"][key], float)
+                             else int(sum(s["collision"][key] for s in stats)))
+                       for key in stats[0]["collision"] if key != "seconds"},
+        },
         "counts": {
             "lines": sum(s["lines"] for s in stats),
             "lines_inside_ring": sum(s["ring_lines"] for s in stats),
@@ -505,7 +536,9 @@ def _canonical_build(settings, arm, stats, seconds, jobs, lookup_margin) -> str:
         build["timing"] = {
             "seconds": round(seconds, 3),
             "jobs": int(jobs),
-            "per_orientation_seconds": [round(sum(s["seconds"].values()), 3) for s in stats],
+            "per_orientation_seconds": [round(sum(s["seconds"].values()) + s.get("collision", {}).get("seconds", 0.0), 3)
+                                        for s in stats],
+            "collision_seconds": round(sum(s.get("collision", {}).get("seconds", 0.0) for s in stats), 3),
         }
         build["created_utc"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
     return canonical_json(build)

@@ -48,6 +48,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--behind-wall-margin", type=float, default=None, metavar="M",
                         help="keep every arm link's collision spheres at least M metres behind the wall plane "
                              "(default: off)")
+    parser.add_argument("--collision-margin-m", type=float, default=0.01, metavar="M",
+                        help="clearance every checked pair of bodies keeps (self, cart, floor, keep-out; default 0.01)")
+    parser.add_argument("--keep-out", default=None, metavar="YAML",
+                        help="keep-out boxes (a table, the room's walls) the rig may not enter, base frame "
+                             "(docs/map_builder.md)")
+    parser.add_argument("--no-collisions", action="store_true",
+                        help="joint limits only: the map claims poses where the arm hits the cart (nodes refuse it)")
+    parser.add_argument("--collision-step-m", type=float, default=0.02,
+                        help="sample spacing along each interval for the collision check (default 0.02)")
     parser.add_argument("--lookup-margin-m", type=float, default=None,
                         help="recommended lookup margin written to the header (default: from the build, >= 2 mm)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0); same seed, same map")
@@ -61,6 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def settings_from_args(args: argparse.Namespace):
     from hwall_py.mapbuild import grid
+    from hwall_py.description.collision import CollisionSettings
     from hwall_py.mapbuild.builder import BuildError, BuildSettings
 
     try:
@@ -88,6 +98,8 @@ def settings_from_args(args: argparse.Namespace):
         robot_name=args.robot_name,
         tool_name=args.tool_name,
         reproducible=bool(args.reproducible),
+        collision=None if args.no_collisions else CollisionSettings(float(args.collision_margin_m), args.keep_out),
+        collision_step_m=float(args.collision_step_m),
     )
 
 

@@ -44,6 +44,7 @@ TARGETS = {
     "map_boundary_p50_mm": ("<=", 2.0),
     "map_boundary_p99_mm": ("<=", 5.0),
     "spikes": ("<=", 0),
+    "map_claims_collision_free": (">=", 0.999),  # only where measured (an IK oracle with a collision model)
 }
 
 # Keys a map's `build` settings may use for the keep-behind-the-wall margin (metres); the
@@ -345,6 +346,10 @@ class OrientationReport:
     oracle_queries: int
     oracle_seconds: float
     seconds: float
+    claimed_reached_map: int = 0  # claimed and reached in the map's own sense (for recall_lookup)
+    claims_checked: int = 0  # claimed points checked for a collision-free configuration
+    claims_free: int = 0
+    blocked: list = dataclasses.field(default_factory=list)  # every blocked claim: where, and what touched
 
     @property
     def precision(self) -> float:
@@ -356,7 +361,11 @@ class OrientationReport:
 
     @property
     def recall_lookup(self) -> float:
-        return self.claimed_reached / self.reached if self.reached else math.nan
+        return self.claimed_reached_map / self.reached if self.reached else math.nan
+
+    @property
+    def claims_collision_free(self) -> float:
+        return self.claims_free / self.claims_checked if self.claims_checked else math.nan
 
 
 def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSettings) -> OrientationReport:
@@ -378,7 +387,23 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
     s = rng.uniform(s_lo, s_hi, N)
     pts = node_line_points(yaw, d, s, z)
     claimed = lookup.reachable(yaw, pts)
-    reached, _ = oracle.query(yaw, pts)
+    # precision against IK on the joint limits; recall_lookup against the map's own notion
+    # (collision-free at its margin, if it was built so)
+    kinematic = getattr(oracle, "query_kinematic", oracle.query)
+    reached, _ = kinematic(yaw, pts)
+    reached_map = reached if getattr(oracle, "map_collision", None) is None else oracle.query(yaw, pts)[0]
+    claims_checked = claims_free = 0
+    blocked = []
+    if getattr(oracle, "claims_collision", None) is not None:
+        idx = np.flatnonzero(claimed)
+        free, _, colliding = oracle.query_collision_free(yaw, pts[idx])
+        claims_checked, claims_free = int(idx.size), int(free.sum())
+        for k in np.flatnonzero(~free):
+            q = idx[k]
+            blocked.append({"d_m": float(d[q]), "s_m": float(s[q]), "z_m": float(z[q]),
+                            "p_base_m": [round(float(v), 4) for v in pts[q]],
+                            "pairs": [list(p) for p in colliding[k]],
+                            "ik_reached": bool(reached[q])})
     refuted_idx = np.flatnonzero(claimed & ~reached)
     refuted = [{"d_m": float(d[q]), "s_m": float(s[q]), "z_m": float(z[q])} for q in refuted_idx[:20]]
 
@@ -449,11 +474,12 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
 
     return OrientationReport(
         index=i, yaw_rad=yaw, samples=N, claimed=int(claimed.sum()), claimed_reached=int((claimed & reached).sum()),
-        reached=int(reached.sum()), node_samples=N, node_reached=int(reached2.sum()),
+        reached=int(reached_map.sum()), node_samples=N, node_reached=int(reached2.sum()),
         node_reached_claimed=int((reached2 & stored).sum()), node_claimed=int(stored.sum()),
         boundary_errors_m=errors, boundary_not_found=not_found, spikes=spikes, spike_candidates=len(candidates),
         refuted=refuted, missed=missed, oracle_queries=oracle.queries - q0, oracle_seconds=oracle.seconds - t0,
-        seconds=time.perf_counter() - start)
+        seconds=time.perf_counter() - start, claims_checked=claims_checked, claims_free=claims_free, blocked=blocked,
+        claimed_reached_map=int((claimed & reached_map).sum()))
 
 
 def _spike_record(contents, i, c, oracle_s, error, status) -> dict:
@@ -492,6 +518,8 @@ class CheckReport:
         claimed = sum(r.claimed for r in o)
         claimed_reached = sum(r.claimed_reached for r in o)
         reached = sum(r.reached for r in o)
+        claimed_reached_map = sum(r.claimed_reached_map for r in o)
+        checked = sum(r.claims_checked for r in o)
         node_reached = sum(r.node_reached for r in o)
         node_hit = sum(r.node_reached_claimed for r in o)
         errors = np.array([e for r in o for e in r.boundary_errors_m], dtype=np.float64)
@@ -500,7 +528,9 @@ class CheckReport:
         return {
             "map_precision": claimed_reached / claimed if claimed else math.nan,
             "map_recall": node_hit / node_reached if node_reached else math.nan,
-            "map_recall_lookup": claimed_reached / reached if reached else math.nan,
+            "map_recall_lookup": claimed_reached_map / reached if reached else math.nan,
+            "map_claims_collision_free": sum(r.claims_free for r in o) / checked if checked else math.nan,
+            "map_claims_blocked": sum(len(r.blocked) for r in o),
             "map_boundary_p50_mm": float(np.percentile(errors, 50)) * 1e3 if errors.size else math.nan,
             "map_boundary_p99_mm": float(np.percentile(errors, 99)) * 1e3 if errors.size else math.nan,
             "map_boundary_max_mm": float(errors.max()) * 1e3 if errors.size else math.nan,
@@ -515,6 +545,8 @@ class CheckReport:
         out = {}
         for name, (op, target) in TARGETS.items():
             value = f[name]
+            if name == "map_claims_collision_free" and not np.isfinite(value):
+                continue  # not measured (a synthetic map, or --no-collision-check)
             ok = bool(np.isfinite(value)) and (value >= target if op == ">=" else value <= target)
             out[name] = {"value": _json_number(value), "target": f"{op} {target}", "ok": ok}
         return out
@@ -537,6 +569,8 @@ class CheckReport:
                     "claimed": r.claimed, "claimed_reached": r.claimed_reached, "reached": r.reached,
                     "precision": _json_number(r.precision), "recall": _json_number(r.recall),
                     "recall_lookup": _json_number(r.recall_lookup),
+                    "claims_checked": r.claims_checked, "claims_free": r.claims_free,
+                    "claims_collision_free": _json_number(r.claims_collision_free),
                     "node_samples": r.node_samples, "node_reached": r.node_reached,
                     "node_reached_claimed": r.node_reached_claimed,
                     "boundary_ends": len(r.boundary_errors_m),
@@ -550,6 +584,7 @@ class CheckReport:
                 for r in self.orientations
             ],
             "spikes": [s for r in self.orientations for s in r.spikes],
+            "blocked_claims": [dict(b, yaw_deg=math.degrees(r.yaw_rad)) for r in self.orientations for b in r.blocked],
             "settings": dataclasses.asdict(self.settings),
             "seconds": self.seconds,
         }
@@ -586,10 +621,41 @@ class CheckReport:
                              f"neighbours, not stored, reached at s = {s['oracle_s_m']:.4f} m")
         if len(spikes) > 40:
             lines.append(f"... and {len(spikes) - 40} more spikes (see --json)")
+        lines += self.blocked_summary()
         for name, t in self.targets().items():
             lines.append(f"target {name} {t['target']}: {_num(t['value']) if t['value'] is not None else 'n/a'} "
                          f"{'ok' if t['ok'] else 'MISSED'}")
         return "\n".join(lines)
+
+
+    def blocked_summary(self) -> list[str]:
+        """Where the claims without a collision-free configuration are, and what touches."""
+        o = self.orientations
+        checked = sum(r.claims_checked for r in o)
+        if not checked:
+            return []
+        blocked = [(r, b) for r in o for b in r.blocked]
+        lines = [f"claims with a collision-free configuration: {sum(r.claims_free for r in o)} of {checked} "
+                 f"({_pc(self.figures()['map_claims_collision_free'])}); per yaw: "
+                 + ", ".join(f"{math.degrees(r.yaw_rad):g} deg {r.claims_checked - r.claims_free}" for r in o)]
+        if not blocked:
+            return lines
+        P = np.array([b["p_base_m"] for _, b in blocked])
+        lines.append(f"blocked claims: {len(blocked)}, base frame x {P[:, 0].min():.3f} .. {P[:, 0].max():.3f} m, "
+                     f"y {P[:, 1].min():.3f} .. {P[:, 1].max():.3f} m, z {P[:, 2].min():.3f} .. {P[:, 2].max():.3f} m")
+        counts: dict = {}
+        for _, b in blocked:
+            for pair in {tuple(p[:2]) for p in b["pairs"]} or {("(IK found no configuration at all)", "")}:
+                counts[pair] = counts.get(pair, 0) + 1
+        lines.append("blocked by (claims whose last configuration had the pair closer than the margin): " + ", ".join(
+            f"{a}-{b_} {n}" if b_ else f"{a} {n}" for (a, b_), n in sorted(counts.items(), key=lambda kv: -kv[1])))
+        for r, b in blocked[:20]:
+            lines.append(f"blocked: yaw {math.degrees(r.yaw_rad):.2f} deg, d {b['d_m']:.4f} s {b['s_m']:.4f} z {b['z_m']:.4f} m "
+                         f"(base {b['p_base_m']}): " + (", ".join(f"{p[0]}-{p[1]} {1000 * p[2]:.1f} mm" for p in b["pairs"])
+                                                       or "no configuration"))
+        if len(blocked) > 20:
+            lines.append(f"... and {len(blocked) - 20} more (see --json: blocked_claims)")
+        return lines
 
 
 def _pct(values, q):
@@ -643,7 +709,8 @@ def urdf_sha256(path: str) -> str:
 
 
 def oracle_for_map(contents: MapContents, urdf_path: str | None = None, *, behind_wall_margin_m: Any = "auto",
-                   ik_restarts: int = 48, allow_urdf_mismatch: bool = False):
+                   ik_restarts: int = 48, allow_urdf_mismatch: bool = False, collision_check: bool = True,
+                   claims_margin_m: float = 0.0):
     """The oracle a map is checked with: the analytic balls of a synthetic map, else IK on
     the URDF with the map's roll mode, joint-limit margin and behind-the-wall margin."""
     from hwall_py.mapcheck.ik import default_urdf_path
@@ -662,7 +729,16 @@ def oracle_for_map(contents: MapContents, urdf_path: str | None = None, *, behin
     margin = behind_wall_margin_from_build(build) if behind_wall_margin_m == "auto" else behind_wall_margin_m
     options = IkOptions(roll_free=bool(contents.roll_free), joint_limit_margin_rad=float(contents.joint_limit_margin_rad),
                         behind_wall_margin_m=margin, restarts=int(ik_restarts))
-    return IkOracleSpec(path, contents.robot.base_frame, contents.robot.panel_frame, options)
+    from hwall_py.description.collision import CollisionSettings
+
+    recorded = build.get("collision")
+    map_collision = CollisionSettings.from_header(recorded) if isinstance(recorded, dict) else None
+    claims = None
+    if collision_check:
+        claims = (CollisionSettings.from_header(recorded, margin_m=claims_margin_m) if isinstance(recorded, dict)
+                  else CollisionSettings(margin_m=float(claims_margin_m)))
+    return IkOracleSpec(path, contents.robot.base_frame, contents.robot.panel_frame, options,
+                        map_collision=map_collision, claims_collision=claims)
 
 
 _WORKER: dict = {}

@@ -54,6 +54,11 @@ def add_check_arguments(parser: argparse.ArgumentParser) -> None:
                         help="lookup s-margin for precision (default: the map's lookup_margin_m)")
     parser.add_argument("--behind-wall-margin-m", type=float, default=None,
                         help="keep every arm link this far behind the wall (default: what the map's build settings say)")
+    parser.add_argument("--no-collision-check", action="store_true",
+                        help="skip map_claims_collision_free (the claims' collision-free configurations)")
+    parser.add_argument("--collision-margin-m", type=_non_negative_float, default=0.0,
+                        help="clearance a claim's configuration must keep for map_claims_collision_free (default 0: "
+                             "no contact; the map's own margin applies to recall and boundaries)")
     parser.add_argument("--allow-urdf-mismatch", action="store_true",
                         help="check even if the URDF's SHA-256 differs from the one recorded in the map")
     parser.add_argument("--json", action="store_true", help="print a machine-readable summary instead of the table")
@@ -66,7 +71,8 @@ def run_check(args: argparse.Namespace) -> int:
     contents = read_map(args.map)
     behind = "auto" if args.behind_wall_margin_m is None else args.behind_wall_margin_m
     spec = oracle_for_map(contents, args.urdf, behind_wall_margin_m=behind, ik_restarts=args.restarts,
-                          allow_urdf_mismatch=args.allow_urdf_mismatch)
+                          allow_urdf_mismatch=args.allow_urdf_mismatch, collision_check=not args.no_collision_check,
+                          claims_margin_m=args.collision_margin_m)
     settings = CheckSettings(samples=args.samples, boundary_lines=args.boundary_lines, seed=args.seed,
                              lookup_margin_m=args.margin_m, jobs=args.jobs)
 

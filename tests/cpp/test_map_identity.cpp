@@ -118,3 +118,78 @@ TEST(MapUrdfMismatch, RefusesTheShippedMapUnderALongerTool) {
 }
 
 }  // namespace
+
+// ---- collision settings (issue 12) ----------------------------------------------------------
+
+namespace collision_settings {
+
+using hwall::map::MapCollisionSettings;
+using hwall::map::mapCollisionMismatch;
+
+hwall::map::MapData withCollision(const std::string& collision_json) {
+  hwall::map::MapData map = hwall::map::readMapFile(kShippedMap);
+  map.build_settings_json = "{\"builder\":\"test\",\"collision\":" + collision_json + "}";
+  return map;
+}
+
+const std::string kZeros(64, '0');
+
+TEST(MapCollision, TheShippedMapsMatchTheDefaultSettings) {
+  for (const char* name : {"iiwa7_board_roll_fixed.hwmap", "iiwa7_board_roll_free.hwmap"}) {
+    const std::string map_path = kSource + "/maps/" + name;
+    const hwall::map::MapData map = hwall::map::readMapFile(map_path);
+    EXPECT_EQ(mapCollisionMismatch(map, map_path, MapCollisionSettings{}), "") << map_path;
+    EXPECT_NO_THROW(hwall::map::requireMapMatchesCollision(map, map_path, MapCollisionSettings{}));
+  }
+}
+
+TEST(MapCollision, AMapWithoutCollisionCheckingIsRefused) {
+  for (const std::string& build : {std::string("null")}) {
+    const hwall::map::MapData map = withCollision(build);
+    const std::string message = mapCollisionMismatch(map, "old.hwmap", MapCollisionSettings{});
+    EXPECT_NE(message.find("old.hwmap"), std::string::npos) << message;
+    EXPECT_NE(message.find("without collision checking"), std::string::npos) << message;
+    EXPECT_NE(message.find("hwall map build --collision-margin-m 0.01"), std::string::npos) << message;
+    EXPECT_THROW(hwall::map::requireMapMatchesCollision(map, "old.hwmap", MapCollisionSettings{}), std::runtime_error);
+  }
+  hwall::map::MapData no_key = hwall::map::readMapFile(kShippedMap);
+  no_key.build_settings_json = "{\"builder\":\"test\"}";
+  EXPECT_NE(mapCollisionMismatch(no_key, "m.hwmap", MapCollisionSettings{}).find("without collision"), std::string::npos);
+}
+
+TEST(MapCollision, AnotherMarginIsRefused) {
+  const hwall::map::MapData map =
+      withCollision("{\"policy\":\"hwall-collision-1\",\"margin_m\":0.005,\"keep_out_sha256\":\"" + kZeros + "\"}");
+  EXPECT_NE(mapCollisionMismatch(map, "m.hwmap", MapCollisionSettings{}).find("margin of 0.005"), std::string::npos);
+  EXPECT_EQ(mapCollisionMismatch(map, "m.hwmap", MapCollisionSettings{0.005, ""}), "");
+}
+
+TEST(MapCollision, AnotherPolicyIsRefused) {
+  const hwall::map::MapData map =
+      withCollision("{\"policy\":\"hwall-collision-0\",\"margin_m\":0.01,\"keep_out_sha256\":\"" + kZeros + "\"}");
+  EXPECT_NE(mapCollisionMismatch(map, "m.hwmap", MapCollisionSettings{}).find("hwall-collision-0"), std::string::npos);
+}
+
+TEST(MapCollision, KeepOutFilesMustMatch) {
+  const std::string text = "keep_out:\n  - name: table\n    center_m: [0.9, 0, -0.45]\n    size_m: [0.8, 1.2, 0.05]\n";
+  const std::string path = writeTemp("keep_out_table.yaml", text);
+  const std::string sha = hwall::map::sha256Hex(text);
+  const hwall::map::MapData with_table =
+      withCollision("{\"policy\":\"hwall-collision-1\",\"margin_m\":0.01,\"keep_out_sha256\":\"" + sha + "\"}");
+  EXPECT_EQ(mapCollisionMismatch(with_table, "t.hwmap", MapCollisionSettings{0.01, path}), "");
+  // The node configured without the table: refused, naming both hashes.
+  const std::string message = mapCollisionMismatch(with_table, "t.hwmap", MapCollisionSettings{});
+  EXPECT_NE(message.find(sha), std::string::npos) << message;
+  EXPECT_NE(message.find("no keep-out file"), std::string::npos) << message;
+  // A map without keep-out under a node configured with the table: refused, naming the file.
+  const hwall::map::MapData plain =
+      withCollision("{\"policy\":\"hwall-collision-1\",\"margin_m\":0.01,\"keep_out_sha256\":\"" + kZeros + "\"}");
+  const std::string other = mapCollisionMismatch(plain, "p.hwmap", MapCollisionSettings{0.01, path});
+  EXPECT_NE(other.find(path), std::string::npos) << other;
+  EXPECT_NE(other.find("--keep-out " + path), std::string::npos) << other;
+  // A keep-out file that does not exist is an error of its own.
+  EXPECT_THROW(mapCollisionMismatch(plain, "p.hwmap", MapCollisionSettings{0.01, "/nonexistent/keep_out.yaml"}),
+               std::runtime_error);
+}
+
+}  // namespace collision_settings

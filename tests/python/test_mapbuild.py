@@ -46,7 +46,10 @@ SMALL_Z = Grid1D(0.04, 0.3, 4)  # 0.04, 0.34, 0.64, 0.94
 
 
 def small_settings(**kw) -> BuildSettings:
-    base = dict(urdf_path=URDF, yaw_samples_deg=(0.0, 20.0), d_grid=SMALL_D, z_grid=SMALL_Z, jobs=1, reproducible=True)
+    # The kinematic stage alone (collision=None): these tests compare the ends with IK on the
+    # joint limits; the collision filter has its own tests (test_mapbuild_collision.py).
+    base = dict(urdf_path=URDF, yaw_samples_deg=(0.0, 20.0), d_grid=SMALL_D, z_grid=SMALL_Z, jobs=1, reproducible=True,
+                collision=None)
     base.update(kw)
     return BuildSettings(**base)
 

@@ -17,7 +17,8 @@ import math
 import sys
 from pathlib import Path
 
-from hwall_py.maps.mapfile import Grid1D, write_map
+from hwall_py.description.collision import CollisionSettings
+from hwall_py.maps.mapfile import Grid1D, canonical_json, write_map
 from hwall_py.maps.synthetic import sphere_map
 
 BALL = {
@@ -39,8 +40,11 @@ def main() -> int:
     rig_urdf = Path(__file__).resolve().parents[2] / "description" / "hwall_rig.urdf"
     text = rig_urdf.read_text(encoding="utf-8")
     rig_sha = hashlib.sha256(text.encode("utf-8")).hexdigest()  # as hwall_py.mapbuild hashes it
+    # Declared built with the default collision settings (build.collision), as the nodes require.
+    collision = canonical_json({"builder": "make_fixtures.py", "collision": CollisionSettings().identity()})
     for name, sha in (("sphere_for_rig.hwmap", rig_sha), ("other_robot.hwmap", hashlib.sha256(b"another robot").hexdigest())):
-        write_map(folder / name, dataclasses.replace(contents, robot=dataclasses.replace(contents.robot, urdf_sha256=sha)))
+        write_map(folder / name, dataclasses.replace(contents, robot=dataclasses.replace(contents.robot, urdf_sha256=sha),
+                                                     build_settings_json=collision))
     board = '<origin xyz="0 0 0.13" rpy="0 0 1.5707963267948966"/>'
     if board not in text:
         raise SystemExit(f"{rig_urdf}: the board's origin changed; update make_fixtures.py")

@@ -1,8 +1,10 @@
 #include "hwall/map/map_identity.hpp"
 
+#include <nlohmann/json.hpp>
 #include <openssl/evp.h>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <fstream>
 #include <iterator>
@@ -113,6 +115,82 @@ std::string mapUrdfMismatch(const RobotIdentity& map_robot, const std::string& m
 
 void requireMapMatchesUrdf(const MapData& map, const std::string& map_path, const std::string& urdf_path) {
   const std::string problem = mapUrdfMismatch(map.robot, map_path, urdf_path, urdfSha256(urdf_path));
+  if (!problem.empty()) throw std::runtime_error(problem);
+}
+
+namespace {
+
+std::string rebuildHint(const std::string& map_path, const MapCollisionSettings& expected) {
+  std::ostringstream out;
+  out << "Rebuild the map with this configuration's settings: hwall map build --collision-margin-m "
+      << expected.margin_m;
+  if (!expected.keep_out_path.empty()) out << " --keep-out " << expected.keep_out_path;
+  out << " -o <new map>.hwmap (docs/map_builder.md), then pass that map; or configure the node as the map was built "
+         "(~map_collision_margin_m, ~map_keep_out_file; docs/nodes.md). Map: '"
+      << map_path << "'.";
+  return out.str();
+}
+
+}  // namespace
+
+std::string mapCollisionMismatch(const MapData& map, const std::string& map_path, const MapCollisionSettings& expected) {
+  const std::string keep_out_sha =
+      expected.keep_out_path.empty() ? kNoUrdfSha256 : [&] {
+        try {
+          return urdfSha256(expected.keep_out_path);
+        } catch (const std::runtime_error&) {
+          throw std::runtime_error("cannot read the keep-out file '" + expected.keep_out_path +
+                                   "' (~map_keep_out_file): give an existing YAML file, or leave it empty for none");
+        }
+      }();
+  const std::string keep_out_name = expected.keep_out_path.empty() ? "no keep-out file" : "keep-out file '" + expected.keep_out_path + "'";
+  nlohmann::json build;
+  try {
+    build = nlohmann::json::parse(map.build_settings_json.empty() ? std::string("{}") : map.build_settings_json);
+  } catch (const nlohmann::json::exception&) {
+    return "the reachability map '" + map_path + "' has a build object that is not JSON; rebuild it. " +
+           rebuildHint(map_path, expected);
+  }
+  const auto it = build.is_object() ? build.find("collision") : build.end();
+  if (it == build.end() || it->is_null()) {
+    return "the reachability map '" + map_path +
+           "' was built without collision checking (joint limits only): it claims board poses where the arm, tool "
+           "or board hits the cart, the floor or itself (about a fifth of the old maps' claims). " +
+           rebuildHint(map_path, expected);
+  }
+  const nlohmann::json& c = *it;
+  std::ostringstream out;
+  const auto policy = c.is_object() && c.contains("policy") && c["policy"].is_string() ? c["policy"].get<std::string>() : "";
+  if (policy != kCollisionPolicy) {
+    out << "the reachability map '" << map_path << "' was built with the collision rule '" << policy
+        << "', and this hwall applies '" << kCollisionPolicy << "'. " << rebuildHint(map_path, expected);
+    return out.str();
+  }
+  const bool has_margin = c.contains("margin_m") && c["margin_m"].is_number();
+  const double margin = has_margin ? c["margin_m"].get<double>() : std::nan("");
+  if (!has_margin || !(std::fabs(margin - expected.margin_m) <= 1e-12)) {
+    out << "the reachability map '" << map_path << "' was built with a collision clearance margin of "
+        << (has_margin ? std::to_string(margin) + " m" : std::string("(none stored)")) << ", and this node is configured with "
+        << expected.margin_m << " m (~map_collision_margin_m): a smaller margin than configured promises poses closer to "
+           "the cart and the arm itself than allowed, a larger one gives away workspace. "
+        << rebuildHint(map_path, expected);
+    return out.str();
+  }
+  const auto map_sha = c.contains("keep_out_sha256") && c["keep_out_sha256"].is_string()
+                           ? c["keep_out_sha256"].get<std::string>() : std::string("(none stored)");
+  if (map_sha != keep_out_sha) {
+    out << "the reachability map '" << map_path << "' was built with keep-out boxes of SHA-256 " << map_sha
+        << (map_sha == kNoUrdfSha256 ? " (none)" : "") << ", and this node is configured with " << keep_out_name
+        << " (SHA-256 " << keep_out_sha
+        << "): the map would send the board into a keep-out volume, or keep it out of space that is free. "
+        << rebuildHint(map_path, expected);
+    return out.str();
+  }
+  return "";
+}
+
+void requireMapMatchesCollision(const MapData& map, const std::string& map_path, const MapCollisionSettings& expected) {
+  const std::string problem = mapCollisionMismatch(map, map_path, expected);
   if (!problem.empty()) throw std::runtime_error(problem);
 }
 

@@ -39,4 +39,31 @@ std::string mapUrdfMismatch(const RobotIdentity& map_robot, const std::string& m
 // Throws std::runtime_error(mapUrdfMismatch(...)) when the map does not belong to the URDF.
 void requireMapMatchesUrdf(const MapData& map, const std::string& map_path, const std::string& urdf_path);
 
+// ---- collision settings (issue 12) -------------------------------------------------------
+// A map is collision-aware: the builder removed what no collision-free configuration reaches,
+// with a clearance margin and optional keep-out boxes, and wrote those settings into the
+// header's build.collision (docs/map_format.md): policy (the pair rule, with the URDF's
+// shapes the collision model; the URDF itself is checked by requireMapMatchesUrdf), margin_m,
+// keep_out_sha256 (of the keep-out YAML, hashed like the URDF; 64 zeros for none). A map
+// built with other settings promises poses this rig's configuration does not allow (a smaller
+// margin, no table), or gives away workspace; a map built without collisions claims poses
+// where the arm hits the cart. The nodes refuse both.
+
+// The collision rule the builder applies (hwall_py/description/collision.py: POLICY).
+inline const std::string kCollisionPolicy = "hwall-collision-1";
+
+struct MapCollisionSettings {
+  double margin_m = 0.01;     // the builder's default clearance
+  std::string keep_out_path;  // YAML file of keep-out boxes; empty: none
+};
+
+// Empty if the map's build.collision holds these settings; otherwise the whole message: the
+// map file, the keep-out file, what differs, and the command that rebuilds the map (or the
+// parameters that would match it). Throws std::runtime_error if the keep-out file cannot be
+// read.
+std::string mapCollisionMismatch(const MapData& map, const std::string& map_path, const MapCollisionSettings& expected);
+
+// Throws std::runtime_error(mapCollisionMismatch(...)) when the settings differ.
+void requireMapMatchesCollision(const MapData& map, const std::string& map_path, const MapCollisionSettings& expected);
+
 }  // namespace hwall::map
