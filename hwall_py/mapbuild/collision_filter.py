@@ -7,7 +7,8 @@ keep-out boxes, with the clearance margin) calls free. Configurations come, chea
 from: the builder's own feasible points of the line (the nearest one, projected to the
 sample's s); the free configurations of the neighbouring samples on the same line and on the
 four neighbouring lines (flood fill, until nothing changes); random starts (`random_starts`
-per still-blocked sample), then the flood fill again. Each interval is then cut into the
+each, at the blocked samples next to a free one and at every fourth blocked sample inside a
+blocked stretch), then the flood fill again. Each interval is then cut into the
 runs of consecutive free samples; where a run ends at a blocked sample, the boundary is
 bisected `refine` times from the free side, so the stored end is a verified free
 configuration within step_m / 2**refine of the last one found.
@@ -43,6 +44,24 @@ class FilterStats:
 
     def as_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def _random_start_targets(free: np.ndarray, by_node: dict, S: np.ndarray, RUN: np.ndarray, every: int = 4) -> np.ndarray:
+    """The blocked samples that get random starts: those next to a free sample of the same
+    interval (where a blocked stretch begins: a success there spreads inward by the flood
+    fill) and every `every`-th one inside a blocked stretch (islands of another branch)."""
+    out = []
+    for rows in by_node.values():
+        f = free[rows]
+        run = RUN[rows]
+        if f.all():
+            continue
+        same_prev = np.r_[False, run[1:] == run[:-1]]
+        same_next = np.r_[run[:-1] == run[1:], False]
+        next_to_free = (~f) & ((same_prev & np.r_[False, f[:-1]]) | (same_next & np.r_[f[1:], False]))
+        sparse = (~f) & (np.arange(rows.size) % every == 0)
+        out.append(rows[next_to_free | sparse])
+    return np.concatenate(out) if out else np.zeros(0, dtype=int)
 
 
 def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.random.Generator,
@@ -122,44 +141,49 @@ def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.
         rows = np.flatnonzero(NODE == node)
         by_node[int(node)] = rows[np.argsort(S[rows], kind="stable")]
 
+    def neighbours(node: int) -> tuple[int, ...]:
+        j, k = divmod(node, nz)
+        return (node, (j - 1) * nz + k if j > 0 else -1, (j + 1) * nz + k, node - 1 if k > 0 else -1,
+                node + 1 if k + 1 < nz else -1)
+
     def flood() -> int:
+        """Seeds blocked samples from free ones at most 1.6 steps away in s on the same line
+        or a neighbouring one, round after round; a round looks only at the lines next to
+        those that gained a free sample in the round before."""
         gained = 0
-        for _ in range(50):
-            blocked = np.flatnonzero(~free)
-            if blocked.size == 0:
-                break
+        dirty = set(by_node)
+        for _ in range(200):
+            look = {m for node in dirty for m in neighbours(node)} & set(by_node)
             tgt, src = [], []
-            for node, rows in by_node.items():
-                j, k = divmod(node, nz)
-                for other in (node, (j - 1) * nz + k if j > 0 else -1, (j + 1) * nz + k, node - 1 if k > 0 else -1,
-                              node + 1 if k + 1 < nz else -1):
+            for node in sorted(look):
+                rows = by_node[node]
+                mine = rows[~free[rows]]
+                if mine.size == 0:
+                    continue
+                for other in neighbours(node):
                     orows = by_node.get(other)
                     if orows is None:
                         continue
                     ofree = orows[free[orows]]
                     if ofree.size == 0:
                         continue
-                    mine = rows[~free[rows]]
-                    if mine.size == 0:
-                        break
                     pos = np.clip(np.searchsorted(S[ofree], S[mine]), 0, ofree.size - 1)
                     for cand in (pos, np.maximum(pos - 1, 0)):
                         near = np.abs(S[ofree[cand]] - S[mine]) <= 1.6 * step_m
                         tgt.append(mine[near])
                         src.append(ofree[cand[near]])
-            if not tgt:
-                break
-            tgt_a, src_a = np.concatenate(tgt), np.concatenate(src)
+            tgt_a = np.concatenate(tgt) if tgt else np.zeros(0, dtype=int)
             if tgt_a.size == 0:
                 break
-            new = attempt(tgt_a, Qfree[src_a], local=True, iterations=8)
+            new = attempt(tgt_a, Qfree[np.concatenate(src)], local=True, iterations=8)
             gained += new.size
             if new.size == 0:
                 break
+            dirty = {int(n) for n in np.unique(NODE[new])}
         return gained
 
     stats.rescued_by_neighbours += flood()
-    blocked = np.flatnonzero(~free)
+    blocked = _random_start_targets(free, by_node, S, RUN)
     if blocked.size and random_starts > 0:
         idx = np.repeat(blocked, random_starts)
         seeds = rng.uniform(spec.lower_rad, spec.upper_rad, (idx.size, dof))
@@ -167,8 +191,9 @@ def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.
         stats.rescued_by_neighbours += flood()
     stats.samples_free = int(free.sum())
 
-    # ---- runs, refinement ----
-    pieces: dict[int, list[list[float]]] = {}
+    # ---- runs, then their cut ends bisected (all at once) ----
+    runs = []  # [node, lo, hi]
+    cuts = []  # (run index, 0 lo / 1 hi, free sample row, blocked s)
     for run_id, (node, _) in enumerate(run_list):
         rows = np.flatnonzero(RUN == run_id)
         rows = rows[np.argsort(S[rows], kind="stable")]
@@ -181,14 +206,30 @@ def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.
             b = a
             while b + 1 < rows.size and f[b + 1]:
                 b += 1
-            lo = float(S[rows[a]])
-            hi = float(S[rows[b]])
             if a > 0:
-                lo = _refine(spec, collision, yaw, D[rows[a]], Z[rows[a]], Qfree[rows[a]], lo, float(S[rows[a - 1]]), refine, stats)
+                cuts.append((len(runs), 0, rows[a], float(S[rows[a - 1]])))
             if b + 1 < rows.size:
-                hi = _refine(spec, collision, yaw, D[rows[b]], Z[rows[b]], Qfree[rows[b]], hi, float(S[rows[b + 1]]), refine, stats)
-            pieces.setdefault(node, []).append([lo, hi])
+                cuts.append((len(runs), 1, rows[b], float(S[rows[b + 1]])))
+            runs.append([node, float(S[rows[a]]), float(S[rows[b]])])
             a = b + 1
+    if cuts:
+        rows = np.array([c[2] for c in cuts])
+        s_free = S[rows].copy()
+        s_blocked = np.array([c[3] for c in cuts])
+        q = Qfree[rows].copy()
+        for _ in range(refine):
+            mid = 0.5 * (s_free + s_blocked)
+            Qp, _, ok = project(spec, q, yaw, D[rows], Z[rows], s_target_m=mid, iterations=8, local=True)
+            good = ok.copy()
+            stats.checks += int(ok.sum())
+            good[ok] = collision.free(Qp[ok])
+            s_free[good], q[good] = mid[good], Qp[good]
+            s_blocked[~good] = mid[~good]
+        for (run, side, _, _), value in zip(cuts, s_free):
+            runs[run][1 + side] = float(value)
+    pieces: dict[int, list[list[float]]] = {}
+    for node, lo, hi in runs:
+        pieces.setdefault(node, []).append([lo, hi])
     for node, rows in pieces.items():
         iv = np.array(sorted(rows), dtype=float).reshape(-1, 2)
         out[node] = iv
@@ -197,21 +238,3 @@ def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.
     stats.seconds = time.perf_counter() - t0
     return out, stats
 
-
-def _refine(spec, collision, yaw, d, z, q_free, s_free: float, s_blocked: float, steps: int, stats: FilterStats) -> float:
-    """Bisects between a free sample and a blocked one, walking from the free side; returns
-    the outermost s verified free."""
-    q = q_free
-    for _ in range(steps):
-        mid = 0.5 * (s_free + s_blocked)
-        Qp, _, ok = project(spec, q[None, :], yaw, np.array([d]), np.array([z]), s_target_m=np.array([mid]), iterations=8,
-                            local=True)
-        good = bool(ok[0])
-        if good:
-            stats.checks += 1
-            good = bool(collision.free(Qp)[0])
-        if good:
-            s_free, q = mid, Qp[0]
-        else:
-            s_blocked = mid
-    return s_free
