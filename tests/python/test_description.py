@@ -131,7 +131,9 @@ def test_every_arm_link_has_collision_shapes():
         assert len(link.findall("collision")) == len(link.findall("visual"))
         radii = [float(s.get("radius")) for s in link.iter("cylinder")] + \
                 [float(s.get("radius")) for s in link.iter("sphere")]
-        assert radii and all(0.05 <= r <= 0.08 for r in radii), (i, radii)
+        # link 5's neck below the A6 housing (docs/robot_description.md) is the one thin part
+        body = [r for r in radii if not (i == 5 and r == 0.025)]
+        assert body and all(0.05 <= r <= 0.08 for r in body), (i, radii)
 
 
 def _collision_neighbours(urdf: Path):

@@ -220,3 +220,41 @@ def test_check_reports_blocked_claims_of_the_joint_limit_map_and_none_of_the_col
     assert spec.map_collision.margin_m == 0.01 and spec.claims_collision.margin_m == 0.0
     assert oracle_for_map(kinematic, URDF).map_collision is None
     assert oracle_for_map(free, URDF, collision_check=False).claims_collision is None
+
+
+# ---- the shipped maps ---------------------------------------------------------------------------
+
+# Claims of the shipped roll-fixed map before issue 12 (joint limits only) for which
+# `hwall map check` found no collision-free configuration (its blocked_claims, old URDF):
+# (yaw deg, panel centre in the base frame, m): the panel inside the cart box, and at hip
+# height in front of it (x 0.51 .. 0.69 m, z <= 0.05 m).
+OLD_MAP_BLOCKED_CLAIMS = (
+    (-45.0, (0.1738, 0.0245, -0.0288)),   # cart - iiwa_link_5
+    (-45.0, (-0.0587, -0.1367, -0.1906)),  # cart - iiwa_link_4
+    (-45.0, (-0.2906, -0.0613, -0.1776)),  # cart - iiwa_link_4
+    (-30.0, (0.6231, 0.0016, -0.1438)),   # cart - iiwa_link_5
+    (-30.0, (0.5919, 0.12, -0.0372)),     # cart - iiwa_link_5
+    (-30.0, (0.5429, -0.2276, -0.0129)),  # cart - iiwa_link_4, iiwa_link_5
+)
+
+
+def test_the_shipped_map_refuses_what_the_old_one_claimed_in_collision():
+    from hwall_py.maps.reachability import ReachabilityMap
+
+    path = DEFAULT_URDF_PATH.parents[1] / "maps" / "iiwa7_board_roll_fixed.hwmap"
+    lookup = ReachabilityMap.load(path)
+    for yaw_deg, p in OLD_MAP_BLOCKED_CLAIMS:
+        assert not lookup.reachable(math.radians(yaw_deg), np.array([p]))[0], (yaw_deg, p)
+
+
+@pytest.mark.parametrize("name", ["iiwa7_board_roll_fixed.hwmap", "iiwa7_board_roll_free.hwmap"])
+def test_the_shipped_maps_claim_nothing_inside_the_cart(name):
+    from hwall_py.maps.reachability import ReachabilityMap
+
+    path = DEFAULT_URDF_PATH.parents[1] / "maps" / name
+    lookup = ReachabilityMap.load(path)
+    rng = np.random.default_rng(12)
+    points = np.column_stack([rng.uniform(-CART_HALF_X_M, CART_HALF_X_M, 4000),
+                              rng.uniform(-CART_HALF_Y_M, CART_HALF_Y_M, 4000), rng.uniform(-0.84, 0.0, 4000)])
+    for yaw_deg in (-45, -30, -15, 0, 15, 30, 45):
+        assert not np.any(lookup.reachable(math.radians(yaw_deg), points)), (name, yaw_deg)
