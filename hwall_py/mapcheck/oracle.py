@@ -35,7 +35,7 @@ class IkOracle:
     `collision_rounds` more rounds of fresh random starts look for another IK branch or
     another point of the arm's self-motion."""
 
-    def __init__(self, ik: PanelIk, map_collision=None, claims_collision=None, collision_rounds: int = 8,
+    def __init__(self, ik: PanelIk, map_collision=None, claims_collision=None, collision_rounds: int = 32,
                  starts_per_round: int = 4):
         self.ik = ik
         self.map_collision = map_collision
