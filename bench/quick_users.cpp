@@ -6,8 +6,9 @@
 // the previous user's wall (the first user's: the last one's), on the realistic rig (launch_ros1/config/sim.yaml) and the ideal rig
 // (sim_ideal.yaml) in the same run. Per user, from DART's truth, at the palm's first contact
 // with the board (judged on the board as it was the tick before: the touch itself moves it):
-//   v_toward  the board's true velocity along its normal toward the user (the hand's side):
-//             what the hand meets; v_total its whole speed;
+//   v_toward  the board's true velocity toward the palm (hwall::sim::boardSpeedTowardPalm: from
+//             the board's nearest point to the palm; over the face, the normal on the palm's
+//             side): what the hand meets; v_total its whole speed;
 //   in_place  status().board_arrived held the tick before (the board was there first);
 //   col       |true panel origin - contact point|;
 // and whether the controller reported a contact (onset), SAFE_STOPped, and its mode at the end.
@@ -15,7 +16,7 @@
 // touched the board is counted in quick_never_touched, not in the max),
 // quick_board_in_place_first_pct, and the same with ideal_ on the ideal rig.
 //
-//   build/bench/bench_quick_users [--users N] [--seed S] [--rig-only real|ideal]
+//   build/bench/bench_quick_users [--users N] [--seed S] [--rig-only real|ideal] [--trace ID]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -41,12 +42,27 @@ struct UserResult {
   bool touched = false;
   double v_toward_mps = kNaN;
   double v_total_mps = kNaN;
+  double v_normal_mps = kNaN;  // along the board's normal (toward the user's side)
   bool in_place = false;
   double col_mm = kNaN;
   bool onset = false;       // the controller reported a contact after the reach started
   bool safe_stop = false;
+  hwall::control::Fault safe_stop_fault = hwall::control::Fault::kNone;
+  double safe_stop_s = kNaN;  // after the target appeared
   Mode end_mode = Mode::kIdle;
   double board_speed_max_mps = 0.0;
+  // Diagnostics at the first touch (the tick before, as v_toward): why the board met the hand
+  // at that speed.
+  double hand_speed_mps = kNaN;        // |v_palm|
+  double hand_toward_mps = kNaN;       // the palm's speed along -n (toward the board)
+  double ref_toward_mps = kNaN;        // the reference's speed along n (finite difference)
+  double separation_m = kNaN;          // status.separation_m
+  double limit_mps = kNaN;             // status.approach_speed_limit_mps
+  Mode mode_at_touch = Mode::kIdle;
+  double goal_error_mm = kNaN;         // the board's distance to its goal: still travelling?
+  double p_PanelPalm_x_mm = kNaN, p_PanelPalm_y_mm = kNaN, p_PanelPalm_z_mm = kNaN;  // where the palm met the board
+  double worst_excess_mps = kNaN;      // max over the last 0.3 s of (true toward - limit)
+  double min_scale_s = kNaN;           // time before the touch the limit first fell below the board's speed
 };
 
 hwall::control::HapticTarget wallOf(const hwall::sim::QuickUser& u) {
@@ -58,6 +74,8 @@ hwall::control::HapticTarget wallOf(const hwall::sim::QuickUser& u) {
   target.p_BaseContact_m = u.p_BaseContact_m;
   return target;
 }
+
+int g_trace_user = -1;  // --trace ID: a 10 ms trace of that user's approach
 
 // Each user's run starts with the board held at the previous user's wall (streamed from t = 0
 // for kSettle_s: the board travels there from the home pose and waits), as in a session where
@@ -76,6 +94,11 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
   double last_onset_s = loop.status().contact_time_s;
   hwall::sim::LoopTruth prev = loop.truth();
   bool prev_arrived = false;
+  hwall::control::ControllerStatus prev_st = loop.status();
+  Eigen::Vector3d prev_ref = prev_st.X_BasePanelRef.translation();
+  double prev_ref_toward = 0.0;
+  double worst_excess = -std::numeric_limits<double>::infinity();
+  double first_binding_s = kNaN;
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= script.target_s - 1e-9) {
       loop.streamTarget(target);
@@ -84,22 +107,67 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
     loop.tick();
     const hwall::sim::LoopTruth& truth = loop.truth();
     const hwall::control::ControllerStatus& st = loop.status();
-    if (st.mode == Mode::kSafeStop) r.safe_stop = true;
+    if (st.mode == Mode::kSafeStop && !r.safe_stop) {
+      r.safe_stop = true;
+      r.safe_stop_fault = st.fault;
+      r.safe_stop_s = truth.t_s - script.target_s;
+    }
     if (st.contact_time_s != last_onset_s) {
       last_onset_s = st.contact_time_s;
       if (st.contact_time_s >= script.reach_s) r.onset = true;
     }
     r.board_speed_max_mps = std::max(r.board_speed_max_mps, truth.v_BasePanel_mps.norm());
+    const Eigen::Vector3d n_now = truth.X_BasePanel.linear().col(2);
+    const double dt = loop.config().controller.tick_s;
+    const double ref_toward = (st.X_BasePanelRef.translation() - prev_ref).dot(n_now) / dt;
+    prev_ref = st.X_BasePanelRef.translation();
+    if (!r.touched && truth.t_s >= script.reach_s - 0.5) {
+      const double toward = truth.v_BasePanel_mps.dot(n_now);
+      if (std::isfinite(st.approach_speed_limit_mps)) {
+        worst_excess = std::max(worst_excess, toward - st.approach_speed_limit_mps);
+        if (!std::isfinite(first_binding_s) && toward > st.approach_speed_limit_mps) first_binding_s = truth.t_s;
+      }
+    }
+    if (u.id == g_trace_user && !r.touched && truth.t_s >= script.target_s &&
+        std::fmod(truth.t_s - script.target_s + 1e-9, 0.01) < dt) {
+      const Eigen::Vector3d p_PanelPalm = truth.X_BasePanel.inverse() * truth.p_BasePalm_m;
+      std::printf("# trace %d t %.3f mode %-8s sep %7.1f lim %7.1f board_n %7.1f ref_n %7.1f |v| %6.1f hand_n %7.1f palm_P "
+                  "%6.0f %6.0f %6.0f goal_err %6.1f arrived %d\n",
+                  u.id, truth.t_s, hwall::control::toString(st.mode), 1e3 * st.separation_m, 1e3 * st.approach_speed_limit_mps,
+                  1e3 * truth.v_BasePanel_mps.dot(n_now), 1e3 * ref_toward, 1e3 * truth.v_BasePanel_mps.norm(),
+                  -1e3 * truth.v_BasePalm_mps.dot(n_now), 1e3 * p_PanelPalm.x(), 1e3 * p_PanelPalm.y(), 1e3 * p_PanelPalm.z(),
+                  1e3 * st.goal_error_m, st.board_arrived ? 1 : 0);
+      if (std::getenv("HWALL_TRACE_BASE"))
+        std::printf("#   base: palm %.3f %.3f %.3f board %.3f %.3f %.3f contact %.3f %.3f %.3f on %d\n", truth.p_BasePalm_m.x(),
+                    truth.p_BasePalm_m.y(), truth.p_BasePalm_m.z(), truth.X_BasePanel.translation().x(),
+                    truth.X_BasePanel.translation().y(), truth.X_BasePanel.translation().z(), u.p_BaseContact_m.x(),
+                    u.p_BaseContact_m.y(), u.p_BaseContact_m.z(), truth.palm_on_board ? 1 : 0);
+    }
     if (!r.touched && truth.palm_on_board && truth.t_s >= script.reach_s) {
+      r.hand_speed_mps = prev.v_BasePalm_mps.norm();
+      r.hand_toward_mps = -prev.v_BasePalm_mps.dot(prev.X_BasePanel.linear().col(2));
+      r.ref_toward_mps = prev_ref_toward;
+      r.separation_m = prev_st.separation_m;
+      r.limit_mps = prev_st.approach_speed_limit_mps;
+      r.mode_at_touch = prev_st.mode;
+      r.goal_error_mm = 1e3 * prev_st.goal_error_m;
+      const Eigen::Vector3d p_PanelPalm = prev.X_BasePanel.inverse() * truth.p_BasePalm_m;
+      r.p_PanelPalm_x_mm = 1e3 * p_PanelPalm.x();
+      r.p_PanelPalm_y_mm = 1e3 * p_PanelPalm.y();
+      r.p_PanelPalm_z_mm = 1e3 * p_PanelPalm.z();
+      r.worst_excess_mps = worst_excess;
+      r.min_scale_s = std::isfinite(first_binding_s) ? truth.t_s - first_binding_s : kNaN;
       r.touched = true;
-      const Eigen::Vector3d n = prev.X_BasePanel.linear().col(2);  // toward the user
-      r.v_toward_mps = prev.v_BasePanel_mps.dot(n);
+      r.v_toward_mps = hwall::sim::boardSpeedTowardPalm(prev.X_BasePanel, prev.v_BasePanel_mps, truth.p_BasePalm_m);
+      r.v_normal_mps = prev.v_BasePanel_mps.dot(prev.X_BasePanel.linear().col(2));
       r.v_total_mps = prev.v_BasePanel_mps.norm();
       r.in_place = prev_arrived;
       r.col_mm = 1e3 * (prev.X_BasePanel.translation() - u.p_BaseContact_m).norm();
     }
     prev = truth;
     prev_arrived = st.board_arrived;
+    prev_st = st;
+    prev_ref_toward = ref_toward;
   }
   r.end_mode = loop.status().mode;
   return r;
@@ -162,10 +230,12 @@ int main(int argc, char** argv) {
       params.count = std::atoi(argv[++i]);
     } else if (std::strcmp(argv[i], "--seed") == 0 && i + 1 < argc) {
       params.seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
+      g_trace_user = std::atoi(argv[++i]);
     } else if (std::strcmp(argv[i], "--rig-only") == 0 && i + 1 < argc) {
       rig_only = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: %s [--users N (default 20)] [--seed S (default 11)] [--rig-only real|ideal]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--users N (default 20)] [--seed S (default 11)] [--rig-only real|ideal] [--trace ID]\n", argv[0]);
       return 2;
     }
   }
@@ -217,6 +287,32 @@ int main(int argc, char** argv) {
                   u.p_BaseContact_m.z(), u.hip_wall ? "yes" : "no", u.push_N, u.palm_stiffness_N_per_m,
                   cells(real_res.users, i).c_str(), cells(ideal_res.users, i).c_str());
     }
+    std::printf("# diagnostics at the first touch (the tick before): hand |v| and toward the board, the board's true speed "
+                "toward the palm, along its normal (n) and its reference's along it (mm/s), status separation (mm) and speed limit (mm/s), mode, the "
+                "goal error (mm: still travelling?), the palm on the panel (x, y, z mm; board +-200 x +-150; z < 0: behind it), the worst "
+                "true-minus-limit over the reach (mm/s), how long before the touch the board first beat the limit (s)\n");
+    const auto diag = [](const char* rig, const std::vector<UserResult>& v) {
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        const UserResult& r = v[i];
+        if (!r.touched) continue;
+        std::printf("# %s %3zu hand %6.0f %6.0f | board %6.1f n %6.1f ref %6.1f | sep %7.1f lim %7.1f | %-8s goal_err %6.1f | "
+                    "palm %6.0f %6.0f %6.0f | excess %6.1f since %6.3f\n",
+                    rig, i, 1e3 * r.hand_speed_mps, 1e3 * r.hand_toward_mps, 1e3 * r.v_toward_mps, 1e3 * r.v_normal_mps,
+                    1e3 * r.ref_toward_mps,
+                    1e3 * r.separation_m, 1e3 * r.limit_mps, hwall::control::toString(r.mode_at_touch), r.goal_error_mm,
+                    r.p_PanelPalm_x_mm, r.p_PanelPalm_y_mm, r.p_PanelPalm_z_mm, 1e3 * r.worst_excess_mps, r.min_scale_s);
+      }
+    };
+    const auto stops = [](const char* rig, const std::vector<UserResult>& v) {
+      for (std::size_t i = 0; i < v.size(); ++i)
+        if (v[i].safe_stop)
+          std::printf("# %s %3zu SAFE_STOP %.3f s after the target: %s\n", rig, i, v[i].safe_stop_s,
+                      hwall::control::toString(v[i].safe_stop_fault));
+    };
+    stops("real ", real_res.users);
+    stops("ideal", ideal_res.users);
+    diag("real ", real_res.users);
+    diag("ideal", ideal_res.users);
     if (rig_only != "ideal") printFigures("", "realistic", real_res);
     if (rig_only != "real") printFigures("ideal_", "ideal", ideal_res);
   } catch (const std::exception& e) {

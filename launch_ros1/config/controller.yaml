@@ -111,6 +111,7 @@ ssm_tracking_margin_m: 0.02         # the tracker's error, added to the hand
 ssm_board_half_width_m: 0.2         # the board (description/hwall_rig.urdf: 0.4 x 0.3 m)
 ssm_board_half_height_m: 0.15
 ssm_hand_timeout_s: 0.1             # a hand measured longer ago is unknown (3 frames at 30 Hz): no limit
+ssm_forearm_length_m: 0.3           # the hand's ball swept toward the user (the forearm): a board that comes late does not slide in front of the hand
 
 # Stalled goal: out of contact, short of its goal, slower than stall_speed_mps and no closer
 # by stall_progress_m / _rad for stall_window_s: status.goal_stalled (issue 11: within 0.5 s).

@@ -11,7 +11,11 @@
 
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/control/separation_monitor.hpp"
+#include "hwall/map/map_file.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/sim/controller_config_yaml.hpp"
+#include "hwall/sim/rig_world_yaml.hpp"
+#include "hwall/sim/user_population.hpp"
 #include "hwall/testing/code_rig_loop.hpp"
 
 namespace {
@@ -110,6 +114,55 @@ TEST(SeparationMonitor, TheTimeScaleHoldsOnlyTheSpeedTowardTheHand) {
   EXPECT_EQ(separationTimeScale(unknown, V, X.translation()), 1.0);
 }
 
+TEST(SeparationMonitor, ABoardSlidingUnderAPalmThatMayTouchItIsSlowed) {
+  // Issue 11's quick users: a board still sliding into place under a palm 5 mm in front of its
+  // face met it at 0.053 m/s (realistic rig) with its reference held to 0.04 m/s toward the
+  // palm and free at 0.25 m/s across: the elastic board's tilt turned the slide into motion
+  // toward the palm. Once contact is possible the whole speed counts.
+  const ControllerConfig c;
+  const Eigen::Isometry3d X = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  const auto near = separationLimit(c, handAt({0.805, 0.02, 0.5}), 1.0, X);
+  ASSERT_LE(near.separation_m, 0.0);
+  EXPECT_EQ(near.sin_direction_uncertainty, 1.0);
+  Eigen::Matrix<double, 6, 1> V = Eigen::Matrix<double, 6, 1>::Zero();
+  V[1] = 0.25;  // across the palm, in the board's plane
+  EXPECT_NEAR(separationTimeScale(near, V, X.translation()), c.ssm_contact_speed_mps / 0.25, 1e-12);
+  // Far from the hand the direction to it is sure to within the tracker's margin across the
+  // gap: a slide counts by that share only, and here the limit leaves it free.
+  const auto far = separationLimit(c, handAt({1.3, 0.0, 0.5}), 1.0, X);
+  EXPECT_NEAR(far.sin_direction_uncertainty, c.ssm_tracking_margin_m / (far.separation_m + c.ssm_tracking_margin_m), 1e-12);
+  EXPECT_EQ(separationTimeScale(far, V, X.translation()), 1.0);
+}
+
+TEST(SeparationMonitor, TheForearmRunsFromThePalmTowardTheUser) {
+  // Issue 11's hip-height walls: the board came late, the palm had pushed through the wall's
+  // plane, and the board slid in between hand and user (the palm 0.1 m behind its face, the
+  // ball 30 mm clear of it): the retracting hand met its back at 0.5 to 4 m/s and the arm
+  // went to SAFE_STOP. The forearm, swept toward the user, crosses the board.
+  const ControllerConfig c;
+  const Eigen::Isometry3d X = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  const UserHand behind = handAt({0.7, 0.05, 0.5});
+  const double grown = c.ssm_hand_radius_m + c.ssm_tracking_margin_m;
+  const auto ball = separationLimit(c, behind, 1.0, X);
+  EXPECT_NEAR(ball.separation_m, 0.1 - grown, 1e-12);
+  const Eigen::Vector3d toward_user(1.0, 0.0, 0.0);
+  const auto arm = separationLimit(c, behind, 1.0, X, toward_user);
+  EXPECT_NEAR(arm.separation_m, -grown, 1e-6);  // the axis passes through the board
+  EXPECT_EQ(arm.speed_limit_mps, c.ssm_contact_speed_mps);
+  // In front of the board the arm points away from it: the palm is the nearest part.
+  const UserHand front = handAt({1.1, 0.05, 0.5});
+  EXPECT_NEAR(separationLimit(c, front, 1.0, X, toward_user).separation_m, 0.3 - grown, 1e-9);
+  // Beside the board, an arm along the board's plane: the distance from the nearest point of
+  // the axis (its near end, 0.1 m off the edge at panel x 0.2) to the rectangle.
+  const auto side = separationLimit(c, handAt({0.9, 0.3, 0.5}), 1.0, X, Eigen::Vector3d(-1.0, 0.0, 0.0));
+  EXPECT_NEAR(side.separation_m, 0.1 - grown, 1e-6);
+  EXPECT_NEAR(side.u_Base.y(), 1.0, 1e-6);
+  // A reach length of 0 is the ball.
+  ControllerConfig no_arm = c;
+  no_arm.ssm_forearm_length_m = 0.0;
+  EXPECT_NEAR(separationLimit(no_arm, behind, 1.0, X, toward_user).separation_m, 0.1 - grown, 1e-12);
+}
+
 // The closed loop with a kinematic hand (no body in the simulation: it never touches the
 // board) reaching for the wall's contact point in a bell-shaped (minimum-jerk) reach.
 struct Reach {
@@ -188,6 +241,80 @@ TEST(SeparationMonitorClosedLoop, AHandThatComesLateFindsTheBoardInPlace) {
   ASSERT_TRUE(out.contact_became_possible);
   EXPECT_TRUE(out.arrived_before_possible);
   EXPECT_LE(out.max_speed_toward_hand_when_possible_mps, kIssueContactSpeed_mps);
+}
+
+// The benchmark's quick users (hwall::sim::drawQuickUsers, seed 11) on the realistic rig
+// (sim.yaml, controller.yaml, the shipped map), each after its predecessor as in
+// bench_quick_users: the board's true speed toward the palm at the first touch, and whether
+// the arm went to SAFE_STOP. Before the forearm and the sideways share: user 0 met the palm at
+// 0.053 m/s (a slide under it), user 5 (hip-height wall, board late) at 0.123 m/s along the
+// board's normal and SAFE_STOPped, user 16 SAFE_STOPped (the same board-in-front-of-the-hand).
+struct QuickOutcome {
+  bool touched = false;
+  double toward_palm_mps = 0.0;
+  bool safe_stop = false;
+};
+
+QuickOutcome runQuickUser(int id) {
+  hwall::sim::ClosedLoopConfig config;
+  hwall::sim::RigWorldConfig base;
+  base.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
+  config.rig = hwall::sim::loadRigWorldConfigFile(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/sim.yaml", base);
+  config.controller =
+      hwall::sim::loadControllerConfigFile(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/controller.yaml");
+  config.map_path = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
+  const auto map = std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(config.map_path));
+  const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(config.rig.urdf_path);
+  const hwall::sim::PopulationParams params;  // the benchmark's: 20 users, seed 11
+  const std::vector<hwall::sim::QuickUser> users = hwall::sim::drawQuickUsers(params, *map);
+  const hwall::sim::QuickUser& u = users.at(static_cast<std::size_t>(id));
+  const hwall::sim::QuickUser& previous = users[(static_cast<std::size_t>(id) + users.size() - 1) % users.size()];
+  const auto wallOf = [](const hwall::sim::QuickUser& w) {
+    hwall::control::HapticTarget t;
+    t.kind = hwall::control::TargetKind::kStaticWall;
+    t.target_id = static_cast<std::uint32_t>(w.id + 1);
+    t.wall_yaw_rad = w.wall_yaw_rad;
+    t.sample_index = -1;
+    t.p_BaseContact_m = w.p_BaseContact_m;
+    return t;
+  };
+  hwall::sim::QuickUserScript script = hwall::sim::quickUserScenario(u, 2.5);
+  hwall::sim::ClosedLoop loop(config, model, map, std::move(script.scenario));
+  loop.streamTarget(wallOf(previous));
+  QuickOutcome out;
+  bool sent = false;
+  hwall::sim::LoopTruth prev = loop.truth();
+  while (!loop.finished()) {
+    if (!sent && loop.time_s() >= script.target_s - 1e-9) {
+      loop.streamTarget(wallOf(u));
+      sent = true;
+    }
+    loop.tick();
+    const hwall::sim::LoopTruth& truth = loop.truth();
+    out.safe_stop = out.safe_stop || loop.status().mode == Mode::kSafeStop;
+    if (!out.touched && truth.palm_on_board && truth.t_s >= script.reach_s) {
+      out.touched = true;
+      out.toward_palm_mps = hwall::sim::boardSpeedTowardPalm(prev.X_BasePanel, prev.v_BasePanel_mps, truth.p_BasePalm_m);
+    }
+    prev = truth;
+  }
+  return out;
+}
+
+TEST(SeparationMonitorQuickUsers, ABoardSlidingIntoPlaceMeetsThePalmSlowly) {
+  const QuickOutcome out = runQuickUser(0);
+  ASSERT_TRUE(out.touched);
+  EXPECT_LE(out.toward_palm_mps, kIssueContactSpeed_mps);
+  EXPECT_FALSE(out.safe_stop);
+}
+
+TEST(SeparationMonitorQuickUsers, ALateBoardDoesNotComeBetweenHandAndUser) {
+  for (int id : {5, 16}) {
+    SCOPED_TRACE("quick user " + std::to_string(id));
+    const QuickOutcome out = runQuickUser(id);
+    if (out.touched) EXPECT_LE(out.toward_palm_mps, kIssueContactSpeed_mps);
+    EXPECT_FALSE(out.safe_stop);
+  }
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "hwall/sim/user_population.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <sstream>
@@ -106,6 +107,16 @@ QuickUserScript quickUserScenario(const QuickUser& u, double settle_s, double ba
   y << "  - lower: {duration_s: 0.5}\n";
   out.scenario = parseScenarioString(y.str(), "quick user " + std::to_string(u.id));
   return out;
+}
+
+double boardSpeedTowardPalm(const Eigen::Isometry3d& X_BasePanel, const Eigen::Vector3d& v_BasePanel_mps,
+                            const Eigen::Vector3d& p_BasePalm_m, double half_width_m, double half_height_m) {
+  const Eigen::Vector3d p = X_BasePanel.inverse() * p_BasePalm_m;
+  const Eigen::Vector3d nearest(std::clamp(p.x(), -half_width_m, half_width_m), std::clamp(p.y(), -half_height_m, half_height_m),
+                                0.0);
+  Eigen::Vector3d d = p - nearest;
+  if (d.norm() < 1e-9) d = Eigen::Vector3d::UnitZ();
+  return v_BasePanel_mps.dot(X_BasePanel.linear() * d.normalized());
 }
 
 }  // namespace hwall::sim

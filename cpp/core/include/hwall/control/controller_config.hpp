@@ -205,8 +205,12 @@ struct ControllerConfig {
   // of motion.accel_mps2: the board follows a slowing reference with headroom). The hand is
   // a ball of ssm_hand_radius_m (a palm of 85 to 95 mm breadth) grown by the tracker's
   // error, the board a ssm_board_half_width_m x ssm_board_half_height_m rectangle (the rig's
-  // 0.4 x 0.3 m board, description/hwall_rig.urdf). A hand not tracked, or measured longer
-  // than ssm_hand_timeout_s ago (3 frames of the 30 Hz depth camera), is unknown: no limit.
+  // 0.4 x 0.3 m board, description/hwall_rig.urdf). The ball is swept ssm_forearm_length_m from
+  // the palm toward the user (the target wall's normal): the forearm (the simulated user's is
+  // 0.27 m elbow to wrist at 1.75 m, hwall::sim::UserBodyParams; 0.3 m with the wrist), so that a board
+  // that comes after the palm went through the wall does not slide in front of the hand. A
+  // hand not tracked, or measured longer than ssm_hand_timeout_s ago (3 frames of the 30 Hz
+  // depth camera), is unknown: no limit.
   double ssm_contact_speed_mps = 0.04;
   double ssm_reaction_time_s = 0.1;
   double ssm_decel_mps2 = 2.5;
@@ -215,6 +219,7 @@ struct ControllerConfig {
   double ssm_board_half_width_m = 0.2;
   double ssm_board_half_height_m = 0.15;
   double ssm_hand_timeout_s = 0.1;
+  double ssm_forearm_length_m = 0.3;
   // Stalled goal (goal_monitor.hpp): out of contact, short of its goal (beyond the arrived_*_leave
   // bounds), slower than stall_speed_mps and with neither the distance nor the angle to the
   // goal shrinking by stall_progress_m / _rad for stall_window_s, the board is stalled
@@ -365,6 +370,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"ssm_board_half_width_m", openClosed(0.0, 0.5), "the board's half width (panel x)"}, c.ssm_board_half_width_m);
   visit(FieldSpec{"ssm_board_half_height_m", openClosed(0.0, 0.5), "the board's half height (panel y)"}, c.ssm_board_half_height_m);
   visit(FieldSpec{"ssm_hand_timeout_s", openClosed(0.0, 0.5), "a hand measured longer ago than this is unknown"}, c.ssm_hand_timeout_s);
+  visit(FieldSpec{"ssm_forearm_length_m", FieldRange{0.0, 0.6}, "the hand's ball swept this far toward the user (the forearm; 0: a ball)"}, c.ssm_forearm_length_m);
   visit(FieldSpec{"path_lead_slow_m", openClosed(0.0, 0.05), "the path slows while the board lags it by more than this ..."}, c.path_lead_slow_m);
   visit(FieldSpec{"path_lead_stop_m", openClosed(0.0, 0.05), "... and stops at this lag (approach stiffness times it: the push on an obstacle)"}, c.path_lead_stop_m);
   visit(FieldSpec{"stall_window_s", openClosed(0.0, 0.5), "no progress to the goal for this long: stalled (issue 11: report within 0.5 s)"}, c.stall_window_s);

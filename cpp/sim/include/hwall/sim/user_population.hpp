@@ -17,6 +17,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <cstdint>
 #include <string>
@@ -69,5 +70,14 @@ struct QuickUserScript {
 };
 // settle_s: the controller holds the home pose first (the board starts there).
 QuickUserScript quickUserScenario(const QuickUser& user, double settle_s = 0.5, double base_height_m = 0.84);
+
+// The board's speed toward the palm (what the hand meets, judged from DART's truth): the board's
+// linear velocity along the unit vector from its nearest point to the palm, the board being the
+// half_width x half_height rectangle about the panel origin (description/hwall_rig.urdf's 0.4 x
+// 0.3 m board). A palm over the board's face gives the face's normal on the palm's side: a palm
+// that went through the wall before the board came and meets the board's back on its way out
+// is behind it, and a board moving toward the user then moves away from that palm.
+double boardSpeedTowardPalm(const Eigen::Isometry3d& X_BasePanel, const Eigen::Vector3d& v_BasePanel_mps,
+                            const Eigen::Vector3d& p_BasePalm_m, double half_width_m = 0.2, double half_height_m = 0.15);
 
 }  // namespace hwall::sim
