@@ -17,6 +17,8 @@
 #include "hwall/sim/rig_world_yaml.hpp"
 #include "hwall/sim/user_population.hpp"
 #include "hwall/testing/code_rig_loop.hpp"
+// Heap allocations are counted while g_count_allocations is set (this file only, in this binary).
+#include "hwall/testing/count_allocations.hpp"
 
 namespace {
 
@@ -315,6 +317,34 @@ TEST(SeparationMonitorQuickUsers, ALateBoardDoesNotComeBetweenHandAndUser) {
     if (out.touched) EXPECT_LE(out.toward_palm_mps, kIssueContactSpeed_mps);
     EXPECT_FALSE(out.safe_stop);
   }
+}
+
+// The real-time contract with the monitor at work: update() with a tracked hand whose forearm
+// crosses the board's approach allocates nothing (the capsule's search is on the stack).
+TEST(SeparationMonitorClosedLoop, UpdateWithAHandNearTheBoardAllocatesNothing) {
+  hwall::sim::ClosedLoop loop(loopConfig());
+  hwall::control::HapticTarget wall;
+  wall.kind = hwall::control::TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.75, 0.1, 0.5);
+  loop.streamTarget(wall);
+  for (int i = 0; i < 100; ++i) loop.tick();
+  ASSERT_EQ(loop.status().mode, Mode::kApproach);
+  hwall::control::RobotState s = loop.state();
+  UserHand hand = handAt(Eigen::Vector3d(0.8, 0.1, 0.5), Eigen::Vector3d(-0.5, 0.0, 0.0), s.t_s);
+  bool limited = true;
+  g_allocations = 0;
+  g_count_allocations = true;
+  for (int k = 0; k < 200; ++k) {
+    s.t_s += 1e-3;
+    hand.t_s = s.t_s;
+    loop.controller().setUserHand(hand);
+    loop.controller().update(s);
+    limited = limited && std::isfinite(loop.controller().status().approach_speed_limit_mps);
+  }
+  g_count_allocations = false;
+  EXPECT_EQ(g_allocations, 0);
+  EXPECT_TRUE(limited);
 }
 
 }  // namespace
