@@ -89,13 +89,13 @@ double speedTowardHand(const SeparationLimit& limit, const Eigen::Matrix<double,
 }
 
 double separationTimeScale(const SeparationLimit& limit, const Eigen::Matrix<double, 6, 1>& V_ref,
-                           const Eigen::Vector3d& p_BasePanelRef_m) noexcept {
+                           const Eigen::Vector3d& p_BasePanelRef_m, bool count_across) noexcept {
   if (!limit.hand_known) return 1.0;
   const Eigen::Vector3d v_point =
       V_ref.head<3>() + V_ref.tail<3>().cross(limit.p_BaseNearest_m - p_BasePanelRef_m);
   const double along_mps = v_point.dot(limit.u_Base);
   const double across_mps = (v_point - along_mps * limit.u_Base).norm();
-  const double toward_mps = along_mps + limit.sin_direction_uncertainty * across_mps;
+  const double toward_mps = along_mps + (count_across ? limit.sin_direction_uncertainty * across_mps : 0.0);
   return toward_mps > limit.speed_limit_mps ? limit.speed_limit_mps / toward_mps : 1.0;
 }
 
@@ -118,9 +118,17 @@ void monitorSeparation(const ControllerConfig& c, double t_s, ControllerData& d)
     d.separation_scale = 1.0;
     return;
   }
-  const double s_board = separationTimeScale(board, d.trajectory.twist(), d.trajectory.state().pos.head<3>());
-  const double s_ref = separationTimeScale(reference, d.trajectory.twist(), d.trajectory.state().pos.head<3>());
-  d.separation_scale = std::min(s_board, s_ref);
+  const auto& V = d.trajectory.twist();
+  const Eigen::Vector3d p_ref = d.trajectory.state().pos.head<3>();
+  // Toward the hand: at once (the braking curve plans the deceleration). With the sideways
+  // share: no faster than ssm_decel_mps2 slows the reference's point (the share grows as
+  // 1 / gap, and a slide braked within a few ticks showed the contact detector a false contact).
+  const double s_along = std::min(separationTimeScale(board, V, p_ref, false), separationTimeScale(reference, V, p_ref, false));
+  const double s_total = std::min(separationTimeScale(board, V, p_ref, true), separationTimeScale(reference, V, p_ref, true));
+  const double point_speed_mps =
+      V.head<3>().norm() + V.tail<3>().norm() * (d.separation.p_BaseNearest_m - p_ref).norm();
+  const double floor = point_speed_mps > 1e-9 ? d.separation_scale - c.ssm_decel_mps2 * d.dt_s / point_speed_mps : 0.0;
+  d.separation_scale = std::clamp(std::min(s_along, std::max(s_total, floor)), 0.0, 1.0);
 }
 
 }  // namespace stages

@@ -78,10 +78,10 @@ double speedTowardHand(const SeparationLimit& limit, const Eigen::Matrix<double,
 // nearest point (reference twist V_ref at a reference panel origin p_BasePanelRef) within the
 // limit; 1 when no limit applies or the reference does not move toward the hand. The speed
 // toward the hand is the point's speed along u plus sin_direction_uncertainty times its speed
-// across u: a board sliding under a palm that may touch it meets the palm with all of it
-// (its tilt and edges turn sideways motion into motion toward the palm).
+// across u (count_across): a board sliding under a palm that may touch it meets the palm with
+// all of it (its tilt and edges turn sideways motion into motion toward the palm).
 double separationTimeScale(const SeparationLimit& limit, const Eigen::Matrix<double, 6, 1>& V_ref,
-                           const Eigen::Vector3d& p_BasePanelRef_m) noexcept;
+                           const Eigen::Vector3d& p_BasePanelRef_m, bool count_across = true) noexcept;
 
 namespace stages {
 struct ControllerData;
