@@ -27,7 +27,7 @@
 // the hand keeps the limit (separationTimeScale); motion away from the hand is free.
 // The elastic arm lags its reference (up to 30 mm on the realistic rig) and overshoots a
 // slowing one, so the limit is taken at the reference's pose as well as the board's (the
-// nearer one binds: the board goes where its reference is). Sideways motion is free while
+// smaller time scale binds: the board goes where its reference is). Sideways motion is free while
 // the hand is far; near it, the tracker's margin makes the direction to the hand uncertain,
 // and that share of the sideways speed counts toward the hand (all of it once contact is
 // possible).
