@@ -68,6 +68,7 @@
 #include "hwall/model/robot_model.hpp"
 #include "node_params.hpp"
 #include "pose_msg.hpp"
+#include "realtime.hpp"
 #include "unknown_params.hpp"
 
 namespace {
@@ -112,7 +113,7 @@ constexpr RangeCheck kStateTimeout{"state_timeout_s", 0.005, 1.0, "s",
 const std::vector<std::string>& nodeOwnKeys() {
   static const std::vector<std::string> keys = [] {
     std::vector<std::string> k = hwall::control::controllerNodeOwnKeys();
-    for (const char* own : {"state_timeout_s"})
+    for (const char* own : {"state_timeout_s", "realtime/priority", "realtime/lock_memory", "realtime/required"})
       if (std::find(k.begin(), k.end(), own) == k.end()) k.push_back(own);
     return k;
   }();
@@ -227,6 +228,8 @@ std::string joinNames(const std::vector<std::string>& names) {
 struct NodeParams {
   double status_rate_hz = 100.0;
   double state_timeout_s = 0.05;
+  hwall::nodes::RealtimeRequest realtime{80, true};
+  bool realtime_required = false;  // a refusal of what realtime asks for stops the node
 };
 
 // A fault the node found in an input it did not pass on (a target or user state in the
@@ -255,11 +258,12 @@ class ControllerNode {
  public:
   ControllerNode(ros::NodeHandle& nh, ros::NodeHandle& pnh, const hwall::model::RobotModel& model,
                  std::shared_ptr<const hwall::map::ReachabilityLookup> map, const ControllerConfig& config,
-                 const NodeParams& params)
+                 const NodeParams& params, const hwall::nodes::RealtimeOutcome& memory)
       : model_(model),
         controller_(model, std::move(map), config),
         loop_(controller_, 1.0 / params.status_rate_hz),
         params_(params),
+        realtime_(memory),
         n_(model.numJoints()) {
     // Everything the control thread touches per tick is sized here, once.
     state_.q_rad.resize(n_);
@@ -292,22 +296,45 @@ class ControllerNode {
     reset_srv_ = pnh.advertiseService("reset_fault", &ControllerNode::onResetFault, this);
   }
 
-  void run() {
+  // False if the control thread could not start as ~realtime/required demands.
+  bool run() {
     status_thread_ = std::thread([this] { statusThread(); });
-    control_spinner_.start();
+    control_thread_ = std::thread([this] { controlThread(); });
     target_spinner_.start();
     service_spinner_.start();
     ros::waitForShutdown();
-    control_spinner_.stop();
+    stop_control_.store(true);
+    control_thread_.join();
     target_spinner_.stop();
     service_spinner_.stop();
     stop_status_.store(true);
     status_thread_.join();
     if (loop_.started()) controller_.stop();
+    return !control_failed_.load();
   }
 
  private:
   // --- control thread ---------------------------------------------------------------
+  // Our own thread (not a roscpp spinner) so that it is made real-time before its first
+  // state: SCHED_FIFO at ~realtime/priority and its stack pre-faulted (realtime.hpp).
+  void controlThread() {
+    hwall::nodes::RealtimeOutcome outcome = realtime_;
+    hwall::nodes::makeThisThreadRealtime(params_.realtime, hwall::nodes::readRealtimePermissions(),
+                                         hwall::nodes::RealtimeCalls{}, outcome);
+    if (!outcome.warnings.empty()) {
+      ROS_WARN("hwall_controller_node: %s", outcome.warnings.c_str());
+      if (params_.realtime_required) {
+        ROS_FATAL("hwall_controller_node: ~realtime/required is true and real-time scheduling was refused (above)");
+        control_failed_.store(true);
+        ros::shutdown();
+        return;
+      }
+    }
+    ROS_INFO("hwall_controller_node: %s", outcome.summary.c_str());
+    while (!stop_control_.load(std::memory_order_relaxed) && ros::ok())
+      control_queue_.callAvailable(ros::WallDuration(0.1));
+  }
+
   // Per message: no allocation in our code (the vectors are sized, the hand-overs are fixed
   // buffers, the command message is preallocated and filled in place), no lock, no log.
   // roscpp itself deserializes the message before this call and serializes the command in
@@ -640,6 +667,7 @@ class ControllerNode {
   Controller controller_;
   Loop loop_;
   const NodeParams params_;
+  const hwall::nodes::RealtimeOutcome realtime_;  // the process's memory lock (main)
   const int n_;
   // The control thread's own.
   std::vector<std::string> state_names_;   // of the first good state message
@@ -666,13 +694,33 @@ class ControllerNode {
   std::thread status_thread_;
   // Queues and their threads (declared after everything their callbacks use).
   ros::CallbackQueue control_queue_, target_queue_;
-  ros::AsyncSpinner control_spinner_{1, &control_queue_};
+  std::thread control_thread_;
+  std::atomic<bool> stop_control_{false}, control_failed_{false};
   ros::AsyncSpinner target_spinner_{1, &target_queue_};
   ros::AsyncSpinner service_spinner_{1};  // the global queue
   ros::Publisher command_pub_, status_pub_;
   ros::Subscriber state_sub_, target_sub_, user_sub_;
   ros::ServiceServer reset_srv_;
 };
+
+// ~realtime/priority (int, 80; 0 .. 98; 0: SCHED_OTHER), ~realtime/lock_memory (bool, true),
+// ~realtime/required (bool, false): docs/nodes.md "Real-time scheduling".
+void readRealtimeParams(const ros::NodeHandle& pnh, NodeParams& params, std::string& errors) {
+  if (pnh.hasParam("realtime/priority")) {
+    int priority = 0;
+    if (!pnh.getParam("realtime/priority", priority)) errors += "  ~realtime/priority must be a whole number\n";
+    else params.realtime.priority = priority;
+  }
+  const int p = params.realtime.priority;
+  if (p != 0 && (p < hwall::nodes::kMinFifoPriority || p > hwall::nodes::kMaxFifoPriority))
+    errors += "  ~realtime/priority = " + std::to_string(p) + " is outside its valid range 0 .. " +
+              std::to_string(hwall::nodes::kMaxFifoPriority) +
+              " (0: SCHED_OTHER; 1 .. 98 SCHED_FIFO, 99 is the kernel's own threads')\n";
+  for (auto [key, value] : {std::pair<const char*, bool*>{"realtime/lock_memory", &params.realtime.lock_memory},
+                            std::pair<const char*, bool*>{"realtime/required", &params.realtime_required}}) {
+    if (pnh.hasParam(key) && !pnh.getParam(key, *value)) errors += std::string("  ~") + key + " must be true or false\n";
+  }
+}
 
 }  // namespace
 
@@ -696,6 +744,7 @@ int main(int argc, char** argv) {
   std::string param_errors;
   hwall::nodes::readInRange(pnh, kStatusRate, params.status_rate_hz, param_errors);
   hwall::nodes::readInRange(pnh, kStateTimeout, params.state_timeout_s, param_errors);
+  readRealtimeParams(pnh, params, param_errors);
   std::string config_errors;
   const ControllerConfig config = readConfig(pnh, config_errors);
   param_errors += config_errors;
@@ -703,6 +752,18 @@ int main(int argc, char** argv) {
     ROS_FATAL("hwall_controller_node: bad parameters (see docs/nodes.md and launch_ros1/config/controller.yaml):\n%s",
               param_errors.c_str());
     return EXIT_FAILURE;
+  }
+
+  // Memory first, before the model and the map are allocated (MCL_FUTURE locks them as they come).
+  hwall::nodes::RealtimeOutcome memory;
+  hwall::nodes::lockProcessMemory(params.realtime, hwall::nodes::readRealtimePermissions(), hwall::nodes::RealtimeCalls{},
+                                  memory);
+  if (!memory.warnings.empty()) {
+    ROS_WARN("hwall_controller_node: %s", memory.warnings.c_str());
+    if (params.realtime_required) {
+      ROS_FATAL("hwall_controller_node: ~realtime/required is true and the memory lock was refused (above)");
+      return EXIT_FAILURE;
+    }
   }
 
   std::unique_ptr<hwall::model::RobotModel> model;
@@ -719,13 +780,12 @@ int main(int argc, char** argv) {
     // A map of another URDF claims points this arm cannot reach: refuse it before anything moves.
     hwall::map::requireMapMatchesUrdf(map_data, map_path, urdf_path);
     auto map = std::make_shared<const hwall::map::ReachabilityLookup>(std::move(map_data));
-    node = std::make_unique<ControllerNode>(nh, pnh, *model, std::move(map), config, params);
+    node = std::make_unique<ControllerNode>(nh, pnh, *model, std::move(map), config, params, memory);
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_controller_node: %s", error.what());
     return EXIT_FAILURE;
   }
   ROS_INFO("hwall_controller_node: %s, map %s, %d joints; waiting for /iiwa/joint_states", urdf_path.c_str(),
            map_path.c_str(), model->numJoints());
-  node->run();
-  return EXIT_SUCCESS;
+  return node->run() ? EXIT_SUCCESS : EXIT_FAILURE;
 }

@@ -238,12 +238,15 @@ class ControllerNodeTest(unittest.TestCase):
     def test_f_refuses_parameters_outside_their_ranges(self):
         base = [f"_map_path:={self.shipped_map}", f"_urdf_path:={self.rig_urdf}"]
         for key, value in (("status_rate_hz", "0.0"), ("status_rate_hz", "5000.0"),
-                           ("state_timeout_s", "0.0"), ("state_timeout_s", "5.0")):
-            output = self.refusal(f"bad_{key}", *base, f"_{key}:={value}")
+                           ("state_timeout_s", "0.0"), ("state_timeout_s", "5.0"),
+                           ("realtime/priority", "99"), ("realtime/priority", "-1")):
+            output = self.refusal("bad_" + key.replace("/", "_"), *base, f"_{key}:={value}")
             self.assertIn("~" + key, output)
             self.assertIn("valid range", output)
         output = self.refusal("bad_type", *base, "_state_timeout_s:=soon")
         self.assertIn("~state_timeout_s", output)
+        output = self.refusal("bad_bool", *base, "_realtime/required:=sometimes")
+        self.assertIn("~realtime/required", output)
 
 
 if __name__ == "__main__":
