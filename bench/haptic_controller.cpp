@@ -265,6 +265,9 @@ struct SessionResult {
   std::vector<TouchResult> touches;     // per scripted touch (by target_id)
   std::vector<double> update_us;
   std::vector<double> update_cpu_us;
+  std::vector<hwall::sim::TickCost> worst_ticks;  // the ticks of the largest CPU time, with their context
+  double cpu_max_unswitched_us = 0.0;  // the largest CPU time of a tick not switched out
+  bool fifo = false;                   // the controller's calls ran SCHED_FIFO
   int safe_stop_ticks = 0;
   int safe_stops = 0;         // entries into SAFE_STOP
   int resets = 0;             // operator resets
@@ -297,6 +300,7 @@ void checkBaseHeight(const ClosedLoop& loop) {
 // --trace: print every change of the controller's mode or fault (for investigations).
 bool g_trace = false;
 std::string g_door_csv;  // --door-csv FILE: the door swing's samples
+int g_fifo_priority = 80;  // --no-fifo: 0
 std::string g_tick_csv;  // --tick-csv FILE: the touch session's update() times
 
 // --set NAME=VALUE: a ControllerConfig field changed for an investigation (printed; the
@@ -457,6 +461,9 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
   out.sim_s = loop.time_s();
   out.update_us = loop.updateDurations_us();
   out.update_cpu_us = loop.updateCpuTimes_us();
+  out.worst_ticks = loop.worstTickCosts();
+  out.cpu_max_unswitched_us = loop.maxUnswitchedCpu_us();
+  out.fifo = loop.realtimeCallsGranted();
   // The touch figures: hwall::eval on the recording, as the session report computes them.
   out.metrics = hwall::eval::analyseSession(out.recording.series(), hwall::sim::metricsParamsFor(cfg.controller));
   const hwall::eval::StatusSeries& status = out.recording.series().status;
@@ -546,6 +553,9 @@ struct DoorResult {
   double model_max_angle_rad = 0.0;  // of the controller's door state
   std::vector<double> update_us;
   std::vector<double> update_cpu_us;
+  std::vector<hwall::sim::TickCost> worst_ticks;
+  double cpu_max_unswitched_us = 0.0;
+  bool fifo = false;
   double sim_s = 0.0;
   double wall_s = 0.0;
   int safe_stop_ticks = 0;
@@ -649,6 +659,9 @@ DoorResult runDoor(const ClosedLoopConfig& config, const DoorSettings& door, con
   out.sim_s = loop.time_s();
   out.update_us = loop.updateDurations_us();
   out.update_cpu_us = loop.updateCpuTimes_us();
+  out.worst_ticks = loop.worstTickCosts();
+  out.cpu_max_unswitched_us = loop.maxUnswitchedCpu_us();
+  out.fifo = loop.realtimeCallsGranted();
   out.session_metrics = hwall::eval::analyseSession(out.recording.series(), hwall::sim::metricsParamsFor(cfg.controller));
   for (const hwall::eval::TouchMetrics& m : out.session_metrics.touches)
     if (m.window.target_id == target.target_id) out.metrics = m;
@@ -713,6 +726,40 @@ std::vector<double> collect(const SessionResult& res, F f) {
   std::vector<double> v;
   for (const TouchResult& r : res.touches) v.push_back(f(r));
   return v;
+}
+
+// Where tick_cpu_max came from: the tick's context and what its thread met meanwhile.
+template <typename Run>
+void printWorstTick(const char* prefix, const Run& run) {
+  const std::vector<hwall::sim::TickCost>& worst = run.worst_ticks;
+  if (worst.empty()) return;
+  std::printf("# %sthe controller's calls ran %s\n", prefix,
+              run.fifo ? "SCHED_FIFO 80 (as the node's control thread; only interrupts and higher real-time threads preempt them)"
+                       : "SCHED_OTHER (--no-fifo, or SCHED_FIFO refused: other processes may preempt a tick)");
+  std::printf("%stick_cpu_max_unswitched_us: %.2f   (the largest CPU time of a tick whose thread was not switched out)\n",
+              prefix, run.cpu_max_unswitched_us);
+  int preempted = 0, faulted = 0, applying = 0, switching = 0, mode_change = 0, gaps = 0;
+  for (const hwall::sim::TickCost& w : worst) {
+    preempted += w.involuntary_switches > 0;
+    faulted += w.minor_faults + w.major_faults > 0;
+    applying += w.targets_applied > 0;
+    switching += w.target_changed;
+    mode_change += w.mode_before != w.mode_after;
+    gaps += w.gap;
+  }
+  std::printf("# %sthe %zu ticks of the largest CPU time (%.1f .. %.1f us): %d preempted (involuntary context switch), %d "
+              "with a page fault, %d applied a target (%d a new one), %d changed mode, %d a gap\n",
+              prefix, worst.size(), worst.back().cpu_us, worst.front().cpu_us, preempted, faulted, applying, switching,
+              mode_change, gaps);
+  for (std::size_t i = 0; i < std::min<std::size_t>(worst.size(), 5); ++i) {
+  const hwall::sim::TickCost& c = worst[i];
+  std::printf("# %stick_cpu #%zu at tick %ld, t %.3f s: %.2f us CPU (%.2f of it applyTarget, %d target(s)%s), %.2f us "
+              "wall; %ld minor / %ld major page faults, %ld voluntary / %ld involuntary context switches; mode %s -> %s%s\n",
+              prefix, i + 1, c.tick, c.t_s, c.cpu_us, c.apply_cpu_us, c.targets_applied, c.target_changed ? ", a new one" : "",
+              c.wall_us, c.minor_faults, c.major_faults, c.voluntary_switches, c.involuntary_switches,
+              hwall::control::toString(c.mode_before), hwall::control::toString(c.mode_after),
+              c.gap ? "; a gap (observer restart)" : "");
+  }
 }
 
 void printTicks(const char* prefix, const std::vector<double>& us, const std::vector<double>& cpu_us) {
@@ -979,6 +1026,8 @@ int main(int argc, char** argv) {
       door_only = true;
     } else if (std::strcmp(argv[i], "--real-only") == 0) {
       g_real_only = true;
+    } else if (std::strcmp(argv[i], "--no-fifo") == 0) {
+      g_fifo_priority = 0;
     } else if (std::strcmp(argv[i], "--session-only") == 0) {
       session_only = true;
     } else if (std::strcmp(argv[i], "--recording") == 0 && i + 1 < argc) {
@@ -998,7 +1047,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only] [--rig FILE]\n"
-                   "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING] [--real-only]\n"
+                   "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING] [--real-only] [--no-fifo]\n"
                    "  --touches N: only the first N touches of the shuffled grid (default 30 on each rig; 0: all);\n"
                    "  --trace: print the controller's mode and fault changes;\n"
                    "  --real-only: the realistic rig (sim.yaml) alone, without the ideal rig's figures beside it;\n"
@@ -1008,6 +1057,7 @@ int main(int argc, char** argv) {
                    "  --session-only: run the touch session alone and print its figures (no mass error, door, replay)\n"
                    "  --recording DIR: write the first run's recording (report columns, CSV) and its figures.json\n"
                    "  --palm: the simulated hand's drive stiffness and damping (N/m, N s/m)\n"
+                   "  --no-fifo: the controller's calls at SCHED_OTHER (default: SCHED_FIFO 80 when permitted, as in the node)\n"
                    "  --rig FILE: rig fields read from FILE over sim.yaml's (a variant: every changed field is printed)\n",
                    argv[0]);
       return 2;
@@ -1018,6 +1068,8 @@ int main(int argc, char** argv) {
     ClosedLoopConfig config = hwall::bench::demoLoopConfig();  // the demo's rig (sim.yaml: realistic), controller (controller.yaml) and map
     if (!g_rig_file.empty()) config.rig = hwall::sim::loadRigWorldConfigFile(g_rig_file, config.rig);
     hwall::bench::matchControllerToRig(config);
+    // The controller's calls as the node's control thread runs them: SCHED_FIFO when permitted.
+    config.realtime_calls_priority = g_fifo_priority;
     for (const std::string& o : g_overrides) {
       const std::size_t eq = o.find('=');
       if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
@@ -1050,6 +1102,7 @@ int main(int argc, char** argv) {
       }
       std::printf("# --- figures (door only) ---\n");
       printTicks("door_", door_run.update_us, door_run.update_cpu_us);
+      printWorstTick("door_", door_run);
       printDoorFigures("real_", door, door_run, config);
       if (run_ideal) printDoorFigures("", door, ideal_door, ideal_config);
       if (!g_recording_dir.empty())
@@ -1125,6 +1178,7 @@ int main(int argc, char** argv) {
     if (session_only) {
       std::printf("# --- figures (touch session only) ---\n");
       printTicks("", main_run.update_us, main_run.update_cpu_us);
+      printWorstTick("", main_run);
       printSessionFigures();
       return 0;
     }
@@ -1155,6 +1209,7 @@ int main(int argc, char** argv) {
     // ---- figures ----
     std::printf("# --- figures ---\n");
     printTicks("", main_run.update_us, main_run.update_cpu_us);
+    printWorstTick("", main_run);
     std::printf("tick_count: %zu   (the realistic session's ticks)\n", main_run.update_us.size());
     {
       double max_diff_Nm = 0.0;
@@ -1185,6 +1240,7 @@ int main(int argc, char** argv) {
       std::printf("tick_work_max_us: %.2f\n", maxOf(fastest_us));
     }
     printTicks("door_", door_run.update_us, door_run.update_cpu_us);
+    printWorstTick("door_", door_run);
 
     printSessionFigures();
     printTouchFigures(mass_run, "real_", "_mass_error", false);

@@ -7,18 +7,29 @@
 // the map's samples, hip-height walls). The VR side streams each episode's target from the
 // start of its walk.
 //
-// Deadline monitor: the controller's own (status().timing, fed by ClosedLoop with update()'s
-// measured wall time through noteUpdateWork): soak_missed_deadlines is its deadline_misses
-// (work above controller.yaml's update_work_budget_s) and soak_late_periods its late periods
-// (state stamps more than late_period_s apart). Also counted by the bench itself: ticks whose
-// update() wall time or thread CPU time exceeds --budget-us (default 1000: the whole 1 kHz
-// period), CPU time over 200 us (tick_cpu_max's target), and state stamps whose period differs
-// from the rig's step by more than 1 us. A SAFE_STOP is unplanned (no fault is injected); the operator
-// resets it once the arm rests so that the session goes on, and it is counted.
+// Deadline: the controller's promise is that its control-thread calls of one tick
+// (applyTarget of the targets that arrived, update()) finish within update_work_budget_s
+// (controller.yaml, 0.5 ms: half the 1 kHz period, the rest is the node's receiving and
+// sending). This loop runs faster than real time on a shared, non-real-time machine: nobody
+// waits on the wall clock, and the scheduler gives the CPU to other processes in mid-tick
+// (five builds on two cores). A miss is therefore counted on the tick's own work
+// (ClosedLoop's TickCost.own_work_us): its wall time, unless the only interruption was
+// the scheduler's preemption (involuntary context switches, no voluntary one), then its
+// thread CPU time. A tick that computes too long, or blocks (a major page fault, a lock), is a
+// miss; a tick that was merely preempted is counted apart as the machine's
+// (soak_ticks_preempted_over_budget), and the raw wall-time count is printed too
+// (soak_ticks_over_budget_wall). soak_missed_deadlines is the controller's own deadline
+// monitor (status().timing.deadline_misses, fed by ClosedLoop with the own work); the bench
+// recounts it from the TickCosts (soak_missed_deadlines_recount) and prints the worst tick with
+// its context. soak_late_periods: the monitor's state periods above late_period_s (the sim's
+// stamps are exact: 0 unless the controller is fed a bad period). A SAFE_STOP is unplanned
+// (no fault is injected); the operator resets it once the arm rests so that the session goes
+// on, and it is counted with its episode (a wall or a door) and fault.
 // Memory: VmRSS at the start (after the loop is built), after 10 % of the session and at the
 // end. The loop keeps no per-tick record (ClosedLoopConfig::keep_update_times = false).
 //
-//   build/bench/bench_soak [--duration-s S (default 3600)] [--seed N] [--budget-us US]
+//   build/bench/bench_soak [--duration-s S (default 3600)] [--seed N] [--budget-us US (default
+//                          controller.yaml's update_work_budget_s)]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -136,27 +147,35 @@ std::string sessionYaml(const std::vector<hwall::sim::QuickUser>& users, double 
 int main(int argc, char** argv) {
   double duration_s = 3600.0;
   std::uint64_t seed = 4;
-  double budget_us = 1000.0;
+  double budget_us = 0.0;  // 0: the controller's update_work_budget_s
+  double trace_from_s = -1.0, trace_to_s = -1.0;  // --trace FROM TO: one line per 5 ms of sim time
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--duration-s") == 0 && i + 1 < argc) {
       duration_s = std::atof(argv[++i]);
     } else if (std::strcmp(argv[i], "--seed") == 0 && i + 1 < argc) {
       seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (std::strcmp(argv[i], "--trace") == 0 && i + 2 < argc) {
+      trace_from_s = std::atof(argv[++i]);
+      trace_to_s = std::atof(argv[++i]);
     } else if (std::strcmp(argv[i], "--budget-us") == 0 && i + 1 < argc) {
       budget_us = std::atof(argv[++i]);
     } else {
-      std::fprintf(stderr, "usage: %s [--duration-s S > 10 (default 3600)] [--seed N] [--budget-us US > 0 (default 1000)]\n",
+      std::fprintf(stderr, "usage: %s [--duration-s S > 10 (default 3600)] [--seed N] [--budget-us US > 0 (default "
+                           "update_work_budget_s)] [--trace FROM_S TO_S]\n",
                    argv[0]);
       return 2;
     }
   }
-  if (!(duration_s > 10.0) || !(budget_us > 0.0)) {
+  if (!(duration_s > 10.0) || !(budget_us >= 0.0)) {
     std::fprintf(stderr, "bench_soak: --duration-s must be > 10 s and --budget-us > 0\n");
     return 2;
   }
   try {
     hwall::sim::ClosedLoopConfig config = hwall::bench::demoLoopConfig();
     config.keep_update_times = false;
+    // The controller's calls as the node's control thread runs them: SCHED_FIFO when permitted.
+    config.realtime_calls_priority = 80;
+    if (budget_us == 0.0) budget_us = 1e6 * config.controller.update_work_budget_s;
     hwall::bench::printRig("soak", config.rig);
     hwall::sim::PopulationParams params;
     params.seed = seed;
@@ -182,6 +201,7 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < episodes.size(); ++i)
       episodes[i].start_s = scenario.actions[static_cast<std::size_t>(walk_index[i])].start_s;
     const double session_s = scenario.duration_s();
+
     std::printf("# soak: %zu episodes (every 4th a door), %.1f s of sim time, seed %llu, deadline budget %.0f us\n",
                 episodes.size(), session_s, static_cast<unsigned long long>(seed), budget_us);
     const auto wall_begin = std::chrono::steady_clock::now();
@@ -191,7 +211,8 @@ int main(int argc, char** argv) {
     long rss_10pct_kB = -1;
     std::size_t current = 0;
     bool sent = false;
-    long ticks = 0, missed_wall = 0, missed_cpu = 0, over_200us_cpu = 0, bad_periods = 0;
+    long ticks = 0, missed_wall = 0, missed_cpu = 0, missed_own = 0, preempted_over = 0, over_200us_cpu = 0, bad_periods = 0;
+    long faulted_ticks = 0, major_fault_ticks = 0;
     long safe_stops = 0, resets = 0, arm_moves = 0, onsets = 0;
     double max_wall_us = 0.0, max_cpu_us = 0.0, still_since_s = std::numeric_limits<double>::quiet_NaN();
     double last_state_s = loop.state().t_s, last_onset_s = loop.status().contact_time_s;
@@ -208,23 +229,48 @@ int main(int argc, char** argv) {
       }
       loop.tick();
       ++ticks;
-      const double w = loop.lastUpdate_us(), c = loop.lastUpdateCpu_us();
+      const hwall::sim::TickCost& cost = loop.lastTickCost();
+      const double w = cost.wall_us, c = cost.cpu_us;
       max_wall_us = std::max(max_wall_us, w);
       max_cpu_us = std::max(max_cpu_us, c);
       if (w > budget_us) ++missed_wall;
       if (c > budget_us) ++missed_cpu;
+      if (cost.own_work_us > budget_us) ++missed_own;
+      else if (w > budget_us) ++preempted_over;
       if (c > 200.0) ++over_200us_cpu;
+      if (cost.minor_faults + cost.major_faults > 0) ++faulted_ticks;
+      if (cost.major_faults > 0) ++major_fault_ticks;
       const double t = loop.state().t_s;
       if (std::abs(t - last_state_s - dt) > 1e-6) ++bad_periods;
       last_state_s = t;
       const hwall::control::ControllerStatus& st = loop.status();
+      if (t >= trace_from_s && t <= trace_to_s && ticks % 5 == 0) {
+        // Where the arm is near its joint speed limits: the fastest joint against its limit.
+        const Eigen::VectorXd& qd = loop.state().qdot_rad_s;
+        const Eigen::VectorXd& lim = loop.model().limits().velocity_rad_s;
+        Eigen::Index j = 0;
+        (qd.cwiseAbs().cwiseQuotient(lim)).maxCoeff(&j);
+        const hwall::sim::LoopTruth& tr = loop.truth();
+        std::printf("# trace t %.3f %s fault '%s' contact %d f_perp est %.1f true %.1f palm_on %d board %.3f m/s "
+                    "p [%.3f %.3f %.3f] ref [%.3f %.3f %.3f] joint %ld at %.2f of its limit\n",
+                    t, hwall::control::toString(st.mode), hwall::control::toString(st.fault), st.in_contact ? 1 : 0,
+                    st.wrench.normal_force_N, tr.f_perp_N, tr.palm_on_board ? 1 : 0, tr.v_BasePanel_mps.norm(),
+                    tr.X_BasePanel.translation().x(), tr.X_BasePanel.translation().y(), tr.X_BasePanel.translation().z(),
+                    st.X_BasePanelRef.translation().x(), st.X_BasePanelRef.translation().y(),
+                    st.X_BasePanelRef.translation().z(), static_cast<long>(j) + 1, std::abs(qd[j]) / lim[j]);
+      }
       if (st.contact_time_s != last_onset_s) {
         last_onset_s = st.contact_time_s;
         ++onsets;
       }
       if (st.mode == Mode::kSafeStop && last_mode != Mode::kSafeStop) {
         ++safe_stops;
-        std::printf("# unplanned SAFE_STOP at t %.3f s: %s (episode %zu)\n", t, hwall::control::toString(st.fault), current);
+        const HapticTarget& et = episodes[current].target;
+        std::printf("# unplanned SAFE_STOP at t %.3f s: %s (episode %zu, %s at base [%.3f %.3f %.3f] m, target %u, started "
+                    "at %.3f s)\n",
+                    t, hwall::control::toString(st.fault), current,
+                    et.kind == hwall::control::TargetKind::kDoor ? "a door" : "a static wall", et.p_BaseContact_m.x(),
+                    et.p_BaseContact_m.y(), et.p_BaseContact_m.z(), et.target_id, episodes[current].start_s);
       }
       last_mode = st.mode;
       // The operator's reset, as in bench_haptic_controller: once the arm rests for 0.5 s.
@@ -252,14 +298,31 @@ int main(int argc, char** argv) {
     std::printf("soak_wall_s: %.1f\n", wall_s);
     std::printf("soak_sim_per_wall: %.3f   (sim seconds per wall second: > 1 is faster than real time)\n", loop.time_s() / wall_s);
     const hwall::control::TickTiming& timing = loop.status().timing;
-    std::printf("soak_missed_deadlines: %u   (the controller's deadline monitor: update() work above "
+    const hwall::sim::TickCost& worst = loop.worstTickCost();
+    std::printf("# the controller's calls ran %s\n",
+                loop.realtimeCallsGranted() ? "SCHED_FIFO 80 (as the node's control thread)"
+                                            : "SCHED_OTHER (SCHED_FIFO refused: other processes may preempt a tick)");
+    std::printf("# worst tick (CPU) at t %.3f s: %.1f us CPU (%.1f applyTarget, %d target(s)%s), %.1f us wall, own work "
+                "%.1f us; %ld minor / %ld major page faults, %ld voluntary / %ld involuntary switches; mode %s -> %s%s\n",
+                worst.t_s, worst.cpu_us, worst.apply_cpu_us, worst.targets_applied, worst.target_changed ? ", a new one" : "",
+                worst.wall_us, worst.own_work_us, worst.minor_faults, worst.major_faults, worst.voluntary_switches,
+                worst.involuntary_switches, hwall::control::toString(worst.mode_before),
+                hwall::control::toString(worst.mode_after), worst.gap ? ", a gap" : "");
+    std::printf("soak_missed_deadlines: %u   (the controller's deadline monitor: a tick's own work above "
                 "update_work_budget_s %.0f us; longest %.1f us)\n",
                 timing.deadline_misses, 1e6 * loop.controller().config().update_work_budget_s,
                 1e6 * timing.update_work_max_s);
+    std::printf("soak_missed_deadlines_recount: %ld   (own work > %.0f us, counted by the bench)\n", missed_own, budget_us);
+    std::printf("soak_ticks_preempted_over_budget: %ld   (wall > %.0f us only because the scheduler ran another "
+                "process: the machine's, not the controller's)\n",
+                preempted_over, budget_us);
+    std::printf("soak_ticks_page_faulting: %ld   (ticks with a page fault in the controller's calls; %ld with I/O)\n",
+                faulted_ticks, major_fault_ticks);
     std::printf("soak_late_periods: %u   (the controller's monitor: state periods above late_period_s; longest %.3f ms)\n",
                 timing.late_periods, 1e3 * timing.period_max_s);
-    std::printf("soak_ticks_over_budget_wall: %ld   (update() wall time > %.0f us)\n", missed_wall, budget_us);
-    std::printf("soak_missed_deadlines_cpu: %ld   (update() thread CPU time > %.0f us)\n", missed_cpu, budget_us);
+    std::printf("soak_ticks_over_budget_wall: %ld   (the calls' wall time > %.0f us, preemption included)\n", missed_wall,
+                budget_us);
+    std::printf("soak_missed_deadlines_cpu: %ld   (the calls' thread CPU time > %.0f us)\n", missed_cpu, budget_us);
     std::printf("soak_ticks_over_200us_cpu: %ld\n", over_200us_cpu);
     std::printf("soak_bad_state_periods: %ld   (state stamp periods off the %.0f us step by > 1 us)\n", bad_periods, 1e6 * dt);
     std::printf("soak_unplanned_safe_stops: %ld\n", safe_stops);

@@ -5,6 +5,9 @@
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/Skeleton.hpp>
 
+#include <pthread.h>
+#include <sched.h>
+#include <sys/resource.h>
 #include <time.h>
 
 #include <chrono>
@@ -26,6 +29,45 @@ std::shared_ptr<const hwall::map::ReachabilityLookup> loadMap(const std::string&
     throw std::invalid_argument("ClosedLoop: map_path is empty; give a reachability map (maps/iiwa7_board_roll_fixed.hwmap)");
   }
   return std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(path));
+}
+
+// The calling thread's clocks and counters, read before and after a control-thread call.
+struct ThreadMark {
+  timespec cpu{};
+  std::chrono::steady_clock::time_point wall;
+  rusage usage{};
+  static ThreadMark now() {
+    ThreadMark m;
+    getrusage(RUSAGE_THREAD, &m.usage);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &m.cpu);
+    m.wall = std::chrono::steady_clock::now();
+    return m;
+  }
+  static ThreadMark endNow() {  // the clocks first, then the counters: the reverse of now()
+    ThreadMark m;
+    m.wall = std::chrono::steady_clock::now();
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &m.cpu);
+    getrusage(RUSAGE_THREAD, &m.usage);
+    return m;
+  }
+};
+
+// The calling thread to SCHED_FIFO at `priority` (> 0) or back to SCHED_OTHER (0); false if refused.
+bool setThreadFifo(int priority) {
+  sched_param param{};
+  param.sched_priority = priority;
+  return pthread_setschedparam(pthread_self(), priority > 0 ? SCHED_FIFO : SCHED_OTHER, &param) == 0;
+}
+
+// Adds the interval [a, b] to the cost.
+void addInterval(const ThreadMark& a, const ThreadMark& b, TickCost& c, double& cpu_us_out) {
+  cpu_us_out = 1e6 * static_cast<double>(b.cpu.tv_sec - a.cpu.tv_sec) + 1e-3 * static_cast<double>(b.cpu.tv_nsec - a.cpu.tv_nsec);
+  c.cpu_us += cpu_us_out;
+  c.wall_us += std::chrono::duration<double, std::micro>(b.wall - a.wall).count();
+  c.minor_faults += b.usage.ru_minflt - a.usage.ru_minflt;
+  c.major_faults += b.usage.ru_majflt - a.usage.ru_majflt;
+  c.voluntary_switches += b.usage.ru_nvcsw - a.usage.ru_nvcsw;
+  c.involuntary_switches += b.usage.ru_nivcsw - a.usage.ru_nivcsw;
 }
 
 }  // namespace
@@ -72,6 +114,10 @@ ClosedLoop::ClosedLoop(const ClosedLoopConfig& config, const hwall::model::Robot
   tau_Nm_ = hwall::model::gravityTorques(model_, dyn, state_.q_rad);
   update_us_.reserve(config.expected_ticks);
   update_cpu_us_.reserve(config.expected_ticks);
+  if (config.realtime_calls_priority > 0) {
+    realtime_granted_ = setThreadFifo(config.realtime_calls_priority);
+    if (realtime_granted_) setThreadFifo(0);
+  }
   readTruth();
 }
 
@@ -125,7 +171,21 @@ void ClosedLoop::applyBoardFaults(double t_s) {
 
 void ClosedLoop::sendTarget(const hwall::control::HapticTarget& target, double t_seen_s) {
   sent_target_ = target;
-  controller_.setTarget(target, t_seen_s);
+  // prepareTarget is the node's target thread's (map lookups, door geometry): not timed;
+  // applyTarget is the control thread's and part of the tick's cost.
+  const hwall::control::PreparedTarget prepared = controller_.prepareTarget(target);
+  if (realtime_granted_) setThreadFifo(config_.realtime_calls_priority);
+  const ThreadMark begin = ThreadMark::now();
+  controller_.applyTarget(prepared, t_seen_s);
+  const ThreadMark end = ThreadMark::endNow();
+  if (realtime_granted_) setThreadFifo(0);
+  double cpu_us = 0.0;
+  addInterval(begin, end, pending_, cpu_us);
+  pending_.apply_cpu_us += cpu_us;
+  ++pending_.targets_applied;
+  if (target.target_id != last_target_id_ || target.kind != last_target_kind_) pending_.target_changed = true;
+  last_target_id_ = target.target_id;
+  last_target_kind_ = target.kind;
 }
 
 void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& corrupt) {
@@ -203,17 +263,36 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
     if (corrupt) corrupt(seen_);
     seen = &seen_;
   }
-  timespec cpu_begin{}, cpu_end{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_begin);
-  const auto begin = std::chrono::steady_clock::now();
+  TickCost cost = pending_;
+  pending_ = TickCost{};
+  cost.t_s = t_s;
+  cost.tick = tick_count_++;
+  cost.mode_before = controller_.status().mode;
+  const std::uint32_t gaps_before = controller_.status().timing.gaps;
+  if (realtime_granted_) setThreadFifo(config_.realtime_calls_priority);
+  const ThreadMark begin = ThreadMark::now();
   const Eigen::VectorXd* tau = &controller_.update(*seen);
-  const auto end = std::chrono::steady_clock::now();
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &cpu_end);
-  last_update_us_ = std::chrono::duration<double, std::micro>(end - begin).count();
-  last_update_cpu_us_ = 1e6 * static_cast<double>(cpu_end.tv_sec - cpu_begin.tv_sec) +
-                        1e-3 * static_cast<double>(cpu_end.tv_nsec - cpu_begin.tv_nsec);
-  // The controller's deadline monitor gets the work time as the node reports it (its clock).
-  controller_.noteUpdateWork(1e-6 * last_update_us_);
+  const ThreadMark end = ThreadMark::endNow();
+  if (realtime_granted_) setThreadFifo(0);
+  double update_cpu_us = 0.0;
+  addInterval(begin, end, cost, update_cpu_us);
+  cost.mode_after = controller_.status().mode;
+  cost.gap = controller_.status().timing.gaps != gaps_before;
+  // The tick's own work (the header: preemption alone is the machine's, not the controller's).
+  const bool only_preempted = cost.involuntary_switches > 0 && cost.voluntary_switches == 0;
+  cost.own_work_us = only_preempted ? cost.cpu_us : cost.wall_us;
+  last_update_us_ = cost.wall_us;
+  last_update_cpu_us_ = cost.cpu_us;
+  last_cost_ = cost;
+  if (cost.voluntary_switches == 0 && cost.involuntary_switches == 0)
+    max_unswitched_cpu_us_ = std::max(max_unswitched_cpu_us_, cost.cpu_us);
+  if (worst_count_ < kWorstTicks || cost.cpu_us > worst_costs_[kWorstTicks - 1].cpu_us) {
+    std::size_t i = std::min(worst_count_, kWorstTicks - 1);
+    for (; i > 0 && worst_costs_[i - 1].cpu_us < cost.cpu_us; --i) worst_costs_[i] = worst_costs_[i - 1];
+    worst_costs_[i] = cost;
+    worst_count_ = std::min(worst_count_ + 1, kWorstTicks);
+  }
+  controller_.noteUpdateWork(1e-6 * cost.own_work_us);
   if (config_.keep_update_times) {
     update_us_.push_back(last_update_us_);
     update_cpu_us_.push_back(last_update_cpu_us_);

@@ -11,9 +11,19 @@
 //   state -> (the streamed target, if due) -> the palm from DART's truth (setUserHand, as the
 //   simulated rig's /hwall/user until the tracker exists) -> controller.update(state) -> tau
 // so the torque computed from the state after step k acts during step k + 1 (one tick of
-// command delay, like the robot's). Only controller.update() is timed: its wall time
-// (steady_clock, preemption by other processes included) and the thread's CPU time
-// (CLOCK_THREAD_CPUTIME_ID, which a busy machine does not inflate).
+// command delay, like the robot's). Only the controller's control-thread calls are timed
+// (the node's control thread makes the same ones: applyTarget() of the targets that arrived
+// and update(); prepareTarget() runs on the node's target thread and is not timed here): their
+// wall time (steady_clock, preemption by other processes included), the thread's CPU time
+// (CLOCK_THREAD_CPUTIME_ID, which preemption does not inflate) and what the thread met meanwhile
+// (getrusage(RUSAGE_THREAD): page faults, voluntary and involuntary context switches): TickCost.
+//
+// The controller's deadline monitor (noteUpdateWork) gets the tick's own work: its wall time,
+// unless the only interruption was the scheduler's preemption (involuntary switches and no
+// voluntary one), then its CPU time. The loop is not real-time (faster than real time on a
+// shared machine, nobody waits on the wall clock): time the scheduler gave another process is
+// the machine's, not the controller's, while a tick that blocked (a major page fault, a lock)
+// or simply computed too long is a miss of its own (docs/controller.md, "Real-time contract").
 //
 //   ClosedLoop loop(config, scenario);   // or without a user: ClosedLoop loop(config);
 //   loop.streamTarget(target);           // sent at the next tick, then every target_period_s
@@ -28,6 +38,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -48,6 +59,25 @@ class BodyNode;
 
 namespace hwall::sim {
 
+// The control-thread calls of one tick (applyTarget of the targets that arrived, update()).
+struct TickCost {
+  double t_s = 0.0;             // the state's time (the rig's)
+  double cpu_us = 0.0;          // thread CPU time of the calls
+  double wall_us = 0.0;         // steady_clock over the same calls
+  double apply_cpu_us = 0.0;    // of it, applyTarget's
+  double own_work_us = 0.0;     // what the deadline monitor got (above: wall, or CPU if only preempted)
+  long minor_faults = 0;        // page faults during the calls (no I/O)
+  long major_faults = 0;        // ... with I/O
+  long voluntary_switches = 0;  // the thread blocked
+  long involuntary_switches = 0;  // the scheduler preempted it
+  int targets_applied = 0;
+  bool target_changed = false;  // an applied target had another id or kind than the last one
+  hwall::control::Mode mode_before = hwall::control::Mode::kIdle;
+  hwall::control::Mode mode_after = hwall::control::Mode::kIdle;
+  bool gap = false;             // update() took the period for a gap (observer restart)
+  long tick = 0;                // its index since the loop's construction
+};
+
 struct ClosedLoopConfig {
   RigWorldConfig rig;                            // e.g. loadRigWorldConfigFile(".../sim.yaml", ...)
   hwall::control::ControllerConfig controller;  // the shipped defaults unless a caller says otherwise
@@ -57,6 +87,12 @@ struct ClosedLoopConfig {
   // false: updateDurations_us()/updateCpuTimes_us() stay empty (a long soak's memory stays
   // flat); lastUpdate_us()/lastUpdateCpu_us() still hold the last tick's.
   bool keep_update_times = true;
+  // > 0: the controller's calls of each tick run at this SCHED_FIFO priority (the thread goes
+  // back to SCHED_OTHER for the physics), as the node's control thread runs them
+  // (docs/nodes.md, "Real-time scheduling"): a benchmark on a shared machine then times the
+  // controller's work, not the other processes' that would preempt it. If the process may not,
+  // the loop runs on without (realtimeCallsGranted() says so). 0 (default): no change.
+  int realtime_calls_priority = 0;
   // Scripted faults (fault_injection.hpp; none by default). Validated by the constructor.
   FaultSchedule faults;
 };
@@ -147,6 +183,19 @@ class ClosedLoop {
   const std::vector<double>& updateCpuTimes_us() const { return update_cpu_us_; }
   double lastUpdate_us() const { return last_update_us_; }
   double lastUpdateCpu_us() const { return last_update_cpu_us_; }
+  // The last tick's control-thread cost, and the one with the largest CPU time since the
+  // construction or clearWorstTick().
+  const TickCost& lastTickCost() const { return last_cost_; }
+  const TickCost& worstTickCost() const { return worst_costs_[0]; }
+  // The kWorstTicks ticks of the largest CPU time, largest first (fewer while fewer ticks ran).
+  static constexpr std::size_t kWorstTicks = 16;
+  // The largest CPU time of a tick whose thread was not switched out (no context switch).
+  double maxUnswitchedCpu_us() const { return max_unswitched_cpu_us_; }
+  // Whether config.realtime_calls_priority was granted (false if not asked or refused).
+  bool realtimeCallsGranted() const { return realtime_granted_; }
+  std::vector<TickCost> worstTickCosts() const {
+    return {worst_costs_.begin(), worst_costs_.begin() + static_cast<std::ptrdiff_t>(worst_count_)};
+  }
   const FaultInjector& faults() const { return faults_; }
   const FaultCounters& faultCounters() const { return counters_; }
   // Whether the controller got a state (and so sent a command) in the last tick.
@@ -188,6 +237,15 @@ class ClosedLoop {
   std::uint32_t flood_count_ = 0;
   double last_update_us_ = 0.0;
   double last_update_cpu_us_ = 0.0;
+  TickCost pending_;      // the applyTarget calls of this tick, before update()
+  TickCost last_cost_;
+  std::array<TickCost, kWorstTicks> worst_costs_{};
+  std::size_t worst_count_ = 0;
+  double max_unswitched_cpu_us_ = 0.0;
+  bool realtime_granted_ = false;
+  std::uint32_t last_target_id_ = 0;
+  hwall::control::TargetKind last_target_kind_ = hwall::control::TargetKind::kNone;
+  long tick_count_ = 0;
   Eigen::Vector3d f_World_scripted_N_ = Eigen::Vector3d::Zero();
 };
 
