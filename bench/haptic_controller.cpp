@@ -55,6 +55,8 @@
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 
+#include <time.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
@@ -525,6 +527,42 @@ std::vector<double> replayControllerInputs(const ClosedLoopConfig& config, const
   }
   *allocations = static_cast<std::size_t>(g_allocations - allocations_at_start);
   return us;
+}
+
+// The session's inputs replayed with the caches emptied before every `stride`-th update (a
+// 64 MB buffer written, larger than any L3 of this machine type: what another process running
+// in mid-tick can do to the controller at worst), each such update's thread CPU time (its
+// targets applied untimed, as in the other replays). The bound of a tick's work on this
+// machine whatever the other tenants do to the caches; interrupts and a hypervisor's steal
+// still add to it.
+std::vector<double> coldCacheReplay_cpu_us(const ClosedLoopConfig& config, const RecordedInputs& in, std::size_t stride) {
+  const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(config.rig.urdf_path);
+  auto map = std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(config.map_path));
+  hwall::control::HapticController controller(model, map, config.controller);
+  controller.start(in.initial);
+  std::vector<unsigned char> evict(64u << 20, 1);
+  std::vector<double> cpu_us;
+  std::size_t next = 0, next_reset = 0;
+  for (std::size_t k = 0; k < in.states.size(); ++k) {
+    while (next < in.targets.size() && in.targets[next].first == k) {
+      controller.setTarget(in.targets[next].second, in.states[k].t_s);
+      ++next;
+    }
+    const bool cold = k % stride == 0;
+    if (cold) {
+      for (std::size_t i = 0; i < evict.size(); i += 64) evict[i] = static_cast<unsigned char>(evict[i] + 1);
+    }
+    timespec a{}, b{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    controller.update(in.states[k]);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    if (cold) cpu_us.push_back(1e6 * static_cast<double>(b.tv_sec - a.tv_sec) + 1e-3 * static_cast<double>(b.tv_nsec - a.tv_nsec));
+    while (next_reset < in.resets.size() && in.resets[next_reset] == k) {
+      controller.resetFault();
+      ++next_reset;
+    }
+  }
+  return cpu_us;
 }
 
 // ---- door -------------------------------------------------------------------------------
@@ -1238,6 +1276,11 @@ int main(int argc, char** argv) {
                   "the machine's interference)\n",
                   percentile(fastest_us, 0.99), kReplayRepeats);
       std::printf("tick_work_max_us: %.2f\n", maxOf(fastest_us));
+      const std::vector<double> cold_us = coldCacheReplay_cpu_us(config, main_run.inputs, 20);
+      std::printf("tick_cold_cache_p50_us: %.2f\n", percentile(cold_us, 0.50));
+      std::printf("tick_cold_cache_max_us: %.2f   (thread CPU time of %zu updates of the replay, each after the caches "
+                  "were emptied (64 MB written): a tick's work when another process has taken every cache)\n",
+                  maxOf(cold_us), cold_us.size());
     }
     printTicks("door_", door_run.update_us, door_run.update_cpu_us);
     printWorstTick("door_", door_run);
