@@ -13,10 +13,11 @@
 // sending). This loop runs faster than real time on a shared, non-real-time machine: nobody
 // waits on the wall clock, and the scheduler gives the CPU to other processes in mid-tick
 // (five builds on two cores). A miss is therefore counted on the tick's own work
-// (ClosedLoop's TickCost.own_work_us): its wall time, unless the only interruption was
-// the scheduler's preemption (involuntary context switches, no voluntary one), then its
-// thread CPU time. A tick that computes too long, or blocks (a major page fault, a lock), is a
-// miss; a tick that was merely preempted is counted apart as the machine's
+// (ClosedLoop's TickCost.own_work_us): its wall time if it blocked (a voluntary context
+// switch, a page fault with I/O), else its thread CPU time. A tick that computes too long, or
+// blocks (a major page fault, a lock), is a miss; a tick that did not block but lost its CPU
+// to another process, an interrupt or the hypervisor (a paused vCPU shows no switch in the
+// guest) is counted apart as the machine's
 // (soak_ticks_preempted_over_budget), and the raw wall-time count is printed too
 // (soak_ticks_over_budget_wall). soak_missed_deadlines is the controller's own deadline
 // monitor (status().timing.deadline_misses, fed by ClosedLoop with the own work); the bench
@@ -213,6 +214,7 @@ int main(int argc, char** argv) {
     bool sent = false;
     long ticks = 0, missed_wall = 0, missed_cpu = 0, missed_own = 0, preempted_over = 0, over_200us_cpu = 0, bad_periods = 0;
     long faulted_ticks = 0, major_fault_ticks = 0;
+    long wall_over_blocked = 0, wall_over_preempted = 0, wall_over_unswitched = 0;
     long safe_stops = 0, resets = 0, arm_moves = 0, onsets = 0;
     double max_wall_us = 0.0, max_cpu_us = 0.0, still_since_s = std::numeric_limits<double>::quiet_NaN();
     double last_state_s = loop.state().t_s, last_onset_s = loop.status().contact_time_s;
@@ -237,6 +239,11 @@ int main(int argc, char** argv) {
       if (c > budget_us) ++missed_cpu;
       if (cost.own_work_us > budget_us) ++missed_own;
       else if (w > budget_us) ++preempted_over;
+      if (w > budget_us) {
+        if (cost.voluntary_switches > 0) ++wall_over_blocked;
+        else if (cost.involuntary_switches > 0) ++wall_over_preempted;
+        else ++wall_over_unswitched;
+      }
       if (c > 200.0) ++over_200us_cpu;
       if (cost.minor_faults + cost.major_faults > 0) ++faulted_ticks;
       if (cost.major_faults > 0) ++major_fault_ticks;
@@ -313,9 +320,12 @@ int main(int argc, char** argv) {
                 timing.deadline_misses, 1e6 * loop.controller().config().update_work_budget_s,
                 1e6 * timing.update_work_max_s);
     std::printf("soak_missed_deadlines_recount: %ld   (own work > %.0f us, counted by the bench)\n", missed_own, budget_us);
-    std::printf("soak_ticks_preempted_over_budget: %ld   (wall > %.0f us only because the scheduler ran another "
-                "process: the machine's, not the controller's)\n",
+    std::printf("soak_ticks_preempted_over_budget: %ld   (wall > %.0f us while the thread did not block and used less "
+                "CPU: another process, an interrupt or the hypervisor had its CPU; the machine's, not the controller's)\n",
                 preempted_over, budget_us);
+    std::printf("# ticks with wall > %.0f us: %ld blocked (voluntary switch), %ld preempted by another process "
+                "(involuntary switch), %ld without any switch (interrupts or the hypervisor's steal)\n",
+                budget_us, wall_over_blocked, wall_over_preempted, wall_over_unswitched);
     std::printf("soak_ticks_page_faulting: %ld   (ticks with a page fault in the controller's calls; %ld with I/O)\n",
                 faulted_ticks, major_fault_ticks);
     std::printf("soak_late_periods: %u   (the controller's monitor: state periods above late_period_s; longest %.3f ms)\n",

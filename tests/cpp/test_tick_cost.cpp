@@ -66,9 +66,9 @@ TEST(TickCost, HoldsTheTargetsAppliedAndTheUpdateOfEachTick) {
     EXPECT_GT(c.cpu_us, 0.0);
     EXPECT_GE(c.cpu_us, c.apply_cpu_us);
     EXPECT_EQ(c.apply_cpu_us > 0.0, c.targets_applied > 0) << k;
-    // Own work: the wall time unless only the scheduler interrupted the calls.
-    const bool only_preempted = c.involuntary_switches > 0 && c.voluntary_switches == 0;
-    EXPECT_EQ(c.own_work_us, only_preempted ? c.cpu_us : c.wall_us) << k;
+    // Own work: the wall time of a tick that blocked, else its CPU time.
+    const bool blocked = c.voluntary_switches > 0 || c.major_faults > 0;
+    EXPECT_EQ(c.own_work_us, blocked ? c.wall_us : c.cpu_us) << k;
     EXPECT_EQ(c.mode_after, k + 1 < costs.size() ? costs[k + 1].mode_before : loop.status().mode);
     applied += c.targets_applied;
     changed += c.target_changed;

@@ -278,9 +278,9 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
   addInterval(begin, end, cost, update_cpu_us);
   cost.mode_after = controller_.status().mode;
   cost.gap = controller_.status().timing.gaps != gaps_before;
-  // The tick's own work (the header: preemption alone is the machine's, not the controller's).
-  const bool only_preempted = cost.involuntary_switches > 0 && cost.voluntary_switches == 0;
-  cost.own_work_us = only_preempted ? cost.cpu_us : cost.wall_us;
+  // The tick's own work (the header): the wall time of a tick that blocked, else its CPU time.
+  const bool blocked = cost.voluntary_switches > 0 || cost.major_faults > 0;
+  cost.own_work_us = blocked ? cost.wall_us : cost.cpu_us;
   last_update_us_ = cost.wall_us;
   last_update_cpu_us_ = cost.cpu_us;
   last_cost_ = cost;

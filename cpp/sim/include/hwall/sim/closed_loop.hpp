@@ -18,11 +18,13 @@
 // (CLOCK_THREAD_CPUTIME_ID, which preemption does not inflate) and what the thread met meanwhile
 // (getrusage(RUSAGE_THREAD): page faults, voluntary and involuntary context switches): TickCost.
 //
-// The controller's deadline monitor (noteUpdateWork) gets the tick's own work: its wall time,
-// unless the only interruption was the scheduler's preemption (involuntary switches and no
-// voluntary one), then its CPU time. The loop is not real-time (faster than real time on a
-// shared machine, nobody waits on the wall clock): time the scheduler gave another process is
-// the machine's, not the controller's, while a tick that blocked (a major page fault, a lock)
+// The controller's deadline monitor (noteUpdateWork) gets the tick's own work: its wall time
+// if the thread blocked during the calls (a voluntary context switch or a page fault with I/O),
+// else its CPU time. The loop is not real-time (faster than real time on a shared machine,
+// nobody waits on the wall clock): while a thread that did not block is not running, something
+// else has its CPU (another process, an interrupt, the hypervisor: a vCPU the host pauses shows
+// no context switch at all in the guest), and that is the machine's time, while a tick that
+// blocked (a major page fault, a lock)
 // or simply computed too long is a miss of its own (docs/controller.md, "Real-time contract").
 //
 //   ClosedLoop loop(config, scenario);   // or without a user: ClosedLoop loop(config);
@@ -65,7 +67,7 @@ struct TickCost {
   double cpu_us = 0.0;          // thread CPU time of the calls
   double wall_us = 0.0;         // steady_clock over the same calls
   double apply_cpu_us = 0.0;    // of it, applyTarget's
-  double own_work_us = 0.0;     // what the deadline monitor got (above: wall, or CPU if only preempted)
+  double own_work_us = 0.0;     // what the deadline monitor got (above: wall if it blocked, else CPU)
   long minor_faults = 0;        // page faults during the calls (no I/O)
   long major_faults = 0;        // ... with I/O
   long voluntary_switches = 0;  // the thread blocked
