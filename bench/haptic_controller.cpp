@@ -298,6 +298,9 @@ void checkBaseHeight(const ClosedLoop& loop) {
 bool g_trace = false;
 std::string g_door_csv;  // --door-csv FILE: the door swing's samples
 std::string g_tick_csv;  // --tick-csv FILE: the touch session's update() times
+// --door-trace FILE: every tick of the (first) door run: the estimates against the truth and
+// the board's acceleration along the door normal (the door's investigations).
+std::string g_door_trace;
 
 // --set NAME=VALUE: a ControllerConfig field changed for an investigation (printed; the
 // demo's controller.yaml is what the figures are about).
@@ -610,6 +613,15 @@ DoorResult runDoor(const ClosedLoopConfig& config, const DoorSettings& door, con
   Mode last_mode = loop.status().mode;
   hwall::control::Fault last_fault = loop.status().fault;
   double still_since_s = kNaN;
+  std::FILE* trace = nullptr;
+  if (!g_door_trace.empty()) {
+    trace = std::fopen(g_door_trace.c_str(), "w");
+    if (trace == nullptr) throw std::runtime_error("cannot write --door-trace file '" + g_door_trace + "'");
+    g_door_trace.clear();  // the first door run only (the realistic rig's)
+    std::fprintf(trace, "t_s,mode,in_contact,fault,door_angle_rad,door_dx_m,f_true_N,f_est_N,f_static_N,v_n_mps,a_n_mps2,"
+                        "palm_on_board,ref_dx_m\n");
+  }
+  double v_n_previous_mps = 0.0;
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= target_s - 1e-9) {
       loop.streamTarget(target);
@@ -630,6 +642,17 @@ DoorResult runDoor(const ClosedLoopConfig& config, const DoorSettings& door, con
     Eigen::Vector3d r = truth.X_BasePanel.translation() - door.p_BaseHinge_m;
     r.z() = 0.0;
     const double angle = sense * std::atan2(r0.cross(r).z(), r0.dot(r));
+    if (trace != nullptr) {
+      // Along the closed door's normal, into the board (-n): where the door moves the board.
+      const double v_n_mps = -n.dot(truth.v_BasePanel_mps);
+      const double a_n_mps2 = (v_n_mps - v_n_previous_mps) / cfg.rig.time_step_s;
+      v_n_previous_mps = v_n_mps;
+      std::fprintf(trace, "%.4f,%d,%d,%d,%.6f,%.6f,%.4f,%.4f,%.4f,%.5f,%.4f,%d,%.6f\n", truth.t_s,
+                   static_cast<int>(st.mode), st.in_contact ? 1 : 0, static_cast<int>(st.fault), st.door_angle_rad,
+                   st.door_displacement_m, truth.f_perp_N, st.wrench.valid ? st.wrench.normal_force_N : kNaN,
+                   st.wrench_static.normal_force_N, v_n_mps, a_n_mps2, truth.palm_on_board ? 1 : 0,
+                   -n.dot(st.X_BasePanelRef.translation() - door.p_BaseContact_m));
+    }
     out.max_angle_rad = std::max(out.max_angle_rad, angle);
     out.model_max_angle_rad = std::max(out.model_max_angle_rad, st.door_angle_rad);
     if (truth.t_s < swing_begin_s || truth.t_s > swing_end_s) continue;
@@ -645,6 +668,7 @@ DoorResult runDoor(const ClosedLoopConfig& config, const DoorSettings& door, con
     sample.f_est_N = st.wrench.normal_force_N;
     out.samples.push_back(sample);
   }
+  if (trace != nullptr) std::fclose(trace);
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_begin).count();
   out.sim_s = loop.time_s();
   out.update_us = loop.updateDurations_us();
@@ -975,6 +999,8 @@ int main(int argc, char** argv) {
       g_tick_csv = argv[++i];
     } else if (std::strcmp(argv[i], "--door-csv") == 0 && i + 1 < argc) {
       g_door_csv = argv[++i];
+    } else if (std::strcmp(argv[i], "--door-trace") == 0 && i + 1 < argc) {
+      g_door_trace = argv[++i];
     } else if (std::strcmp(argv[i], "--door-only") == 0) {
       door_only = true;
     } else if (std::strcmp(argv[i], "--real-only") == 0) {
@@ -997,13 +1023,14 @@ int main(int argc, char** argv) {
       std::printf("# MODIFIED hand: palm drive %g N/m, %g N s/m (scenario default 600, 40)\n", k, b);
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-only] [--rig FILE]\n"
+                   "usage: %s [--touches N] [--trace] [--set FIELD=VALUE]... [--tick-csv FILE] [--door-csv FILE] [--door-trace FILE] [--door-only] [--rig FILE]\n"
                    "          [--session-only] [--recording DIR] [--palm STIFFNESS,DAMPING] [--real-only]\n"
                    "  --touches N: only the first N touches of the shuffled grid (default 30 on each rig; 0: all);\n"
                    "  --trace: print the controller's mode and fault changes;\n"
                    "  --real-only: the realistic rig (sim.yaml) alone, without the ideal rig's figures beside it;\n"
                    "  --set: change a ControllerConfig field (investigations only; the default is what counts);\n"
                    "  --tick-csv / --door-csv: write the update() times / the door swing's samples\n"
+                   "  --door-trace FILE: every tick of the first door run (estimates, truth, the board's acceleration)\n"
                    "  --door-only: run the door alone and print its figures (no touch sessions)\n"
                    "  --session-only: run the touch session alone and print its figures (no mass error, door, replay)\n"
                    "  --recording DIR: write the first run's recording (report columns, CSV) and its figures.json\n"

@@ -224,7 +224,8 @@ int main(int argc, char** argv) {
       }
       if (st.mode == Mode::kSafeStop && last_mode != Mode::kSafeStop) {
         ++safe_stops;
-        std::printf("# unplanned SAFE_STOP at t %.3f s: %s (episode %zu)\n", t, hwall::control::toString(st.fault), current);
+        std::printf("# unplanned SAFE_STOP at t %.3f s: %s (episode %zu, %s)\n", t, hwall::control::toString(st.fault), current,
+                    episodes[current].target.kind == hwall::control::TargetKind::kDoor ? "a door" : "a wall");
       }
       last_mode = st.mode;
       // The operator's reset, as in bench_haptic_controller: once the arm rests for 0.5 s.
