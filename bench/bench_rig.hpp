@@ -57,6 +57,7 @@ inline void matchControllerToRig(hwall::sim::ClosedLoopConfig& config) {
   {
     config.controller.joint_stiffness_Nm_per_rad.resize(0);
     config.controller.motor_inertia_kg_m2.resize(0);
+    config.controller.door_impedance = 0;  // a rigid arm's observer is exact: the admittance door
   }
 }
 

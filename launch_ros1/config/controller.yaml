@@ -98,6 +98,9 @@ door_swing_check_step_rad: 0.03490658503988659  # 2 deg: the swing is checked on
 door_min_swing_rad: 1.0e-3          # ... but opens at least this far
 door_rest_angle_rad: 1.0e-4         # a released door this close to shut and ...
 door_rest_rate_rad_s: 1.0e-3        # ... this slow is shut: it waits for the next push
+door_impedance: 1                   # the hand's door is an impedance on the measured board, no force estimate in its loop
+                                    #   (DIFFERS from the header's 0, the admittance: on the elastic iiwa the observer's
+                                    #   error as the joint springs wind up drove the admittance into a SAFE_STOP)
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
 
 # Speed and separation monitoring against the user's hand (/hwall/user; in the simulated rig

@@ -44,6 +44,7 @@ TEST(ControllerConfigYaml, TheDemosFileIsTheHeadersDefaults) {
   loaded.observer.gain_per_s = rigid.observer.gain_per_s;
   loaded.path_lead_slow_m = rigid.path_lead_slow_m;
   loaded.path_lead_stop_m = rigid.path_lead_stop_m;
+  loaded.door_impedance = rigid.door_impedance;
   EXPECT_EQ(fieldsText(loaded), fieldsText(ControllerConfig{}));
 }
 

@@ -5,6 +5,7 @@
 // swung +-500 N while IDLE) and never placed the board (co-location 271 mm).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -151,6 +152,75 @@ TEST(ControllerElastic, RealisticRigPlacesTheBoardWithoutASafeStopOrAFalseContac
   }
   EXPECT_EQ(loop.status().mode, Mode::kApproach);
   EXPECT_LT((loop.truth().X_BasePanel.translation() - wall.p_BaseContact_m).norm(), 2e-3);
+}
+
+// The door on the realistic rig (issue 11): the benchmark's door (bench_haptic_controller),
+// a tap as a palm's arrival gives (15 N for 20 ms), then a steady 12 N push for 6 s, then
+// nothing for 4 s. With the door as an admittance driven by the observer's f_perp (door_impedance 0,
+// the rigid arm's rendering) the tap engaged the door and the estimate ran away to a joint
+// speed SAFE_STOP within 50 ms (the observer read +12 N over the push as the joint springs
+// wound up). Rendered as an impedance on the measured board the door yields to the push
+// (k dx within 15 % of it at rest: the rig's motor friction, below) and closes again. Both take about a second: the rig's motors
+// carry a damping of K dt per joint (the simulator's split step, docs/controller.md "Doors"),
+// about 150 N s/m at the board along the swing.
+void runDoorPushes(hwall::sim::ClosedLoopConfig config, double& max_angle_after_tap_rad, double& push_dx_m,
+                   double& closed_angle_rad, bool& safe_stop) {
+  using hwall::sim::FaultKind;
+  using hwall::sim::ScriptedFault;
+  config.faults.faults.push_back(ScriptedFault{FaultKind::kBoardPush, 3.0005, 0.02, -1, 15.0});
+  config.faults.faults.push_back(ScriptedFault{FaultKind::kBoardPush, 4.5005, 6.0, -1, 12.0});
+  hwall::sim::ClosedLoop loop(config);
+  HapticTarget door;
+  door.kind = TargetKind::kDoor;
+  door.target_id = 7;
+  door.wall_yaw_rad = 0.0;
+  door.p_BaseContact_m = Eigen::Vector3d(0.90, 0.15, 0.40);
+  door.p_BaseHinge_m = Eigen::Vector3d(0.90, -0.25, 0.40);
+  door.door_width_m = 0.8;
+  door.door_stiffness_N_per_m = 150.0;
+  door.door_damping_Ns_per_m = 5.0;
+  loop.streamTarget(door);
+  max_angle_after_tap_rad = 0.0;
+  push_dx_m = 0.0;
+  closed_angle_rad = 0.0;
+  safe_stop = false;
+  const Eigen::Vector3d r0 = door.p_BaseContact_m - door.p_BaseHinge_m;
+  while (loop.time_s() < 14.5) {
+    loop.tick();
+    if (loop.status().mode == Mode::kSafeStop) {
+      safe_stop = true;
+      return;
+    }
+    // The true board's angle about the hinge (opening: about +z here, the contact moves along -x).
+    Eigen::Vector3d r = loop.truth().X_BasePanel.translation() - door.p_BaseHinge_m;
+    r.z() = 0.0;
+    const double angle = std::atan2(r0.cross(r).z(), r0.head<2>().dot(r.head<2>()));
+    const double t = loop.time_s();
+    if (t > 3.0 && t < 4.5) max_angle_after_tap_rad = std::max(max_angle_after_tap_rad, angle);
+    if (t > 10.45 && t < 10.5) push_dx_m = r0.head<2>().norm() * angle;
+    if (t > 14.4) closed_angle_rad = angle;
+  }
+}
+
+TEST(ControllerElastic, RealisticRigDoorYieldsToAPushAndClosesWithoutRunningAway) {
+  hwall::sim::ClosedLoopConfig config = demoLoop();
+  ASSERT_EQ(config.controller.door_impedance, 1);
+  double tap_rad = 0.0, push_dx_m = 0.0, closed_rad = 0.0;
+  bool safe_stop = false;
+  runDoorPushes(config, tap_rad, push_dx_m, closed_rad, safe_stop);
+  ASSERT_FALSE(safe_stop);
+  EXPECT_LT(tap_rad, 0.05) << "a 20 ms tap swung the door open";
+  // Not within 5 %: the rig's motor friction (joint_coulomb_friction_Nm on the motors, which
+  // the simulated torque loop does not reduce) holds back 1.45 N of the 12 (measured: k dx
+  // 10.55 N after 6 s). Without the door's free axis the hold stiffness would leave k dx near 0.
+  EXPECT_NEAR(150.0 * push_dx_m, 12.0, 0.15 * 12.0) << "k dx at rest against the 12 N push";
+  EXPECT_LT(150.0 * push_dx_m, 12.0) << "the door opened farther than the push can hold it";
+  EXPECT_LT(std::abs(closed_rad), 0.02) << "the door did not close after the push";
+
+  // The admittance on this rig: the SAFE_STOP this test guards against.
+  config.controller.door_impedance = 0;
+  runDoorPushes(config, tap_rad, push_dx_m, closed_rad, safe_stop);
+  EXPECT_TRUE(safe_stop) << "the admittance door no longer runs away on the elastic rig: revisit door_impedance";
 }
 
 // The elastic-joint path (linkState, lawPose, the damping bound, the gain ramp) allocates

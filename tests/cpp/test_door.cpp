@@ -474,3 +474,41 @@ TEST(DoorDynamics, ImpactDampingTakesUpATapButNotAPush) {
 }
 
 }  // namespace
+
+namespace {
+
+// The impedance rendering's reading of the board (door_impedance): the leaf through a point
+// of the swing, its rate, and follow()'s stops.
+TEST(DoorModel, AngleAndRateThroughTheBoardAreTheLeafsAndFollowStopsAtTheFrame) {
+  for (const DoorParams& params : doors()) {
+    DoorModel model(params);
+    for (const double angle : {0.0, 0.05, 0.4, 1.1}) {
+      const Eigen::Vector3d p = model.X_BasePanelAt(angle).translation();
+      EXPECT_NEAR(model.angleThrough(p), angle, 1e-12);
+      // The leaf's point moving at the rate 0.3 rad/s (numerical derivative of the pose).
+      const Eigen::Vector3d v = (model.X_BasePanelAt(angle + 1e-7).translation() - p) / 1e-7 * 0.3;
+      EXPECT_NEAR(model.rateThrough(p, v), 0.3, 1e-6);
+      // A point off the leaf's radius (a board pressed toward the hinge) reads the same angle.
+      const Eigen::Vector3d toward_hinge = horizontal(params.p_BaseHinge_m - p).normalized();
+      EXPECT_NEAR(model.angleThrough(p + 0.01 * toward_hinge), angle, 1e-12);
+    }
+    model.follow(kTick_s, 0.3, 0.2);
+    EXPECT_DOUBLE_EQ(model.state().angle_rad, 0.3);
+    EXPECT_NEAR(model.state().displacement_m, model.radius_m() * 0.3, 1e-15);
+    EXPECT_NEAR(model.lawForce_N(),
+                params.stiffness_N_per_m * model.radius_m() * 0.3 + params.damping_Ns_per_m * model.radius_m() * 0.2, 1e-12);
+    model.follow(kTick_s, -0.1, -0.5);  // pulled past the frame: shut, not moving into it
+    EXPECT_EQ(model.state().angle_rad, 0.0);
+    EXPECT_EQ(model.state().rate_rad_s, 0.0);
+    EXPECT_EQ(model.state().open_time_s, 0.0);
+    model.follow(kTick_s, 2.0, 0.5);  // past the stop
+    EXPECT_EQ(model.state().angle_rad, params.max_angle_rad);
+    EXPECT_EQ(model.state().rate_rad_s, 0.0);
+    const DoorState before = model.state();
+    model.follow(kTick_s, kNaN, 0.0);  // a bad reading teaches the door nothing
+    model.follow(0.0, 0.2, 0.0);
+    EXPECT_EQ(model.state().angle_rad, before.angle_rad);
+  }
+}
+
+}  // namespace

@@ -38,6 +38,7 @@ DIFFERS: dict[str, str] = {
     "observer.gain_per_s": _ELASTIC,
     "path_lead_slow_m": _ELASTIC,
     "path_lead_stop_m": _ELASTIC,
+    "door_impedance": _ELASTIC,
 }
 
 SCHEMA = {field["name"]: field for field in _core.controller_config_schema()}

@@ -26,6 +26,8 @@ void ControllerData::resize(int n) {
   tau_J_previous.setZero(n);
   deflection_rate_rad_s.setZero(n);
   qdot_damped_rad_s.setZero(n);
+  qdot_leaf_rad_s.setZero(n);
+  qdot_relative_rad_s.setZero(n);
   D_joint.setZero(n, n);
   JtD.setZero(n, 6);
   law_offset_rad.setZero(n);
@@ -262,9 +264,30 @@ double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velo
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d) {
   const ControllerConfig& c = m.config;
   const bool door_moves = d.mode == Mode::kDoor && d.door && d.door_engaged;
+  d.door_F.setZero();
+  d.door_free_axis.setZero();
   if (door_moves) {
     DoorModel& door = *d.door;
-    door.step(d.dt_s, d.in_contact ? f_perp_N : 0.0);
+    if (c.door_impedance != 0 && d.in_contact) {
+      // The hand is on the door: the leaf is where the board is (its motor-side twist, which
+      // the joint damping sees too, so that the damping does not resist the swing), and the
+      // door law pushes back.
+      Vector6d V_motor;
+      V_motor.noalias() = d.kin.J * d.qdot_damped_rad_s;
+      const Eigen::Vector3d& p = d.kin.X_BasePanel.translation();
+      door.follow(d.dt_s, door.angleThrough(p), door.rateThrough(p, V_motor.head<3>()));
+      double force_N = door.lawForce_N();
+      // The door closer: closing faster than door_max_closing_speed_mps meets the hold's damping.
+      const double closing_excess_mps = -door.state().speed_mps - c.door_max_closing_speed_mps;
+      if (closing_excess_mps > 0.0)
+        force_N -= 2.0 * c.damping_ratio * std::sqrt(c.hold_stiffness_N_per_m * c.effective_mass_kg) * closing_excess_mps;
+      // Along the leaf's normal at this angle, toward the user: it closes the door.
+      const double yaw = door.yawAt(door.state().angle_rad);
+      d.door_free_axis = Eigen::Vector3d(std::cos(yaw), std::sin(yaw), 0.0);
+      d.door_F.head<3>() = force_N * d.door_free_axis;
+    } else {
+      door.step(d.dt_s, d.in_contact ? f_perp_N : 0.0);
+    }
     const Eigen::Isometry3d X_door = door.X_BasePanel();
     d.trajectory.reset(X_door.translation(), door.yawAt(door.state().angle_rad));
     // The hand has left and the spring has closed the door again: wait for the next push.
@@ -367,11 +390,27 @@ Vector6d impedanceWrench(const ControllerConfig& c, double stiff_blend, const Ei
   // blend 0 / 1 gives impedanceGains' exact values (k + 0 (k' - k), k + 1 (k' - k) = k').
   d.gains = stiff_blend >= 1.0 ? impedanceGains(c, true) : stiff_blend <= 0.0 ? impedanceGains(c, false)
                                                                                 : blendedGains(c, stiff_blend);
+  if (d.door_free_axis.squaredNorm() > 0.0) {
+    // An impedance-rendered door: free along the leaf's normal (the door law's force acts
+    // there), stiff and damped across it. The gains are diagonal with equal linear terms.
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d.door_free_axis * d.door_free_axis.transpose();
+    d.gains.K.topLeftCorner<3, 3>() = d.gains.K(0, 0) * P;
+  }
   const Vector6d e = poseError(d.ref.X_BasePanel, X);
   integrateColocation(c, d.dt_s, d.in_contact, d.gains.K, e, d.integral_F);
   // -D V is applied in joint space (jointTorques), where the loop delay bounds it.
   (void)V;
-  Vector6d F = d.gains.K * e + d.gains.D * d.ref.V + d.integral_F;
+  // (An impedance-rendered door: no feed-forward D V_ref; the damping acts on the motion
+  // relative to the leaf's, jointTorques.)
+  const bool door_free = d.door_free_axis.squaredNorm() > 0.0;
+  Vector6d F = d.gains.K * e + d.integral_F + d.door_F;
+  if (!door_free) {
+    F.noalias() += d.gains.D * d.ref.V;
+  } else {
+    // The co-location integral stood against K e along the leaf's normal, which the free
+    // axis no longer has: there it would push the hand (3 to 5 N on the elastic rig).
+    F.head<3>() -= d.door_free_axis * d.door_free_axis.dot(d.integral_F.head<3>());
+  }
   F.head<3>() += c.effective_mass_kg * d.ref.A.head<3>();
   F.tail<3>() += c.effective_inertia_kg_m2 * d.ref.A.tail<3>();
   return F;
@@ -397,7 +436,14 @@ void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d&
   d.D_joint.noalias() = d.JtD * d.kin.J;
   if (damp_all) d.D_joint.diagonal().array() += c.joint_damping_Nm_s_per_rad;
   boundDelayedDamping(c, d.kin.rigid.M_kg_m2, d.D_joint, d.damping_scale);
-  d.tau.noalias() -= d.D_joint * d.qdot_damped_rad_s;
+  if (d.door_free_axis.squaredNorm() > 0.0) {
+    // An impedance-rendered door: the leaf's own motion (the measured swing) is not damped.
+    d.qdot_leaf_rad_s.noalias() = d.kin.jt_pinv * d.ref.V;
+    d.qdot_relative_rad_s = d.qdot_damped_rad_s - d.qdot_leaf_rad_s;
+    d.tau.noalias() -= d.D_joint * d.qdot_relative_rad_s;
+  } else {
+    d.tau.noalias() -= d.D_joint * d.qdot_damped_rad_s;
+  }
 }
 
 void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& lim, const RobotState& s,

@@ -169,6 +169,47 @@ const DoorState& DoorModel::step(double dt_s, double f_perp_N) {
   return state_;
 }
 
+double DoorModel::angleThrough(const Eigen::Vector3d& p_BasePanel_m) const {
+  const Eigen::Vector3d r0_m = hingeToContact(params_);
+  Eigen::Vector3d r_m = p_BasePanel_m - params_.p_BaseHinge_m;
+  r_m.z() = 0.0;
+  return sense_ * std::atan2(r0_m.cross(r_m).z(), r0_m.dot(r_m));
+}
+
+double DoorModel::rateThrough(const Eigen::Vector3d& p_BasePanel_m, const Eigen::Vector3d& v_BasePanel_mps) const {
+  Eigen::Vector3d r_m = p_BasePanel_m - params_.p_BaseHinge_m;
+  r_m.z() = 0.0;
+  const double r2 = r_m.squaredNorm();
+  if (!(r2 > 0.0)) return 0.0;
+  // (r x v)_z / |r|^2: the point's angular rate about the vertical hinge.
+  return sense_ * r_m.cross(v_BasePanel_mps).z() / r2;
+}
+
+const DoorState& DoorModel::follow(double dt_s, double angle_rad, double rate_rad_s) {
+  if (!std::isfinite(dt_s) || dt_s <= 0.0 || !std::isfinite(angle_rad) || !std::isfinite(rate_rad_s)) {
+    return state_;
+  }
+  double angle = angle_rad, rate = rate_rad_s;
+  if (angle <= 0.0) {
+    angle = 0.0;
+    rate = std::max(0.0, rate);
+  } else if (angle >= params_.max_angle_rad) {
+    angle = params_.max_angle_rad;
+    rate = std::min(0.0, rate);
+  }
+  state_.angle_rad = angle;
+  state_.rate_rad_s = rate;
+  state_.displacement_m = radius_m_ * angle;
+  state_.speed_mps = radius_m_ * rate;
+  state_.spring_force_N = params_.stiffness_N_per_m * state_.displacement_m;
+  state_.open_time_s = angle > 0.0 ? state_.open_time_s + dt_s : 0.0;
+  return state_;
+}
+
+double DoorModel::lawForce_N() const {
+  return params_.stiffness_N_per_m * state_.displacement_m + params_.damping_Ns_per_m * state_.speed_mps;
+}
+
 Eigen::Isometry3d DoorModel::X_BasePanelAt(double angle_rad) const {
   const Eigen::Vector3d r_m = hingeToContact(params_);
   const Eigen::Vector3d p_BaseContact_m =

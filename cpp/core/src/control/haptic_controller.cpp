@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -269,7 +268,10 @@ struct HapticController::Impl {
     d.stiff_blend = stages::stepGainBlend(config, d.dt_s, stiff, d.stiff_blend);
     const Eigen::Isometry3d X_law = stages::lawPose(config, stages::blendedGains(config, d.stiff_blend).K, d.kin, s, d);
     const stages::Vector6d F = stages::impedanceWrench(config, d.stiff_blend, X_law, V, d);
-    stages::jointTorques(m, s, F, stiff || d.mode == Mode::kDoor, d);
+    // An impedance-rendered door (door_free_axis set) is not dragged by the joint damping
+    // (its nullspace part stays, as in APPROACH).
+    const bool damp_all = (stiff || d.mode == Mode::kDoor) && d.door_free_axis.squaredNorm() == 0.0;
+    stages::jointTorques(m, s, F, damp_all, d);
     stages::addJointLimitTorques(config, model.limits(), s, d.tau);
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
     if (clamped && d.fault == Fault::kNone) d.fault = Fault::kTorqueClamped;

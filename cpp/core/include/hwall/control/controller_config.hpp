@@ -193,6 +193,15 @@ struct ControllerConfig {
   // shut: it waits for the next push.
   double door_rest_angle_rad = 1e-4;
   double door_rest_rate_rad_s = 1e-3;
+  // How an engaged door is rendered while the hand is on it (docs/controller.md, "Doors"):
+  // 0, an admittance: the door model is driven by f_perp and the board follows it stiffly
+  // (exact on a rigid arm, whose observer is exact); 1, an impedance: the door takes the
+  // board's measured motion along its swing, the board is free along the swing but for the
+  // door law's force k dx + b dx' (and the door closer), stiff across it. No force estimate
+  // closes the loop: on elastic joints the observer's error while the springs wind up (+12 N
+  // within 10 ms of a 4 N tap, bench_haptic_controller --door-trace) drove the admittance
+  // away. Released, either door closes as the model's own spring swings it.
+  int door_impedance = 0;
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   // Speed and separation monitoring against the user's hand (separation_monitor.hpp). The
   // board's speed toward the hand may be at most what lets it brake to ssm_contact_speed_mps
@@ -356,6 +365,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"door_min_swing_rad", openClosed(0.0, 0.1), "a door opens at least this far even where the map cuts it"}, c.door_min_swing_rad);
   visit(FieldSpec{"door_rest_angle_rad", openClosed(0.0, 0.1), "a released door this close to shut ..."}, c.door_rest_angle_rad);
   visit(FieldSpec{"door_rest_rate_rad_s", openClosed(0.0, 0.1), "... and this slow is shut again"}, c.door_rest_rate_rad_s);
+  visit(FieldSpec{"door_impedance", FieldRange{0.0, 1.0, false, false}, "1: an engaged door under the hand is an impedance on the measured board (no force estimate in its loop); 0: an admittance driven by f_perp"}, c.door_impedance);
   visit(FieldSpec{"map_margin_m", FieldRange{-kInf, 0.1}, "s-margin of the reachability lookup; < 0: the map's own"}, c.map_margin_m);
   visit(FieldSpec{"ssm_contact_speed_mps", openClosed(0.0, 0.25), "the board's speed toward the hand once contact is possible (ISO 10218-1's reduced speed 0.25 m/s at most)"}, c.ssm_contact_speed_mps);
   visit(FieldSpec{"ssm_reaction_time_s", FieldRange{0.0, 0.5}, "the controller's lag from a lower speed limit to a slower board"}, c.ssm_reaction_time_s);

@@ -121,6 +121,14 @@ struct ControllerData {
   // Posture and holds.
   Eigen::VectorXd q_good, gravity_good, q_hold, posture;
   Vector6d integral_F = Vector6d::Zero();
+  // The impedance-rendered door's wrench on the board this tick (door_impedance; else 0).
+  Vector6d door_F = Vector6d::Zero();
+  // The leaf's normal when the door is impedance-rendered this tick (zero otherwise): the
+  // board's stiffness and damping along it are taken out (impedanceWrench).
+  Eigen::Vector3d door_free_axis = Eigen::Vector3d::Zero();
+  // Its leaf's motion in joint speeds (J^+ V_leaf) and the joint speeds relative to it, which
+  // the joint-space damping acts on (the swing itself is not damped but by the door law's b).
+  Eigen::VectorXd qdot_leaf_rad_s, qdot_relative_rad_s;
   // This tick.
   Kinematics kin;
   Reference ref;

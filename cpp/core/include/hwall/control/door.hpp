@@ -73,6 +73,18 @@ class DoorModel {
   // dt_s that is not finite and positive leaves the door as it is.
   const DoorState& step(double dt_s, double f_perp_N);
   const DoorState& state() const { return state_; }
+  // The leaf as the board's measured motion says it is (the impedance rendering, issue 11):
+  // the angle of the leaf through the point p (its horizontal projection about the hinge; 0
+  // closed, positive open) and the leaf's rate for a point there moving at v.
+  double angleThrough(const Eigen::Vector3d& p_BasePanel_m) const;
+  double rateThrough(const Eigen::Vector3d& p_BasePanel_m, const Eigen::Vector3d& v_BasePanel_mps) const;
+  // The door takes a measured leaf state over a tick of dt_s: angle clamped to [0,
+  // max_angle_rad] (the frame and the stop; there the rate into them is 0). A non-finite
+  // input or dt_s not finite and > 0 leaves the door as it is.
+  const DoorState& follow(double dt_s, double angle_rad, double rate_rad_s);
+  // The door law's force at the contact for the current state, k dx + b dx' (equation 2 and
+  // its damper; b without the impact damping, which is the admittance's: its light leaf's).
+  double lawForce_N() const;
   // Where the board must be for the current angle (or any angle), and its normal yaw.
   Eigen::Isometry3d X_BasePanel() const { return X_BasePanelAt(state_.angle_rad); }
   Eigen::Isometry3d X_BasePanelAt(double angle_rad) const;
