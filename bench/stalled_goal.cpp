@@ -1,6 +1,7 @@
-// Stalled goal (issue 11, deliverable 6): the board blocked on its way to its goal, on the
-// demo's rig (launch_ros1/config/sim.yaml) with the demo's controller (controller.yaml),
-// through hwall::sim::ClosedLoop. Cases:
+// Stalled goal (issue 11, deliverable 6): the board blocked on its way to its goal, through
+// hwall::sim::ClosedLoop with the demo's controller (controller.yaml), on the realistic rig
+// (launch_ros1/config/sim.yaml; figures stalled_goal_*) and on the ideal rig (sim_ideal.yaml;
+// figures ideal_stalled_goal_*) in the same run. Cases:
 //   obstacle  seeded static-wall targets (reachable on the map, 0.2 to 0.45 m from the
 //             board's start) with an obstacle across the way: a padded plane (5 kN/m, 100 N s/m,
 //             on board_link at the panel centre) normal to the path, placed 30 to 70 % of
@@ -9,15 +10,19 @@
 //             whatever stops them short (the cart, a joint limit) is the case's obstacle.
 // Per case: the moment the board stops progressing, from the TRUTH (the first time DART's
 // panel came within 1 mm of the distance to the goal it then stayed at, measured at the
-// report), and the controller's report (status.goal_stalled first true). Printed:
+// report), and the controller's report (status.goal_stalled first true). A board blocked on
+// its face is a blocked goal too: the observer sees the obstacle's push as a hand (HOLD short
+// of the goal), and the report must come all the same (goal_monitor.hpp); such cases count,
+// and say "in HOLD". Printed:
 //   stalled_goal_detect_s   the largest report delay over the cases that stalled
 //   per case: where, how far short, the delay, and whether a 30 N push of a user on the
-//   stalled board (along -n, 0.5 s) was detected as contact (mode HOLD).
-// Cases in which the board reached its goal (a hip wall the arm can reach), or met the
-// obstacle with its face (contact, HOLD: the controller takes it for a hand), say so and do
-// not count; a case neither reported nor ended so within 6 s is a miss (stalled_goal_missed).
+//   stalled board (along -n, 0.5 s) was detected as contact (mode HOLD; a board already in
+//   HOLD against its obstacle says so and does not count for the push).
+// Cases in which the board reached its goal (a hip wall the arm can reach) say so and do not
+// count; a case whose arm ends in SAFE_STOP first (the obstacle met at speed) is counted apart
+// (stalled_goal_safe_stops); a case not reported within 6 s is a miss (stalled_goal_missed).
 //
-//   build/bench/bench_stalled_goal [--cases N] [--seed S]
+//   build/bench/bench_stalled_goal [--cases N] [--seed S] [--rig-only real|ideal] [--trace]
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -56,7 +61,8 @@ struct Case {
 struct Outcome {
   bool stalled = false;
   bool reached = false;
-  bool contact_instead = false;  // the obstacle pushed on the board's face: taken for a hand (HOLD)
+  bool safe_stop = false;  // the arm stopped (SAFE_STOP) before any report: no stall to report
+  bool contact_at_report = false;  // the obstacle pushed on the board's face: taken for a hand (HOLD)
   double short_m = 0.0;
   double detect_s = 0.0;
   bool push_detected = false;
@@ -69,6 +75,8 @@ struct Outcome {
 // velocity limit (SAFE_STOP) on the rebound, which is no stall.
 constexpr double kObstacleStiffness_N_per_m = 5000.0;
 constexpr double kObstacleDamping_Ns_per_m = 100.0;
+
+bool g_trace = false;  // --trace: every 20 ms of each case (investigations)
 
 Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
   hwall::sim::ClosedLoop loop(config);
@@ -97,13 +105,20 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
     loop.tick();
     time_s.push_back(loop.time_s());
     distance_m.push_back((loop.truth().X_BasePanel.translation() - c.goal_m).norm());
+    if (g_trace && k % 20 == 0)
+      std::printf("# trace %s t %.3f mode %s contact %d fault %s goal_error %.4f m (truth %.4f) speed %.4f m/s f_est %.2f N\n",
+                  c.name.c_str(), loop.time_s(), hwall::control::toString(loop.status().mode), loop.status().in_contact ? 1 : 0,
+                  hwall::control::toString(loop.status().fault), loop.status().goal_error_m, distance_m.back(),
+                  loop.truth().v_BasePanel_mps.norm(), loop.status().wrench.normal_force_N);
     if (loop.status().goal_stalled) {
       report_tick = k;
       break;
     }
-    if (loop.status().in_contact) {
-      out.contact_instead = true;
+    if (loop.status().mode == Mode::kSafeStop) {
+      out.safe_stop = true;
       out.short_m = distance_m.back();
+      out.mode_at_end = loop.status().mode;
+      out.fault_at_end = static_cast<int>(loop.status().fault);
       return out;
     }
     if (loop.status().board_arrived && k > 100) {
@@ -120,6 +135,7 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
   }
   out.stalled = true;
   out.mode_at_report = loop.status().mode;
+  out.contact_at_report = loop.status().in_contact;
   out.short_m = distance_m.back();
   std::size_t stop = distance_m.size() - 1;
   for (std::size_t i = 0; i < distance_m.size(); ++i) {
@@ -129,7 +145,9 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
     }
   }
   out.detect_s = time_s.back() - time_s[stop];
-  // A user pushes the stalled board: 30 N along -n for 0.5 s.
+  // A user pushes the stalled board: 30 N along -n for 0.5 s (a board in contact already
+  // cannot show a new one).
+  if (out.contact_at_report) return out;
   for (int k = 0; k < 500; ++k) {
     obstacleForce();
     const Eigen::Vector3d n = loop.truth().X_BasePanel.linear().col(2);
@@ -140,24 +158,8 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
   return out;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  int cases = 6;
-  unsigned seed = 11;
-  for (int i = 1; i < argc; ++i) {
-    if (!std::strcmp(argv[i], "--cases") && i + 1 < argc) cases = std::atoi(argv[++i]);
-    else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = static_cast<unsigned>(std::atoi(argv[++i]));
-    else {
-      std::fprintf(stderr, "usage: %s [--cases N] [--seed S]\n", argv[0]);
-      return 2;
-    }
-  }
-  const hwall::sim::ClosedLoopConfig config = hwall::bench::demoLoopConfig();
-  hwall::bench::printRig("bench_stalled_goal", config.rig);
-  std::printf("# controller: %s; stall_window_s %.3f\n", hwall::bench::demoControllerConfigPath().c_str(),
-              config.controller.stall_window_s);
-
+// The cases, drawn once (on the realistic rig's start and map) and run on both rigs.
+std::vector<Case> makeCases(const hwall::sim::ClosedLoopConfig& config, int cases, unsigned seed) {
   std::vector<Case> all;
   {
     // The board's start on the demo rig (home posture) is about (0.805, 0, 0.487), facing +x.
@@ -193,21 +195,34 @@ int main(int argc, char** argv) {
           if (r.reachable) all.push_back(Case{"hip_wall", p, yaw, std::nullopt});
         }
   }
+  return all;
+}
+
+void runRig(const char* prefix, const char* label, const hwall::sim::ClosedLoopConfig& config,
+            const std::vector<Case>& all) {
   double detect_max_s = 0.0;
-  int stalled = 0, pushes_detected = 0, missed = 0;
+  int stalled = 0, in_hold = 0, pushes = 0, pushes_detected = 0, missed = 0, safe_stops = 0;
   for (const Case& c : all) {
     const Outcome o = run(config, c);
-    std::printf("# case %-11s goal (%.3f, %.3f, %.3f) yaw %5.1f deg: ", c.name.c_str(), c.goal_m.x(), c.goal_m.y(),
-                c.goal_m.z(), c.yaw_rad * 180.0 / M_PI);
+    std::printf("# %s: case %-11s goal (%.3f, %.3f, %.3f) yaw %5.1f deg: ", label, c.name.c_str(), c.goal_m.x(),
+                c.goal_m.y(), c.goal_m.z(), c.yaw_rad * 180.0 / M_PI);
     if (o.stalled) {
       ++stalled;
-      pushes_detected += o.push_detected ? 1 : 0;
+      in_hold += o.contact_at_report ? 1 : 0;
       detect_max_s = std::max(detect_max_s, o.detect_s);
-      std::printf("stalled %.1f mm short in %s, reported %.3f s after it stopped; user's 30 N push %s\n",
-                  1e3 * o.short_m, hwall::control::toString(o.mode_at_report), o.detect_s,
-                  o.push_detected ? "detected as contact" : "NOT detected");
-    } else if (o.contact_instead) {
-      std::printf("blocked on its face: contact detected (HOLD) %.1f mm short, no stall: not counted\n", 1e3 * o.short_m);
+      std::printf("stalled %.1f mm short in %s, reported %.3f s after it stopped; ", 1e3 * o.short_m,
+                  hwall::control::toString(o.mode_at_report), o.detect_s);
+      if (o.contact_at_report) {
+        std::printf("blocked on its face (the obstacle taken for a hand): no push test\n");
+      } else {
+        ++pushes;
+        pushes_detected += o.push_detected ? 1 : 0;
+        std::printf("user's 30 N push %s\n", o.push_detected ? "detected as contact" : "NOT detected");
+      }
+    } else if (o.safe_stop) {
+      ++safe_stops;
+      std::printf("SAFE_STOP (%s) %.1f mm short before any report: not counted\n",
+                  hwall::control::toString(static_cast<hwall::control::Fault>(o.fault_at_end)), 1e3 * o.short_m);
     } else if (o.reached) {
       std::printf("reached its goal (%.1f mm), no stall: not counted\n", 1e3 * o.short_m);
     } else {
@@ -216,11 +231,48 @@ int main(int argc, char** argv) {
                   hwall::control::toString(o.mode_at_end), o.fault_at_end);
     }
   }
-  std::printf("stalled_goal_cases: %d\n", stalled);
+  std::printf("%sstalled_goal_cases: %d   (%s rig; %d of them held in HOLD against the obstacle)\n", prefix, stalled,
+              label, in_hold);
   // No stalled case, no delay to report (not a 0 s detection).
-  if (stalled > 0) std::printf("stalled_goal_detect_s: %.3f\n", detect_max_s);
-  else std::printf("stalled_goal_detect_s: nan   (no case stalled: each was reached, met as a contact or missed)\n");
-  std::printf("stalled_goal_missed: %d\n", missed);
-  std::printf("stalled_goal_push_detected: %d/%d\n", pushes_detected, stalled);
+  if (stalled > 0)
+    std::printf("%sstalled_goal_detect_s: %.3f   (max over the stalled cases: report - the truth's stop; target <= 0.5)\n",
+                prefix, detect_max_s);
+  else
+    std::printf("%sstalled_goal_detect_s: nan   (no case stalled: each was reached or missed)\n", prefix);
+  std::printf("%sstalled_goal_missed: %d\n", prefix, missed);
+  std::printf("%sstalled_goal_safe_stops: %d   (cases whose arm stopped in SAFE_STOP against the obstacle before a report)\n",
+              prefix, safe_stops);
+  std::printf("%sstalled_goal_push_detected: %d/%d\n", prefix, pushes_detected, pushes);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int cases = 6;
+  unsigned seed = 11;
+  std::string rig_only;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--cases") && i + 1 < argc) cases = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) seed = static_cast<unsigned>(std::atoi(argv[++i]));
+    else if (!std::strcmp(argv[i], "--trace")) g_trace = true;
+    else if (!std::strcmp(argv[i], "--rig-only") && i + 1 < argc && (!std::strcmp(argv[i + 1], "real") || !std::strcmp(argv[i + 1], "ideal"))) rig_only = argv[++i];
+    else {
+      std::fprintf(stderr, "usage: %s [--cases N] [--seed S] [--rig-only real|ideal] [--trace]\n", argv[0]);
+      return 2;
+    }
+  }
+  const hwall::sim::ClosedLoopConfig real = hwall::bench::demoLoopConfig();
+  const hwall::sim::ClosedLoopConfig ideal = hwall::bench::idealLoopConfig();
+  std::printf("# controller: %s; stall_window_s %.3f\n", hwall::bench::demoControllerConfigPath().c_str(),
+              real.controller.stall_window_s);
+  const std::vector<Case> all = makeCases(real, cases, seed);
+  if (rig_only != "ideal") {
+    hwall::bench::printRig("bench_stalled_goal, realistic", real.rig);
+    runRig("", "realistic", real, all);
+  }
+  if (rig_only != "real") {
+    hwall::bench::printIdealRig("bench_stalled_goal, ideal", ideal.rig);
+    runRig("ideal_", "ideal", ideal, all);
+  }
   return 0;
 }

@@ -67,6 +67,8 @@ safe_stop_bandwidth_rad_s: 10.0     # SAFE_STOP's joint hold: critically damped 
 # Contact: f_perp (the push along the board normal, estimated from the joint torques).
 contact_threshold_N: 3.0            # above: in contact (HOLD for a wall)
 contact_threshold_moving_N: 8.0     # the threshold while the board's reference moves: dynamic model error
+contact_onset_threshold_N: 3.0      # the observer's onset channel (observer/onset_gain_per_s) above this ...
+contact_onset_confirm_N: 2.0        # ... with the main estimate above this: in contact (APPROACH, reference at rest)
 contact_moving_speed_mps: 0.05      #   "moves": faster than this (a board that still slows to a halt counts as still)
 release_threshold_N: 1.5            # below it for release_time_s: released (back to APPROACH)
 release_time_s: 0.25
@@ -132,6 +134,8 @@ observer:
   sample_frequency_Hz: 1000.0       # must be 1 / tick_s
   gain_per_s: 200.0                 # bandwidth: a 5 ms time constant (400 on the elastic rig: the link-side
                                     #   velocity's noise, K^-1 d(tau_J)/dt, kept the estimate above the release threshold)
+  onset_gain_per_s: 400.0           # the onset channel: the same residual at 2.5 ms, no low-pass (contact onset
+                                    #   only; realistic rig: contact_detect max 8 -> 4 ms)
   filter_constant: 0.5              # KDL's low-pass on the measured torques (0..1)
   pinv_eps: 1.0e-5                  # SVD threshold of the Jacobian pseudo-inverse
   pinv_max_iterations: 150

@@ -108,6 +108,50 @@ TEST(ControllerStages, ContactThresholdDependsOnTheReferenceSpeedAndTheMode) {
   EXPECT_EQ(st::contactThreshold(c, Mode::kDoor, 1.01 * c.contact_moving_speed_mps), c.contact_threshold_moving_N);
 }
 
+// The onset channel (observer.onset_gain_per_s): its f_perp above contact_onset_threshold_N
+// starts a contact below contact_threshold_N only while the main estimate confirms it (above
+// contact_onset_confirm_N), in APPROACH with the reference at rest, and not when it is off.
+TEST(ControllerStages, TheOnsetChannelStartsAContactOnlyConfirmedAndAtRest) {
+  Fixture f;
+  const auto approachAtRest = [&] {
+    f.d = st::ControllerData{f.config};
+    f.d.resize(7);
+    f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+    f.d.mode = Mode::kApproach;
+    f.d.target_active = true;
+    f.d.status.reachable = true;
+    f.d.target.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
+  };
+  const double below_N = 0.5 * (f.config.contact_onset_confirm_N + f.config.contact_threshold_N);
+  const double onset_N = 1.01 * f.config.contact_onset_threshold_N;
+  // Off (the header's default): the channel is not looked at.
+  ASSERT_EQ(f.config.observer.onset_gain_per_s, 0.0);
+  approachAtRest();
+  st::detectContact(f.m, 2.0, below_N, onset_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  // On: confirmed, a contact; not confirmed (the main estimate at the release threshold), none.
+  f.config.observer.onset_gain_per_s = 400.0;
+  approachAtRest();
+  st::detectContact(f.m, 2.0, below_N, onset_N, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  EXPECT_EQ(f.d.mode, Mode::kHold);
+  approachAtRest();
+  st::detectContact(f.m, 2.0, 0.99 * f.config.contact_onset_confirm_N, 10.0 * onset_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  approachAtRest();
+  st::detectContact(f.m, 2.0, below_N, 0.99 * f.config.contact_onset_threshold_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  // The reference on its way (faster than contact_moving_speed_mps): only the moving threshold.
+  approachAtRest();
+  f.d.trajectory.setGoal(Eigen::Vector3d(0.8, 0.3, 0.5), 0.0);
+  for (int i = 0; i < 300 && !(f.d.trajectory.state().vel.head<3>().norm() > f.config.contact_moving_speed_mps); ++i)
+    f.d.trajectory.step(1e-3);
+  ASSERT_GT(f.d.trajectory.state().vel.head<3>().norm(), f.config.contact_moving_speed_mps);
+  st::detectContact(f.m, 2.0, below_N, 10.0 * onset_N, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  f.config.observer.onset_gain_per_s = 0.0;
+}
+
 TEST(ControllerStages, ContactOnsetHoldsAndReleaseComesAfterTheReleaseTime) {
   Fixture f;
   f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
@@ -116,20 +160,20 @@ TEST(ControllerStages, ContactOnsetHoldsAndReleaseComesAfterTheReleaseTime) {
   f.d.status.reachable = true;
   f.d.status.sample_index = 0;
   f.d.target.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
-  st::detectContact(f.m, 2.0, 0.99 * f.config.contact_threshold_N, f.d);
+  st::detectContact(f.m, 2.0, 0.99 * f.config.contact_threshold_N, 0.0, f.d);
   EXPECT_FALSE(f.d.in_contact);
-  st::detectContact(f.m, 2.001, 1.01 * f.config.contact_threshold_N, f.d);
+  st::detectContact(f.m, 2.001, 1.01 * f.config.contact_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
   EXPECT_EQ(f.d.mode, Mode::kHold);
   EXPECT_EQ(f.d.status.contact_time_s, 2.001);
   // Below the release threshold for release_time_s (counted in ticks), then released.
   const long ticks = std::lround(f.config.release_time_s / f.config.tick_s);
-  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
-  st::detectContact(f.m, 3.0, 2.0 * f.config.release_threshold_N, f.d);  // a push again: the count restarts
-  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  st::detectContact(f.m, 3.0, 2.0 * f.config.release_threshold_N, 0.0, f.d);  // a push again: the count restarts
+  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
-  st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_FALSE(f.d.in_contact);
   EXPECT_EQ(f.d.mode, Mode::kApproach);
   EXPECT_TRUE(f.d.following);
@@ -426,13 +470,13 @@ TEST(ControllerStages, TheReleaseTimeIsStateTimeNotTicks) {
   f.d.mode = Mode::kApproach;
   f.d.target_active = true;
   f.d.status.reachable = true;
-  st::detectContact(f.m, 2.0, 1.01 * f.config.contact_threshold_N, f.d);
+  st::detectContact(f.m, 2.0, 1.01 * f.config.contact_threshold_N, 0.0, f.d);
   ASSERT_TRUE(f.d.in_contact);
   f.d.dt_s = 2.0 * f.config.tick_s;
   const long ticks = std::lround(f.config.release_time_s / f.d.dt_s);
-  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
-  st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, f.d);
+  st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_FALSE(f.d.in_contact);
 }
 

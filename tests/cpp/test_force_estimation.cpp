@@ -627,3 +627,45 @@ TEST(ForceEstimation, OverJitteryPeriodsTheMeasuredPeriodFindsTheWrench) {
 }
 
 }  // namespace
+
+namespace {
+// The onset channel (MomentumObserverConfig::onset_gain_per_s): the same residual at a higher
+// gain and without the low-pass. It leaves the main estimate exactly as it was, is 0 when off,
+// follows a push step sooner than the main estimate and converges to the same force.
+TEST(ForceEstimation, TheOnsetChannelIsFasterAndLeavesTheMainEstimateAlone) {
+  HeldRig rig(0.0);
+  MomentumObserverConfig off;
+  off.gain_per_s = 200.0;
+  MomentumObserverConfig on = off;
+  on.onset_gain_per_s = 400.0;
+  MomentumObserver without(rig.model(), off), with(rig.model(), on);
+  const double f_N = 10.0;
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 200; ++k) {
+    const hwall::sim::RigState& s = rig.step(zero);
+    without.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+    with.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+  }
+  const Eigen::Vector3d push_World_N = -f_N * rig.X_BasePanel().linear().col(2);
+  int main_ticks = -1, onset_ticks = -1;
+  for (int k = 0; k < 100; ++k) {
+    const hwall::sim::RigState& s = rig.step(push_World_N);
+    const WrenchEstimate a = without.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+    const WrenchEstimate& b = with.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm);
+    ASSERT_TRUE(a.valid && b.valid);
+    ASSERT_EQ(a.normal_force_N, b.normal_force_N) << "the onset channel changed the main estimate at tick " << k;
+    ASSERT_EQ(a.onset_normal_force_N, 0.0);
+    if (main_ticks < 0 && b.normal_force_N > 0.63 * f_N) main_ticks = k;
+    if (onset_ticks < 0 && b.onset_normal_force_N > 0.63 * f_N) onset_ticks = k;
+  }
+  ASSERT_GE(main_ticks, 0);
+  ASSERT_GE(onset_ticks, 0);
+  EXPECT_LT(onset_ticks, main_ticks);
+  const hwall::sim::RigState& s = rig.step(push_World_N);
+  EXPECT_NEAR(with.update(s.q_rad, s.qdot_rad_s, s.tau_measured_Nm).onset_normal_force_N, f_N, 0.2);
+  // Out of range: named.
+  MomentumObserverConfig bad = off;
+  bad.onset_gain_per_s = 1000.0;
+  EXPECT_THROW(MomentumObserver(rig.model(), bad), std::invalid_argument);
+}
+}  // namespace

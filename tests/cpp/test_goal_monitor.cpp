@@ -152,3 +152,84 @@ TEST(GoalMonitorClosedLoop, TheStallClearsWhenTheWayIsFree) {
 }
 
 }  // namespace
+
+// A board held where it met something (HOLD short of its goal) rings against it while its
+// reference stands still: no speed condition then, only no progress for the window.
+TEST(GoalMonitor, ABoardHeldShortIsStalledAfterTheWindowWhateverItsSpeed) {
+  const ControllerConfig c;
+  GoalMonitor g;
+  const Eigen::Isometry3d X = boardPose(Eigen::Vector3d(0.8, 0.05, 0.5), 0.0);  // 5 cm short
+  const Eigen::Vector3d ringing(0.0, 3.0 * c.stall_speed_mps, 0.0);
+  double t = 0.0;
+  for (; t < c.stall_window_s + 0.01; t += 1e-3) monitorGoal(c, t, true, kGoal, X, ringing, g, false);
+  EXPECT_FALSE(g.stalled) << "a free board faster than stall_speed_mps is not stalled";
+  g = GoalMonitor{};
+  for (t = 0.0; t < c.stall_window_s - 0.0015; t += 1e-3) {
+    monitorGoal(c, t, true, kGoal, X, ringing, g, true);
+    ASSERT_FALSE(g.stalled) << "at " << t;
+  }
+  monitorGoal(c, c.stall_window_s + 1e-3, true, kGoal, X, ringing, g, true);
+  EXPECT_TRUE(g.stalled);
+}
+
+// An obstacle across the board's way ahead (+x, the way its face looks): the board presses on
+// it with its face, the observer takes that for a hand (HOLD), and the goal is still blocked:
+// reported within stall_window_s (plus the ticks the board needs to stop) of its last progress.
+TEST(GoalMonitorClosedLoop, ABoardBlockedOnItsFaceIsReportedInHold) {
+  hwall::sim::ClosedLoop loop(loopConfig());
+  for (int i = 0; i < 100; ++i) loop.tick();
+  const double x0 = loop.truth().X_BasePanel.translation().x();
+  const double obstacle_x = x0 + 0.03;
+  hwall::control::HapticTarget wall;
+  wall.kind = hwall::control::TargetKind::kStaticWall;
+  wall.target_id = 5;
+  wall.p_BaseContact_m = loop.truth().X_BasePanel.translation() + Eigen::Vector3d(0.12, 0.0, 0.0);
+  loop.streamTarget(wall);
+  bool held = false;
+  double t_report = -1.0;
+  for (int i = 0; i < 3000 && t_report < 0.0; ++i) {
+    const double depth = loop.truth().X_BasePanel.translation().x() - obstacle_x;
+    if (depth > 0.0) {
+      const double f_N = std::max(0.0, 5000.0 * depth + 100.0 * loop.truth().v_BasePanel_mps.x());
+      loop.applyExternalForce("board_link", Eigen::Vector3d(-f_N, 0.0, 0.0), Eigen::Vector3d(0.0, 0.0, 0.0025));
+    }
+    loop.tick();
+    ASSERT_NE(loop.status().mode, Mode::kSafeStop);
+    held = held || loop.status().mode == Mode::kHold;
+    if (loop.status().goal_stalled) t_report = loop.time_s();
+  }
+  ASSERT_TRUE(loop.status().reachable);
+  ASSERT_TRUE(held) << "the face-on obstacle should read as a contact (else this is the sideways test)";
+  ASSERT_GT(t_report, 0.0) << "never reported; " << loop.status().goal_error_m << " m short, mode "
+                           << hwall::control::toString(loop.status().mode);
+  EXPECT_EQ(loop.status().mode, Mode::kHold);
+  EXPECT_EQ(loop.status().fault, Fault::kGoalStalled);
+  EXPECT_GT(loop.status().goal_error_m, 0.05);
+  EXPECT_NEAR(loop.status().stalled_since_s, t_report - ControllerConfig{}.stall_window_s, 2e-3);
+}
+
+// A touch at the goal (the wall the user came for) is no stall, however long it is held.
+TEST(GoalMonitorClosedLoop, AHoldAtTheGoalIsNoStall) {
+  hwall::sim::ClosedLoop loop(loopConfig());
+  for (int i = 0; i < 100; ++i) loop.tick();
+  hwall::control::HapticTarget wall;
+  wall.kind = hwall::control::TargetKind::kStaticWall;
+  wall.target_id = 6;
+  wall.p_BaseContact_m = loop.truth().X_BasePanel.translation() + Eigen::Vector3d(0.0, 0.05, 0.0);
+  loop.streamTarget(wall);
+  bool arrived = false;
+  for (int i = 0; i < 3000 && !arrived; ++i) {
+    loop.tick();
+    arrived = loop.status().board_arrived;
+  }
+  ASSERT_TRUE(arrived);
+  bool held = false;
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::Vector3d n = loop.truth().X_BasePanel.linear().col(2);
+    loop.applyExternalForce("board_link", -20.0 * n, Eigen::Vector3d(0.0, 0.0, 0.0025));
+    loop.tick();
+    held = held || loop.status().mode == Mode::kHold;
+    ASSERT_FALSE(loop.status().goal_stalled) << "at " << loop.time_s();
+  }
+  EXPECT_TRUE(held);
+}

@@ -114,6 +114,12 @@ void checkRelations(std::ostringstream& out, const ControllerConfig& c) {
   if (c.observer.gain_per_s * c.max_period_s >= 1.0)
     out << "max_period_s times observer.gain_per_s must be < 1 (got " << c.max_period_s << " s at "
         << c.observer.gain_per_s << " per s): the observer's longest step must stay monotone\n";
+  if (c.observer.onset_gain_per_s * c.max_period_s >= 1.0)
+    out << "max_period_s times observer.onset_gain_per_s must be < 1 (got " << c.max_period_s << " s at "
+        << c.observer.onset_gain_per_s << " per s): the onset channel's longest step must stay monotone\n";
+  if (!(c.contact_onset_confirm_N > c.release_threshold_N && c.contact_onset_confirm_N <= c.contact_threshold_N))
+    out << "contact_onset_confirm_N must be in (release_threshold_N, contact_threshold_N] (got " << c.contact_onset_confirm_N
+        << " for " << c.release_threshold_N << " and " << c.contact_threshold_N << ")\n";
   if (!(c.max_state_gap_s >= 2.0 * c.tick_s))
     out << "max_state_gap_s must be >= 2 tick_s (got " << c.max_state_gap_s << " s at a " << c.tick_s
         << " s tick): a state one lost message late must still count as on time\n";

@@ -214,10 +214,19 @@ double contactThreshold(const ControllerConfig& c, Mode mode, double reference_s
                                 : c.contact_threshold_N;
 }
 
-void detectContact(const ControllerModel& m, double t_s, double f_perp_N, ControllerData& d) {
+void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double f_onset_N, ControllerData& d) {
   const ControllerConfig& c = m.config;
-  const double threshold_N = contactThreshold(c, d.mode, d.trajectory.state().vel.head<3>().norm());
-  if (!d.in_contact && f_perp_N > threshold_N && (d.mode == Mode::kApproach || d.mode == Mode::kDoor)) {
+  const double reference_speed_mps = d.trajectory.state().vel.head<3>().norm();
+  const double threshold_N = contactThreshold(c, d.mode, reference_speed_mps);
+  // The onset channel (observer.onset_gain_per_s): a wall's board at rest only (where the
+  // low threshold applies: the dynamic model's error while the reference moves is larger in
+  // the faster channel too), confirmed by the main estimate above contact_onset_confirm_N.
+  const bool onset_watched = c.observer.onset_gain_per_s > 0.0 && d.mode == Mode::kApproach &&
+                             !(reference_speed_mps > c.contact_moving_speed_mps);
+  const bool fast_onset =
+      onset_watched && f_onset_N > c.contact_onset_threshold_N && f_perp_N > c.contact_onset_confirm_N;
+  const bool onset = f_perp_N > threshold_N || fast_onset;
+  if (!d.in_contact && onset && (d.mode == Mode::kApproach || d.mode == Mode::kDoor)) {
     d.in_contact = true;
     d.status.contact_time_s = t_s;
     d.below_release_s = 0.0;

@@ -40,6 +40,9 @@ void validate(const MomentumObserverConfig& c) {
   requireConfig(std::isfinite(c.gain_per_s) && c.gain_per_s > 0.0 && c.gain_per_s < c.sample_frequency_Hz,
                 "gain_per_s must be in (0, sample_frequency_Hz) (e.g. 200 for a 5 ms time constant at 1 kHz), got " +
                     std::to_string(c.gain_per_s));
+  requireConfig(std::isfinite(c.onset_gain_per_s) && c.onset_gain_per_s >= 0.0 && c.onset_gain_per_s < c.sample_frequency_Hz,
+                "onset_gain_per_s must be in [0, sample_frequency_Hz) (0 = no onset channel; e.g. 600), got " +
+                    std::to_string(c.onset_gain_per_s));
   requireConfig(std::isfinite(c.filter_constant) && c.filter_constant >= 0.0 && c.filter_constant < 1.0,
                 "filter_constant must be in [0, 1) (0 = no low-pass), got " + std::to_string(c.filter_constant));
   requireConfig(std::isfinite(c.pinv_eps) && c.pinv_eps > 0.0,
@@ -75,7 +78,9 @@ struct MomentumObserver::Impl {
         integral(Eigen::VectorXd::Zero(n)),
         beta(Eigen::VectorXd::Zero(n)),
         r(Eigen::VectorXd::Zero(n)),
-        tau_ext_Nm(Eigen::VectorXd::Zero(n)) {
+        tau_ext_Nm(Eigen::VectorXd::Zero(n)),
+        integral_onset(Eigen::VectorXd::Zero(n)),
+        r_onset(Eigen::VectorXd::Zero(n)) {
     own_tick.resize(n);
   }
 
@@ -86,6 +91,8 @@ struct MomentumObserver::Impl {
     p0.noalias() = M * qdot;
     integral.setZero();
     tau_ext_Nm.setZero();
+    integral_onset.setZero();
+    r_onset.setZero();
     estimate = WrenchEstimate{};
     started = true;
   }
@@ -98,6 +105,7 @@ struct MomentumObserver::Impl {
   Eigen::MatrixXd M_previous;  // M_{k-1}
   Eigen::VectorXd p0, integral, beta, r;
   Eigen::VectorXd tau_ext_Nm;  // rf
+  Eigen::VectorXd integral_onset, r_onset;  // the onset channel (onset_gain_per_s)
   Vector6d J_rf = Vector6d::Zero();
   WrenchEstimate estimate;
   bool started = false;
@@ -158,6 +166,13 @@ const WrenchEstimate& MomentumObserver::update(const hwall::model::TickDynamics&
   d.r.noalias() = M * qdot_rad_s;
   d.r = d.config.gain_per_s * (d.r - d.integral - d.p0);
   d.tau_ext_Nm = d.config.filter_constant * d.tau_ext_Nm + (1.0 - d.config.filter_constant) * d.r;
+  const bool onset_channel = d.config.onset_gain_per_s > 0.0;
+  if (onset_channel) {
+    // The onset channel: the same beta and p_0, its own integral, no low-pass.
+    d.integral_onset += (d.beta + d.r_onset) * dt_s;
+    d.r_onset.noalias() = M * qdot_rad_s;
+    d.r_onset = d.config.onset_gain_per_s * (d.r_onset - d.integral_onset - d.p0);
+  }
 
   // pinv(J^T) rf = U diag(1 / sigma^2) U^T J rf over the singular values sigma >= pinv_eps
   // (J = U S V^T, J J^T = U S^2 U^T; KDL drops those below eps the same way).
@@ -171,7 +186,19 @@ const WrenchEstimate& MomentumObserver::update(const hwall::model::TickDynamics&
   }
   d.estimate.F_Base.noalias() = square.eigen.eigenvectors() * coefficients;
   d.estimate.normal_force_N = normalForce_N(d.estimate.F_Base.head<3>(), tick.X_BaseTip);
-  d.estimate.valid = d.estimate.F_Base.allFinite();
+  d.estimate.onset_normal_force_N = 0.0;
+  if (onset_channel) {
+    d.J_rf.noalias() = tick.J * d.r_onset;
+    coefficients.noalias() = square.eigen.eigenvectors().transpose() * d.J_rf;
+    for (int i = 0; i < 6; ++i) {
+      const double sigma2 = square.eigen.eigenvalues()[i];
+      coefficients[i] = sigma2 < eps2 ? 0.0 : coefficients[i] / sigma2;
+    }
+    Vector6d F_onset;
+    F_onset.noalias() = square.eigen.eigenvectors() * coefficients;
+    d.estimate.onset_normal_force_N = normalForce_N(F_onset.head<3>(), tick.X_BaseTip);
+  }
+  d.estimate.valid = d.estimate.F_Base.allFinite() && std::isfinite(d.estimate.onset_normal_force_N);
   return d.estimate;
 }
 

@@ -9,13 +9,15 @@
 namespace hwall::control {
 
 void monitorGoal(const ControllerConfig& c, double t_s, bool watching, const Eigen::Vector4d& goal,
-                 const Eigen::Isometry3d& X, const Eigen::Vector3d& v_mps, GoalMonitor& g) noexcept {
+                 const Eigen::Isometry3d& X, const Eigen::Vector3d& v_mps, GoalMonitor& g, bool held) noexcept {
   const Eigen::Vector3d n_Base = X.linear().col(2);
   const double error_m = (goal.head<3>() - X.translation()).norm();
   const double error_rad = std::abs(geometry::wrapToPi(goal[3] - std::atan2(n_Base.y(), n_Base.x())));
   g.error_m = error_m;
+  g.watched = watching;
   const bool new_goal = !((goal - g.goal).cwiseAbs().maxCoeff() <= 1e-9);  // NaN (none yet) counts as new
   const bool at_goal = error_m <= c.arrived_position_leave_m && error_rad <= c.arrived_angle_leave_rad;
+  g.at_goal = at_goal;
   if (!watching || new_goal || at_goal) {
     g.goal = goal;
     g.best_error_m = error_m;
@@ -29,7 +31,7 @@ void monitorGoal(const ControllerConfig& c, double t_s, bool watching, const Eig
     g.best_error_rad = error_rad;
     g.last_progress_t_s = t_s;
   }
-  g.stalled = t_s - g.last_progress_t_s >= c.stall_window_s && v_mps.norm() < c.stall_speed_mps;
+  g.stalled = t_s - g.last_progress_t_s >= c.stall_window_s && (held || v_mps.norm() < c.stall_speed_mps);
 }
 
 double pathLeadTimeScale(const ControllerConfig& c, const Eigen::Vector3d& p_ref, const Eigen::Vector3d& p) noexcept {
@@ -47,11 +49,21 @@ void limitPathLead(const ControllerConfig& c, ControllerData& d) noexcept {
 }
 
 void watchGoal(const ControllerConfig& c, double t_s, ControllerData& d) noexcept {
+  GoalMonitor& g = d.goal;
+  // A contact's first tick: did it begin short of the goal the board was watched going to?
+  if (d.in_contact && !g.in_contact) g.contact_short = g.watched && !g.at_goal;
+  if (!d.in_contact) g.contact_short = false;
+  g.in_contact = d.in_contact;
   const bool going = d.mode == Mode::kApproach || (d.mode == Mode::kDoor && !d.door_engaged);
   // Held back on purpose by the speed and separation monitoring: not a stall.
   const bool held_for_hand = d.separation_scale < 1.0;
-  const bool watching = going && d.target_active && d.status.reachable && !d.in_contact && !held_for_hand;
-  monitorGoal(c, t_s, watching, d.trajectory.goal(), d.kin.X_BasePanel, d.kin.V_BasePanel.head<3>(), d.goal);
+  const bool free_and_going = going && !d.in_contact && !held_for_hand;
+  // Held short of the goal by what it met on its way (HOLD since a contact there): the goal
+  // stays the one it was going to (the HOLD's trajectory ends where it stopped).
+  const bool held_short = d.in_contact && g.contact_short && d.mode == Mode::kHold;
+  const bool watching = (free_and_going || held_short) && d.target_active && d.status.reachable;
+  const Eigen::Vector4d goal = held_short ? g.goal : d.trajectory.goal();
+  monitorGoal(c, t_s, watching, goal, d.kin.X_BasePanel, d.kin.V_BasePanel.head<3>(), g, held_short);
   d.status.goal_error_m = d.goal.error_m;
   d.status.goal_stalled = d.goal.stalled;
   d.status.stalled_since_s = d.goal.stalled ? d.goal.last_progress_t_s : -1.0;

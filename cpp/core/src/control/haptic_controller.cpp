@@ -260,7 +260,7 @@ struct HapticController::Impl {
     }
 
     stages::watchTarget(config, s.t_s, d);
-    stages::detectContact(m, s.t_s, d.f_perp_N, d);
+    stages::detectContact(m, s.t_s, d.f_perp_N, d.status.wrench.valid ? d.status.wrench.onset_normal_force_N : 0.0, d);
     stages::monitorSeparation(config, s.t_s, d);
     stages::limitPathLead(config, d);
     stages::stepReference(m, d.f_perp_N, d);

@@ -151,6 +151,14 @@ struct ControllerConfig {
   // (at 4..5 cm/s) was detected only 180 ms after the true force passed 3 N.
   double contact_threshold_moving_N = 8.0;
   double contact_moving_speed_mps = 0.05;
+  // The onset channel (observer.onset_gain_per_s > 0, force_estimation.hpp): in APPROACH with
+  // the reference at rest (where contact_threshold_N applies), its f_perp above
+  // contact_onset_threshold_N while the main estimate is above contact_onset_confirm_N is a
+  // contact too. The channel is faster and noisier (its noise is the link-side velocity's
+  // times its gain: alone it passed 4 N without a hand 21 times in a 125 s session); the
+  // main estimate's agreement is what keeps its noise out.
+  double contact_onset_threshold_N = 3.5;
+  double contact_onset_confirm_N = 2.0;
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;
   double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
@@ -332,6 +340,8 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"contact_threshold_N", openClosed(0.0, 20.0), "f_perp above it: in contact"}, c.contact_threshold_N);
   visit(FieldSpec{"contact_threshold_moving_N", openClosed(0.0, 40.0), "the threshold while the reference moves"}, c.contact_threshold_moving_N);
   visit(FieldSpec{"contact_moving_speed_mps", FieldRange{0.0, 0.5}, "the reference 'moves': faster than this"}, c.contact_moving_speed_mps);
+  visit(FieldSpec{"contact_onset_threshold_N", openClosed(0.0, 20.0), "the onset channel's f_perp above it (the reference at rest): in contact"}, c.contact_onset_threshold_N);
+  visit(FieldSpec{"contact_onset_confirm_N", openClosed(0.0, 20.0), "... while the main estimate's f_perp is above this"}, c.contact_onset_confirm_N);
   visit(FieldSpec{"release_threshold_N", openClosed(0.0, 20.0), "below it for release_time_s: released"}, c.release_threshold_N);
   visit(FieldSpec{"release_time_s", openClosed(0.0, 2.0), "how long below the release threshold"}, c.release_time_s);
   visit(FieldSpec{"force_limit_N", openClosed(0.0, 140.0), "past it the board yields: at most ISO/TS 15066's quasi-static hand limit, 140 N"}, c.force_limit_N);
@@ -373,6 +383,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"stall_speed_mps", openClosed(0.0, 0.1), "a stalled board is slower than this"}, c.stall_speed_mps);
   visit(FieldSpec{"observer.sample_frequency_Hz", FieldRange{100.0, 1000.0}, "momentum observer rate: must be 1 / tick_s"}, c.observer.sample_frequency_Hz);
   visit(FieldSpec{"observer.gain_per_s", openClosed(0.0, 1000.0), "observer bandwidth (gain times tick_s < 1)"}, c.observer.gain_per_s);
+  visit(FieldSpec{"observer.onset_gain_per_s", closedOpen(0.0, 1000.0), "the onset channel's gain (0: off; times max_period_s < 1)"}, c.observer.onset_gain_per_s);
   visit(FieldSpec{"observer.filter_constant", closedOpen(0.0, 1.0), "KDL's low-pass on the measured torques"}, c.observer.filter_constant);
   visit(FieldSpec{"observer.pinv_eps", openClosed(0.0, 0.01), "SVD threshold of the Jacobian pseudo-inverse"}, c.observer.pinv_eps);
   visit(FieldSpec{"observer.pinv_max_iterations", FieldRange{1.0, 1000.0}, "SVD iterations"}, c.observer.pinv_max_iterations);

@@ -203,8 +203,11 @@ void watchTarget(const ControllerConfig& c, double t_s, ControllerData& d);
 // contact_threshold_N.
 double contactThreshold(const ControllerConfig& c, Mode mode, double reference_speed_mps);
 // Contact onset (APPROACH -> HOLD, a door engaged) and release after release_time_s below
-// release_threshold_N (HOLD -> APPROACH or IDLE).
-void detectContact(const ControllerModel& m, double t_s, double f_perp_N, ControllerData& d);
+// release_threshold_N (HOLD -> APPROACH or IDLE). f_perp_N: the observer's estimate (onset
+// above contactThreshold, and release); f_onset_N: its onset channel's
+// (WrenchEstimate::onset_normal_force_N): above contact_onset_threshold_N with f_perp_N above
+// contact_onset_confirm_N, in APPROACH with the reference at rest, also an onset.
+void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double f_onset_N, ControllerData& d);
 
 // The rate the path runs at: 1, or slower at once where the reference would ask a joint for
 // more than reference_joint_speed_fraction of its limit; recovers within

@@ -53,6 +53,10 @@ struct WrenchEstimate {
   bool valid = false;
   Vector6d F_Base = Vector6d::Zero();  // force N (0-2), moment N m about the panel origin (3-5)
   double normal_force_N = 0.0;         // f_perp = -n . f: positive when pushing into the board
+  // The momentum observer's onset channel (MomentumObserverConfig::onset_gain_per_s > 0): f_perp
+  // of the same residual at a higher gain and without the low-pass, for the contact's onset
+  // only (faster, noisier). 0 while the channel is off; the static estimator leaves it 0.
+  double onset_normal_force_N = 0.0;
 };
 
 // f_perp of a force on the board: the push along the board normal (panel z axis, pointing at
@@ -65,6 +69,13 @@ struct MomentumObserverConfig {
   double filter_constant = 0.5;         // low-pass a on the external torque estimate, [0, 1)
   double pinv_eps = 1e-5;               // singular values of J below this are dropped from pinv(J^T)
   int pinv_max_iterations = 150;        // of KDL's SVD (the reference estimator's; ours does not iterate)
+  // The onset channel: a second residual on the same beta (same p_0, its own integral) at this
+  // gain, with no low-pass; 0 = off. The main estimate (normal_force_N, F_Base) is unchanged
+  // by it. First-order lag 1 / onset_gain_per_s instead of 1 / gain_per_s plus the low-pass's
+  // a / (1 - a) ticks: on an elastic arm the hand's push first accelerates the link, which the
+  // observer sees through the link-side velocity (K^-1 d(tau_J)/dt), so the channel's noise
+  // grows with its gain; the controller compares it with its own, higher threshold.
+  double onset_gain_per_s = 0.0;
   Eigen::Vector3d g_Base_m_s2 = Eigen::Vector3d(0.0, 0.0, -9.81);
 };
 

@@ -7,6 +7,11 @@
 // (stall_progress_m) nor its angle (stall_progress_rad) to the goal has shrunk for
 // stall_window_s. The goal is the reference path's end (the contact point and the sample's
 // yaw), not the moving reference: a board that follows its path is progressing.
+// A contact that begins while the board is watched and short of its goal (the observer
+// sees the obstacle's push on the board's face as a hand: HOLD) does not end the watch: the
+// board held there is as blocked as one pushing sideways, and the stall is reported the
+// same (watchGoal). A contact at the goal (the wall the user touches) or while the speed and
+// separation monitoring held the board back for the hand is the touch itself: not watched.
 // Reported in the status (goal_stalled, goal_error_m, stalled_since_s: the time of the last
 // progress) and, while the fault slot is free, as Fault::kGoalStalled. The reference does
 // not run on without the board (pathLeadTimeScale): a blocked path pauses, and the stall is
@@ -29,14 +34,23 @@ struct GoalMonitor {
   double best_error_rad = std::numeric_limits<double>::infinity();
   double last_progress_t_s = 0.0;
   double error_m = 0.0;  // now
+  bool at_goal = false;   // within the arrived_*_leave bounds, at the last monitorGoal
   bool stalled = false;
+  // The watch before a contact (watchGoal): whether the last tick was watched, and whether the
+  // contact in progress began while the board was watched and short of its goal (an
+  // obstacle on its way, or a hand meeting it early: the board is held short either way).
+  bool watched = false;
+  bool in_contact = false;
+  bool contact_short = false;
 };
 
 // One tick. watching: the board should be going to `goal` (x, y, z, yaw of the panel).
-// X, v: the measured panel pose and linear velocity.
+// X, v: the measured panel pose and linear velocity. held: the board is held where it met
+// something (HOLD short of the goal): no speed condition then (a board that hit an obstacle
+// at speed rings against it for a second, 0.02 to 0.1 m/s, while its reference stands still).
 void monitorGoal(const ControllerConfig& config, double t_s, bool watching, const Eigen::Vector4d& goal,
                  const Eigen::Isometry3d& X_BasePanel, const Eigen::Vector3d& v_BasePanel_mps,
-                 GoalMonitor& monitor) noexcept;
+                 GoalMonitor& monitor, bool held = false) noexcept;
 
 // The reference's time scale that keeps it from running away from a board that cannot
 // follow: 1 while the board is within path_lead_slow_m of its reference, falling linearly to
