@@ -134,7 +134,7 @@ observer:
   sample_frequency_Hz: 1000.0       # must be 1 / tick_s
   gain_per_s: 200.0                 # bandwidth: a 5 ms time constant (400 on the elastic rig: the link-side
                                     #   velocity's noise, K^-1 d(tau_J)/dt, kept the estimate above the release threshold)
-  onset_gain_per_s: 400.0           # the onset channel: the same residual at 2.5 ms, no low-pass (contact onset
+  onset_gain_per_s: 400.0           # the onset channel (off, 0, in the header): the same residual at 2.5 ms, no low-pass (contact onset
                                     #   only; realistic rig: contact_detect max 8 -> 4 ms)
   filter_constant: 0.5              # KDL's low-pass on the measured torques (0..1)
   pinv_eps: 1.0e-5                  # SVD threshold of the Jacobian pseudo-inverse

@@ -42,6 +42,10 @@ TEST(ControllerConfigYaml, TheDemosFileIsTheHeadersDefaults) {
   loaded.gain_transition_s = rigid.gain_transition_s;
   loaded.loop_delay_s = rigid.loop_delay_s;
   loaded.observer.gain_per_s = rigid.observer.gain_per_s;
+  // The onset channel: on in the demo, off in the header (the unit tests' and the golden
+  // replay's contact timing stays the main estimate's).
+  EXPECT_GT(loaded.observer.onset_gain_per_s, 0.0);
+  loaded.observer.onset_gain_per_s = rigid.observer.onset_gain_per_s;
   loaded.path_lead_slow_m = rigid.path_lead_slow_m;
   loaded.path_lead_stop_m = rigid.path_lead_stop_m;
   EXPECT_EQ(fieldsText(loaded), fieldsText(ControllerConfig{}));

@@ -170,6 +170,13 @@ TEST(GoalMonitor, ABoardHeldShortIsStalledAfterTheWindowWhateverItsSpeed) {
   }
   monitorGoal(c, c.stall_window_s + 1e-3, true, kGoal, X, ringing, g, true);
   EXPECT_TRUE(g.stalled);
+  // Ringing centimetres closer while held is no progress either (free, it would be).
+  g = GoalMonitor{};
+  const Eigen::Isometry3d X_closer = boardPose(Eigen::Vector3d(0.8, 0.08, 0.5), 0.0);  // 2 cm short
+  for (t = 0.0; t < c.stall_window_s + 0.0015; t += 1e-3)
+    monitorGoal(c, t, true, kGoal, std::lround(t * 1e3) % 20 < 10 ? X : X_closer, ringing, g, true);
+  EXPECT_TRUE(g.stalled);
+  EXPECT_EQ(g.last_progress_t_s, 0.0);
 }
 
 // An obstacle across the board's way ahead (+x, the way its face looks): the board presses on

@@ -38,6 +38,8 @@ DIFFERS: dict[str, str] = {
     "observer.gain_per_s": _ELASTIC,
     "path_lead_slow_m": _ELASTIC,
     "path_lead_stop_m": _ELASTIC,
+    "observer.onset_gain_per_s": "the observer's onset channel: on for the demo (docs/controller.md, 'Contact onset'); "
+    "off in the header, so that the unit tests' and the golden replay's contact timing is the main estimate's alone",
 }
 
 SCHEMA = {field["name"]: field for field in _core.controller_config_schema()}

@@ -26,7 +26,10 @@ void monitorGoal(const ControllerConfig& c, double t_s, bool watching, const Eig
     g.stalled = false;
     return;
   }
-  if (error_m < g.best_error_m - c.stall_progress_m || error_rad < g.best_error_rad - c.stall_progress_rad) {
+  // Held (HOLD short of the goal): the reference stands still, so the board does not go to its
+  // goal whatever it does inside the hold; a board ringing against what it hit dips closer
+  // than before by centimetres, which is no progress.
+  if (!held && (error_m < g.best_error_m - c.stall_progress_m || error_rad < g.best_error_rad - c.stall_progress_rad)) {
     g.best_error_m = error_m;
     g.best_error_rad = error_rad;
     g.last_progress_t_s = t_s;

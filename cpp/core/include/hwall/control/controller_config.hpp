@@ -157,7 +157,7 @@ struct ControllerConfig {
   // contact too. The channel is faster and noisier (its noise is the link-side velocity's
   // times its gain: alone it passed 4 N without a hand 21 times in a 125 s session); the
   // main estimate's agreement is what keeps its noise out.
-  double contact_onset_threshold_N = 3.5;
+  double contact_onset_threshold_N = 3.0;
   double contact_onset_confirm_N = 2.0;
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;

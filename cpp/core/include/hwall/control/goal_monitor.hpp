@@ -46,8 +46,10 @@ struct GoalMonitor {
 
 // One tick. watching: the board should be going to `goal` (x, y, z, yaw of the panel).
 // X, v: the measured panel pose and linear velocity. held: the board is held where it met
-// something (HOLD short of the goal): no speed condition then (a board that hit an obstacle
-// at speed rings against it for a second, 0.02 to 0.1 m/s, while its reference stands still).
+// something (HOLD short of the goal, its reference standing still): neither the speed
+// condition nor progress counts then (a board that hit an obstacle at 0.5 m/s rings against it
+// for a second, at up to 0.4 m/s and dipping centimetres closer), so it is stalled
+// stall_window_s after its last progress before the hold.
 void monitorGoal(const ControllerConfig& config, double t_s, bool watching, const Eigen::Vector4d& goal,
                  const Eigen::Isometry3d& X_BasePanel, const Eigen::Vector3d& v_BasePanel_mps,
                  GoalMonitor& monitor, bool held = false) noexcept;
