@@ -483,7 +483,9 @@ TEST(ForceEstimation, StaticEstimateFromAControllersPiecesEqualsTheOneFromQ) {
 
 TEST(ForceEstimation, UpdatesDoNotAllocate) {
   const RobotModel model = RobotModel::fromUrdfFile(kRigUrdf);
-  MomentumObserver observer(model, MomentumObserverConfig{});
+  MomentumObserverConfig with_onset;  // the onset channel on (controller.yaml's), so it is counted too
+  with_onset.onset_gain_per_s = 400.0;
+  MomentumObserver observer(model, with_onset);
   StaticWrenchEstimator fixed(model);
   hwall::model::TickDynamicsSolver solver(model);
   hwall::model::TickDynamics tick;
@@ -503,7 +505,7 @@ TEST(ForceEstimation, UpdatesDoNotAllocate) {
     ASSERT_TRUE(solver.compute(q, qdot, tick));
     ASSERT_TRUE(square.compute(tick.J));
     observer.reset(tick, qdot);
-    checksum += observer.update(tick, square, qdot, tau, 1e-3 + 1e-6 * (k % 7)).normal_force_N;
+    checksum += observer.update(tick, square, qdot, tau, 1e-3 + 1e-6 * (k % 7)).onset_normal_force_N;
     checksum += fixed.update(tick.J, square, tick.X_BaseTip, tick.gravity_Nm, tau).normal_force_N;
   }
   g_count_allocations = false;
