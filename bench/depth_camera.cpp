@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/sim/depth_camera.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/sim/fault_cases.hpp"
 

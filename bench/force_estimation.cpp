@@ -1,5 +1,5 @@
 // Accuracy and cost of the two force estimators (hwall/control/force_estimation.hpp) on the
-// simulated rig of the demo (bench_rig.hpp: launch_ros1/config/sim.yaml, with its torque sensor
+// simulated rig of the demo (demo_rig.hpp: launch_ros1/config/sim.yaml, with its torque sensor
 // noise, resolution, joint damping and friction).
 //
 // The arm holds each of four board poses by joint PD plus gravity compensation (hwall's own
@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/control/force_estimation.hpp"
 #include "hwall/model/robot_dynamics.hpp"
 #include "hwall/model/robot_model.hpp"

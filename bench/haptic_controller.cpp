@@ -1,5 +1,5 @@
 // The haptic controller on the simulated rig, in one process (hwall::sim::ClosedLoop: the DART
-// rig of the demo, read from launch_ros1/config/sim.yaml by bench_rig.hpp, simulated user,
+// rig of the demo, read from launch_ros1/config/sim.yaml by demo_rig.hpp, simulated user,
 // HapticController with the demo's launch_ros1/config/controller.yaml, targets at 100 Hz, one tick of
 // command delay). The rig's source and any field a run changes are printed ("# rig").
 // The touch session and the door run twice in the same run: on the realistic rig (sim.yaml),
@@ -70,7 +70,7 @@
 #include <string>
 #include <vector>
 
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/eval/touch_metrics.hpp"
 #include "hwall/sim/closed_loop.hpp"
 #include "hwall/sim/loop_recording.hpp"

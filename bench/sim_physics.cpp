@@ -12,7 +12,7 @@
 
 #include <dart/dynamics/Skeleton.hpp>
 
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/sim/rig_world.hpp"
 
 int main(int argc, char** argv) {

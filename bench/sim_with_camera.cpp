@@ -14,7 +14,7 @@
 #include <dart/dynamics/Skeleton.hpp>
 
 #include "hwall/sim/depth_camera.hpp"
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/sim/rig_world.hpp"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/user.hpp"

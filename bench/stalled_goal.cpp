@@ -36,7 +36,7 @@
 #include <string>
 #include <vector>
 
-#include "bench_rig.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/sim/closed_loop.hpp"
 

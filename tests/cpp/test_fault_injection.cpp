@@ -19,6 +19,7 @@
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/sim/controller_config_yaml.hpp"
 #include "hwall/sim/fault_cases.hpp"
 #include "hwall/sim/fault_injection.hpp"
@@ -36,17 +37,8 @@ using hwall::sim::FaultKind;
 using hwall::sim::FaultSchedule;
 using hwall::sim::ScriptedFault;
 
-const std::string kSource = HWALL_SOURCE_DIR;
 
-ClosedLoopConfig demoConfig() {
-  ClosedLoopConfig config;
-  hwall::sim::RigWorldConfig base;
-  base.urdf_path = kSource + "/description/hwall_rig.urdf";
-  config.rig = hwall::sim::loadRigWorldConfigFile(kSource + "/launch_ros1/config/sim.yaml", base);
-  config.controller = hwall::sim::loadControllerConfigFile(kSource + "/launch_ros1/config/controller.yaml");
-  config.map_path = kSource + "/maps/iiwa7_board_roll_fixed.hwmap";
-  return config;
-}
+ClosedLoopConfig demoConfig() { return hwall::bench::demoLoopConfig(); }
 
 const hwall::model::RobotModel& model() {
   static const hwall::model::RobotModel m = hwall::model::RobotModel::fromUrdfFile(demoConfig().rig.urdf_path);

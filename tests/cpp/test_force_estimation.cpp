@@ -40,7 +40,7 @@ using hwall::model::RobotModel;
 
 const std::string kRigUrdf = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
 constexpr double kDeg = M_PI / 180.0;
-constexpr double kSensorNoise_Nm = 0.05;  // the iiwa's torque sensors, as in bench/bench_rig.hpp
+constexpr double kSensorNoise_Nm = 0.05;  // the iiwa's torque sensors, as in cpp/testing/hwall/testing/demo_rig.hpp
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 Eigen::VectorXd homePosture() {

@@ -12,6 +12,7 @@
 
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/sim/closed_loop.hpp"
+#include "hwall/testing/demo_rig.hpp"
 #include "hwall/sim/controller_config_yaml.hpp"
 #include "hwall/sim/rig_world_yaml.hpp"
 
@@ -21,17 +22,8 @@ using hwall::sim::ClosedLoop;
 using hwall::sim::ClosedLoopConfig;
 using hwall::sim::TickCost;
 
-const std::string kSource = HWALL_SOURCE_DIR;
 
-ClosedLoopConfig demoConfig() {
-  ClosedLoopConfig config;
-  hwall::sim::RigWorldConfig base;
-  base.urdf_path = kSource + "/description/hwall_rig.urdf";
-  config.rig = hwall::sim::loadRigWorldConfigFile(kSource + "/launch_ros1/config/sim.yaml", base);
-  config.controller = hwall::sim::loadControllerConfigFile(kSource + "/launch_ros1/config/controller.yaml");
-  config.map_path = kSource + "/maps/iiwa7_board_roll_fixed.hwmap";
-  return config;
-}
+ClosedLoopConfig demoConfig() { return hwall::bench::demoLoopConfig(); }
 
 hwall::control::HapticTarget wall(std::uint32_t id) {
   hwall::control::HapticTarget t;

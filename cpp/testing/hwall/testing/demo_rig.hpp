@@ -1,4 +1,4 @@
-// The rig every simulator benchmark runs: the demo's, read from launch_ros1/config/sim.yaml
+// The rig every simulator benchmark (and the tests of the demo's loop) runs: the demo's, read from launch_ros1/config/sim.yaml
 // (the file hwall_sim_node loads in sim.launch and session.launch) by the same field list
 // as the node, so the figures describe the rig the demo runs. sim.yaml is the realistic rig
 // (issue 11); launch_ros1/config/sim_ideal.yaml is the ideal one (rigid joints, a perfect
