@@ -92,6 +92,7 @@ door_max_stiffness_N_per_m: 1000.0  # a door target's spring at most this: in se
 door_max_damping_Ns_per_m: 200.0    # a door target's damper at most this: a 0.7 m/s push meets 140 N (ISO/TS 15066)
 door_virtual_mass_kg: 0.2           # the door leaf as felt at the contact point (its inertia m ddx is felt beside k dx)
 door_contact_threshold_N: 2.0       # f_perp that starts the door's swing (lower than a wall's: a door yields anyway)
+door_engage_distance_m: 0.01        # ... with the board this close to the leaf; short of it the board stops as a wall's
 door_max_angle_rad: 1.2             # the door opens at most this far (and only where the map says the board can follow)
 door_max_closing_speed_mps: 0.15    # the door closer: after release the spring shuts the door no faster than this
 door_impact_damping_Ns_per_m: 40.0  # extra door damping as the door leaves its frame (a tap does not swing it back into the hand) ...

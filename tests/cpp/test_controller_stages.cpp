@@ -10,6 +10,7 @@
 #include <string>
 
 #include "hwall/control/controller_stages.hpp"
+#include "hwall/control/door.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/model/robot_dynamics.hpp"
 #include "hwall/testing/count_allocations.hpp"
@@ -150,6 +151,47 @@ TEST(ControllerStages, TheOnsetChannelStartsAContactOnlyConfirmedAndAtRest) {
   st::detectContact(f.m, 2.0, below_N, 10.0 * onset_N, f.d);
   EXPECT_FALSE(f.d.in_contact);
   f.config.observer.onset_gain_per_s = 0.0;
+}
+
+// A door engages only with the board at its leaf: engaging puts the reference on the leaf, so
+// a contact met on the way must not (in the soak a false onset of the accelerating elastic arm
+// 0.46 m short of the door jumped the reference there: a joint-speed SAFE_STOP). Short of the
+// leaf the board stops as a wall's and goes on to the door after the release.
+TEST(ControllerStages, DoorEngagesOnlyWithTheBoardAtItsLeaf) {
+  Fixture f;
+  hwall::control::DoorParams door;
+  door.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
+  door.p_BaseHinge_m = Eigen::Vector3d(0.8, 0.4, 0.5);
+  f.d.door = hwall::control::DoorModel(door);
+  f.d.mode = Mode::kDoor;
+  f.d.target_active = true;
+  f.d.status.reachable = true;
+  f.d.target.p_BaseContact_m = door.p_BaseContact_m;
+  const double push_N = 1.01 * f.config.door_contact_threshold_N;
+  const long release_ticks = std::lround(f.config.release_time_s / f.config.tick_s);
+
+  // The board 0.3 m short of the door, its reference on the way there.
+  f.d.kin.X_BasePanel.setIdentity();
+  f.d.kin.X_BasePanel.translation() = Eigen::Vector3d(0.5, 0.0, 0.5);
+  f.d.trajectory.reset(f.d.kin.X_BasePanel.translation(), 0.0);
+  f.d.trajectory.setGoal(door.p_BaseContact_m, 0.0);
+  f.d.following = true;
+  st::detectContact(f.m, 2.0, push_N, 0.0, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  EXPECT_FALSE(f.d.door_engaged);
+  EXPECT_EQ(f.d.mode, Mode::kDoor);
+  EXPECT_FALSE(f.d.following);  // stopped where it was met, not sent to the leaf
+  for (long i = 0; i < release_ticks; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  EXPECT_TRUE(f.d.following);  // released: on to the door
+  EXPECT_EQ(f.d.mode, Mode::kDoor);
+
+  // The board at the leaf (within door_engage_distance_m): the push engages the door.
+  f.d.kin.X_BasePanel.translation() =
+      door.p_BaseContact_m + Eigen::Vector3d(0.5 * f.config.door_engage_distance_m, 0.0, 0.0);
+  st::detectContact(f.m, 4.0, push_N, 0.0, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  EXPECT_TRUE(f.d.door_engaged);
 }
 
 TEST(ControllerStages, ContactOnsetHoldsAndReleaseComesAfterTheReleaseTime) {

@@ -232,7 +232,12 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
     d.in_contact = true;
     d.status.contact_time_s = t_s;
     d.below_release_s = 0.0;
-    if (d.mode == Mode::kApproach) {
+    // A door engages only with the board at its leaf (door_engage_distance_m); a contact
+    // short of it is met as a wall's, and the board goes on to the door after the release.
+    const bool at_leaf = d.mode == Mode::kDoor && d.door &&
+                         (d.kin.X_BasePanel.translation() - d.door->X_BasePanel().translation()).norm() <=
+                             c.door_engage_distance_m;
+    if (d.mode == Mode::kApproach || !at_leaf) {
       // The wall stays where the hand met it; a board still moving stops as fast as its
       // jerk limit allows (freezing the reference at once would jerk the wrist).
       if (d.trajectory.arrived()) {
@@ -241,7 +246,7 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
         d.trajectory.stop();
         d.following = false;
       }
-      d.mode = Mode::kHold;
+      if (d.mode == Mode::kApproach) d.mode = Mode::kHold;
     } else {
       d.door_engaged = true;
     }
@@ -253,7 +258,7 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
       d.in_contact = false;
       d.yield_m = 0.0;
       if (d.mode == Mode::kHold) d.mode = d.target_active && d.status.reachable ? Mode::kApproach : Mode::kIdle;
-      if (d.mode == Mode::kApproach && d.target_active) {
+      if ((d.mode == Mode::kApproach || (d.mode == Mode::kDoor && !d.door_engaged)) && d.target_active) {
         d.following = true;
         d.trajectory.setGoal(d.target.p_BaseContact_m, d.target_sample_yaw_rad);
       }

@@ -185,6 +185,11 @@ struct ControllerConfig {
   double door_max_damping_Ns_per_m = 200.0;
   double door_virtual_mass_kg = 0.2;         // m ddx is felt beside k dx: 1 kg gave 0.5 N at a hand's 0.5 m/s^2
   double door_contact_threshold_N = 2.0;     // f_perp that starts a door's swing
+  // A contact engages the door only with the board this close to the leaf: engaging puts the
+  // reference on the leaf, so a contact met on the way (a hand, an obstacle, a false onset of
+  // the accelerating elastic arm) would jump the reference by the rest of the way (0.46 m in
+  // the soak: a joint-speed SAFE_STOP). Short of it, the board stops as a wall's does.
+  double door_engage_distance_m = 0.01;
   double door_max_angle_rad = 1.2;
   double door_max_closing_speed_mps = 0.15;  // the door closer: the spring never shuts it faster
   // Extra door damping when the leaf leaves its frame, decaying over door_impact_damping_time_s
@@ -372,6 +377,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"door_max_damping_Ns_per_m", openClosed(0.0, 1000.0), "a door target's damper at most this"}, c.door_max_damping_Ns_per_m);
   visit(FieldSpec{"door_virtual_mass_kg", openClosed(0.0, 5.0), "the door leaf as felt at the contact point"}, c.door_virtual_mass_kg);
   visit(FieldSpec{"door_contact_threshold_N", openClosed(0.0, 20.0), "f_perp that starts the door's swing"}, c.door_contact_threshold_N);
+  visit(FieldSpec{"door_engage_distance_m", openClosed(0.0, 0.05), "a contact engages the door only with the board this close to the leaf"}, c.door_engage_distance_m);
   visit(FieldSpec{"door_max_angle_rad", openClosed(0.0, geometry::kPi / 2.0), "the door opens at most this far"}, c.door_max_angle_rad);
   visit(FieldSpec{"door_max_closing_speed_mps", openClosed(0.0, 0.5), "the door closer's speed limit"}, c.door_max_closing_speed_mps);
   visit(FieldSpec{"door_impact_damping_Ns_per_m", FieldRange{0.0, 500.0}, "extra door damping as the leaf leaves its frame (0: off)"}, c.door_impact_damping_Ns_per_m);
