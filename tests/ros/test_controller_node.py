@@ -31,6 +31,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from hwall.msg import HapticStatus, HapticTarget, UserState
+from status_wait import first_status
 
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 HOME_RAD = [0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0]
@@ -98,17 +99,7 @@ class ControllerNodeTest(unittest.TestCase):
     def wait_for(cls, predicate, what, since=None, timeout_s=WAIT_S):
         """The first status (received after `since`, monotonic) that satisfies predicate."""
         since = time.monotonic() if since is None else since
-        deadline = time.monotonic() + timeout_s
-        seen = 0
-        while time.monotonic() < deadline:
-            with cls.lock:
-                batch = [m for t, m in cls.statuses if t >= since][seen:]
-            for msg in batch:
-                seen += 1
-                if predicate(msg):
-                    return msg
-            time.sleep(0.01)
-        raise AssertionError(f"no status within {timeout_s} s: {what}")
+        return first_status(cls.statuses, cls.lock, predicate, what, since, timeout_s)
 
     def node(self):
         node = find_node("hwall", "hwall_controller_node")

@@ -35,6 +35,7 @@ from std_msgs.msg import Float64MultiArray
 
 from hwall.msg import HapticStatus, HapticTarget
 from hwall.srv import QueryReachability, QueryReachabilityRequest
+from status_wait import first_status
 
 JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
 HOME_RAD = [0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0]
@@ -144,17 +145,7 @@ class MapRestartTest(unittest.TestCase):
         cls.robot.effort = list(msg.data)
 
     def wait_for(self, predicate, what, since, timeout_s=WAIT_S):
-        deadline = time.monotonic() + timeout_s
-        seen = 0
-        while time.monotonic() < deadline:
-            with self.lock:
-                batch = [m for t, m in self.statuses if t >= since][seen:]
-            for msg in batch:
-                seen += 1
-                if predicate(msg):
-                    return msg
-            time.sleep(0.01)
-        raise AssertionError(f"no status within {timeout_s} s: {what}")
+        return first_status(self.statuses, self.lock, predicate, what, since, timeout_s)
 
     def start_map_node(self):
         node = find_node("hwall", "hwall_map_node")
