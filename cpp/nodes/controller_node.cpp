@@ -69,6 +69,7 @@
 #include "hwall/map/map_identity.hpp"
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/model/robot_model.hpp"
+#include "map_collision_params.hpp"
 #include "node_params.hpp"
 #include "pose_msg.hpp"
 #include "realtime.hpp"
@@ -116,7 +117,7 @@ constexpr RangeCheck kStateTimeout{"state_timeout_s", 0.005, 1.0, "s",
 const std::vector<std::string>& nodeOwnKeys() {
   static const std::vector<std::string> keys = [] {
     std::vector<std::string> k = hwall::control::controllerNodeOwnKeys();
-    for (const char* own : {"state_timeout_s", "map_collision_margin_m", "map_keep_out_file",
+    for (const char* own : {"state_timeout_s", hwall::nodes::kMapCollisionMarginParam, hwall::nodes::kMapKeepOutFileParam,
                             "realtime/priority", "realtime/lock_memory", "realtime/required"})
       if (std::find(k.begin(), k.end(), own) == k.end()) k.push_back(own);
     return k;
@@ -785,10 +786,7 @@ int main(int argc, char** argv) {
     hwall::map::requireMapMatchesUrdf(map_data, map_path, urdf_path);
     // ... and a map built with other collision settings (or none) promises poses this rig
     // is not configured to allow.
-    hwall::map::MapCollisionSettings collision;
-    pnh.param("map_collision_margin_m", collision.margin_m, collision.margin_m);
-    pnh.param("map_keep_out_file", collision.keep_out_path, collision.keep_out_path);
-    hwall::map::requireMapMatchesCollision(map_data, map_path, collision);
+    hwall::nodes::requireMapMatchesCollisionParams(pnh, map_data, map_path);
     auto map = std::make_shared<const hwall::map::ReachabilityLookup>(std::move(map_data));
     node = std::make_unique<ControllerNode>(nh, pnh, *model, std::move(map), config, params, memory);
   } catch (const std::exception& error) {

@@ -24,6 +24,7 @@
 #include "hwall/map/map_geometry.hpp"
 #include "hwall/map/map_identity.hpp"
 #include "hwall/map/map_lookup.hpp"
+#include "map_collision_params.hpp"
 #include "node_params.hpp"
 #include "unknown_params.hpp"
 
@@ -107,7 +108,7 @@ int main(int argc, char** argv) {
     return EXIT_FAILURE;
   }
   const std::vector<std::string> unknown =
-      hwall::nodes::unknownPrivateParams(pnh, {"map_path", "urdf_path", "margin_m", "marker_sample", "map_collision_margin_m", "map_keep_out_file"});
+      hwall::nodes::unknownPrivateParams(pnh, {"map_path", "urdf_path", "margin_m", "marker_sample", hwall::nodes::kMapCollisionMarginParam, hwall::nodes::kMapKeepOutFileParam});
   if (!unknown.empty()) {
     std::string keys;
     for (const std::string& key : unknown) keys += "  ~" + key + "\n";
@@ -119,10 +120,7 @@ int main(int argc, char** argv) {
   try {
     map = hwall::map::readMapFile(map_path);
     hwall::map::requireMapMatchesUrdf(map, map_path, urdf_path);
-    hwall::map::MapCollisionSettings collision;  // must be what the map was built with
-    pnh.param("map_collision_margin_m", collision.margin_m, collision.margin_m);
-    pnh.param("map_keep_out_file", collision.keep_out_path, collision.keep_out_path);
-    hwall::map::requireMapMatchesCollision(map, map_path, collision);
+    hwall::nodes::requireMapMatchesCollisionParams(pnh, map, map_path);
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_map_node: %s", error.what());
     return EXIT_FAILURE;
