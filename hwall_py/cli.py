@@ -6,6 +6,7 @@
     hwall map check MAP                     verify a map with independent IK (docs/map_check.md)
     hwall map compare MAP                   against the H-Wall authors' maps
     hwall map plot MAP [MAP ...] --out-dir DIR   PNG figures (docs/map_plots.md)
+    hwall report RECORDING.npz | --bag BAG  a session's report again (docs/session_report.md)
     hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
 """
 from __future__ import annotations
@@ -80,6 +81,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot = map_commands.add_parser("plot", help="PNG figures of one or more maps")
     plot_cli.add_arguments(plot)
     plot.set_defaults(run=plot_cli.run)
+
+    from hwall_py.session import report_cli
+
+    report = commands.add_parser("report", help="a session's report from its recording.npz or a rosbag")
+    report_cli.add_arguments(report)
+    report.set_defaults(run=report_cli.run)
 
     commands.add_parser("urdf", help="generate the rig's URDF (options: hwall urdf -h)", add_help=False)
     return parser

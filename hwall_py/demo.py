@@ -5,7 +5,8 @@ sessions/demo.yaml) through hwall_py.session.run: the DART simulator, the haptic
 and the scripted target source driven by the simulated user, in roslaunch on a private
 master, recorded by this process. It prints the per-touch summary table and writes the
 report (summary.txt, summary.json, plots, recording.npz) into REPORT_DIR, whose path it
-prints (docs/session_report.md). Needs the build's ROS environment (source
+prints (docs/session_report.md). It also records the session to a rosbag (session.bag) and
+checks that the bag's report equals the live one (`bag_report_matches`). Needs the build's ROS environment (source
 build/devel/setup.bash, as `make demo` does).
 
 --tour prints the older tour instead (no ROS): the rig's frames, limits and home pose, and
@@ -164,13 +165,27 @@ def main(argv: list[str] | None = None) -> int:
     print("hwall demo: one haptic session of the simulated rig")
     describe_setup(Path(args.urdf), args.map)
     try:
-        return run_session(args.session, args.report_dir, args.real_time_factor, args.map)
+        code = run_session(args.session, args.report_dir, args.real_time_factor, args.map, record_bag=True)
     except SessionError as error:
         print(error, file=sys.stderr)
         return error.exit_code
     except KeyboardInterrupt:
         print("demo: interrupted; every child process was stopped", file=sys.stderr)
         return 130
+    return code if code != 0 else _check_bag_report(args.report_dir)
+
+
+def _check_bag_report(report_dir: Path) -> int:
+    """The session's rosbag reported again must give the live report (issue 16's figure)."""
+    from hwall_py.session.bag import bag_report_differences
+    from hwall_py.session.run import BAG_NAME
+
+    differences, outside = bag_report_differences(report_dir / BAG_NAME, report_dir / "recording.npz")
+    print(f"bag_report_matches: {int(not differences)}  (over the time both recorders listened; outside it "
+          + ", ".join(f"{count} {stream}" for stream, count in outside.items()) + " messages)")
+    for line in differences[:20]:
+        print(f"  bag report differs: {line}")
+    return 0 if not differences else 1
 
 
 def _tour(args) -> int:

@@ -8,6 +8,7 @@
          roslaunch hwall session.launch session:=$(rospack find hwall)/sessions/short.yaml
          roslaunch hwall session.launch real_time_factor:=0               # as fast as it goes
          roslaunch hwall session.launch session:=/any/folder/my_session.yaml
+         roslaunch hwall session.launch record:=true bag:=/tmp/my_session.bag    # a rosbag too
        The session file alone names the user's scenario (its `scenario:`, relative to the
        session file): the simulator and the target source both read it from there. -->
   <arg name="session" default="$(find hwall)/sessions/demo.yaml" doc="the session file (it names its scenario)"/>
@@ -20,6 +21,12 @@
   <arg name="controller_config" default="$(find hwall)/launch_ros1/config/controller.yaml"/>
   <arg name="lockstep_timeout_s" default="0.05" doc="wall time a step waits for the controller's command; 0: free-running"/>
   <arg name="required" default="true" doc="end the launch when the session ends (a rostest sets false)"/>
+  <arg name="record" default="false" doc="record the session's topics to a rosbag (hwall report --bag reports it)"/>
+  <arg name="bag" default="$(optenv ROS_HOME /tmp)/hwall_session.bag" doc="the bag record:=true writes"/>
+  <!-- What record:=true records: the report's streams (status, truth, target: hwall_py/session/bag.py
+       REPORT_TOPICS; tests/python/test_session_bag.py holds this list to them) and, for replay, the
+       joints, the user and tf. -->
+  <arg name="record_topics" default="/hwall/status /hwall/sim/truth /hwall/target /iiwa/joint_states /hwall/user /tf /tf_static"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -50,4 +57,9 @@
         required="$(arg required)">
     <param name="session_path" value="$(arg session)"/>
   </node>
+
+  <!-- tcpnodelay: the 1 kHz truth is not batched late; a large buffer: nothing is dropped while
+       the disk is busy. On roslaunch's SIGINT rosbag closes the bag (no .active file left). -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
+        args="--tcpnodelay --buffsize=1024 --output-name=$(arg bag) $(arg record_topics)"/>
 </launch>

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from functools import partial
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -211,14 +212,59 @@ def _xyz(p) -> tuple[float, float, float]:
     return (p.x, p.y, p.z)
 
 
+class MessageRows:
+    """One tuple per message of each stream (values in STREAMS' column order) and the
+    controller's fault texts as they change: what the live Recorder and a bag's reader both
+    turn messages into, so that a recording from a bag equals the live one message for
+    message. Appending is atomic (list.append), so subscriber threads need no lock."""
+
+    def __init__(self) -> None:
+        self.rows: dict[str, list[tuple]] = {s: [] for s in STREAMS}
+        self.faults: list[tuple[float, str]] = []  # (time, text) whenever status.fault changes
+        self._last_fault = ""
+
+    def add(self, stream: str, m) -> None:
+        """Appends one message of the named stream ("status", "truth" or "target")."""
+        getattr(self, f"_add_{stream}")(m)
+
+    def counts(self) -> dict[str, int]:
+        return {s: len(rows) for s, rows in self.rows.items()}
+
+    def recording(self, meta: dict[str, Any] | None = None) -> Recording:
+        meta = dict(meta or {})
+        meta["faults"] = [[t, text] for t, text in self.faults]
+        return Recording.from_rows({s: list(rows) for s, rows in self.rows.items()}, meta)
+
+    def _add_status(self, m) -> None:
+        t = _stamp_s(m.header)
+        if m.fault != self._last_fault:
+            self._last_fault = m.fault
+            self.faults.append((t, m.fault))
+        self.rows["status"].append((
+            t, m.header.seq, m.mode, m.target_id, m.reachable, m.sample_index,
+            m.normal_force_n, m.normal_force_static_n, m.in_contact, m.board_arrived,
+            *_xyz(m.panel_pose.position), *_normal(m.panel_pose.orientation),
+            *_xyz(m.panel_reference.position), *_normal(m.panel_reference.orientation),
+            m.panel_speed_mps, m.door_angle_rad, m.door_displacement_m, m.contact_time))
+
+    def _add_truth(self, m) -> None:
+        f = m.contact_wrench_panel.force
+        self.rows["truth"].append((_stamp_s(m.header), m.header.seq, f.x, f.y, f.z,
+                                   *_xyz(m.palm.position), m.in_contact))
+
+    def _add_target(self, m) -> None:
+        self.rows["target"].append((
+            _stamp_s(m.header), m.header.seq, m.kind, m.target_id, m.wall_yaw_rad, m.sample_index,
+            *_xyz(m.contact_point_m), *_xyz(m.hinge_point_m), m.door_width_m,
+            m.door_stiffness_n_per_m, m.door_damping_n_s_per_m))
+
+
 class Recorder:
     """Subscribes status, truth and target (rospy.init_node must have been called)."""
 
     def __init__(self, queue_size: int = 100_000):
         self._queue_size = queue_size
-        self._rows: dict[str, list[tuple]] = {s: [] for s in STREAMS}
-        self._faults: list[tuple[float, str]] = []  # (time, text) whenever status.fault changes
-        self._last_fault = ""
+        self._rows = MessageRows()
         self._subscribers = []
 
     def start(self) -> None:
@@ -229,9 +275,9 @@ class Recorder:
         # is busy; tcp_nodelay keeps the small messages from being batched late.
         options = dict(queue_size=self._queue_size, buff_size=1 << 24, tcp_nodelay=True)
         self._subscribers = [
-            rospy.Subscriber(STATUS_TOPIC, HapticStatus, self._on_status, **options),
-            rospy.Subscriber(TRUTH_TOPIC, SimTruth, self._on_truth, **options),
-            rospy.Subscriber(TARGET_TOPIC, HapticTarget, self._on_target, **options),
+            rospy.Subscriber(STATUS_TOPIC, HapticStatus, partial(self._rows.add, "status"), **options),
+            rospy.Subscriber(TRUTH_TOPIC, SimTruth, partial(self._rows.add, "truth"), **options),
+            rospy.Subscriber(TARGET_TOPIC, HapticTarget, partial(self._rows.add, "target"), **options),
         ]
 
     def stop(self) -> None:
@@ -240,37 +286,12 @@ class Recorder:
         self._subscribers = []
 
     def counts(self) -> dict[str, int]:
-        return {s: len(rows) for s, rows in self._rows.items()}
+        return self._rows.counts()
 
     def status_time_span_s(self) -> float:
         """Sim time from the first status to the latest (0 before two have arrived)."""
-        rows = self._rows["status"]
+        rows = self._rows.rows["status"]
         return rows[-1][0] - rows[0][0] if len(rows) > 1 else 0.0
 
     def recording(self, meta: dict[str, Any] | None = None) -> Recording:
-        meta = dict(meta or {})
-        meta["faults"] = [[t, text] for t, text in self._faults]
-        return Recording.from_rows({s: list(rows) for s, rows in self._rows.items()}, meta)
-
-    def _on_status(self, m) -> None:
-        t = _stamp_s(m.header)
-        if m.fault != self._last_fault:
-            self._last_fault = m.fault
-            self._faults.append((t, m.fault))
-        self._rows["status"].append((
-            t, m.header.seq, m.mode, m.target_id, m.reachable, m.sample_index,
-            m.normal_force_n, m.normal_force_static_n, m.in_contact, m.board_arrived,
-            *_xyz(m.panel_pose.position), *_normal(m.panel_pose.orientation),
-            *_xyz(m.panel_reference.position), *_normal(m.panel_reference.orientation),
-            m.panel_speed_mps, m.door_angle_rad, m.door_displacement_m, m.contact_time))
-
-    def _on_truth(self, m) -> None:
-        f = m.contact_wrench_panel.force
-        self._rows["truth"].append((_stamp_s(m.header), m.header.seq, f.x, f.y, f.z,
-                                    *_xyz(m.palm.position), m.in_contact))
-
-    def _on_target(self, m) -> None:
-        self._rows["target"].append((
-            _stamp_s(m.header), m.header.seq, m.kind, m.target_id, m.wall_yaw_rad, m.sample_index,
-            *_xyz(m.contact_point_m), *_xyz(m.hinge_point_m), m.door_width_m,
-            m.door_stiffness_n_per_m, m.door_damping_n_s_per_m))
+        return self._rows.recording(meta)

@@ -15,12 +15,11 @@ docs/session_report.md ("Definitions"); in short:
 This module keeps the presentation: the table, the summary text and the plots. The mode and
 kind values come from the generated messages (hwall.msg.HapticStatus, HapticTarget).
 
-`python -m hwall_py.session.report RECORDING.npz --report-dir DIR` re-runs it on a saved
-recording.
+`hwall report RECORDING.npz [--report-dir DIR]` re-runs it on a saved recording, and
+`hwall report --bag SESSION.bag` on a rosbag of the session (hwall_py.session.bag).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -32,6 +31,7 @@ import numpy as np
 
 from hwall_py import _core
 from hwall_py.session.record import Recording, message_module
+from hwall_py.session.report_cli import DEFAULT_CONTACT_THRESHOLD_N
 
 _msg = message_module()
 HapticStatus, HapticTarget = _msg.HapticStatus, _msg.HapticTarget
@@ -40,7 +40,6 @@ MODE_NAMES = {getattr(HapticStatus, name): name
               for name in ("IDLE", "APPROACH", "HOLD", "DOOR", "UNREACHABLE", "SAFE_STOP")}
 MODE_HOLD, MODE_DOOR = HapticStatus.HOLD, HapticStatus.DOOR
 KIND_NAMES = {HapticTarget.STATIC_WALL: "wall", HapticTarget.DOOR: "door"}
-DEFAULT_CONTACT_THRESHOLD_N = 3.0
 
 
 def metrics_params(threshold_n: float = DEFAULT_CONTACT_THRESHOLD_N) -> "_core.eval.MetricsParams":
@@ -463,17 +462,9 @@ def write_report(recording: Recording, report_dir: Path, quiet: bool = False) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description="Report of a recorded hwall session (recording.npz).")
-    parser.add_argument("recording", type=Path)
-    parser.add_argument("--report-dir", type=Path, help="default: the recording's folder")
-    args = parser.parse_args(argv)
-    try:
-        recording = Recording.load(args.recording)
-    except (FileNotFoundError, ValueError) as error:
-        print(f"report: {error}", file=sys.stderr)
-        return 2
-    write_report(recording, args.report_dir or args.recording.parent)
-    return 0
+    from hwall_py.session.report_cli import main as cli_main
+
+    return cli_main(argv)
 
 
 if __name__ == "__main__":

@@ -20,7 +20,10 @@ and sources nothing itself. What it does:
    (SIGINT, then SIGTERM, then SIGKILL to their process groups) and leaves nothing running;
    the children also get SIGINT should this process die without cleaning up (setpriv);
 5. saves the recording (recording.npz), the launch's output (launch.log) and the report
-   (summary.txt, summary.json, plots) in the report folder and prints its path.
+   (summary.txt, summary.json, plots) in the report folder and prints its path;
+6. with --record, the launch also records the session's topics to session.bag in the report
+   folder (session.launch record:=true), and the session's meta data is appended to the bag,
+   so that `hwall report --bag session.bag` gives this report again (docs/session_report.md).
 Exit status: 0 done, 1 the launch failed or timed out (its log's tail is printed), 2 bad
 arguments or environment.
 """
@@ -243,8 +246,12 @@ def _raise_on_sigterm(signum, frame):
     raise SystemExit(f"session: stopped by signal {signum}")
 
 
+BAG_NAME = "session.bag"
+
+
 def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, map_path: Path | None = None,
-                wall_timeout_override_s: float | None = None, launch_file: Path | None = None) -> int:
+                wall_timeout_override_s: float | None = None, launch_file: Path | None = None,
+                record_bag: bool = False) -> int:
     """Runs, records and reports one session; returns the exit status (see the module doc)."""
     session = session.resolve()
     content = check_session_file(session)
@@ -288,6 +295,11 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
         argv = ["roslaunch", *where, f"session:={session}", f"real_time_factor:={real_time_factor:g}"]
         if map_path is not None:
             argv.append(f"map:={map_path.resolve()}")
+        bag_path = report_dir / BAG_NAME
+        if record_bag:
+            for stale in (bag_path, bag_path.with_name(bag_path.name + ".active")):
+                stale.unlink(missing_ok=True)  # a bag of an earlier run must not pass for this one's
+            argv += ["record:=true", f"bag:={bag_path}"]
         launch = Child("roslaunch", argv, report_dir / "launch.log")
         failure = _wait_for_launch(launch, recorder, real_time_factor, meta, wall_timeout_override_s)
     finally:
@@ -302,6 +314,8 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
     meta["launch_exit_code"] = launch.process.returncode if launch else None
     recording = recorder.recording(meta)
     recording.save(report_dir / "recording.npz")
+    if record_bag:
+        failure = failure or _finish_bag(report_dir / BAG_NAME, meta)
     counts = recorder.counts()
     print(f"recorded {counts['status']} status, {counts['truth']} truth, {counts['target']} target messages "
           f"in {meta['wall_time_s']:.1f} s wall time", flush=True)
@@ -314,6 +328,19 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
               f"{launch.tail() if launch else ''}", file=sys.stderr)
         return 1
     return 0
+
+
+def _finish_bag(bag_path: Path, meta: dict) -> str | None:
+    """Appends the meta to the closed bag; why the bag is unusable, or None."""
+    from hwall_py.session.bag import append_meta
+
+    if not bag_path.is_file():
+        return (f"--record: the launch left no {bag_path}" +
+                (" (only the unclosed .active file: rosbag record did not stop cleanly)"
+                 if bag_path.with_name(bag_path.name + ".active").is_file() else ""))
+    append_meta(bag_path, {k: v for k, v in meta.items() if k != "faults"})
+    print(f"bag: {bag_path} (`hwall report --bag {bag_path}` reports it again)", flush=True)
+    return None
 
 
 def _wait_for_launch(launch: Child, recorder, real_time_factor: float, meta: dict,
@@ -377,10 +404,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wall-timeout-s", type=float, help="override duration * 3 + 60 s")
     parser.add_argument("--launch-file", type=Path,
                         help="another launch file with the same arguments (default: hwall session.launch)")
+    parser.add_argument("--record", action="store_true",
+                        help=f"also record the session's topics to REPORT_DIR/{BAG_NAME} (rosbag)")
     args = parser.parse_args(argv)
     try:
         return run_session(args.session, args.report_dir, args.real_time_factor, args.map, args.wall_timeout_s,
-                           args.launch_file)
+                           args.launch_file, args.record)
     except SessionError as error:
         print(error, file=sys.stderr)
         return error.exit_code
