@@ -856,12 +856,13 @@ void printTouchFigures(const SessionResult& run, const char* prefix, const char*
 
   const std::vector<double> detect = collect(sel, [](const TouchResult& r) { return r.metrics.detection_delay_ms; });
   const std::size_t early = static_cast<std::size_t>(std::count_if(detect.begin(), detect.end(), [](double d) { return d < 0.0; }));
-  std::printf("%scontact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the true force passed the "
-              "threshold: a false contact, the estimate passed the threshold without the hand)\n",
+  std::printf("%scontact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the hand or before any true "
+              "force passed the threshold: a false contact)\n",
               prefix, x, percentile(detect, 0.50), countFinite(detect), early);
   std::printf("%scontact_detect_p99_ms%s: %.2f\n", prefix, x, percentile(detect, 0.99));
   std::printf("%scontact_detect_ms%s: %.2f   (max over touches: controller onset - first truth sample whose 5-sample median "
-              "is >= the threshold)\n", prefix, x, maxOf(detect));
+              "is >= the threshold, or - the raw force's crossing when the palm's impact was detected first)\n",
+              prefix, x, maxOf(detect));
 
   const std::vector<double> speed = collect(sel, [](const TouchResult& r) { return r.metrics.contact_speed_mps; });
   const std::vector<double> speed0 = collect(sel, [](const TouchResult& r) { return r.speed_before_mps; });

@@ -175,6 +175,7 @@ void bindEval(py::module_& root) {
       .def_readonly("stiffness_n_per_m", &TouchMetrics::stiffness_N_per_m)
       .def_readonly("stiffness_samples", &TouchMetrics::stiffness_samples)
       .def_readonly("threshold_crossed_s", &TouchMetrics::threshold_crossed_s)
+      .def_readonly("threshold_crossed_raw_s", &TouchMetrics::threshold_crossed_raw_s)
       .def_readonly("detected_s", &TouchMetrics::detected_s)
       .def_readonly("detection_delay_ms", &TouchMetrics::detection_delay_ms)
       .def_readonly("palm_to_contact_point_mm", &TouchMetrics::palm_to_contact_point_mm)

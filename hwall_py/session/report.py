@@ -82,6 +82,7 @@ class Touch:
     deflection_max_mm: float = math.nan  # the largest over the contact (impact transients too)
     stiffness_n_per_m: float = math.nan  # walls: fitted from deflection against true force
     threshold_crossed_s: float = math.nan
+    threshold_crossed_raw_s: float = math.nan
     detected_s: float = math.nan
     detection_delay_ms: float = math.nan
     palm_to_contact_point_mm: float = math.nan  # closest approach of the true palm

@@ -41,6 +41,7 @@ struct WallSession {
   double threshold_N = 3.0;
   double spike_N = 0.0;
   double spike_t_s = 2.003;
+  double detected_at_s = NAN;  // when the controller calls contact (default: crossing + delay)
   Eigen::Vector3d contact{0.8, 0.1, 0.4};
   Eigen::Vector3d board_offset{0.0, 0.001, 0.0};  // the board sits 1 mm beside the point (in-plane)
 
@@ -58,6 +59,8 @@ struct WallSession {
     return NAN;
   }
 
+  double detectedAt() const { return std::isfinite(detected_at_s) ? detected_at_s : crossing() + delay_s; }
+
   SessionSeries make() const {
     SessionSeries s;
     const Eigen::Vector3d n(1.0, 0.0, 0.0);
@@ -70,7 +73,7 @@ struct WallSession {
     }
     for (int i = 0; i <= 400; ++i) {
       const double t = i * 1e-2;
-      const bool detected = t >= crossing() + delay_s && t < 3.2;
+      const bool detected = t >= detectedAt() && t < 3.2;
       const double f = force(t);
       s.status.t_s.push_back(t);
       s.status.mode.push_back(detected ? kHold : kApproach);
@@ -86,7 +89,7 @@ struct WallSession {
       s.status.panel_speed_mps.push_back(t < 1.0 ? 0.2 : 0.0);
       s.status.door_angle_rad.push_back(0.0);
       s.status.door_displacement_m.push_back(0.0);
-      s.status.contact_time_s.push_back(t >= crossing() + delay_s ? crossing() + delay_s : -1.0);
+      s.status.contact_time_s.push_back(t >= detectedAt() ? detectedAt() : -1.0);
     }
     for (int i = 0; i <= 400; ++i) {
       s.target.t_s.push_back(i * 1e-2);
@@ -139,6 +142,31 @@ TEST(TouchMetrics, DetectionDelayIsTheControllerOnsetMinusTheMedianCrossing) {
     EXPECT_NEAR(t.threshold_crossed_s, w.crossing(), 1e-9);
     EXPECT_NEAR(t.detection_delay_ms, 4.0, 1e-6);
   }
+}
+
+TEST(TouchMetrics, AContactCalledAtThePalmsImpactCountsFromTheImpact) {
+  // The palm strikes (30 N for 2 ms at 2.003 s), the controller calls contact at 2.008 s,
+  // the push's median passes 3 N only at 2.06 s: 5 ms from the impact, not -52 ms.
+  WallSession w;
+  w.spike_N = 30.0;
+  w.detected_at_s = 2.008;
+  const TouchMetrics t = onlyTouch(w.make(), params());
+  EXPECT_NEAR(t.threshold_crossed_raw_s, 2.003, 1e-9);
+  EXPECT_NEAR(t.threshold_crossed_s, w.crossing(), 1e-9);
+  EXPECT_NEAR(t.detection_delay_ms, 5.0, 1e-6);
+  bool noted = false;
+  for (const std::string& note : t.notes) noted = noted || note.find("detected at the palm's impact") != std::string::npos;
+  EXPECT_TRUE(noted);
+  // Called before the hand touched: still negative (a contact without the hand), no note.
+  w.detected_at_s = 1.95;
+  const TouchMetrics early = onlyTouch(w.make(), params());
+  EXPECT_NEAR(early.detection_delay_ms, 1e3 * (1.95 - w.crossing()), 1e-6);
+  for (const std::string& note : early.notes) EXPECT_EQ(note.find("impact"), std::string::npos) << note;
+  // Called during the contact but before any force reached the threshold (no spike): negative too.
+  WallSession soft;
+  soft.detected_at_s = 2.01;
+  const TouchMetrics before_force = onlyTouch(soft.make(), params());
+  EXPECT_LT(before_force.detection_delay_ms, 0.0);
 }
 
 TEST(TouchMetrics, AnImpactSpikeIsNeitherTheCrossingNorThePeak) {

@@ -375,6 +375,7 @@ TouchMetrics analyseTouch(const SessionSeries& s, const TouchWindow& w, const Me
   for (std::size_t i : tr_idx) {
     m.peak_force_true_raw_N = std::max(m.peak_force_true_raw_N, tr.f_normal_N[i]);
     m.peak_force_true_N = std::max(m.peak_force_true_N, f_med[i]);
+    if (!raw_crossed && tr.f_normal_N[i] >= p.contact_threshold_N) m.threshold_crossed_raw_s = tr.t_s[i];
     raw_crossed = raw_crossed || tr.f_normal_N[i] >= p.contact_threshold_N;
     if (!std::isfinite(m.threshold_crossed_s) && f_med[i] >= p.contact_threshold_N) m.threshold_crossed_s = tr.t_s[i];
   }
@@ -417,7 +418,19 @@ TouchMetrics analyseTouch(const SessionSeries& s, const TouchWindow& w, const Me
   } else if (raw_crossed) {
     m.notes.push_back("the controller never detected the contact");
   }
-  m.detection_delay_ms = 1e3 * (m.detected_s - m.threshold_crossed_s);
+  // The delay counts from the push's threshold crossing (its median). A controller that
+  // called contact earlier, during the true contact and after the raw force had passed the
+  // threshold, detected the palm's impact (a real force of 1 to 2 ms, which the median
+  // removes): its delay counts from that impact. Before the hand, or before any raw force
+  // above the threshold, the delay stays negative: a contact called without the force.
+  double reference_s = m.threshold_crossed_s;
+  if (m.detected_s < m.threshold_crossed_s && m.detected_s >= onset_s && m.threshold_crossed_raw_s <= m.detected_s) {
+    reference_s = m.threshold_crossed_raw_s;
+    m.notes.push_back("detected at the palm's impact (the raw true force passed " + num(p.contact_threshold_N) +
+                      " N at " + num(m.threshold_crossed_raw_s) + " s, its median only at " +
+                      num(m.threshold_crossed_s) + " s)");
+  }
+  m.detection_delay_ms = 1e3 * (m.detected_s - reference_s);
 
   // Deflection over the statuses in true contact.
   std::vector<std::size_t> c_idx;

@@ -120,6 +120,7 @@ struct TouchMetrics {
   double stiffness_N_per_m = kNaN;       // walls: 1 / slope of deflection on true force
   int stiffness_samples = 0;
   double threshold_crossed_s = kNaN;     // first truth sample whose median is >= the threshold
+  double threshold_crossed_raw_s = kNaN; // first truth sample whose raw force is >= the threshold
   double detected_s = kNaN;              // contact_time of the first status in contact
   double detection_delay_ms = kNaN;
   double palm_to_contact_point_mm = kNaN;
