@@ -2,6 +2,9 @@
 // configuration as hwall::control::visitFields describes it, for Python checks of
 // launch_ros1/config/controller.yaml (tests/python/test_controller_yaml.py). Thin: the list
 // and the checks are hwall_core's.
+// hwall_py._core.TargetValidator: the controller's own target rules (validateTarget,
+// target_validation.hpp) for a VR side written in Python (the Unity bridge), so that it
+// sends only targets the controller accepts, snapped as the controller snaps.
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -13,6 +16,10 @@
 
 #include "bindings.hpp"
 #include "hwall/control/controller_config.hpp"
+#include "hwall/control/haptic_controller.hpp"
+#include "hwall/control/target_validation.hpp"
+#include "hwall/geometry/angles.hpp"
+#include "hwall/map/map_lookup.hpp"
 
 namespace py = pybind11;
 
@@ -64,8 +71,8 @@ py::list schema() {
 
 // Sets each field named in `params` (dotted names, e.g. {"observer.gain_per_s": 400.0});
 // returns the problems: unknown names, values of the wrong type, then validateControllerConfig's.
-std::string validateParams(const py::dict& params, int num_joints) {
-  ControllerConfig config;
+// Sets each field named in `params`; returns the problems (unknown names, wrong types).
+std::string setFields(const py::dict& params, ControllerConfig& config) {
   std::string problems;
   std::vector<std::string> seen;
   visitFields(config, [&](const FieldSpec& f, auto& value) {
@@ -96,8 +103,57 @@ std::string validateParams(const py::dict& params, int num_joints) {
     if (std::find(seen.begin(), seen.end(), name) == seen.end())
       problems += name + " is not a ControllerConfig field\n";
   }
+  return problems;
+}
+
+std::string validateParams(const py::dict& params, int num_joints) {
+  ControllerConfig config;
+  const std::string problems = setFields(params, config);
   return problems + control::validateControllerConfig(config, num_joints);
 }
+
+// validateTarget with one configuration and one map, built once.
+class TargetValidator {
+ public:
+  TargetValidator(const py::dict& params, map::MapData map_data, int num_joints)
+      : lookup_(std::move(map_data)) {
+    std::string problems = setFields(params, config_);  // first: the check below reads config_
+    problems += control::validateControllerConfig(config_, num_joints);
+    if (!problems.empty())
+      throw py::value_error("TargetValidator: the controller configuration is not valid:\n" + problems);
+  }
+
+  // (fault code, fault text, message, sample_index, sample_yaw_rad, redirection_rad, reachable, lookup status)
+  py::tuple validate(int kind, double wall_yaw_rad, std::int32_t sample_index, double cx, double cy, double cz,
+                     double hx, double hy, double hz, double width_m, double stiffness_N_per_m,
+                     double damping_Ns_per_m) const {
+    control::HapticTarget t;
+    t.kind = static_cast<control::TargetKind>(static_cast<std::uint8_t>(std::clamp(kind, 0, 255)));
+    t.wall_yaw_rad = wall_yaw_rad;
+    t.sample_index = sample_index;
+    t.p_BaseContact_m = Eigen::Vector3d(cx, cy, cz);
+    t.p_BaseHinge_m = Eigen::Vector3d(hx, hy, hz);
+    t.door_width_m = width_m;
+    t.door_stiffness_N_per_m = stiffness_N_per_m;
+    t.door_damping_Ns_per_m = damping_Ns_per_m;
+    const control::TargetVerdict v = control::validateTarget(config_, lookup_, t);
+    return py::make_tuple(static_cast<int>(v.fault), std::string(control::toString(v.fault)),
+                          std::string(v.message.data()), v.sample_index,
+                          v.sample_yaw_rad,
+                          v.fault == control::Fault::kNone && t.kind != control::TargetKind::kNone
+                              ? geometry::wrapToPi(v.sample_yaw_rad - wall_yaw_rad)
+                              : 0.0,
+                          v.lookup.reachable,
+                          static_cast<int>(v.lookup.status));
+  }
+
+  double redirectionBound_rad() const { return control::redirectionBound_rad(lookup_.map()); }
+  double maxTargetDistance_m() const { return config_.max_target_distance_m; }
+
+ private:
+  ControllerConfig config_;
+  map::ReachabilityLookup lookup_;
+};
 
 }  // namespace
 
@@ -108,6 +164,23 @@ void bindControl(py::module_& m) {
   m.def("validate_controller_params", &validateParams, py::arg("params"), py::arg("num_joints") = 7,
         "Problems of a ControllerConfig given as {dotted name: value} (unknown names, wrong types, "
         "validateControllerConfig's lines); empty when valid. Fields left out keep their defaults.");
+  py::class_<TargetValidator>(
+      m, "TargetValidator",
+      "The controller's target rules (hwall::control::validateTarget) with one configuration ({dotted name: "
+      "value}, fields left out keep their defaults; ValueError if invalid) and its own copy of a map.")
+      .def(py::init<const py::dict&, map::MapData, int>(), py::arg("params"), py::arg("map_data"),
+           py::arg("num_joints") = 7)
+      .def("validate", &TargetValidator::validate, py::arg("kind"), py::arg("wall_yaw_rad"), py::arg("sample_index"),
+           py::arg("cx"), py::arg("cy"), py::arg("cz"), py::arg("hx") = 0.0, py::arg("hy") = 0.0, py::arg("hz") = 0.0,
+           py::arg("door_width_m") = 0.0, py::arg("door_stiffness_N_per_m") = 0.0,
+           py::arg("door_damping_Ns_per_m") = 0.0,
+           "One target (kind 0 NONE, 1 STATIC_WALL, 2 DOOR; base frame, m): (fault, fault_text, message, "
+           "sample_index, sample_yaw_rad, redirection_rad, reachable, lookup_status). fault is 0 when valid, "
+           "else the hwall::control::Fault code, fault_text its description and message the field and value; "
+           "sample_index is the sample the board takes, redirection_rad the avatar's turn.")
+      .def_property_readonly("redirection_bound_rad", &TargetValidator::redirectionBound_rad,
+                             "Half the map's widest yaw-sample gap: the farthest a wall yaw may be from its sample.")
+      .def_property_readonly("max_target_distance_m", &TargetValidator::maxTargetDistance_m);
 }
 
 }  // namespace hwall::python

@@ -8,6 +8,6 @@ namespace hwall::python {
 void bindMap(pybind11::module_& m);    // bind_map.cpp: map file reader, reachability lookup
 void bindModel(pybind11::module_& m);  // bind_model.cpp: robot model (KDL)
 void bindEval(pybind11::module_& m);   // bind_eval.cpp: touch metrics of a recorded session
-void bindControl(pybind11::module_& m);  // bind_control.cpp: the controller configuration's schema
+void bindControl(pybind11::module_& m);  // bind_control.cpp: the controller configuration's schema, target rules
 
 }  // namespace hwall::python
