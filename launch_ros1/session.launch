@@ -8,6 +8,9 @@
          roslaunch hwall session.launch session:=$(rospack find hwall)/sessions/short.yaml
          roslaunch hwall session.launch real_time_factor:=0               # as fast as it goes
          roslaunch hwall session.launch session:=/any/folder/my_session.yaml
+         roslaunch hwall session.launch rviz:=true                        # and RViz (launch_ros1/rviz/hwall.rviz)
+         roslaunch hwall session.launch unity:=true                       # targets from a Unity scene
+                                                                          # (docs/unity_bridge.md), not the script
        The session file alone names the user's scenario (its `scenario:`, relative to the
        session file): the simulator and the target source both read it from there. -->
   <arg name="session" default="$(find hwall)/sessions/demo.yaml" doc="the session file (it names its scenario)"/>
@@ -20,6 +23,10 @@
   <arg name="controller_config" default="$(find hwall)/launch_ros1/config/controller.yaml"/>
   <arg name="lockstep_timeout_s" default="0.05" doc="wall time a step waits for the controller's command; 0: free-running"/>
   <arg name="required" default="true" doc="end the launch when the session ends (a rostest sets false)"/>
+  <arg name="rviz" default="false" doc="show the session in RViz (launch_ros1/rviz/hwall.rviz)"/>
+  <arg name="unity" default="false" doc="targets from a Unity scene through hwall_unity_bridge instead of the session's script"/>
+  <arg name="unity_host" default="127.0.0.1" doc="the bridge's UDP address (another one accepts any host that greets)"/>
+  <arg name="unity_port" default="5005" doc="the bridge's UDP port (the Unity scene's Port)"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -47,7 +54,22 @@
   </node>
 
   <node pkg="hwall" type="hwall_target_source_node" name="target_source" output="screen"
-        required="$(arg required)">
+        required="$(arg required)" unless="$(arg unity)">
     <param name="session_path" value="$(arg session)"/>
   </node>
+
+  <!-- A Unity scene instead of the script: the bridge takes the controller's rules and map
+       from /controller (docs/unity_bridge.md). The session then ends with Ctrl-C. -->
+  <node if="$(arg unity)" pkg="hwall" type="hwall_unity_bridge" name="unity_bridge" output="screen">
+    <param name="host" value="$(arg unity_host)"/>
+    <param name="port" value="$(arg unity_port)"/>
+  </node>
+
+  <!-- RViz: the rig from robot_description at the simulator's /tf, and the markers node's
+       target, map slice, board reference and tracked user. -->
+  <param if="$(arg rviz)" name="robot_description" textfile="$(arg urdf)"/>
+  <node if="$(arg rviz)" pkg="hwall" type="hwall_rviz_markers" name="rviz_markers" output="screen">
+    <param name="map_path" value="$(arg map)"/>
+  </node>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hwall)/launch_ros1/rviz/hwall.rviz"/>
 </launch>
