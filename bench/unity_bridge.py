@@ -147,6 +147,7 @@ def main() -> int:
     print(f"bridge_garbage_crashes: {crashes}  (goal 0)")
     print(f"bridge_garbage_targets: {targets[0]}  (goal 0)")
     print(f"bridge_garbage_misjudged: {misjudged}")
+    print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs (other jobs share the machine)")
     print("rejected by reason: " + ", ".join(f"{r.value} {n}" for r, n in sorted(translator.rejected.items(),
                                                                               key=lambda i: i[0].value)))
     return 0 if crashes == 0 and targets[0] == 0 and garbage_received == GARBAGE_DATAGRAMS else 1
