@@ -7,6 +7,7 @@
     hwall map compare MAP                   against the H-Wall authors' maps
     hwall map plot MAP [MAP ...] --out-dir DIR   PNG figures (docs/map_plots.md)
     hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
+    hwall view [--port 8080]                a web viewer of the running session (docs/viewer.md)
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import argparse
 import dataclasses
 import math
 import sys
+from pathlib import Path
 
 
 def _map_info(args: argparse.Namespace) -> int:
@@ -42,6 +44,23 @@ def _urdf(argv: list[str]) -> int:
     from hwall_py.description.__main__ import main as urdf_main
 
     return urdf_main(argv)
+
+
+def _view(args: argparse.Namespace) -> int:
+    import rospy
+
+    from hwall_py.view import ros_source
+    from hwall_py.view.scene import SessionScene
+
+    scene = SessionScene(args.urdf, host=args.host, port=args.port)
+    rospy.init_node("hwall_view", anonymous=True)
+    ros_source.connect(scene)
+    import rosgraph
+
+    print(f"hwall view: open {scene.url} (live from the ROS master {rosgraph.get_master_uri()})", flush=True)
+    rospy.spin()
+    scene.close()
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,6 +101,12 @@ def build_parser() -> argparse.ArgumentParser:
     plot.set_defaults(run=plot_cli.run)
 
     commands.add_parser("urdf", help="generate the rig's URDF (options: hwall urdf -h)", add_help=False)
+    view = commands.add_parser("view", help="web viewer of the running session (viser; docs/viewer.md)")
+    view.add_argument("--urdf", default=str(Path(__file__).resolve().parent.parent / "description" / "hwall_rig.urdf"),
+                      help="the rig's URDF (default: the shipped one)")
+    view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
+    view.add_argument("--port", type=int, default=8080)
+    view.set_defaults(run=_view)
     return parser
 
 
