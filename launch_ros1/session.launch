@@ -9,6 +9,9 @@
          roslaunch hwall session.launch real_time_factor:=0               # as fast as it goes
          roslaunch hwall session.launch session:=/any/folder/my_session.yaml
          roslaunch hwall session.launch record:=true bag:=/tmp/my_session.bag    # a rosbag too
+         roslaunch hwall session.launch rviz:=true                        # and RViz (launch_ros1/rviz/hwall.rviz)
+         roslaunch hwall session.launch unity:=true                       # targets from a Unity scene
+                                                                          # (docs/unity_bridge.md), not the script
        The session file alone names the user's scenario (its `scenario:`, relative to the
        session file): the simulator and the target source both read it from there. -->
   <arg name="session" default="$(find hwall)/sessions/demo.yaml" doc="the session file (it names its scenario)"/>
@@ -27,6 +30,10 @@
        REPORT_TOPICS; tests/python/test_session_bag.py holds this list to them) and, for replay, the
        joints, the user and tf. -->
   <arg name="record_topics" default="/hwall/status /hwall/sim/truth /hwall/target /iiwa/joint_states /hwall/user /tf /tf_static"/>
+  <arg name="rviz" default="false" doc="show the session in RViz (launch_ros1/rviz/hwall.rviz)"/>
+  <arg name="unity" default="false" doc="targets from a Unity scene through hwall_unity_bridge instead of the session's script"/>
+  <arg name="unity_host" default="127.0.0.1" doc="the bridge's UDP address (another one accepts any host that greets)"/>
+  <arg name="unity_port" default="5005" doc="the bridge's UDP port (the Unity scene's Port)"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -54,7 +61,7 @@
   </node>
 
   <node pkg="hwall" type="hwall_target_source_node" name="target_source" output="screen"
-        required="$(arg required)">
+        required="$(arg required)" unless="$(arg unity)">
     <param name="session_path" value="$(arg session)"/>
   </node>
 
@@ -62,4 +69,18 @@
        the disk is busy. On roslaunch's SIGINT rosbag closes the bag (no .active file left). -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
         args="--tcpnodelay --buffsize=1024 --output-name=$(arg bag) $(arg record_topics)"/>
+  <!-- A Unity scene instead of the script: the bridge takes the controller's rules and map
+       from /controller (docs/unity_bridge.md). The session then ends with Ctrl-C. -->
+  <node if="$(arg unity)" pkg="hwall" type="hwall_unity_bridge" name="unity_bridge" output="screen">
+    <param name="host" value="$(arg unity_host)"/>
+    <param name="port" value="$(arg unity_port)"/>
+  </node>
+
+  <!-- RViz: the rig from robot_description at the simulator's /tf, and the markers node's
+       target, map slice, board reference and tracked user. -->
+  <param if="$(arg rviz)" name="robot_description" textfile="$(arg urdf)"/>
+  <node if="$(arg rviz)" pkg="hwall" type="hwall_rviz_markers" name="rviz_markers" output="screen">
+    <param name="map_path" value="$(arg map)"/>
+  </node>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hwall)/launch_ros1/rviz/hwall.rviz"/>
 </launch>
