@@ -1,0 +1,181 @@
+"""Redirection: every touched wall stands at one of the map's sampled yaws when the hand arrives.
+
+The paper (section 5.4) snaps the yaw of the wall relative to the avatar to the nearest sampled
+orientation and turns the avatar by the difference. We turn it gradually instead, hidden in the
+user's own motion, within the detection thresholds of Steinicke, Bruder, Jerald, Frenz and
+Lappe, "Estimation of Detection Thresholds for Redirected Walking Techniques", IEEE TVCG 16(1),
+2010 (the values adopted, `GainThresholds`):
+
+- rotation gains g_R = displayed / real rotation in [0.67, 1.24] go unnoticed: while the user
+  turns at w (the joystick's turn plus the head's own yaw rate), the avatar may be turned by up
+  to +24 % of w in the same sense or 33 % against it;
+- curvature gains: walking straight, a path bent on a circle of radius >= 22 m goes unnoticed:
+  while the avatar moves at v, it may be turned by up to v / 22 m rad/s;
+- translation gains g_T in [0.86, 1.26]: while the avatar moves at v, it may be moved a further
+  26 % of v along its motion, or 14 % less.
+Turn and curvature are not added: the larger of the two allowances applies. The thresholds were
+measured for real walking; here the motion is the joystick's plus the head's, which we take as
+the "real" motion (an assumption, see docs/vr.md).
+
+Frames: the room `world`, the robot base (not rotated in the room, `base_in_world_m` above its
+origin), vr_world. A wall of vr_world yaw psi has yaw psi - theta in the room when the room's yaw
+in vr_world is theta (X_VrWorldWorld); turning the avatar by delta turns theta by delta. The
+map's redirection r = wrap(sample - yaw_base) (decision 5: the scene's turn about world z) is
+therefore an avatar turn of -r.
+
+When the predicted contact point, at the sampled yaw, is outside the map, the room is shifted
+(translation gain) by the smallest horizontal offset that brings it into the map (searched over
+the wall's plane: along the wall and along its normal, through the map's public lookup). When
+no such shift exists within `max_shift_m`, the touch cannot be served, and `Plan.servable`
+says so before the hand gets there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from hwall_py.vr.geometry import Pose2, wrap_angle
+
+
+@dataclasses.dataclass(frozen=True)
+class GainThresholds:
+    """Detection thresholds (Steinicke et al. 2010, see the module docstring)."""
+
+    rotation_gain_min: float = 0.67
+    rotation_gain_max: float = 1.24
+    translation_gain_min: float = 0.86
+    translation_gain_max: float = 1.26
+    curvature_radius_min_m: float = 22.0
+
+    def turn_allowance_rad_s(self, turn_sign: float, real_turn_rate_rad_s: float, speed_mps: float) -> float:
+        """The largest injected turn rate in the sense turn_sign (+1/-1) that stays unnoticed."""
+        w = real_turn_rate_rad_s
+        rotation = 0.0
+        if w != 0.0:
+            same = math.copysign(1.0, w) == math.copysign(1.0, turn_sign)
+            rotation = abs(w) * ((self.rotation_gain_max - 1.0) if same else (1.0 - self.rotation_gain_min))
+        return max(rotation, abs(speed_mps) / self.curvature_radius_min_m)
+
+    def turn_is_unnoticed(self, injected_rad_s: float, real_turn_rate_rad_s: float, speed_mps: float,
+                          tolerance: float = 1e-9) -> bool:
+        """Is an injected turn rate within the thresholds (the benchmark's independent check)?"""
+        if injected_rad_s == 0.0:
+            return True
+        return abs(injected_rad_s) <= self.turn_allowance_rad_s(
+            math.copysign(1.0, injected_rad_s), real_turn_rate_rad_s, speed_mps) * (1.0 + tolerance) + tolerance
+
+
+@dataclasses.dataclass(frozen=True)
+class RedirectionConfig:
+    base_in_world_m: tuple = (0.0, 0.0, 0.84)  # the robot base in the room (not rotated)
+    max_shift_m: float = 0.30  # the largest room shift (translation gain) a touch may need
+    shift_step_m: float = 0.02  # the shift search's grid
+    inside_m: float = 0.02  # a shifted point must lie this far inside the map (its boundary distance)
+    done_rad: float = math.radians(0.05)  # a remaining turn below this is finished
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """What a touch of one face needs, from the current state."""
+
+    sample_index: int
+    sample_yaw_rad: float  # the wall's yaw in the base frame once redirected
+    wall_yaw_base_rad: float  # its yaw now
+    redirection_rad: float  # the map's r = wrap(sample - yaw now); the avatar turns by -r
+    shift_World_m: np.ndarray  # (2,) the room shift still needed (0 when the point is in the map)
+    p_BaseContact_now_m: np.ndarray  # the contact point under the current transform
+    p_BaseContact_final_m: np.ndarray  # under the planned turn and shift
+    reachable_now: bool  # at the sample yaw, with the current transform
+    servable: bool  # reachable once turned and shifted
+    reason: str  # why not, when not servable
+
+
+class Redirector:
+    """Plans a face's redirection and injects it step by step within the thresholds."""
+
+    def __init__(self, reachability, config: RedirectionConfig = RedirectionConfig(),
+                 thresholds: GainThresholds = GainThresholds()):
+        self.map = reachability  # hwall_py.maps.reachability.ReachabilityMap (public API only)
+        self.config = config
+        self.thresholds = thresholds
+        self._base = np.asarray(config.base_in_world_m, dtype=np.float64)
+        n = int(round(config.max_shift_m / config.shift_step_m))
+        a, b = np.meshgrid(np.arange(-n, n + 1) * config.shift_step_m, np.arange(-n, n + 1) * config.shift_step_m)
+        keep = np.hypot(a, b) <= config.max_shift_m + 1e-12
+        order = np.argsort(np.hypot(a[keep], b[keep]), kind="stable")
+        self._shift_grid = np.stack([a[keep][order], b[keep][order]], axis=1)  # (K, 2) along t, n; nearest first
+
+    def to_base(self, X_VrWorldWorld: Pose2, p_VrWorld) -> np.ndarray:
+        return X_VrWorldWorld.inverse().apply(p_VrWorld) - self._base
+
+    def plan(self, face_yaw_VrWorld_rad: float, p_VrWorldContact_m, X_VrWorldWorld: Pose2, pivot_VrWorld_xy,
+             shift_done_World_m=None) -> Plan:
+        """The plan for a face of vr_world yaw face_yaw_VrWorld_rad, contact point p (vr_world, (3,)),
+        the current room transform, turning about pivot (the head)."""
+        yaw_base = wrap_angle(face_yaw_VrWorld_rad - X_VrWorldWorld.yaw_rad)
+        snap = self.map.snap(yaw_base)
+        r = float(snap.redirection_rad)
+        sample_yaw = float(snap.sample_yaw_rad)
+        p_now = self.to_base(X_VrWorldWorld, p_VrWorldContact_m)
+        reachable_now = bool(self.map.reachable(sample_yaw, p_now.reshape(1, 3))[0])
+        X_turned = _turned_room(X_VrWorldWorld, pivot_VrWorld_xy, -r)
+        p_turned = self.to_base(X_turned, p_VrWorldContact_m)
+        n = np.array([math.cos(sample_yaw), math.sin(sample_yaw)])
+        t = np.array([-n[1], n[0]])
+        candidates = self._shift_grid[:, :1] * t + self._shift_grid[:, 1:] * n  # (K, 2) room shifts of the point
+        points = np.repeat(p_turned.reshape(1, 3), len(candidates), axis=0)
+        points[:, :2] += candidates
+        if reachable_now and np.allclose(r, 0.0):
+            ok = np.zeros(len(points), dtype=bool)
+            ok[0] = True  # already in place: no shift
+        else:
+            result = self.map.query(sample_yaw, points)
+            ok = result.reachable & (result.boundary_distance_m >= self.config.inside_m)
+            if not ok.any():
+                ok = result.reachable  # a narrow section: anywhere inside it
+        if not ok.any():
+            return Plan(int(snap.sample_index), sample_yaw, yaw_base, r, np.zeros(2), p_now, p_turned, reachable_now,
+                        False, f"no room shift within {self.config.max_shift_m} m puts the point "
+                               f"({p_turned[0]:.3f}, {p_turned[1]:.3f}, {p_turned[2]:.3f}) m (base) in the map "
+                               f"at yaw {math.degrees(sample_yaw):.1f} deg")
+        shift = candidates[int(np.argmax(ok))]
+        p_final = p_turned.copy()
+        p_final[:2] += shift
+        return Plan(int(snap.sample_index), sample_yaw, yaw_base, r, shift, p_now, p_final, reachable_now, True, "")
+
+    def step(self, avatar, plan: Plan, pivot_VrWorld_xy, dt_s: float, head_yaw_rate_rad_s: float = 0.0) -> tuple:
+        """Inject this step's share of the plan into the avatar (avatar.turn_about / avatar.shift);
+        the motion that hides it is the avatar's own (its turn rate plus the head's, and its speed).
+        Returns (turn applied rad, shift applied in vr_world (2,))."""
+        turn_needed = -plan.redirection_rad
+        turn = 0.0
+        real_w = avatar.turn_rate_rad_s + head_yaw_rate_rad_s
+        speed = math.hypot(avatar.v_forward_mps, avatar.v_strafe_mps)
+        if abs(turn_needed) > self.config.done_rad:
+            allowance = self.thresholds.turn_allowance_rad_s(math.copysign(1.0, turn_needed), real_w, speed)
+            turn = math.copysign(min(abs(turn_needed), allowance * dt_s), turn_needed)
+            if turn != 0.0:
+                avatar.turn_about(pivot_VrWorld_xy, turn)
+        shift_vr = np.zeros(2)
+        if plan.servable and float(np.hypot(*plan.shift_World_m)) > 1e-4 and speed > 0.0:
+            # Moving the point by s in the room is moving the avatar by -R(theta) s in vr_world.
+            wanted_vr = -avatar.X_VrWorldWorld.rotate_vector(plan.shift_World_m)
+            c, s = math.cos(avatar.pose.yaw_rad), math.sin(avatar.pose.yaw_rad)
+            v = np.array([c * avatar.v_forward_mps - s * avatar.v_strafe_mps,
+                          s * avatar.v_forward_mps + c * avatar.v_strafe_mps])
+            u = v / speed
+            along = float(wanted_vr @ u)
+            step = speed * dt_s
+            along = min(along, (self.thresholds.translation_gain_max - 1.0) * step)
+            along = max(along, -(1.0 - self.thresholds.translation_gain_min) * step)
+            shift_vr = along * u
+            avatar.shift(shift_vr)
+        return turn, shift_vr
+
+
+def _turned_room(X_VrWorldWorld: Pose2, pivot_VrWorld_xy, delta_rad: float) -> Pose2:
+    """The room transform after the avatar turns by delta_rad about a vr_world pivot."""
+    return X_VrWorldWorld.turned_about(pivot_VrWorld_xy, delta_rad)
