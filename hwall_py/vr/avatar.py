@@ -176,15 +176,22 @@ class Avatar:
         self.blocked = False
         for _ in range(n):
             move = v * dt_s / n
-            before, away = self.clearance_m(p, door_angles_rad)
+            before, _ = self.clearance_m(p, door_angles_rad)
             if self._free(p + move, door_angles_rad, before):
                 p = p + move
                 continue
             self.blocked = True
-            # Slide: drop the part of the move toward the nearest obstacle.
-            c_here, away = self.clearance_m(p + move, door_angles_rad)
-            slide = move - min(0.0, float(move @ away)) * away
-            if self._free(p + slide, door_angles_rad, before):
+            # Up to the obstacle (bisection of the step), then slide: the rest of the step less its
+            # part toward the obstacle.
+            lo, hi = 0.0, 1.0
+            for _ in range(10):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if self._free(p + mid * move, door_angles_rad, before) else (lo, mid)
+            p = p + lo * move
+            rest = (1.0 - lo) * move
+            _, away = self.clearance_m(p + rest, door_angles_rad)
+            slide = rest - min(0.0, float(rest @ away)) * away
+            if self._free(p + slide, door_angles_rad, self.clearance_m(p, door_angles_rad)[0]):
                 p = p + slide
         self.pose = Pose2(float(p[0]), float(p[1]), yaw)
 

@@ -1,0 +1,195 @@
+"""The VR side in one step, ROS-free: joystick -> avatar, user -> intent, redirection, target.
+
+`VrSide.step` is what hwall_vr_node does at each tracked-user message and what the benchmark
+(bench/vr_intent.py) does in its simulated walks, so both run the same code:
+
+1. the avatar moves under the last stick command (blocked by the scene, doors at their angle);
+2. the tracked user (robot base frame, as /hwall/user carries it) goes to vr_world through the
+   room's transform;
+3. intent names the touch (or NONE) and the approach face;
+4. the redirection plans the touch's face (else the approach face) and injects this step's share
+   of the turn and shift into the avatar;
+5. the target for the controller (base frame) from the touch under the updated transform: the
+   wall's current yaw and the sample it snaps to, the contact point; a door's hinge, width, k, b
+   for its shut leaf. NONE when there is no touch, when the touch cannot be served (the reason
+   in `Step.verdict`) or while the point is still outside the map (the shift under way).
+Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
+door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from hwall_py.vr.avatar import Avatar, AvatarConfig, StickCommand
+from hwall_py.vr.geometry import Pose2, wrap_angle
+from hwall_py.vr.intent import Intent, IntentConfig, IntentKind, TouchIntent
+from hwall_py.vr.redirection import GainThresholds, Plan, RedirectionConfig, Redirector
+from hwall_py.vr.scene import Scene
+
+
+@dataclasses.dataclass(frozen=True)
+class UserSample:
+    """The tracked user in the robot base frame (hwall/UserState; gaze from the HMD or None)."""
+
+    t_s: float
+    p_BaseHead_m: np.ndarray
+    p_BasePalm_m: np.ndarray
+    v_BasePalm_mps: np.ndarray
+    gaze_Base: np.ndarray | None = None
+    confidence: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """hwall/HapticTarget's fields (base frame)."""
+
+    kind: IntentKind
+    target_id: int
+    wall_yaw_rad: float = 0.0
+    sample_index: int = -1
+    contact_point_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    hinge_point_m: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    door_width_m: float = 0.0
+    door_stiffness_n_per_m: float = 0.0
+    door_damping_n_s_per_m: float = 0.0
+    object_id: str | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class Step:
+    target: Target
+    intent: Intent
+    plan: Plan | None
+    X_VrWorldWorld: Pose2
+    turn_rad: float  # injected this step
+    shift_VrWorld_m: np.ndarray
+    verdict: str  # "", "serving <id>", "waiting: ...", "not served: ..."
+
+
+class VrSide:
+    def __init__(self, scene: Scene, reachability, avatar_config: AvatarConfig = AvatarConfig(),
+                 intent_config: IntentConfig = IntentConfig(), redirection_config: RedirectionConfig = RedirectionConfig(),
+                 thresholds: GainThresholds = GainThresholds(), door_close_rate_rad_s: float = 0.5,
+                 redirect: bool = True):
+        self.scene = scene
+        self.map = reachability
+        self.avatar = Avatar(scene, avatar_config)
+        self.intent = TouchIntent(scene, intent_config)
+        self.redirector = Redirector(reachability, redirection_config, thresholds)
+        self.base_in_world_m = np.asarray(redirection_config.base_in_world_m, dtype=np.float64)
+        self.door_angles_rad = {d.id: 0.0 for d in scene.doors}
+        self.door_close_rate_rad_s = door_close_rate_rad_s
+        self.redirect = redirect
+        self.command = StickCommand(0.0, 0.0, 0.0)
+        self._last_t_s: float | None = None
+        self._gaze_yaw_World: float | None = None
+        self._target_id = 0
+        self._target_object: str | None = None
+        self._door_by_target: dict[int, str] = {}
+        self._door_status_t: dict[str, float] = {}
+
+    # ---- inputs ------------------------------------------------------------------------
+
+    def on_stick(self, command: StickCommand) -> None:
+        self.command = command
+
+    def on_status(self, t_s: float, target_id: int, door_angle_rad: float) -> None:
+        door = self._door_by_target.get(int(target_id))
+        if door is not None and math.isfinite(door_angle_rad):
+            limit = self.scene.by_id(door).opening_limit_rad
+            self.door_angles_rad[door] = min(limit, max(0.0, float(door_angle_rad)))
+            self._door_status_t[door] = t_s
+
+    # ---- the step ----------------------------------------------------------------------
+
+    def _to_vr(self, X: Pose2, p_Base) -> np.ndarray:
+        return X.apply(np.asarray(p_Base, dtype=np.float64) + self.base_in_world_m)
+
+    def step(self, user: UserSample) -> Step:
+        dt = 0.0 if self._last_t_s is None else max(0.0, user.t_s - self._last_t_s)
+        self._last_t_s = user.t_s
+        for door, t in list(self._door_status_t.items()):
+            if user.t_s - t > 0.1:  # the controller no longer reports it: the virtual closer
+                self.door_angles_rad[door] = max(0.0, self.door_angles_rad[door] - self.door_close_rate_rad_s * dt)
+        self.avatar.step(self.command, dt, self.door_angles_rad)
+        X = self.avatar.X_VrWorldWorld
+
+        if not (user.confidence > 0.0):
+            self._target_object = None
+            return Step(Target(IntentKind.NONE, self._target_id), Intent(IntentKind.NONE), None, X, 0.0,
+                        np.zeros(2), "user not tracked")
+        head = self._to_vr(X, user.p_BaseHead_m)
+        palm = self._to_vr(X, user.p_BasePalm_m)
+        v_palm = X.rotate_vector(user.v_BasePalm_mps)
+        gaze = None if user.gaze_Base is None or not np.any(user.gaze_Base) else X.rotate_vector(user.gaze_Base)
+        head_rate = 0.0
+        if user.gaze_Base is not None and np.hypot(user.gaze_Base[0], user.gaze_Base[1]) > 1e-6:
+            yaw = math.atan2(float(user.gaze_Base[1]), float(user.gaze_Base[0]))
+            if self._gaze_yaw_World is not None and dt > 0.0:
+                head_rate = wrap_angle(yaw - self._gaze_yaw_World) / dt
+            self._gaze_yaw_World = yaw
+        intent = self.intent.update(user.t_s, head, gaze, palm, v_palm, self.door_angles_rad)
+
+        face = intent.face if intent.kind != IntentKind.NONE else intent.approach
+        point = intent.p_VrWorldContact_m if intent.kind != IntentKind.NONE else intent.approach_point_m
+        plan = None
+        turn, shift = 0.0, np.zeros(2)
+        if face is not None and point is not None:
+            face_yaw = _face_yaw_for_target(self.scene, face)
+            plan = self.redirector.plan(face_yaw, point, X, head[:2])
+            if self.redirect:
+                turn, shift = self.redirector.step(self.avatar, plan, head[:2], dt, head_rate)
+            X = self.avatar.X_VrWorldWorld
+
+        if intent.kind == IntentKind.NONE:
+            self._target_object = None
+            return Step(Target(IntentKind.NONE, self._target_id), intent, plan, X, turn, shift, "")
+        if intent.object_id != self._target_object:
+            self._target_id += 1
+            self._target_object = intent.object_id
+            if intent.kind == IntentKind.DOOR:
+                self._door_by_target[self._target_id] = intent.object_id
+        target, verdict = self._target(intent, X, plan)
+        return Step(target, intent, plan, X, turn, shift, verdict)
+
+    def _target(self, intent: Intent, X: Pose2, plan: Plan | None) -> tuple[Target, str]:
+        none = Target(IntentKind.NONE, self._target_id, object_id=intent.object_id)
+        if plan is not None and not plan.servable:
+            return none, f"not served: {intent.object_id}: {plan.reason}"
+        p_vr = np.asarray(intent.p_VrWorldContact_m, dtype=np.float64)
+        hinge = np.zeros(3)
+        door = None
+        if intent.kind == IntentKind.DOOR:
+            door = self.scene.by_id(intent.object_id)
+            # The controller's door starts shut: the contact on the shut leaf, at the same radius.
+            radius = float(np.hypot(*(p_vr[:2] - door.hinge_m)))
+            xy = door.hinge_m + radius * door.leaf_direction(0.0)
+            p_vr = np.array([xy[0], xy[1], p_vr[2]])
+            hinge = self._to_base(X, np.array([door.hinge_m[0], door.hinge_m[1], p_vr[2]]))
+        yaw_vr = _face_yaw_for_target(self.scene, intent.face)
+        yaw_base = wrap_angle(yaw_vr - X.yaw_rad)
+        snap = self.map.snap(yaw_base)
+        p_base = self._to_base(X, p_vr)
+        if not bool(self.map.reachable(float(snap.sample_yaw_rad), p_base.reshape(1, 3))[0]):
+            return none, (f"waiting: {intent.object_id}: the point ({p_base[0]:.3f}, {p_base[1]:.3f}, "
+                          f"{p_base[2]:.3f}) m (base) is outside the map; room shift under way")
+        kind = intent.kind
+        return Target(kind, self._target_id, yaw_base, int(snap.sample_index), p_base, hinge,
+                      door.width_m if door else 0.0, door.stiffness_n_per_m if door else 0.0,
+                      door.damping_n_s_per_m if door else 0.0, intent.object_id), f"serving {intent.object_id}"
+
+    def _to_base(self, X: Pose2, p_VrWorld) -> np.ndarray:
+        return X.inverse().apply(p_VrWorld) - self.base_in_world_m
+
+
+def _face_yaw_for_target(scene: Scene, face) -> float:
+    """The face's user-facing normal yaw in vr_world; a door's as shut (the controller's door
+    model starts from its shut leaf)."""
+    if face.kind == IntentKind.DOOR:
+        n = scene.by_id(face.object_id).push_normal(0.0)
+        return math.atan2(float(n[1]), float(n[0]))
+    return face.yaw_rad

@@ -1,0 +1,119 @@
+"""The VR side's step (hwall_py/vr/vr_side.py): a walk to the test scene's front wall gives the
+controller's target in the base frame; doors carry their hinge, width, k and b and take their
+angle from the status; an unservable touch is NONE with the reason; and a few simulated walks
+in the gym (hwall_py/vr/walk_sim.py, the benchmark's population) are served within the gains."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+from hwall_py.maps import Grid1D, sphere_map
+from hwall_py.maps.reachability import ReachabilityMap
+from hwall_py.vr.avatar import AvatarConfig, StickCommand
+from hwall_py.vr.geometry import Pose2
+from hwall_py.vr.intent import IntentKind
+from hwall_py.vr.scene import load_scene, shipped_scene_path
+from hwall_py.vr.vr_side import UserSample, VrSide
+from hwall_py.vr.walk_sim import make_episode, run_episode
+
+BASE = np.array([0.0, 0.0, 0.84])
+STATION = Pose2(1.15, 0.0, math.pi)
+HEAD_World = np.array([1.15, 0.0, 1.65])
+ROOT = os.path.normpath(os.path.join(os.path.dirname(__file__), "..", ".."))
+
+
+@pytest.fixture(scope="module")
+def ball_map():
+    contents = sphere_map((0.55, 0.0, 0.45), 0.45, np.radians(np.arange(-45.0, 46.0, 15.0)),
+                          Grid1D(-0.4, 0.02, 80), Grid1D(-0.4, 0.02, 70))
+    return ReachabilityMap.from_contents(contents)
+
+
+def _user(t, gaze_World, palm_World=(1.1, -0.2, 1.0), v=(0.0, 0.0, 0.0)):
+    return UserSample(t, HEAD_World - BASE, np.asarray(palm_World) - BASE, np.asarray(v, float),
+                      np.asarray(gaze_World, float))
+
+
+def _walk(vr, seconds, gaze_World=(-1.0, 0.0, -0.3), t0=0.0, dt=0.02):
+    step = None
+    for k in range(int(round(seconds / dt))):
+        step = vr.step(_user(t0 + k * dt, gaze_World))
+    return step
+
+
+def test_walk_to_the_front_wall_gives_its_target(ball_map):
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, AvatarConfig(station_in_world=STATION))
+    vr.on_stick(StickCommand(1.0, 0.0, 0.0))
+    step = _walk(vr, 3.0)
+    assert vr.avatar.pose.x_m == pytest.approx(1.7, abs=0.01)  # blocked 0.3 m before the wall
+    vr.on_stick(StickCommand(0.0, 0.0, 0.0))
+    step = _walk(vr, 0.5, t0=3.0)
+    t = step.target
+    assert t.kind == IntentKind.WALL and t.object_id == "front" and step.verdict == "serving front"
+    assert t.wall_yaw_rad == pytest.approx(0.0, abs=1e-9) and t.sample_index == 3
+    # The wall 0.3 m ahead of the station: room x 0.85; the gaze 15 deg... down from 1.65 m.
+    assert t.contact_point_m[0] == pytest.approx(0.85, abs=1e-6)
+    g = np.array([-1.0, 0.0, -0.3]) / np.linalg.norm([-1.0, 0.0, -0.3])
+    expected_z = HEAD_World[2] + (0.85 - HEAD_World[0]) / g[0] * g[2] - BASE[2]
+    assert t.contact_point_m[2] == pytest.approx(expected_z, abs=1e-6)
+    X = step.X_VrWorldWorld
+    np.testing.assert_allclose(X.apply([0.85, 0.0]), [2.0, 0.0], atol=0.011)
+    first_id = t.target_id
+    step = _walk(vr, 0.5, gaze_World=(0.0, 1.0, 0.0), t0=3.5)  # looks away: held, then none
+    assert step.target.kind == IntentKind.NONE
+    step = _walk(vr, 0.5, t0=4.0)
+    assert step.target.target_id == first_id + 1  # a new pick is a new id
+
+
+def test_door_target_and_its_angle_from_the_status(ball_map):
+    scene = load_scene(shipped_scene_path("test"))
+    # The avatar 0.4 m in front of the door's middle, facing it (+y): the door stands like the front wall did.
+    vr = VrSide(scene, ball_map, AvatarConfig(station_in_world=STATION))
+    vr.avatar.pose = Pose2(0.95, 1.5 - 0.55, math.pi / 2)
+    step = _walk(vr, 0.5)
+    t = step.target
+    assert t.kind == IntentKind.DOOR and t.object_id == "door", step.verdict
+    door = scene.by_id("door")
+    assert (t.door_width_m, t.door_stiffness_n_per_m, t.door_damping_n_s_per_m) == (0.9, 200.0, 20.0)
+    X = step.X_VrWorldWorld
+    hinge_vr = X.apply(np.asarray(t.hinge_point_m) + BASE)
+    np.testing.assert_allclose(hinge_vr[:2], door.hinge_m, atol=1e-9)
+    assert t.wall_yaw_rad == pytest.approx(0.0, abs=1e-9)  # the push face toward the user
+    vr.on_status(0.5, t.target_id, 0.4)
+    assert vr.door_angles_rad["door"] == pytest.approx(0.4)
+    vr.on_status(0.5, t.target_id + 7, 1.0)  # another target's status: not this door's
+    assert vr.door_angles_rad["door"] == pytest.approx(0.4)
+    _walk(vr, 0.4, t0=0.52)  # no more status: the virtual closer, 0.5 rad/s after 0.1 s
+    assert vr.door_angles_rad["door"] == pytest.approx(0.4 - 0.5 * (0.4 - 0.1), abs=0.03)
+
+
+def test_unservable_touch_is_none_with_the_reason(ball_map):
+    far = AvatarConfig(station_in_world=Pose2(2.5, 0.0, math.pi))  # the room far from the robot
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, far)
+    vr.avatar.pose = Pose2(1.4, 0.0, 0.0)
+    step = None
+    for k in range(25):
+        step = vr.step(UserSample(k * 0.02, np.array([2.5, 0.0, 1.65]) - BASE, np.array([2.4, -0.2, 1.0]) - BASE,
+                                  np.zeros(3), np.array([-1.0, 0.0, -0.3])))
+    assert step.intent.kind == IntentKind.WALL
+    assert step.target.kind == IntentKind.NONE and step.verdict.startswith("not served: front: no room shift")
+
+
+def test_simulated_walks_in_the_gym_are_served_within_the_gains():
+    reach_map = ReachabilityMap.load(os.path.join(ROOT, "maps", "iiwa7_board_roll_fixed.hwmap"))
+    scene = load_scene(shipped_scene_path("gym"))
+    rng = np.random.default_rng(3)
+    outcomes = []
+    for _ in range(4):
+        vr = VrSide(scene, reach_map)
+        outcomes.append(run_episode(vr, make_episode(vr, rng), np.random.default_rng(rng.integers(1 << 31))))
+    for o in outcomes:
+        assert not math.isnan(o.contact_t_s), o.episode
+        assert o.gain_violations == 0
+        assert o.first_intent_id == o.episode.object_id
+        if o.servable:
+            assert o.served and o.lead_s > 0.3
