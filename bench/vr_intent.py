@@ -1,0 +1,136 @@
+"""The VR side's figures over a seeded population of simulated walks and reaches in the gym
+(hwall_py/vr/walk_sim.py: walk to a wall or door, stop, reach; glances elsewhere in half of
+them), run through VrSide (the node's code) with the shipped 15 deg map.
+
+Prints `name: value` lines:
+  intent_lead_s_p05 / _p50        time from the first intent of the right face (uninterrupted to
+                                  contact) to contact, every touch; 0 when wrong at contact (>= 0.5)
+  intent_accuracy_pct             touches whose first intent named the right face (goal >= 98)
+  target_lead_s_p05               the same for the published target, over the servable touches
+                                  (0 for one not served)
+  target_accuracy_pct             servable touches whose first published target was the right face
+  palm_only_*                     the same without gaze (the baseline)
+  redirection_deg_p95             |snap| of the touched face when first planned, 15 deg map (<= 7.5)
+  redirection_deg_p95_2p5deg_map  the same population's snaps with 2.5 deg samples (synthetic
+                                  ball map; snapping only depends on the samples) (<= 1.25)
+  redirection_residual_deg_p95    |wall yaw - sample| at contact (the turn not yet hidden)
+  no_redirection_residual_deg_p95 the same without redirection (the baseline: the full snap)
+  rotation_gain_violations        steps whose injected turn left Steinicke et al. 2010's thresholds,
+                                  checked from the avatar's yaw independently of the redirector (0)
+  touches_servable_pct            touches whose redirected point is in the map
+  touches_served_pct              of those, touches with the right target at contact (>= 95)
+  unservable_announced_pct        of the unservable ones, said before contact
+  episodes, seconds               (the machine is shared: seconds is indicative only)
+
+Usage: python bench/vr_intent.py [--episodes N] [--seed S]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+ROOT = os.path.normpath(os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, ROOT)
+
+from hwall_py.maps import Grid1D, sphere_map  # noqa: E402
+from hwall_py.maps.reachability import ReachabilityMap  # noqa: E402
+from hwall_py.vr.geometry import wrap_angle  # noqa: E402
+from hwall_py.vr.intent import IntentConfig  # noqa: E402
+from hwall_py.vr.scene import load_scene, shipped_scene_path  # noqa: E402
+from hwall_py.vr.vr_side import VrSide  # noqa: E402
+from hwall_py.vr.walk_sim import make_episode, run_episode  # noqa: E402
+
+MAP = os.path.join(ROOT, "maps", "iiwa7_board_roll_fixed.hwmap")
+
+
+def population(reach_map, scene, seed: int, episodes: int, **vr_kwargs):
+    rng = np.random.default_rng(seed)
+    outcomes = []
+    for _ in range(episodes):
+        vr = VrSide(scene, reach_map, **vr_kwargs)
+        ep = make_episode(vr, rng)
+        outcomes.append(run_episode(vr, ep, np.random.default_rng(rng.integers(1 << 31))))
+    return outcomes
+
+
+def pct(x) -> float:
+    return 100.0 * float(np.mean(x)) if len(x) else math.nan
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--seed", type=int, default=14)
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    reach_map = ReachabilityMap.load(MAP)
+    scene = load_scene(shipped_scene_path("gym"))
+
+    full = population(reach_map, scene, args.seed, args.episodes)
+    palm = population(reach_map, scene, args.seed, args.episodes, intent_config=IntentConfig(use_gaze=False))
+    fixed = population(reach_map, scene, args.seed, args.episodes, redirect=False)
+
+    def leads(outs):
+        return np.array([o.intent_lead_s for o in outs if not math.isnan(o.contact_t_s)])
+
+    def accuracy(outs):
+        return pct([o.first_intent_id == o.episode.object_id for o in outs if not math.isnan(o.contact_t_s)])
+
+    def target_leads(outs):
+        return np.array([o.lead_s for o in outs if not math.isnan(o.contact_t_s) and o.servable])
+
+    def target_accuracy(outs):
+        return pct([o.first_target_id == o.episode.object_id for o in outs
+                    if not math.isnan(o.contact_t_s) and o.servable])
+
+    contacts = [o for o in full if not math.isnan(o.contact_t_s)]
+    servable = [o for o in contacts if o.servable]
+    unservable = [o for o in contacts if not o.servable]
+    red = np.array([o.redirection_deg for o in full if not math.isnan(o.redirection_deg)])
+    samples_2p5 = np.radians(np.arange(-45.0, 45.0 + 1e-9, 2.5))
+    fine = ReachabilityMap.from_contents(sphere_map((0.5, 0.0, 0.4), 0.5, samples_2p5, Grid1D(0.0, 0.05, 20),
+                                                    Grid1D(0.0, 0.05, 20)))
+    # The 2.5 deg figure: each touch's wall yaw when first planned, snapped to the finer samples.
+    yaws = []
+    for o in full:
+        if not math.isnan(o.redirection_deg):
+            yaws.append(o.first_wall_yaw_base_rad)
+    red_fine = np.abs(np.degrees(np.asarray(fine.snap(np.asarray(yaws)).redirection_rad)))
+    residual = np.array([o.residual_deg for o in servable if o.served])
+    residual_fixed = np.array([o.residual_deg for o in fixed if o.served])
+
+    print(f"intent_lead_s_p05: {np.percentile(leads(full), 5):.3f}")
+    print(f"intent_lead_s_p50: {np.percentile(leads(full), 50):.3f}")
+    print(f"intent_accuracy_pct: {accuracy(full):.1f}")
+    print(f"target_lead_s_p05: {np.percentile(target_leads(full), 5):.3f}")
+    print(f"target_accuracy_pct: {target_accuracy(full):.1f}")
+    print(f"palm_only_intent_lead_s_p05: {np.percentile(leads(palm), 5):.3f}")
+    print(f"palm_only_intent_lead_s_p50: {np.percentile(leads(palm), 50):.3f}")
+    print(f"palm_only_intent_accuracy_pct: {accuracy(palm):.1f}")
+    print(f"palm_only_target_lead_s_p05: {np.percentile(target_leads(palm), 5):.3f}")
+    print(f"redirection_deg_p95: {np.percentile(red, 95):.2f}")
+    print(f"redirection_deg_max: {red.max():.2f}")
+    print(f"redirection_deg_p95_2p5deg_map: {np.percentile(red_fine, 95):.2f}")
+    print(f"redirection_residual_deg_p95: {np.percentile(residual, 95):.2f}" if len(residual) else
+          "redirection_residual_deg_p95: nan")
+    print(f"no_redirection_residual_deg_p95: {np.percentile(residual_fixed, 95):.2f}" if len(residual_fixed) else
+          "no_redirection_residual_deg_p95: nan")
+    print(f"rotation_gain_violations: {sum(o.gain_violations for o in full)}")
+    print(f"touches_servable_pct: {pct([o.servable for o in contacts]):.1f}")
+    print(f"touches_served_pct: {pct([o.served for o in servable]):.1f}")
+    print(f"no_redirection_touches_served_pct: {pct([o.served for o in fixed if not math.isnan(o.contact_t_s)]):.1f}")
+    print(f"unservable_announced_pct: {pct([o.announced_unservable for o in unservable]):.1f}")
+    print(f"touches_without_contact: {len(full) - len(contacts)}")
+    print(f"episodes: {len(full)}")
+    print(f"seconds: {time.perf_counter() - t0:.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
