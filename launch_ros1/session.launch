@@ -20,6 +20,13 @@
   <arg name="controller_config" default="$(find hwall)/launch_ros1/config/controller.yaml"/>
   <arg name="lockstep_timeout_s" default="0.05" doc="wall time a step waits for the controller's command; 0: free-running"/>
   <arg name="required" default="true" doc="end the launch when the session ends (a rostest sets false)"/>
+  <!-- Who makes the targets: script = the session file's scripted targets (hwall_target_source_node,
+       the default this session); vr = the VR side (hwall_vr_node, docs/vr.md) in the scene below,
+       driven by /joy, /hwall/user and the simulator's head orientation. -->
+  <arg name="targets" default="script" doc="script | vr"/>
+  <arg name="scene" default="$(find hwall)/scenes/test.yaml" doc="targets:=vr only: the scene file"/>
+  <arg name="station_in_world" default="[1.3, 0.0, 180.0]" doc="targets:=vr only: the user's spot in the room [x, y, yaw_deg]"/>
+  <arg name="vr_end_s" default="0" doc="targets:=vr only: the VR node's end (sim s; 0: never)"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -46,8 +53,17 @@
     <param name="observer/sample_frequency_Hz" value="$(eval 1.0 / float(arg('time_step_s')))"/>
   </node>
 
-  <node pkg="hwall" type="hwall_target_source_node" name="target_source" output="screen"
-        required="$(arg required)">
+  <node if="$(eval targets == 'script')" pkg="hwall" type="hwall_target_source_node" name="target_source"
+        output="screen" required="$(arg required)">
     <param name="session_path" value="$(arg session)"/>
+  </node>
+
+  <node if="$(eval targets == 'vr')" pkg="hwall" type="hwall_vr_node" name="vr" output="screen"
+        required="$(arg required)">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="map_path" value="$(arg map)"/>
+    <rosparam param="station_in_world" subst_value="true">$(arg station_in_world)</rosparam>
+    <param name="end_s" value="$(arg vr_end_s)"/>
+    <param name="gaze_source" value="sim_truth"/>
   </node>
 </launch>
