@@ -10,9 +10,12 @@ Prints `name: value` lines:
                                   (0 for one not served)
   target_accuracy_pct             servable touches whose first published target was the right face
   palm_only_*                     the same without gaze (the baseline)
-  redirection_deg_p95             |snap| of the touched face when first planned, 15 deg map (<= 7.5)
-  redirection_deg_p95_2p5deg_map  the same population's snaps with 2.5 deg samples (synthetic
-                                  ball map; snapping only depends on the samples) (<= 1.25)
+  redirection_deg_p95 / _max      |the avatar's net injected turn| per touch, start to contact,
+                                  15 deg map (<= 7.5)
+  redirection_needed_deg_p95      the turn each touch needs: its wall's yaw at contact in the run
+                                  without redirection, snapped to the 15 deg samples
+  redirection_needed_deg_p95_2p5deg_map   the same snapped to 2.5 deg samples over -45..45 (<= 1.25)
+  walls_beyond_the_yaw_range_pct  touches whose wall stood more than 52.5 deg off (no sample near)
   redirection_residual_deg_p95    |wall yaw - sample| at contact (the turn not yet hidden)
   no_redirection_residual_deg_p95 the same without redirection (the baseline: the full snap)
   rotation_gain_violations        steps whose injected turn left Steinicke et al. 2010's thresholds,
@@ -92,16 +95,17 @@ def main() -> int:
     contacts = [o for o in full if not math.isnan(o.contact_t_s)]
     servable = [o for o in contacts if o.servable]
     unservable = [o for o in contacts if not o.servable]
-    red = np.array([o.redirection_deg for o in full if not math.isnan(o.redirection_deg)])
+    red = np.array([o.redirection_deg for o in contacts])
+    # The turn each touch needs: its wall's yaw at contact in the run without redirection, snapped
+    # to the shipped map's samples and to 2.5 deg samples over the same range (snapping depends on
+    # the samples only).
+    yaw_fixed = np.array([o.contact_wall_yaw_base_rad for o in fixed if not math.isnan(o.contact_t_s)])
     samples_2p5 = np.radians(np.arange(-45.0, 45.0 + 1e-9, 2.5))
     fine = ReachabilityMap.from_contents(sphere_map((0.5, 0.0, 0.4), 0.5, samples_2p5, Grid1D(0.0, 0.05, 20),
                                                     Grid1D(0.0, 0.05, 20)))
-    # The 2.5 deg figure: each touch's wall yaw when first planned, snapped to the finer samples.
-    yaws = []
-    for o in full:
-        if not math.isnan(o.redirection_deg):
-            yaws.append(o.first_wall_yaw_base_rad)
-    red_fine = np.abs(np.degrees(np.asarray(fine.snap(np.asarray(yaws)).redirection_rad)))
+    need_15 = np.abs(np.degrees(np.asarray(reach_map.snap(yaw_fixed).redirection_rad)))
+    need_2p5 = np.abs(np.degrees(np.asarray(fine.snap(yaw_fixed).redirection_rad)))
+    outside = pct(np.abs(np.degrees(yaw_fixed)) > 45.0 + 7.5)
     residual = np.array([o.residual_deg for o in servable if o.served])
     residual_fixed = np.array([o.residual_deg for o in fixed if o.served])
 
@@ -116,7 +120,9 @@ def main() -> int:
     print(f"palm_only_target_lead_s_p05: {np.percentile(target_leads(palm), 5):.3f}")
     print(f"redirection_deg_p95: {np.percentile(red, 95):.2f}")
     print(f"redirection_deg_max: {red.max():.2f}")
-    print(f"redirection_deg_p95_2p5deg_map: {np.percentile(red_fine, 95):.2f}")
+    print(f"redirection_needed_deg_p95: {np.percentile(need_15, 95):.2f}")
+    print(f"redirection_needed_deg_p95_2p5deg_map: {np.percentile(need_2p5, 95):.2f}")
+    print(f"walls_beyond_the_yaw_range_pct: {outside:.1f}")
     print(f"redirection_residual_deg_p95: {np.percentile(residual, 95):.2f}" if len(residual) else
           "redirection_residual_deg_p95: nan")
     print(f"no_redirection_residual_deg_p95: {np.percentile(residual_fixed, 95):.2f}" if len(residual_fixed) else

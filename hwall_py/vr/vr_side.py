@@ -12,7 +12,9 @@
 5. the target for the controller (base frame) from the touch under the updated transform: the
    wall's current yaw and the sample it snaps to, the contact point; a door's hinge, width, k, b
    for its shut leaf. NONE when there is no touch, when the touch cannot be served (the reason
-   in `Step.verdict`) or while the point is still outside the map (the shift under way).
+   in `Step.verdict`), while the point is still outside the map (the shift under way) or while
+   the wall's yaw is farther from its sample than half the widest sample gap (beyond the map's
+   yaw range: the controller would refuse it).
 Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
 door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
 """
@@ -84,6 +86,8 @@ class VrSide:
         self.door_angles_rad = {d.id: 0.0 for d in scene.doors}
         self.door_close_rate_rad_s = door_close_rate_rad_s
         self.redirect = redirect
+        samples = np.sort(np.asarray(reachability.yaw_samples_rad, dtype=np.float64))
+        self._half_gap_rad = 0.5 * float(np.max(np.diff(samples))) if len(samples) > 1 else math.pi
         self.command = StickCommand(0.0, 0.0, 0.0)
         self._last_t_s: float | None = None
         self._gaze_yaw_World: float | None = None
@@ -173,6 +177,12 @@ class VrSide:
         yaw_vr = _face_yaw_for_target(self.scene, intent.face)
         yaw_base = wrap_angle(yaw_vr - X.yaw_rad)
         snap = self.map.snap(yaw_base)
+        if abs(float(snap.redirection_rad)) > self._half_gap_rad:
+            # The controller refuses a yaw this far from its sample (validateTarget): the wall is
+            # beyond the map's yaw range and the turn toward its end sample is still under way.
+            return none, (f"waiting: {intent.object_id}: the wall's yaw {math.degrees(yaw_base):.1f} deg is "
+                          f"{abs(math.degrees(float(snap.redirection_rad))):.1f} deg from the nearest sample; "
+                          f"turning it")
         p_base = self._to_base(X, p_vr)
         if not bool(self.map.reachable(float(snap.sample_yaw_rad), p_base.reshape(1, 3))[0]):
             return none, (f"waiting: {intent.object_id}: the point ({p_base[0]:.3f}, {p_base[1]:.3f}, "

@@ -54,8 +54,8 @@ class Outcome:
     served: bool  # a correct target (not NONE) at contact
     servable: bool  # the redirected point is in the map (the plan at contact)
     announced_unservable: bool  # the VR side said "not served" before contact
-    redirection_deg: float  # |the snap| when the face was first planned
-    first_wall_yaw_base_rad: float  # the face's yaw in the base frame then
+    redirection_deg: float  # |the avatar's net injected turn| from the start to contact
+    contact_wall_yaw_base_rad: float  # the face's yaw in the base frame at contact (nan: none)
     residual_deg: float  # |wall yaw - sample| in the base frame at contact
     gain_violations: int  # steps whose injected turn left the thresholds (checked independently)
     steps: int
@@ -149,8 +149,7 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
     run_start = math.nan
     intent_run_start = math.nan
     announced = False
-    redirection_deg = math.nan
-    first_yaw = math.nan
+    injected_total = 0.0
     violations = 0
     steps = 0
     contact_t = math.nan
@@ -222,10 +221,7 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
             if not (ok_curv or ok_gain):
                 violations += 1
         # Bookkeeping.
-        if step.plan is not None and math.isnan(redirection_deg) and step.intent.approach is not None and \
-                (step.intent.approach.object_id == ep.object_id or step.intent.object_id == ep.object_id):
-            redirection_deg = abs(math.degrees(step.plan.redirection_rad))
-            first_yaw = step.plan.wall_yaw_base_rad
+        injected_total += injected
         it = step.intent
         if it.kind != IntentKind.NONE:
             if first_intent is None:
@@ -260,13 +256,17 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
         last_step.target.object_id == ep.object_id and not math.isnan(contact_t)
     plan = last_step.plan if last_step is not None else None
     residual = math.nan
+    contact_yaw = math.nan
+    if not math.isnan(contact_t):
+        face_yaw_vr = math.atan2(ep.face_normal[1], ep.face_normal[0])
+        contact_yaw = wrap_angle(face_yaw_vr - av.X_VrWorldWorld.yaw_rad)
     if served:
         residual = abs(math.degrees(wrap_angle(last_step.target.wall_yaw_rad -
                                                float(vr.map.yaw_samples_rad[last_step.target.sample_index]))))
     lead = (contact_t - run_start) if (served and not math.isnan(run_start)) else 0.0
     intent_lead = (contact_t - intent_run_start) if not (math.isnan(contact_t) or math.isnan(intent_run_start)) else 0.0
     return Outcome(ep, contact_t, first_target, first_intent, intent_lead, lead, served, bool(plan is not None and plan.servable), announced,
-                   redirection_deg, first_yaw, residual, violations, steps)
+                   abs(math.degrees(injected_total)), contact_yaw, residual, violations, steps)
 
 
 def _yaw_rate(gaze, previous, dt_s: float) -> float:
