@@ -21,7 +21,8 @@ Subscribes /joy (sensor_msgs/Joy), /hwall/user (hwall/UserState, base frame), /h
 (hwall/HapticStatus: the door leaf's angle). Publishes /hwall/target (hwall/HapticTarget, frame
 iiwa_link_0), /tf (vr_world -> world), /hwall/vr/avatar (geometry_msgs/PoseStamped in vr_world),
 /hwall/vr/doors (sensor_msgs/JointState: door ids, leaf angles in rad), /hwall/vr/touch
-(std_msgs/String, latched: the verdict on each change: "serving ID", "waiting: ...", "not served: ...").
+(std_msgs/String, latched: the verdict when it or its object changes: "serving ID", "waiting: ID: ...",
+"not served: ID: ...", "" for no touch).
 """
 
 from __future__ import annotations
@@ -203,8 +204,9 @@ def main() -> int:
             js.name = list(doors)
             js.position = [float(v) for v in doors.values()]
             doors_pub.publish(js)
-        if step.verdict != state["verdict"]:
-            state["verdict"] = step.verdict
+        key = step.verdict.split(":")[:2]  # what and which object; the details change every step
+        if key != state["verdict"]:
+            state["verdict"] = key
             touch_pub.publish(String(step.verdict))
             if step.verdict.startswith("not served"):
                 rospy.logwarn(f"{name}: t = {t:.3f} s: {step.verdict}")
