@@ -117,3 +117,16 @@ def test_simulated_walks_in_the_gym_are_served_within_the_gains():
         assert o.first_intent_id == o.episode.object_id
         if o.servable:
             assert o.served and o.lead_s > 0.3
+
+
+def test_no_target_while_the_wall_is_beyond_the_maps_yaw_range(ball_map):
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, AvatarConfig(station_in_world=STATION))
+    vr.avatar.pose = Pose2(1.5, 0.0, math.radians(-60.0))  # the front wall at base yaw 60 deg: 15 past the end
+    # The eyes on the wall straight ahead of the avatar, seen from the room: the avatar's heading.
+    gaze_World = vr.avatar.X_VrWorldWorld.inverse().rotate_vector([0.5, -0.866, -0.3])
+    step = None
+    for k in range(25):
+        step = vr.step(_user(k * 0.02, gaze_World))
+    assert step.intent.object_id == "front"
+    assert step.target.kind == IntentKind.NONE
+    assert step.verdict.startswith("waiting: front: the wall's yaw 60.0 deg is 15.0 deg from the nearest sample")
