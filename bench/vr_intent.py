@@ -10,11 +10,11 @@ Prints `name: value` lines:
                                   (0 for one not served)
   target_accuracy_pct             servable touches whose first published target was the right face
   palm_only_*                     the same without gaze (the baseline)
-  redirection_deg_p95 / _max      |the avatar's net injected turn| per touch, start to contact,
-                                  15 deg map (<= 7.5)
-  redirection_needed_deg_p95      the turn each touch needs: its wall's yaw at contact in the run
-                                  without redirection, snapped to the 15 deg samples
-  redirection_needed_deg_p95_2p5deg_map   the same snapped to 2.5 deg samples over -45..45 (<= 1.25)
+  redirection_deg_p95             the redirection each touch needs (the snap): its wall's yaw at
+                                  contact in the run without redirection, to the 15 deg samples (<= 7.5)
+  redirection_deg_p95_2p5deg_map  the same to 2.5 deg samples over -45..45 (<= 1.25)
+  redirection_injected_deg_p95 / _max   |the avatar's net injected turn| per touch, start to contact
+                                  (more than the snap: the stick's steering undoes some of it)
   walls_beyond_the_yaw_range_pct  touches whose wall stood more than 52.5 deg off (no sample near)
   redirection_residual_deg_p95    |wall yaw - sample| at contact (the turn not yet hidden)
   no_redirection_residual_deg_p95 the same without redirection (the baseline: the full snap)
@@ -95,7 +95,7 @@ def main() -> int:
     contacts = [o for o in full if not math.isnan(o.contact_t_s)]
     servable = [o for o in contacts if o.servable]
     unservable = [o for o in contacts if not o.servable]
-    red = np.array([o.redirection_deg for o in contacts])
+    injected = np.array([o.injected_deg for o in contacts])
     # The turn each touch needs: its wall's yaw at contact in the run without redirection, snapped
     # to the shipped map's samples and to 2.5 deg samples over the same range (snapping depends on
     # the samples only).
@@ -118,10 +118,10 @@ def main() -> int:
     print(f"palm_only_intent_lead_s_p50: {np.percentile(leads(palm), 50):.3f}")
     print(f"palm_only_intent_accuracy_pct: {accuracy(palm):.1f}")
     print(f"palm_only_target_lead_s_p05: {np.percentile(target_leads(palm), 5):.3f}")
-    print(f"redirection_deg_p95: {np.percentile(red, 95):.2f}")
-    print(f"redirection_deg_max: {red.max():.2f}")
-    print(f"redirection_needed_deg_p95: {np.percentile(need_15, 95):.2f}")
-    print(f"redirection_needed_deg_p95_2p5deg_map: {np.percentile(need_2p5, 95):.2f}")
+    print(f"redirection_deg_p95: {np.percentile(need_15, 95):.2f}")
+    print(f"redirection_deg_p95_2p5deg_map: {np.percentile(need_2p5, 95):.2f}")
+    print(f"redirection_injected_deg_p95: {np.percentile(injected, 95):.2f}")
+    print(f"redirection_injected_deg_max: {injected.max():.2f}")
     print(f"walls_beyond_the_yaw_range_pct: {outside:.1f}")
     print(f"redirection_residual_deg_p95: {np.percentile(residual, 95):.2f}" if len(residual) else
           "redirection_residual_deg_p95: nan")

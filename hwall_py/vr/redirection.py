@@ -13,7 +13,8 @@ Lappe, "Estimation of Detection Thresholds for Redirected Walking Techniques", I
   while the avatar moves at v, it may be turned by up to v / 22 m rad/s;
 - translation gains g_T in [0.86, 1.26]: while the avatar moves at v, it may be moved a further
   26 % of v along its motion, or 14 % less.
-Turn and curvature are not added: the larger of the two allowances applies. The thresholds were
+Turn and curvature are not added: the larger of the two allowances applies, and never more than
+`max_injected_rad_s` (10 deg/s, our choice). The thresholds were
 measured for real walking; here the motion is the joystick's plus the head's, which we take as
 the "real" motion (an assumption, see docs/vr.md).
 
@@ -49,6 +50,9 @@ class GainThresholds:
     translation_gain_min: float = 0.86
     translation_gain_max: float = 1.26
     curvature_radius_min_m: float = 22.0
+    # Chosen, not from the paper: no injected turn faster than this, however fast the user turns
+    # (the thresholds were measured at walking and turning speeds, not for a head snapping round).
+    max_injected_rad_s: float = math.radians(10.0)
 
     def turn_allowance_rad_s(self, turn_sign: float, real_turn_rate_rad_s: float, speed_mps: float) -> float:
         """The largest injected turn rate in the sense turn_sign (+1/-1) that stays unnoticed."""
@@ -57,7 +61,7 @@ class GainThresholds:
         if w != 0.0:
             same = math.copysign(1.0, w) == math.copysign(1.0, turn_sign)
             rotation = abs(w) * ((self.rotation_gain_max - 1.0) if same else (1.0 - self.rotation_gain_min))
-        return max(rotation, abs(speed_mps) / self.curvature_radius_min_m)
+        return min(self.max_injected_rad_s, max(rotation, abs(speed_mps) / self.curvature_radius_min_m))
 
     def turn_is_unnoticed(self, injected_rad_s: float, real_turn_rate_rad_s: float, speed_mps: float,
                           tolerance: float = 1e-9) -> bool:

@@ -8,7 +8,8 @@ proportional turn, forward at full stick while roughly facing it), stops 0.35-0.
 face, sometimes squares up to the face, waits a reaction time (0.2-0.6 s), and reaches with a
 minimum-jerk palm (0.6-1.0 s) for the point *as currently displayed* (it follows the
 redirection at once: no reaction delay to it). The eyes rest on the aim point (1.5 deg noise)
-except one glance at another face in half the episodes (0.3-0.7 s, during the walk). Starts are inside
+except one glance at another face in half the episodes (0.3-0.7 s, during the walk); the head (the
+HMD: the gaze the VR side sees) turns toward them at up to 200 deg/s. Starts are inside
 the building with a clear straight way for the body (the stick does no path planning). The user
 stands at the room's station; the head is 1.65 m high, the palm rests at the right hip.
 Contact: the palm reaches the face's plane.
@@ -21,12 +22,13 @@ import math
 
 import numpy as np
 
-from hwall_py.vr.avatar import StickCommand
+from hwall_py.vr.avatar import command_from_joy
 from hwall_py.vr.geometry import Pose2, wrap_angle
 from hwall_py.vr.intent import IntentKind, _faces, cast_gaze
 from hwall_py.vr.vr_side import UserSample, VrSide
 
 HEAD_HEIGHT_M = 1.65
+HEAD_TURN_RATE_RAD_S = math.radians(200.0)  # the head turns toward what the eyes go for at most this fast
 
 
 @dataclasses.dataclass
@@ -54,7 +56,7 @@ class Outcome:
     served: bool  # a correct target (not NONE) at contact
     servable: bool  # the redirected point is in the map (the plan at contact)
     announced_unservable: bool  # the VR side said "not served" before contact
-    redirection_deg: float  # |the avatar's net injected turn| from the start to contact
+    injected_deg: float  # |the avatar's net injected turn| from the start to contact
     contact_wall_yaw_base_rad: float  # the face's yaw in the base frame at contact (nan: none)
     residual_deg: float  # |wall yaw - sample| in the base frame at contact
     gain_violations: int  # steps whose injected turn left the thresholds (checked independently)
@@ -159,6 +161,7 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
     # an HMD's head orientation is smooth; white noise would read as fast head turns.
     gaze_sigma, gaze_tau = math.radians(1.5), 0.5
     gaze_offset = np.zeros(2)
+    head_yaw = head_pitch = None
     face_yaw = math.atan2(ep.face_normal[1], ep.face_normal[0])
     while t < timeout_s:
         X = av.X_VrWorldWorld
@@ -172,18 +175,22 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
                     av.blocked:
                 phase, phase_t = "settle", t
                 forward = 0.0
-            cmd = StickCommand(forward, 0.0, max(-1.0, min(1.0, 2.0 * heading_error)))
+            stick = (forward, max(-1.0, min(1.0, 2.0 * heading_error)))
         elif phase == "settle":
             turn = 0.0
             if ep.square_up:
                 turn = max(-1.0, min(1.0, 2.0 * wrap_angle(face_yaw + math.pi - av.pose.yaw_rad)))
-            cmd = StickCommand(0.0, 0.0, turn)
+            stick = (0.0, turn)
             if t - phase_t >= ep.reaction_s and abs(av.v_forward_mps) < 0.05:
                 phase, phase_t = "reach", t
                 reach_from = palm_World.copy()
         else:
-            cmd = StickCommand(0.0, 0.0, 0.0)
-        vr.on_stick(cmd)
+            stick = (0.0, 0.0)
+        # Through the joystick's axes, dead zone included: a real stick does not correct a heading
+        # error of a few degrees.
+        axes = [0.0] * 4
+        axes[av.config.axis_forward], axes[av.config.axis_turn] = stick
+        vr.on_stick(command_from_joy(av.config, axes))
         # The eyes: at the aim point, or at the glance's point.
         look = aim
         if ep.glance is not None and phase == "walk" and ep.glance[0] <= t < ep.glance[0] + ep.glance[1]:
@@ -193,8 +200,14 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
         g = g / np.linalg.norm(g)
         a = dt_s / gaze_tau
         gaze_offset = (1.0 - a) * gaze_offset + math.sqrt(2.0 * a) * gaze_sigma * rng.normal(size=2)
-        yaw = math.atan2(g[1], g[0]) + gaze_offset[0]
-        pitch = math.asin(max(-1.0, min(1.0, g[2]))) + gaze_offset[1]
+        want_yaw = math.atan2(g[1], g[0]) + gaze_offset[0]
+        want_pitch = math.asin(max(-1.0, min(1.0, g[2]))) + gaze_offset[1]
+        if head_yaw is None:
+            head_yaw, head_pitch = want_yaw, want_pitch
+        step_max = HEAD_TURN_RATE_RAD_S * dt_s
+        head_yaw = wrap_angle(head_yaw + max(-step_max, min(step_max, wrap_angle(want_yaw - head_yaw))))
+        head_pitch += max(-step_max, min(step_max, want_pitch - head_pitch))
+        yaw, pitch = head_yaw, head_pitch
         gaze_World = np.array([math.cos(pitch) * math.cos(yaw), math.cos(pitch) * math.sin(yaw), math.sin(pitch)])
         # The palm.
         palm_before = palm_World.copy()

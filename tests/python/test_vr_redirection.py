@@ -34,11 +34,12 @@ def scene():
 
 def test_thresholds_are_steinickes():
     g = GainThresholds()
-    assert g.turn_allowance_rad_s(+1, 1.0, 0.0) == pytest.approx(0.24)  # g_R up to 1.24
-    assert g.turn_allowance_rad_s(-1, 1.0, 0.0) == pytest.approx(0.33)  # g_R down to 0.67
+    assert g.turn_allowance_rad_s(+1, 0.5, 0.0) == pytest.approx(0.12)  # g_R up to 1.24
+    assert g.turn_allowance_rad_s(-1, 0.5, 0.0) == pytest.approx(0.165)  # g_R down to 0.67
     assert g.turn_allowance_rad_s(+1, 0.0, 1.1) == pytest.approx(0.05)  # curvature radius 22 m
     assert g.turn_allowance_rad_s(+1, 0.0, 0.0) == 0.0  # a still user is never turned
-    assert g.turn_is_unnoticed(0.24, 1.0, 0.0) and not g.turn_is_unnoticed(0.25, 1.0, 0.0)
+    assert g.turn_allowance_rad_s(+1, 3.0, 0.0) == pytest.approx(math.radians(10.0))  # the cap
+    assert g.turn_is_unnoticed(0.12, 0.5, 0.0) and not g.turn_is_unnoticed(0.13, 0.5, 0.0)
 
 
 def _room(yaw_deg):
