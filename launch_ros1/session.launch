@@ -10,7 +10,7 @@
          roslaunch hwall session.launch session:=/any/folder/my_session.yaml
          roslaunch hwall session.launch record:=true bag:=/tmp/my_session.bag    # a rosbag too
          roslaunch hwall session.launch rviz:=true                        # and RViz (launch_ros1/rviz/hwall.rviz)
-         roslaunch hwall session.launch unity:=true                       # targets from a Unity scene
+         roslaunch hwall session.launch targets:=unity                    # targets from a Unity scene
                                                                           # (docs/unity_bridge.md), not the script
        The session file alone names the user's scenario (its `scenario:`, relative to the
        session file): the simulator and the target source both read it from there. -->
@@ -31,9 +31,16 @@
        joints, the user and tf. -->
   <arg name="record_topics" default="/hwall/status /hwall/sim/truth /hwall/target /iiwa/joint_states /hwall/user /tf /tf_static"/>
   <arg name="rviz" default="false" doc="show the session in RViz (launch_ros1/rviz/hwall.rviz)"/>
-  <arg name="unity" default="false" doc="targets from a Unity scene through hwall_unity_bridge instead of the session's script"/>
-  <arg name="unity_host" default="127.0.0.1" doc="the bridge's UDP address (another one accepts any host that greets)"/>
-  <arg name="unity_port" default="5005" doc="the bridge's UDP port (the Unity scene's Port)"/>
+  <arg name="unity_host" default="127.0.0.1" doc="targets:=unity only: the bridge's UDP address (another one accepts any host that greets)"/>
+  <arg name="unity_port" default="5005" doc="targets:=unity only: the bridge's UDP port (the Unity scene's Port)"/>
+  <!-- Who makes the targets: script = the session file's scripted targets (hwall_target_source_node,
+       the default this session); vr = the VR side (hwall_vr_node, docs/vr.md) in the scene below,
+       driven by /joy, /hwall/user and the simulator's head orientation; unity = a Unity scene through
+       hwall_unity_bridge (docs/unity_bridge.md; the session then ends with Ctrl-C). -->
+  <arg name="targets" default="script" doc="script | vr | unity"/>
+  <arg name="scene" default="$(find hwall)/scenes/test.yaml" doc="targets:=vr only: the scene file"/>
+  <arg name="station_in_world" default="[1.3, 0.0, 180.0]" doc="targets:=vr only: the user's spot in the room [x, y, yaw_deg]"/>
+  <arg name="vr_end_s" default="0" doc="targets:=vr only: the VR node's end (sim s; 0: never)"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -60,18 +67,28 @@
     <param name="observer/sample_frequency_Hz" value="$(eval 1.0 / float(arg('time_step_s')))"/>
   </node>
 
-  <node pkg="hwall" type="hwall_target_source_node" name="target_source" output="screen"
-        required="$(arg required)" unless="$(arg unity)">
+  <node if="$(eval targets == 'script')" pkg="hwall" type="hwall_target_source_node" name="target_source"
+        output="screen" required="$(arg required)">
     <param name="session_path" value="$(arg session)"/>
   </node>
+
+  <node if="$(eval targets == 'vr')" pkg="hwall" type="hwall_vr_node" name="vr" output="screen"
+        required="$(arg required)">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="map_path" value="$(arg map)"/>
+    <rosparam param="station_in_world" subst_value="true">$(arg station_in_world)</rosparam>
+    <param name="end_s" value="$(arg vr_end_s)"/>
+    <param name="gaze_source" value="sim_truth"/>
+  </node>
+
 
   <!-- tcpnodelay: the 1 kHz truth is not batched late; a large buffer: nothing is dropped while
        the disk is busy. On roslaunch's SIGINT rosbag closes the bag (no .active file left). -->
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
         args="--tcpnodelay --buffsize=1024 --output-name=$(arg bag) $(arg record_topics)"/>
-  <!-- A Unity scene instead of the script: the bridge takes the controller's rules and map
+  <!-- targets:=unity, a Unity scene instead of the script: the bridge takes the controller's rules and map
        from /controller (docs/unity_bridge.md). The session then ends with Ctrl-C. -->
-  <node if="$(arg unity)" pkg="hwall" type="hwall_unity_bridge" name="unity_bridge" output="screen">
+  <node if="$(eval targets == 'unity')" pkg="hwall" type="hwall_unity_bridge" name="unity_bridge" output="screen">
     <param name="host" value="$(arg unity_host)"/>
     <param name="port" value="$(arg unity_port)"/>
   </node>
