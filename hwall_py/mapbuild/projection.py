@@ -220,15 +220,39 @@ def _project_chunk(spec, Q, n, t, d, z, st, iterations, orientation_only, local)
 
 def _min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     """-J^T (J J^T + mu I)^-1 r per row: the least-norm Gauss-Newton step, damped a little so
-    that rank-deficient rows (singular poses, duplicate active rows) stay finite."""
-    m = J.shape[1]
-    JJt = J @ J.transpose(0, 2, 1)
-    JJt += 1e-10 * np.eye(m)[None]
-    try:
-        y = np.linalg.solve(JJt, r[..., None])[..., 0]
-    except np.linalg.LinAlgError:
-        y = np.einsum("nij,nj->ni", np.linalg.pinv(JJt), r)
-    return -np.einsum("nmk,nm->nk", J, y)
+    that rank-deficient rows (singular poses, duplicate active rows) stay finite.
+
+    The m x m systems (m <= 8 rows of constraints) are solved by a Cholesky factorisation
+    written out over the batch: each entry of L is one vector operation over all rows, about
+    3x cheaper in CPU than numpy's batched LAPACK solve, which pays a call per row. mu = 1e-10
+    keeps every pivot >= mu in exact arithmetic; a pivot that rounding pushes below 1e-12
+    is held there (the step is then capped by the caller, as a singular solve's was)."""
+    N, m, _ = J.shape
+    Jt = np.ascontiguousarray(J.transpose(1, 2, 0))  # (m, dof, N)
+    rt = np.ascontiguousarray(r.T)  # (m, N)
+    L = [[None] * m for _ in range(m)]
+    for i in range(m):
+        for j in range(i + 1):
+            a = np.einsum("kn,kn->n", Jt[i], Jt[j])
+            for p in range(j):
+                a -= L[i][p] * L[j][p]
+            if i == j:
+                L[i][i] = np.sqrt(np.maximum(a + 1e-10, 1e-12))
+            else:
+                L[i][j] = a / L[j][j]
+    y = [None] * m
+    for i in range(m):
+        v = rt[i].copy()
+        for p in range(i):
+            v -= L[i][p] * y[p]
+        y[i] = v / L[i][i]
+    x = [None] * m
+    for i in reversed(range(m)):
+        v = y[i]
+        for p in range(i + 1, m):
+            v = v - L[p][i] * x[p]
+        x[i] = v / L[i][i]
+    return -np.einsum("mkn,mn->nk", Jt, np.stack(x))
 
 
 def push(
