@@ -58,7 +58,7 @@ class KeepOutBox:
 
 def text_sha256(path: str | os.PathLike) -> str:
     """SHA-256 of a text file as the URDF is hashed (UTF-8, CR and CRLF read as LF): the C++
-    side (hwall::map::urdfSha256) hashes a keep-out file the same way."""
+    side (hwall::map::fileSha256) hashes a keep-out file the same way."""
     with open(path, "r", encoding="utf-8", newline=None) as f:
         text = f.read()
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
@@ -194,6 +194,18 @@ class RigCollisionModel:
                     moving = B if A in environment else A
                     if moving in chain_index and moving not in STATIC_BODIES:
                         pairs.append((a, b))
+        # Checked in this order, and a batch query stops at a configuration's first contact:
+        # the pairs that collide most often on the rig first (the cart against the board, the
+        # tool and the wrist, then the other environment pairs, then self-collision, the far
+        # end of the chain first). The verdicts do not depend on the order; only the time does.
+        def order(pair):
+            A, B = body_of[pair[0]], body_of[pair[1]]
+            env = A in environment or B in environment
+            cart = "cart" in (A, B)
+            reach = max(chain_index.get(A, -1), chain_index.get(B, -1))
+            return (not cart, not env, -reach, pair)
+
+        pairs.sort(key=order)
         for a, b in pairs:
             self.geom.addCollisionPair(pin.CollisionPair(a, b))
         self.pair_bodies = [(body_of[a], body_of[b]) for a, b in pairs]
