@@ -8,15 +8,21 @@ from: the builder's own feasible points of the line (the nearest one, projected 
 sample's s); the free configurations of the neighbouring samples on the same line and on the
 four neighbouring lines (flood fill, until nothing changes); random starts (`random_starts`
 each, at the blocked samples next to a free one and at every fourth blocked sample inside a
-blocked stretch), then the flood fill again. Each interval is then cut into the
-runs of consecutive free samples; where a run ends at a blocked sample, the boundary is
-bisected `refine` times from the free side, so the stored end is a verified free
-configuration within step_m / 2**refine of the last one found.
+blocked stretch), then the flood fill again; then the frontier (`FRONTIER_SEEDS` starts at
+each blocked sample next to a free one, from the free neighbour's configuration moved by
+N(0, 0.5 rad) per joint: other points of its self-motion, which the arm's seventh joint
+leaves free, and neighbouring branches), twice, each followed by the flood fill. Each
+interval is then cut into the runs of consecutive free samples; where a run ends at a
+blocked sample, the boundary is bisected `refine` times (5: to step_m / 32 = 0.6 mm) from the
+free side, each step from the last free configuration and `REFINE_SEEDS - 1` moved copies of
+it (N(0, 0.3 rad)), so the stored end is a verified free configuration within
+step_m / 2**refine of the last one found.
 
 What this certifies: every stored end and every sample inside (at step_m) has a configuration
 within the limits, on its line, whose every checked pair is at least the margin apart; between
 samples the margin is the buffer. `hwall map check` measures the result with its own IK
-(`map_claims_collision_free`).
+(`map_claims_collision_free`). All random numbers come from the orientation's own generator in
+a fixed order, so the result does not depend on the number of processes.
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ class FilterStats:
     samples_free: int = 0
     rescued_by_neighbours: int = 0
     rescued_by_random_starts: int = 0
+    rescued_at_frontier: int = 0
     intervals_in: int = 0
     intervals_out: int = 0
     length_in_m: float = 0.0
@@ -64,8 +71,45 @@ def _random_start_targets(free: np.ndarray, by_node: dict, S: np.ndarray, RUN: n
     return np.concatenate(out) if out else np.zeros(0, dtype=int)
 
 
+def _frontier(free: np.ndarray, by_node: dict, RUN: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(blocked, free) sample pairs next to each other in the same interval: where a blocked
+    stretch begins, seen from the free side."""
+    tgt, src = [], []
+    for rows in by_node.values():
+        f = free[rows]
+        if f.all() or not f.any():
+            continue
+        run = RUN[rows]
+        same = run[1:] == run[:-1]
+        up = same & f[:-1] & ~f[1:]  # rows[i] free, rows[i + 1] blocked
+        down = same & ~f[:-1] & f[1:]
+        tgt += [rows[1:][up], rows[:-1][down]]
+        src += [rows[:-1][up], rows[1:][down]]
+    if not tgt:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+    return np.concatenate(tgt), np.concatenate(src)
+
+
+def _perturbed(rng: np.random.Generator, Q: np.ndarray, count: int, sigma_rad: float, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Each row of Q, then count - 1 copies moved by N(0, sigma) per joint (clipped to the
+    limits): starts near a free configuration on the other points of its self-motion (the
+    7th joint's redundancy) and on neighbouring branches, where the first one collides."""
+    out = np.repeat(Q, count, axis=0)
+    moved = np.ones(out.shape[0], dtype=bool)
+    moved[::count] = False
+    out[moved] = np.clip(out[moved] + rng.normal(0.0, sigma_rad, (int(moved.sum()), Q.shape[1])), lo, hi)
+    return out
+
+
+FRONTIER_SEEDS = 8  # per blocked sample next to a free one: the free configuration, moved
+FRONTIER_SIGMA_RAD = 0.5
+FRONTIER_ROUNDS = 2
+REFINE_SEEDS = 4  # per bisection step: the last free configuration and 3 moved copies
+REFINE_SIGMA_RAD = 0.3
+
+
 def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.random.Generator,
-                       step_m: float = 0.02, random_starts: int = 8, refine: int = 2) -> tuple[list[np.ndarray], FilterStats]:
+                       step_m: float = 0.02, random_starts: int = 8, refine: int = 5) -> tuple[list[np.ndarray], FilterStats]:
     import time
 
     t0 = time.perf_counter()
@@ -189,6 +233,17 @@ def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.
         seeds = rng.uniform(spec.lower_rad, spec.upper_rad, (idx.size, dof))
         stats.rescued_by_random_starts += attempt(idx, seeds, local=False, iterations=15).size
         stats.rescued_by_neighbours += flood()
+    # The frontier: starts near the free configuration next door, moved along the joints.
+    for _ in range(FRONTIER_ROUNDS):
+        tgt, src = _frontier(free, by_node, RUN)
+        if tgt.size == 0:
+            break
+        seeds = _perturbed(rng, Qfree[src], FRONTIER_SEEDS, FRONTIER_SIGMA_RAD, spec.lower_rad, spec.upper_rad)
+        gained = attempt(np.repeat(tgt, FRONTIER_SEEDS), seeds, local=False, iterations=12).size
+        stats.rescued_at_frontier += gained
+        if gained == 0:
+            break
+        stats.rescued_by_neighbours += flood()
     stats.samples_free = int(free.sum())
 
     # ---- runs, then their cut ends bisected (all at once) ----
@@ -217,13 +272,25 @@ def filter_orientation(builder, intervals: list[np.ndarray], collision, rng: np.
         s_free = S[rows].copy()
         s_blocked = np.array([c[3] for c in cuts])
         q = Qfree[rows].copy()
+        K = REFINE_SEEDS
         for _ in range(refine):
             mid = 0.5 * (s_free + s_blocked)
-            Qp, _, ok = project(spec, q, yaw, D[rows], Z[rows], s_target_m=mid, iterations=8, local=True)
-            good = ok.copy()
+            seeds = _perturbed(rng, q, K, REFINE_SIGMA_RAD, spec.lower_rad, spec.upper_rad)
+            local = np.tile(np.r_[True, np.zeros(K - 1, dtype=bool)], rows.size)
+            Qp = np.empty_like(seeds)
+            ok = np.zeros(seeds.shape[0], dtype=bool)
+            for flag, its in ((True, 8), (False, 12)):
+                sel = np.flatnonzero(local == flag)
+                Qp[sel], _, ok[sel] = project(spec, seeds[sel], yaw, np.repeat(D[rows], K)[sel], np.repeat(Z[rows], K)[sel],
+                                              s_target_m=np.repeat(mid, K)[sel], iterations=its, local=flag)
+            hit = ok.copy()
             stats.checks += int(ok.sum())
-            good[ok] = collision.free(Qp[ok])
-            s_free[good], q[good] = mid[good], Qp[good]
+            hit[ok] = collision.free(Qp[ok])
+            hit = hit.reshape(-1, K)
+            good = hit.any(axis=1)
+            first = np.argmax(hit, axis=1)  # the first free seed of each cut
+            pick = np.arange(rows.size) * K + first
+            s_free[good], q[good] = mid[good], Qp[pick[good]]
             s_blocked[~good] = mid[~good]
         for (run, side, _, _), value in zip(cuts, s_free):
             runs[run][1 + side] = float(value)
