@@ -131,6 +131,23 @@ def test_stored_ends_have_a_collision_free_configuration(maps):
     assert len(missing) <= 1, missing  # evidence, not proof: random starts can miss a thin branch
 
 
+def test_two_processes_give_the_same_bytes_as_one_with_collisions_on():
+    """The collision filter's random starts, frontier seeds and bisection draw from each
+    orientation's own generator, so the map does not depend on --jobs (five yaws: two chains,
+    so jobs=2 really runs two worker processes)."""
+    from hwall_py.mapbuild.builder import orientation_chains
+    from hwall_py.maps.mapfile import encode_map
+
+    yaws = (-40.0, -20.0, 0.0, 20.0, 40.0)
+    assert len(orientation_chains(len(yaws))) == 2
+    small = settings(yaw_samples_deg=yaws, d_grid=Grid1D(0.0, 0.2, 3), z_grid=Grid1D(-0.25, 0.15, 3))
+    one, _ = build_map(small)
+    two, _ = build_map(BuildSettings(**{**small.__dict__, "jobs": 2}))
+    counts = one.build_settings["collision"]["counts"]
+    assert counts["samples_free"] < counts["samples"]  # the filter did cut something
+    assert encode_map(one) == encode_map(two)
+
+
 def test_a_keep_out_box_removes_what_it_covers(tmp_path, maps):
     free, _ = maps
     path = tmp_path / "room.yaml"
