@@ -13,7 +13,7 @@
 namespace {
 
 using hwall::map::mapUrdfMismatch;
-using hwall::map::urdfSha256;
+using hwall::map::fileSha256;
 
 const std::string kSource = HWALL_SOURCE_DIR;
 const std::string kRigUrdf = kSource + "/description/hwall_rig.urdf";
@@ -47,9 +47,9 @@ TEST(Sha256, KnownVectors) {
             "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
 }
 
-TEST(UrdfSha256, TheShippedMapsBelongToTheShippedUrdf) {
+TEST(FileSha256, TheShippedMapsBelongToTheShippedUrdf) {
   // The map builder wrote these hashes (hwall_py/mapbuild): the C++ hash must agree.
-  const std::string sha = urdfSha256(kRigUrdf);
+  const std::string sha = fileSha256(kRigUrdf);
   for (const char* name : {"iiwa7_board_roll_fixed.hwmap", "iiwa7_board_roll_free.hwmap"}) {
     const std::string map_path = kSource + "/maps/" + name;
     const hwall::map::MapData map = hwall::map::readMapFile(map_path);
@@ -59,23 +59,23 @@ TEST(UrdfSha256, TheShippedMapsBelongToTheShippedUrdf) {
   }
 }
 
-TEST(UrdfSha256, HashesTheTextAsPythonReadsIt) {
+TEST(FileSha256, HashesTheTextAsPythonReadsIt) {
   // Values from Python: hashlib.sha256(open(p, encoding="utf-8").read().encode()).hexdigest()
   // (universal newlines: CRLF and CR read as LF; a BOM is kept).
   const std::string lf = "880553fca8fcea94e325ee2cfb48e5a985cc797f39a14cc6d3cedecfeb2ae4d2";
-  EXPECT_EQ(urdfSha256(writeTemp("lf.urdf", "a\nb\nc\n")), lf);
-  EXPECT_EQ(urdfSha256(writeTemp("crlf.urdf", "a\r\nb\rc\n")), lf);
-  EXPECT_EQ(urdfSha256(writeTemp("bom.urdf", "\xEF\xBB\xBF<robot/>\n")),
+  EXPECT_EQ(fileSha256(writeTemp("lf.urdf", "a\nb\nc\n")), lf);
+  EXPECT_EQ(fileSha256(writeTemp("crlf.urdf", "a\r\nb\rc\n")), lf);
+  EXPECT_EQ(fileSha256(writeTemp("bom.urdf", "\xEF\xBB\xBF<robot/>\n")),
             "6b34565344f6d3b5b33d6377fae33d9a31aadbcba027776e1a51c6888f2ce377");
 }
 
-TEST(UrdfSha256, RefusesFilesTheBuilderCouldNotRead) {
-  EXPECT_THROW(urdfSha256(::testing::TempDir() + "/no_such.urdf"), std::runtime_error);
+TEST(FileSha256, RefusesFilesTheBuilderCouldNotRead) {
+  EXPECT_THROW(fileSha256(::testing::TempDir() + "/no_such.urdf"), std::runtime_error);
   for (const std::string& bad : {std::string("\xFF<robot/>"), std::string("<robot>\xC0\xAF</robot>"),
                                  std::string("\xED\xA0\x80"), std::string("abc\xE2\x82")}) {
     const std::string path = writeTemp("bad_utf8.urdf", bad);
     try {
-      urdfSha256(path);
+      fileSha256(path);
       ADD_FAILURE() << "accepted non-UTF-8 bytes";
     } catch (const std::runtime_error& error) {
       EXPECT_NE(std::string(error.what()).find("not UTF-8"), std::string::npos) << error.what();
@@ -86,7 +86,7 @@ TEST(UrdfSha256, RefusesFilesTheBuilderCouldNotRead) {
 
 // Each refused case: the message names both files, both hashes, and how to fix it.
 void expectRefused(const hwall::map::RobotIdentity& robot, const std::string& urdf_path) {
-  const std::string sha = urdfSha256(urdf_path);
+  const std::string sha = fileSha256(urdf_path);
   const std::string message = mapUrdfMismatch(robot, "the_map.hwmap", urdf_path, sha);
   ASSERT_FALSE(message.empty());
   EXPECT_NE(message.find("the_map.hwmap"), std::string::npos) << message;

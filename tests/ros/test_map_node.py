@@ -125,6 +125,18 @@ class MapNodeTest(unittest.TestCase):
     def test_refuses_the_shipped_map_under_a_longer_tool(self):
         self.refusal(self.shipped_map, os.path.join(self.fixtures, "long_tool.urdf"), "long_tool_map")
 
+    def test_refuses_a_collision_margin_out_of_range(self):
+        node = find_node("hwall", "hwall_map_node")
+        self.assertTrue(node, "hwall_map_node not found in the package")
+        for value in ("-0.01", "10.0"):  # negative; cm given as m
+            run = subprocess.run([node[0], "__name:=bad_margin", f"_map_path:={self.shipped_map}",
+                                  f"_urdf_path:={self.rig_urdf}", f"_map_collision_margin_m:={value}"],
+                                 capture_output=True, text=True, timeout=60)
+            output = run.stdout + run.stderr
+            self.assertEqual(run.returncode, 1, output)
+            self.assertIn("~map_collision_margin_m", output)
+            self.assertIn("outside its valid range 0 .. 0.1 m", output)
+
 
 if __name__ == "__main__":
     rostest.rosrun("hwall", "map_node", MapNodeTest, sys.argv)

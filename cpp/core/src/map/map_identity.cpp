@@ -83,15 +83,15 @@ std::string urdfTextForHash(const std::string& bytes) {
   return text;
 }
 
-std::string urdfSha256(const std::string& urdf_path) {
-  std::ifstream in(urdf_path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read the URDF '" + urdf_path + "' (no such file, or no permission)");
+std::string fileSha256(const std::string& path, const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read the " + what + " '" + path + "' (no such file, or no permission)");
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) throw std::runtime_error("cannot read the URDF '" + urdf_path + "' (read error)");
+  if (in.bad()) throw std::runtime_error("cannot read the " + what + " '" + path + "' (read error)");
   try {
     return sha256Hex(urdfTextForHash(bytes));
   } catch (const std::invalid_argument& error) {
-    throw std::runtime_error("the URDF '" + urdf_path + "' is " + error.what() + ": fix or regenerate the file");
+    throw std::runtime_error("the " + what + " '" + path + "' is " + error.what() + ": fix or regenerate the file");
   }
 }
 
@@ -114,7 +114,7 @@ std::string mapUrdfMismatch(const RobotIdentity& map_robot, const std::string& m
 }
 
 void requireMapMatchesUrdf(const MapData& map, const std::string& map_path, const std::string& urdf_path) {
-  const std::string problem = mapUrdfMismatch(map.robot, map_path, urdf_path, urdfSha256(urdf_path));
+  const std::string problem = mapUrdfMismatch(map.robot, map_path, urdf_path, fileSha256(urdf_path, "URDF"));
   if (!problem.empty()) throw std::runtime_error(problem);
 }
 
@@ -137,7 +137,7 @@ std::string mapCollisionMismatch(const MapData& map, const std::string& map_path
   const std::string keep_out_sha =
       expected.keep_out_path.empty() ? kNoUrdfSha256 : [&] {
         try {
-          return urdfSha256(expected.keep_out_path);
+          return fileSha256(expected.keep_out_path, "keep-out file");
         } catch (const std::runtime_error&) {
           throw std::runtime_error("cannot read the keep-out file '" + expected.keep_out_path +
                                    "' (~map_keep_out_file): give an existing YAML file, or leave it empty for none");

@@ -26,9 +26,11 @@ std::string sha256Hex(const std::string& bytes);
 // std::invalid_argument if `bytes` is not valid UTF-8 (the builder could not have read it).
 std::string urdfTextForHash(const std::string& bytes);
 
-// The map builder's robot.urdf_sha256 of the URDF file at `urdf_path`. Throws
-// std::runtime_error naming the file if it cannot be read or is not UTF-8 text.
-std::string urdfSha256(const std::string& urdf_path);
+// The map builder's hash of the text file at `path` (robot.urdf_sha256 of a URDF,
+// build.collision.keep_out_sha256 of a keep-out YAML: the same rule for both). Throws
+// std::runtime_error naming the file (as "the <what> '<path>'") if it cannot be read or is
+// not UTF-8 text.
+std::string fileSha256(const std::string& path, const std::string& what = "file");
 
 // Empty if the map was built from a URDF whose hash is `urdf_sha256`; otherwise the whole
 // message for the operator: both files, both hashes, why the map cannot be used and the
