@@ -159,9 +159,18 @@ def test_a_keep_out_box_removes_what_it_covers(tmp_path, maps):
     j = int(round((0.7 - NEAR_CART_D.origin_m) / NEAR_CART_D.spacing_m))
     assert sum(len(boxed.intervals(0, j, k)) for k in range(NEAR_CART_Z.count)) == 0
     assert sum(len(free.intervals(0, j, k)) for k in range(NEAR_CART_Z.count)) > 0
+    # Elsewhere the box only removes: in total, and per line up to one sample step (the two
+    # builds' random seeds differ where their blocked samples differ, so a cut end can land a
+    # few mm further out in either; both ends are verified free configurations).
+    step = boxed.build_settings["collision"]["sample_step_m"]
+    total_boxed = total_free = 0.0
     for jj in range(NEAR_CART_D.count):
         for k in range(NEAR_CART_Z.count):
-            assert sum(h - l for l, h in boxed.intervals(0, jj, k)) <= sum(h - l for l, h in free.intervals(0, jj, k)) + 1e-9
+            b = sum(h - l for l, h in boxed.intervals(0, jj, k))
+            f = sum(h - l for l, h in free.intervals(0, jj, k))
+            assert b <= f + step, (jj, k, b, f)
+            total_boxed, total_free = total_boxed + b, total_free + f
+    assert total_boxed < total_free
 
 
 def test_bad_keep_out_files_are_refused(tmp_path):
