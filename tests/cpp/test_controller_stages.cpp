@@ -4,10 +4,12 @@
 // by test_haptic_controller.cpp.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "hwall/control/controller_stages.hpp"
 #include "hwall/control/door.hpp"
@@ -237,15 +239,75 @@ TEST(ControllerStages, AStaleTargetIsDroppedAndTheBoardHolds) {
   EXPECT_FALSE(f.d.following);
 }
 
-TEST(ControllerStages, TheReferenceSlowsAtOnceAndRecoversWithinTheRecoveryTime) {
+TEST(ControllerStages, TheReferenceSlowsAtOnceForTheJointsAndRisesOnlyThroughARePlan) {
   ControllerConfig c;
   const Eigen::VectorXd limit = Eigen::VectorXd::Constant(7, 2.0);
   Eigen::VectorXd qdot = Eigen::VectorXd::Zero(7);
   qdot[2] = -2.0 * c.reference_joint_speed_fraction * 2.0;  // twice the allowed speed
-  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 1.0, c.tick_s), 0.5);
+  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot), 0.5);
   qdot.setZero();
-  EXPECT_DOUBLE_EQ(st::referenceTimeScale(c, limit, qdot, 0.5, c.tick_s), 0.5 + c.tick_s / c.reference_speed_recovery_s);
-  EXPECT_EQ(st::referenceTimeScale(c, limit, qdot, 1.0, c.tick_s), 1.0);
+  EXPECT_EQ(st::referenceTimeScale(c, limit, qdot), 1.0);
+  hwall::control::BoardTrajectory path(c.motion);
+  path.reset(Eigen::Vector3d(0.6, 0.0, 0.5), 0.0);
+  path.setGoal(Eigen::Vector3d(0.6, 0.4, 0.5), 0.0);
+  for (int i = 0; i < 200; ++i) path.step(c.tick_s);
+  const double v_mps = path.state().vel[1];
+  ASSERT_GT(v_mps, 0.3);
+  EXPECT_EQ(st::stepTimeScale(1.0, 0.4, path), 0.4) << "down at once";
+  EXPECT_EQ(path.state().vel[1], v_mps) << "no re-plan on the way down";
+  EXPECT_EQ(st::stepTimeScale(0.4, 0.45, path), 0.4) << "a small rise waits";
+  EXPECT_EQ(st::stepTimeScale(0.4, 1.0, path), 1.0);
+  EXPECT_NEAR(path.state().vel[1], 0.4 * v_mps, 1e-12) << "re-planned from the slowed reference's speed";
+  EXPECT_NEAR(path.goal()[1], 0.4, 1e-12);
+}
+
+// The soak's SAFE_STOP (seed 4, 195.96 s): the reference had been held at 3 % of its path's
+// speed by the separation monitoring while a palm pulled on the board from behind; when the
+// palm let go the time scale rose back to 1 within 0.2 s, the reference's speed went from
+// 0.03 to 0.55 m/s in 0.15 s (its acceleration stepping up by 3 m/s^2 in one tick), and the
+// elastic arm followed at 0.63 m/s into a joint speed SAFE_STOP. Held back or not, the
+// reference keeps the motion's acceleration and jerk limits.
+TEST(ControllerStages, AReferenceHeldBackGoesBackToFullSpeedWithinItsLimits) {
+  struct CartesianFixture {  // straight paths: the limits are per Cartesian axis
+    ControllerConfig config = [] {
+      ControllerConfig c;
+      c.motion.path = hwall::control::BoardPath::kCartesian;
+      // The home posture's Jacobian for every tick (the arm does not move here): no joint
+      // speed limit on the path, which is the hand's hold alone.
+      c.reference_joint_speed_fraction = 100.0;
+      return c;
+    }();
+    st::ControllerModel m = st::makeControllerModel(rigModel(), rigMap(), config);
+    st::ControllerData d{config};
+    CartesianFixture() { d.resize(7); }
+  } f;
+  hwall::model::TickDynamicsSolver solver(rigModel());
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, restingAt(home()), f.d.kin));
+  f.d.trajectory.reset(Eigen::Vector3d(0.7, -0.3, 0.4), 0.0);
+  f.d.trajectory.setGoal(Eigen::Vector3d(0.7, 0.3, 0.6), 0.0);
+  f.d.mode = Mode::kApproach;
+  const double dt = f.config.tick_s;
+  std::vector<Eigen::Vector3d> v;
+  const int hold_from = 150, hold_to = 450;  // held at 3 % for 0.3 s (the hand near)
+  for (int k = 0; k < 2000; ++k) {
+    f.d.separation_scale = k >= hold_from && k < hold_to ? 0.03 : 1.0;
+    st::stepReference(f.m, 0.0, f.d);
+    v.push_back(f.d.ref.V.head<3>());
+  }
+  double accel_max = 0.0, jerk_max = 0.0, speed_after = 0.0;
+  for (std::size_t k = hold_to + 1; k + 1 < v.size(); ++k) {
+    const Eigen::Vector3d a = (v[k] - v[k - 1]) / dt;
+    const Eigen::Vector3d j = (v[k + 1] - 2.0 * v[k] + v[k - 1]) / (dt * dt);
+    accel_max = std::max(accel_max, a.cwiseAbs().maxCoeff());
+    jerk_max = std::max(jerk_max, j.cwiseAbs().maxCoeff());
+    speed_after = std::max(speed_after, v[k].norm());
+  }
+  EXPECT_GT(speed_after, 0.2) << "it goes on to its goal";
+  EXPECT_LE(accel_max, f.config.motion.accel_mps2 * 1.01);
+  // The finite differences of a jerk-limited reference: within the limit, but for the jump of
+  // the jerk between two quintics (second difference: at most the larger of the two).
+  EXPECT_LE(jerk_max, f.config.motion.jerk_mps3 * 1.05);
+  EXPECT_LT((f.d.trajectory.state().pos.head<3>() - Eigen::Vector3d(0.7, 0.3, 0.6)).norm(), 1e-9) << "arrived";
 }
 
 TEST(ControllerStages, TheReferenceFollowsThePathOrTheEngagedDoorUntilItRestsShut) {

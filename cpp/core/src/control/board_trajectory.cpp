@@ -508,6 +508,28 @@ void BoardTrajectory::stop() noexcept {
   updateCartesian();
 }
 
+void BoardTrajectory::retime(double scale) noexcept {
+  if (!moving_ || !(scale >= 0.0 && scale < 1.0)) {
+    return;
+  }
+  path_.vel *= scale;
+  path_.acc *= scale * scale;
+  if (path_.vel.isZero(0.0) && path_.acc.isZero(0.0)) {
+    // At rest (a paused path): from rest a plan always exists.
+    moving_ = false;
+    elapsed_s_ = duration_s_ = 0.0;
+    plan();
+    updateCartesian();
+    return;
+  }
+  // The current quintic no longer describes this state: its remaining time must not bound
+  // the stop that plan() weighs (and its end is no fallback), so the bound is the search's.
+  elapsed_s_ = 0.0;
+  duration_s_ = kMaxDuration_ms * kDurationStep_s;
+  plan();
+  updateCartesian();
+}
+
 TrajectoryResult BoardTrajectory::step(double dt_s) noexcept {
   if (!std::isfinite(dt_s) || dt_s <= 0.0) {
     return TrajectoryResult::kInvalidInput;

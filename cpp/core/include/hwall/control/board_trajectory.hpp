@@ -85,6 +85,13 @@ class BoardTrajectory {
   // free end (v0 T / 2 + a0 T^2 / 12 ahead) of the shortest duration that keeps the limits, or
   // the rest of the current quintic when that ends sooner.
   void stop() noexcept;
+  // The reference has been run slower than planned, `scale` (in [0, 1)) reference seconds per
+  // second (the controller's time scale: joint speeds, the hand, a lagging board): its actual
+  // state is then (p, scale v, scale^2 a). retime() takes that state as its own and re-plans
+  // from it to the goal, so that the way back to full speed is a quintic within the limits
+  // (stepping the time scale back up would step the speed: a jerk far past jerk_mps3). At
+  // rest, or with a scale outside [0, 1), nothing changes.
+  void retime(double scale) noexcept;
   // Advance the reference by dt_s (> 0; otherwise kInvalidInput and nothing changes).
   TrajectoryResult step(double dt_s) noexcept;
 

@@ -217,11 +217,16 @@ double contactThreshold(const ControllerConfig& c, Mode mode, double reference_s
 // contact_onset_confirm_N, in APPROACH with the reference at rest, also an onset.
 void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double f_onset_N, ControllerData& d);
 
-// The rate the path runs at: 1, or slower at once where the reference would ask a joint for
-// more than reference_joint_speed_fraction of its limit; recovers within
-// reference_speed_recovery_s. qdot_ref: the reference's joint speeds; dt_s: the tick's step.
+// The rate the path may run at for the joints: 1, or slower where the reference would ask a
+// joint for more than reference_joint_speed_fraction of its limit. qdot_ref: the reference's
+// joint speeds at full rate.
 double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velocity_limit_rad_s,
-                          const Eigen::VectorXd& qdot_ref_rad_s, double previous_scale, double dt_s);
+                          const Eigen::VectorXd& qdot_ref_rad_s);
+// The path's time scale this tick from the last one and the one the limits allow now (joints,
+// the hand, a lagging board): down at once; up only by re-planning the trajectory from the
+// slowed reference's state (BoardTrajectory::retime, which the scale then restarts at 1 on),
+// so the reference's speed never steps up; a rise below 1.25 times the scale waits.
+double stepTimeScale(double previous_scale, double allowed_scale, BoardTrajectory& trajectory);
 // The reference of this tick into d.ref: the door's leaf (engaged door) or the path.
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d);
 
