@@ -16,7 +16,12 @@
 // touched the board is counted in quick_never_touched, not in the max),
 // quick_board_in_place_first_pct, and the same with ideal_ on the ideal rig.
 //
-//   build/bench/bench_quick_users [--users N] [--seed S] [--rig-only real|ideal] [--trace ID]
+// The population is drawn from a seed (hwall::sim::PopulationParams::seed, 11 by default): --seeds
+// takes one or a comma-separated list, a population of --users users per seed; each seed's
+// figures are printed as comments ("# seed S: ...") and the figures lines are over every user of
+// every seed (safety must hold for every user: the max is over all of them).
+//
+//   build/bench/bench_quick_users [--users N] [--seeds S1,S2,...] [--rig-only real|ideal] [--trace ID]
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -220,22 +225,83 @@ void printFigures(const char* prefix, const char* label, const PopulationResult&
   std::printf("# %s rig: %.1f s sim in %.1f s wall\n", label, res.sim_s, res.wall_s);
 }
 
+void printUsers(const std::vector<hwall::sim::QuickUser>& users, const PopulationResult& real_res,
+                const PopulationResult& ideal_res) {
+  std::printf("# per user (realistic | ideal): v_toward / v_total at the first touch (mm/s), in_place, col (mm), "
+              "onset, safe_stop, end mode\n");
+  std::printf("#  id height_m reach_s lead_s yaw_deg   x_m    y_m    z_m  hip push_N hand_N_per_m | real: v_tow  v_tot "
+              "in col_mm on ss end | ideal: v_tow v_tot in col_mm on ss end\n");
+  const auto cells = [](const std::vector<UserResult>& v, std::size_t i) {
+    char buf[160];
+    if (i >= v.size()) return std::string("(not run)");
+    const UserResult& r = v[i];
+    std::snprintf(buf, sizeof buf, "%7.1f %6.1f %-2s %6.2f %-2s %-2s %-9s", 1e3 * r.v_toward_mps, 1e3 * r.v_total_mps,
+                  r.in_place ? "y" : "n", r.col_mm, r.onset ? "y" : "n", r.safe_stop ? "y" : "n",
+                  hwall::control::toString(r.end_mode));
+    return std::string(buf);
+  };
+  for (std::size_t i = 0; i < users.size(); ++i) {
+    const hwall::sim::QuickUser& u = users[i];
+    std::printf("# %3d %6.2f %7.3f %6.3f %7.1f %6.3f %6.3f %6.3f %-3s %6.1f %8.0f | %s | %s\n", u.id, u.height_m,
+                u.reach_s, u.lead_s, u.wall_yaw_rad / kDeg, u.p_BaseContact_m.x(), u.p_BaseContact_m.y(),
+                u.p_BaseContact_m.z(), u.hip_wall ? "yes" : "no", u.push_N, u.palm_stiffness_N_per_m,
+                cells(real_res.users, i).c_str(), cells(ideal_res.users, i).c_str());
+  }
+  std::printf("# diagnostics at the first touch (the tick before): hand |v| and toward the board, the board's true speed "
+              "toward the palm, along its normal (n) and its reference's along it (mm/s), status separation (mm) and speed limit (mm/s), mode, the "
+              "goal error (mm: still travelling?), the palm on the panel (x, y, z mm; board +-200 x +-150; z < 0: behind it), the worst "
+              "true-minus-limit over the reach (mm/s), how long before the touch the board first beat the limit (s)\n");
+  const auto diag = [](const char* rig, const std::vector<UserResult>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      const UserResult& r = v[i];
+      if (!r.touched) continue;
+      std::printf("# %s %3zu hand %6.0f %6.0f | board %6.1f n %6.1f ref %6.1f | sep %7.1f lim %7.1f | %-8s goal_err %6.1f | "
+                  "palm %6.0f %6.0f %6.0f | excess %6.1f since %6.3f\n",
+                  rig, i, 1e3 * r.hand_speed_mps, 1e3 * r.hand_toward_mps, 1e3 * r.v_toward_mps, 1e3 * r.v_normal_mps,
+                  1e3 * r.ref_toward_mps,
+                  1e3 * r.separation_m, 1e3 * r.limit_mps, hwall::control::toString(r.mode_at_touch), r.goal_error_mm,
+                  r.p_PanelPalm_x_mm, r.p_PanelPalm_y_mm, r.p_PanelPalm_z_mm, 1e3 * r.worst_excess_mps, r.min_scale_s);
+    }
+  };
+  const auto stops = [](const char* rig, const std::vector<UserResult>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (v[i].safe_stop)
+        std::printf("# %s %3zu SAFE_STOP %.3f s after the target: %s\n", rig, i, v[i].safe_stop_s,
+                    hwall::control::toString(v[i].safe_stop_fault));
+  };
+  stops("real ", real_res.users);
+  stops("ideal", ideal_res.users);
+  diag("real ", real_res.users);
+  diag("ideal", ideal_res.users);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   hwall::sim::PopulationParams params;
   std::string rig_only;
+  std::vector<std::uint64_t> seeds;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--users") == 0 && i + 1 < argc) {
       params.count = std::atoi(argv[++i]);
-    } else if (std::strcmp(argv[i], "--seed") == 0 && i + 1 < argc) {
-      params.seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if ((std::strcmp(argv[i], "--seed") == 0 || std::strcmp(argv[i], "--seeds") == 0) && i + 1 < argc) {
+      // One seed or a comma-separated list: a population per seed, the figures over all.
+      for (const char* p = argv[++i]; *p;) {
+        char* end = nullptr;
+        seeds.push_back(std::strtoull(p, &end, 10));
+        if (end == p) {
+          std::fprintf(stderr, "bench_quick_users: --seeds wants numbers separated by commas (got '%s')\n", argv[i]);
+          return 2;
+        }
+        p = *end == ',' ? end + 1 : end;
+      }
     } else if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
       g_trace_user = std::atoi(argv[++i]);
     } else if (std::strcmp(argv[i], "--rig-only") == 0 && i + 1 < argc) {
       rig_only = argv[++i];
     } else {
-      std::fprintf(stderr, "usage: %s [--users N (default 20)] [--seed S (default 11)] [--rig-only real|ideal] [--trace ID]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--users N (default 20)] [--seeds S1,S2,... (default 11: PopulationParams::seed)] "
+                           "[--rig-only real|ideal] [--trace ID]\n", argv[0]);
       return 2;
     }
   }
@@ -243,78 +309,48 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_quick_users: --users wants N >= 1, --rig-only real or ideal\n");
     return 2;
   }
+  if (seeds.empty()) seeds.push_back(params.seed);
   try {
     const hwall::sim::ClosedLoopConfig real = hwall::bench::demoLoopConfig();
     const hwall::sim::ClosedLoopConfig ideal = hwall::bench::idealLoopConfig();
-    std::vector<hwall::sim::QuickUser> users;
-    {
-      const hwall::map::ReachabilityLookup map(hwall::map::readMapFile(real.map_path));
-      users = hwall::sim::drawQuickUsers(params, map);
-    }
-    std::printf("# quick users: %d, seed %llu: reach %.1f..%.1f s, target %.1f..%.1f s before contact, height %.2f..%.2f "
-                "m, contact from %.2f to %.2f of the height (every %gth a hip wall at base z %.2f m), yaw within +-%.0f "
-                "deg, push %.0f..%.0f N, hand %.0f..%.0f N/m\n",
-                params.count, static_cast<unsigned long long>(params.seed), params.reach_min_s, params.reach_max_s,
-                params.lead_min_s, params.lead_max_s, params.height_min_m, params.height_max_m, params.hip_fraction,
-                params.head_fraction, params.hip_wall_every, params.hip_wall_z_base_m, params.yaw_max_rad / kDeg,
-                params.push_min_N, params.push_max_N, params.palm_stiffness_min_N_per_m, params.palm_stiffness_max_N_per_m);
-    PopulationResult real_res, ideal_res;
-    if (rig_only != "ideal") {
-      hwall::bench::printRig("quick users, realistic", real.rig);
-      real_res = runPopulation(users, real);
-    }
-    if (rig_only != "real") {
-      hwall::bench::printIdealRig("quick users, ideal", ideal.rig);
-      ideal_res = runPopulation(users, ideal);
-    }
-    std::printf("# per user (realistic | ideal): v_toward / v_total at the first touch (mm/s), in_place, col (mm), "
-                "onset, safe_stop, end mode\n");
-    std::printf("#  id height_m reach_s lead_s yaw_deg   x_m    y_m    z_m  hip push_N hand_N_per_m | real: v_tow  v_tot "
-                "in col_mm on ss end | ideal: v_tow v_tot in col_mm on ss end\n");
-    const auto cells = [](const std::vector<UserResult>& v, std::size_t i) {
-      char buf[160];
-      if (i >= v.size()) return std::string("(not run)");
-      const UserResult& r = v[i];
-      std::snprintf(buf, sizeof buf, "%7.1f %6.1f %-2s %6.2f %-2s %-2s %-9s", 1e3 * r.v_toward_mps, 1e3 * r.v_total_mps,
-                    r.in_place ? "y" : "n", r.col_mm, r.onset ? "y" : "n", r.safe_stop ? "y" : "n",
-                    hwall::control::toString(r.end_mode));
-      return std::string(buf);
-    };
-    for (std::size_t i = 0; i < users.size(); ++i) {
-      const hwall::sim::QuickUser& u = users[i];
-      std::printf("# %3d %6.2f %7.3f %6.3f %7.1f %6.3f %6.3f %6.3f %-3s %6.1f %8.0f | %s | %s\n", u.id, u.height_m,
-                  u.reach_s, u.lead_s, u.wall_yaw_rad / kDeg, u.p_BaseContact_m.x(), u.p_BaseContact_m.y(),
-                  u.p_BaseContact_m.z(), u.hip_wall ? "yes" : "no", u.push_N, u.palm_stiffness_N_per_m,
-                  cells(real_res.users, i).c_str(), cells(ideal_res.users, i).c_str());
-    }
-    std::printf("# diagnostics at the first touch (the tick before): hand |v| and toward the board, the board's true speed "
-                "toward the palm, along its normal (n) and its reference's along it (mm/s), status separation (mm) and speed limit (mm/s), mode, the "
-                "goal error (mm: still travelling?), the palm on the panel (x, y, z mm; board +-200 x +-150; z < 0: behind it), the worst "
-                "true-minus-limit over the reach (mm/s), how long before the touch the board first beat the limit (s)\n");
-    const auto diag = [](const char* rig, const std::vector<UserResult>& v) {
-      for (std::size_t i = 0; i < v.size(); ++i) {
-        const UserResult& r = v[i];
-        if (!r.touched) continue;
-        std::printf("# %s %3zu hand %6.0f %6.0f | board %6.1f n %6.1f ref %6.1f | sep %7.1f lim %7.1f | %-8s goal_err %6.1f | "
-                    "palm %6.0f %6.0f %6.0f | excess %6.1f since %6.3f\n",
-                    rig, i, 1e3 * r.hand_speed_mps, 1e3 * r.hand_toward_mps, 1e3 * r.v_toward_mps, 1e3 * r.v_normal_mps,
-                    1e3 * r.ref_toward_mps,
-                    1e3 * r.separation_m, 1e3 * r.limit_mps, hwall::control::toString(r.mode_at_touch), r.goal_error_mm,
-                    r.p_PanelPalm_x_mm, r.p_PanelPalm_y_mm, r.p_PanelPalm_z_mm, 1e3 * r.worst_excess_mps, r.min_scale_s);
+    if (rig_only != "ideal") hwall::bench::printRig("quick users, realistic", real.rig);
+    if (rig_only != "real") hwall::bench::printIdealRig("quick users, ideal", ideal.rig);
+    PopulationResult real_all, ideal_all;
+    for (const std::uint64_t seed : seeds) {
+      params.seed = seed;
+      std::vector<hwall::sim::QuickUser> users;
+      {
+        const hwall::map::ReachabilityLookup map(hwall::map::readMapFile(real.map_path));
+        users = hwall::sim::drawQuickUsers(params, map);
       }
-    };
-    const auto stops = [](const char* rig, const std::vector<UserResult>& v) {
-      for (std::size_t i = 0; i < v.size(); ++i)
-        if (v[i].safe_stop)
-          std::printf("# %s %3zu SAFE_STOP %.3f s after the target: %s\n", rig, i, v[i].safe_stop_s,
-                      hwall::control::toString(v[i].safe_stop_fault));
-    };
-    stops("real ", real_res.users);
-    stops("ideal", ideal_res.users);
-    diag("real ", real_res.users);
-    diag("ideal", ideal_res.users);
-    if (rig_only != "ideal") printFigures("", "realistic", real_res);
-    if (rig_only != "real") printFigures("ideal_", "ideal", ideal_res);
+      std::printf("# quick users: %d, seed %llu: reach %.1f..%.1f s, target %.1f..%.1f s before contact, height %.2f..%.2f "
+                  "m, contact from %.2f to %.2f of the height (every %gth a hip wall at base z %.2f m), yaw within +-%.0f "
+                  "deg, push %.0f..%.0f N, hand %.0f..%.0f N/m\n",
+                  params.count, static_cast<unsigned long long>(params.seed), params.reach_min_s, params.reach_max_s,
+                  params.lead_min_s, params.lead_max_s, params.height_min_m, params.height_max_m, params.hip_fraction,
+                  params.head_fraction, params.hip_wall_every, params.hip_wall_z_base_m, params.yaw_max_rad / kDeg,
+                  params.push_min_N, params.push_max_N, params.palm_stiffness_min_N_per_m, params.palm_stiffness_max_N_per_m);
+      PopulationResult real_res, ideal_res;
+      if (rig_only != "ideal") real_res = runPopulation(users, real);
+      if (rig_only != "real") ideal_res = runPopulation(users, ideal);
+      printUsers(users, real_res, ideal_res);
+      char prefix[64];
+      std::snprintf(prefix, sizeof prefix, "# seed %llu: ", static_cast<unsigned long long>(seed));
+      if (rig_only != "ideal") printFigures(prefix, "realistic", real_res);
+      if (rig_only != "real") printFigures((std::string(prefix) + "ideal_").c_str(), "ideal", ideal_res);
+      const auto append = [](PopulationResult& all, const PopulationResult& one) {
+        all.users.insert(all.users.end(), one.users.begin(), one.users.end());
+        all.wall_s += one.wall_s;
+        all.sim_s += one.sim_s;
+      };
+      append(real_all, real_res);
+      append(ideal_all, ideal_res);
+    }
+    std::string list;
+    for (const std::uint64_t seed : seeds) list += (list.empty() ? "" : ",") + std::to_string(seed);
+    std::printf("# over all %zu seed(s) (%s), %d users each: every user counts\n", seeds.size(), list.c_str(), params.count);
+    if (rig_only != "ideal") printFigures("", "realistic", real_all);
+    if (rig_only != "real") printFigures("ideal_", "ideal", ideal_all);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_quick_users: %s\n", e.what());
     return 1;

@@ -60,7 +60,7 @@ joint_limit_stiffness_Nm_per_rad: 300.0
 joint_limit_damping_Nm_s_per_rad: 50.0    # in the zone, braking a joint that still moves toward its limit
 velocity_limit_fraction: 0.9
 reference_joint_speed_fraction: 0.6 # the board's path slows down wherever it would ask a joint for more than this
-                                    #   (and gets back to full speed along a re-planned, jerk-limited path)
+reference_rise_ratio: 1.25          #   and gets back to speed along a re-planned (jerk-limited) path once it may run this many times faster
 torque_limit_fraction: 0.95
 safe_stop_bandwidth_rad_s: 10.0     # SAFE_STOP's joint hold: critically damped at this bandwidth (through the mass matrix)
 

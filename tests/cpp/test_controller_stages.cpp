@@ -253,10 +253,10 @@ TEST(ControllerStages, TheReferenceSlowsAtOnceForTheJointsAndRisesOnlyThroughARe
   for (int i = 0; i < 200; ++i) path.step(c.tick_s);
   const double v_mps = path.state().vel[1];
   ASSERT_GT(v_mps, 0.3);
-  EXPECT_EQ(st::stepTimeScale(1.0, 0.4, path), 0.4) << "down at once";
+  EXPECT_EQ(st::stepTimeScale(c, 1.0, 0.4, path), 0.4) << "down at once";
   EXPECT_EQ(path.state().vel[1], v_mps) << "no re-plan on the way down";
-  EXPECT_EQ(st::stepTimeScale(0.4, 0.45, path), 0.4) << "a small rise waits";
-  EXPECT_EQ(st::stepTimeScale(0.4, 1.0, path), 1.0);
+  EXPECT_EQ(st::stepTimeScale(c, 0.4, 0.45, path), 0.4) << "a small rise waits";
+  EXPECT_EQ(st::stepTimeScale(c, 0.4, 1.0, path), 1.0);
   EXPECT_NEAR(path.state().vel[1], 0.4 * v_mps, 1e-12) << "re-planned from the slowed reference's speed";
   EXPECT_NEAR(path.goal()[1], 0.4, 1e-12);
 }

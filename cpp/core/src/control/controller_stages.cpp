@@ -274,15 +274,15 @@ double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velo
   return ratio > 1.0 ? 1.0 / ratio : 1.0;
 }
 
-double stepTimeScale(double previous_scale, double allowed_scale, BoardTrajectory& trajectory) {
+double stepTimeScale(const ControllerConfig& c, double previous_scale, double allowed_scale, BoardTrajectory& trajectory) {
   if (allowed_scale <= previous_scale) return std::max(0.0, allowed_scale);  // slower at once
   // A rise is taken only through a re-plan from the state the slowed reference has
   // (BoardTrajectory::retime): raising the scale itself would step the reference's speed (from
   // 0.03 to 0.6 m/s within 0.2 s in the soak, once a palm let go: the elastic arm followed at
-  // 0.63 m/s into a joint speed SAFE_STOP). Rises under kRetimeRiseRatio are not taken (the
-  // path stays slower than it may: safe), so a limit that wavers does not re-plan every tick.
-  constexpr double kRetimeRiseRatio = 1.25;
-  if (previous_scale >= 1.0 || allowed_scale < std::min(1.0, kRetimeRiseRatio * previous_scale)) return previous_scale;
+  // 0.63 m/s into a joint speed SAFE_STOP). Rises under reference_rise_ratio are not taken
+  // (the path stays slower than it may: safe), so a limit that wavers does not re-plan every tick.
+  if (previous_scale >= 1.0 || allowed_scale < std::min(1.0, c.reference_rise_ratio * previous_scale))
+    return previous_scale;
   trajectory.retime(previous_scale);
   return 1.0;
 }
@@ -328,7 +328,7 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
     d.qdot_ref.noalias() = d.kin.jt_pinv * d.trajectory.twist();
     const double allowed = std::min(referenceTimeScale(c, m.robot.limits().velocity_rad_s, d.qdot_ref),
                                     std::min(d.separation_scale, d.lead_scale));  // issue 11's monitors: the hand, a blocked path
-    d.time_scale = stepTimeScale(d.time_scale, allowed, d.trajectory);
+    d.time_scale = stepTimeScale(c, d.time_scale, allowed, d.trajectory);
     if (d.time_scale > 0.0) d.trajectory.step(d.dt_s * d.time_scale);
   }
   d.ref.X_BasePanel = d.trajectory.pose();

@@ -137,8 +137,11 @@ struct ControllerConfig {
   double velocity_limit_fraction = 0.9;
   // The board's path runs slower wherever it would ask a joint for more than this fraction
   // of its velocity limit (the Cartesian limits in `motion` do not bound joint speeds). It
-  // slows at once and gets back to full speed along a re-planned path (stages::stepTimeScale).
+  // slows at once and gets back to full speed along a re-planned path (stages::stepTimeScale),
+  // once the speed it may have is reference_rise_ratio times the one it has (or full speed):
+  // smaller rises wait, so a limit that wavers does not re-plan every tick.
   double reference_joint_speed_fraction = 0.6;
+  double reference_rise_ratio = 1.25;
   double torque_limit_fraction = 0.95;
   // SAFE_STOP's joint hold: critically damped at this bandwidth on every joint whatever the
   // posture (the mass matrix scales spring and damper; a fixed joint gain rings on the shoulder).
@@ -352,6 +355,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"joint_limit_damping_Nm_s_per_rad", FieldRange{0.0, 500.0}, "joint-limit damper, toward the limit only"}, c.joint_limit_damping_Nm_s_per_rad);
   visit(FieldSpec{"velocity_limit_fraction", openClosed(0.0, 1.0), "SAFE_STOP above this fraction of a joint's velocity limit"}, c.velocity_limit_fraction);
   visit(FieldSpec{"reference_joint_speed_fraction", openClosed(0.0, 1.0), "the path slows where a joint would pass this fraction of its limit"}, c.reference_joint_speed_fraction);
+  visit(FieldSpec{"reference_rise_ratio", openClosed(1.0, 4.0), "a slowed path goes back to speed once it may run this many times faster"}, c.reference_rise_ratio);
   visit(FieldSpec{"torque_limit_fraction", openClosed(0.0, 1.0), "torque commands clamped to this fraction of the effort limits"}, c.torque_limit_fraction);
   visit(FieldSpec{"safe_stop_bandwidth_rad_s", openClosed(0.0, 50.0), "SAFE_STOP joint hold, critically damped at this bandwidth"}, c.safe_stop_bandwidth_rad_s);
   visit(FieldSpec{"contact_threshold_N", openClosed(0.0, 20.0), "f_perp above it: in contact"}, c.contact_threshold_N);

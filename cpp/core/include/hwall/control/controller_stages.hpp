@@ -225,8 +225,9 @@ double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velo
 // The path's time scale this tick from the last one and the one the limits allow now (joints,
 // the hand, a lagging board): down at once; up only by re-planning the trajectory from the
 // slowed reference's state (BoardTrajectory::retime, which the scale then restarts at 1 on),
-// so the reference's speed never steps up; a rise below 1.25 times the scale waits.
-double stepTimeScale(double previous_scale, double allowed_scale, BoardTrajectory& trajectory);
+// so the reference's speed never steps up; a rise below reference_rise_ratio times the scale
+// waits (unless it is to full speed).
+double stepTimeScale(const ControllerConfig& c, double previous_scale, double allowed_scale, BoardTrajectory& trajectory);
 // The reference of this tick into d.ref: the door's leaf (engaged door) or the path.
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d);
 
