@@ -316,14 +316,16 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
     const ClusterInfo& info = clusters[c];
     if (static_cast<int>(info.indices.size()) < params.person_min_points || info.height_m() < params.person_min_height_m)
       continue;
-    const Eigen::Vector3f top = topPoint(cloud, info.indices);
-    if (p_BaseHeadTrack && (top - *p_BaseHeadTrack).head<2>().norm() > params.user_merge_radius_m) {
-      far = fmt(" (a person at (%.2f, %.2f) m is %.2f m from the tracked head: not the user)", top.x(), top.y(),
-                (top - *p_BaseHeadTrack).head<2>().norm());
-      continue;
-    }
     persons.push_back(c);
-    tops.push_back(top);
+    tops.push_back(topPoint(cloud, info.indices));
+  }
+  // Continuity: with a live track, the one person must be where the track is (a stranger who
+  // walked in as the user left is not the user). Two people are refused whatever the track.
+  if (persons.size() == 1 && p_BaseHeadTrack &&
+      (tops.front() - *p_BaseHeadTrack).head<2>().norm() > params.user_merge_radius_m) {
+    far = fmt(" (a person at (%.2f, %.2f) m is %.2f m from the tracked head: not the user)", tops.front().x(),
+              tops.front().y(), (tops.front() - *p_BaseHeadTrack).head<2>().norm());
+    persons.clear();
   }
   if (persons.empty()) {
     const ClusterInfo* biggest = clusters.empty() ? nullptr : &clusters.front();

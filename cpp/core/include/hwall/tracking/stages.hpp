@@ -109,7 +109,8 @@ std::vector<ClusterInfo> clusterPoints(const Cloud& cloud, double tolerance_m, i
 // plus the other (not person-like) clusters within user_merge_radius_m of its top: the head
 // (the neck is thin: often a cluster of its own), a hand the robot's arm cuts off. With a live track
 // (`p_BaseHeadTrack`), a person whose top lies farther than user_merge_radius_m from it is
-// not the user (continuity). kNoUser / kTwoPeople (diagnostic says how many and where).
+// not the user (continuity). Two or more people: kTwoPeople whatever the track (whose hand
+// would it be?); none: kNoUser (the diagnostic says how many, where, and why).
 TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clusters, const TrackerParams& params,
                        const std::optional<Eigen::Vector3f>& p_BaseHeadTrack, std::vector<int>& user_indices,
                        std::string& diagnostic);
