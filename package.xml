@@ -19,6 +19,7 @@
   <depend>visualization_msgs</depend>
   <depend>rosgraph_msgs</depend>
   <depend>tf2_msgs</depend>
+  <depend>tf2_ros</depend>
   <depend>std_srvs</depend>
   <exec_depend>message_runtime</exec_depend>
   <test_depend>rostest</test_depend>

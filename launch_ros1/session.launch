@@ -16,6 +16,9 @@
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 0 = as fast as possible"/>
   <arg name="time_step_s" default="0.001" doc="physics step = joint state period = controller tick"/>
   <arg name="camera" default="false" doc="simulate the depth camera too"/>
+  <arg name="tracking" default="truth"
+       doc="where /hwall/user comes from: truth (the simulator's, as before) or camera (hwall_tracker_node on the simulated Kinect; the camera is switched on and the truth moves to /hwall/sim/user_truth)"/>
+  <arg name="tracker_config" default="$(find hwall)/launch_ros1/config/tracker.yaml"/>
   <arg name="sim_config" default="$(find hwall)/launch_ros1/config/sim.yaml"/>
   <arg name="controller_config" default="$(find hwall)/launch_ros1/config/controller.yaml"/>
   <arg name="lockstep_timeout_s" default="0.05" doc="wall time a step waits for the controller's command; 0: free-running"/>
@@ -27,7 +30,9 @@
     <rosparam command="load" file="$(arg sim_config)"/>
     <param name="urdf_path" value="$(arg urdf)"/>
     <param name="session_path" value="$(arg session)"/>
-    <param name="camera/enabled" value="$(arg camera)"/>
+    <param name="camera/enabled" value="$(eval str(arg('camera')).lower() == 'true' or arg('tracking') == 'camera')"/>
+    <!-- tracking:=camera: the tracker publishes /hwall/user; the simulator's truth goes aside. -->
+    <remap if="$(eval arg('tracking') == 'camera')" from="/hwall/user" to="/hwall/sim/user_truth"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
     <param name="time_step_s" value="$(arg time_step_s)"/>
     <!-- Lockstep: each physics step waits (up to this wall time) for the controller's answer
@@ -49,5 +54,10 @@
   <node pkg="hwall" type="hwall_target_source_node" name="target_source" output="screen"
         required="$(arg required)">
     <param name="session_path" value="$(arg session)"/>
+  </node>
+
+  <node if="$(eval arg('tracking') == 'camera')" pkg="hwall" type="hwall_tracker_node" name="tracker" output="screen">
+    <rosparam command="load" file="$(arg tracker_config)"/>
+    <param name="urdf_path" value="$(arg urdf)"/>
   </node>
 </launch>

@@ -13,13 +13,23 @@
   <arg name="scenario" default="$(find hwall)/scenarios/reach_and_push_wall.yaml"
        doc="the simulated user's scenario file; empty for no user"/>
   <arg name="camera" default="true" doc="simulate the depth camera"/>
+  <arg name="tracking" default="truth"
+       doc="where /hwall/user comes from: truth (the simulator's, as before) or camera (hwall_tracker_node on the simulated Kinect; the camera is switched on and the truth moves to /hwall/sim/user_truth)"/>
+  <arg name="tracker_config" default="$(find hwall)/launch_ros1/config/tracker.yaml"/>
   <arg name="real_time_factor" default="1.0" doc="1 = real time, 0 = as fast as possible"/>
   <param name="/use_sim_time" value="true"/>
   <node pkg="hwall" type="hwall_sim_node" name="sim" output="screen" required="true">
     <rosparam command="load" file="$(arg config)"/>
     <param name="urdf_path" value="$(arg urdf)"/>
     <param name="scenario_path" value="$(arg scenario)"/>
-    <param name="camera/enabled" value="$(arg camera)"/>
+    <param name="camera/enabled" value="$(eval str(arg('camera')).lower() == 'true' or arg('tracking') == 'camera')"/>
+    <!-- tracking:=camera: the tracker publishes /hwall/user; the simulator's truth goes aside. -->
+    <remap if="$(eval arg('tracking') == 'camera')" from="/hwall/user" to="/hwall/sim/user_truth"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
+  </node>
+
+  <node if="$(eval arg('tracking') == 'camera')" pkg="hwall" type="hwall_tracker_node" name="tracker" output="screen">
+    <rosparam command="load" file="$(arg tracker_config)"/>
+    <param name="urdf_path" value="$(arg urdf)"/>
   </node>
 </launch>

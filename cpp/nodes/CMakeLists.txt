@@ -20,6 +20,11 @@ find_package(std_srvs REQUIRED)
 hwall_add_node(hwall_controller_node controller_node.cpp hwall_core)
 target_include_directories(hwall_controller_node SYSTEM PRIVATE ${std_srvs_INCLUDE_DIRS})
 
+# The depth-camera tracker (hwall_tracking, PCL); the camera's pose from tf2_ros.
+find_package(tf2_ros REQUIRED)
+hwall_add_node(hwall_tracker_node tracker_node.cpp hwall_tracking hwall_core ${tf2_ros_LIBRARIES})
+target_include_directories(hwall_tracker_node SYSTEM PRIVATE ${tf2_ros_INCLUDE_DIRS})
+
 if(TARGET hwall_sim)
   # The rig simulated in DART (hwall_sim), on its own /clock.
   hwall_add_node(hwall_sim_node sim_node.cpp hwall_sim hwall_core)

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <map>
 
 #include "hwall/sim/closed_loop.hpp"
 #include "hwall/testing/demo_rig.hpp"
@@ -287,6 +289,39 @@ TEST(TrackerOnTheSimulatedRig, TracksTheScriptedUsersReachAndPush) {
   ASSERT_GT(tracked, 0);
   EXPECT_LT(std::sqrt(sq / tracked), 0.015);
   EXPECT_LT(std::sqrt(head_sq / tracked), 0.025);
+}
+
+}  // namespace
+
+namespace {
+
+// launch_ros1/config/tracker.yaml (what the node loads) holds every field at its default: the
+// benchmark, which runs the defaults, measures the shipped configuration.
+TEST(TrackerParamsCheck, TheShippedYamlIsTheDefaults) {
+  std::ifstream file(std::string(HWALL_SOURCE_DIR) + "/launch_ros1/config/tracker.yaml");
+  ASSERT_TRUE(file);
+  std::map<std::string, std::string> yaml;
+  std::string line;
+  while (std::getline(file, line)) {
+    line = line.substr(0, line.find('#'));
+    const std::size_t colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = line.substr(0, colon), value = line.substr(colon + 1);
+    key.erase(key.find_last_not_of(" \t") + 1);
+    value.erase(0, value.find_first_not_of(" \t"));
+    value.erase(value.find_last_not_of(" \t") + 1);
+    yaml[key] = value;
+  }
+  TrackerParams defaults;
+  EXPECT_EQ(yaml["camera_frame"], defaults.camera_frame);
+  std::size_t fields = 1;
+  for (const TrackerField& f : trackerFields(defaults)) {
+    ASSERT_TRUE(yaml.count(f.name)) << f.name << " is missing from tracker.yaml";
+    const double v = std::stod(yaml[f.name]);
+    EXPECT_DOUBLE_EQ(v, f.value_d ? *f.value_d : *f.value_i) << f.name;
+    ++fields;
+  }
+  EXPECT_EQ(yaml.size(), fields) << "tracker.yaml has keys that are not parameters";
 }
 
 }  // namespace
