@@ -50,7 +50,8 @@ namespace hs = hwall::sim;
 namespace tr = hwall::tracking;
 namespace ht = hwall::testing;
 
-constexpr double kSettle_s = 2.5;  // as bench_quick_users: the board first waits at the previous user's wall
+constexpr double kSettle_s = 2.5;
+tr::TrackerParams g_params;  // the defaults (tracker.yaml); --voxel_m / --cluster_tolerance_m to explore  // as bench_quick_users: the board first waits at the previous user's wall
 
 double threadCpu_s() {
   timespec ts{};
@@ -96,7 +97,7 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
   cp.seed = seed;
   hs::DepthCamera camera(cp);
   hs::DepthCloud cloud;
-  tr::Tracker tracker(tr::TrackerParams{}, shapes);
+  tr::Tracker tracker(g_params, shapes);
   const Eigen::Isometry3d X_BaseWorld = ht::X_WorldBase().inverse();
   const Eigen::Isometry3d X_BaseCamera = X_BaseWorld * camera.pose();
   bool sent = false, touched = false;
@@ -139,6 +140,12 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
       ++f.contacts;
       f.contact_max_mm = std::max(f.contact_max_mm, 1e3 * (out.p_BasePalm_m - palm).norm());
     }
+    if (std::getenv("HWALL_TRACKER_TRACE") && (out_reaching || first_touch))
+      std::printf("# trace t %.3f %s conf %.2f err %.0f mm cpu %.1f ms | valid %zu crop %zu floor %zu vox %zu robot %zu "
+                  "clusters %zu user %zu hand %zu | %s\n",
+                  truth.t_s, tr::toString(out.result), out.confidence, 1e3 * (out.p_BasePalm_m - palm).norm(), f.cpu_ms.back(),
+                  out.counts.valid, out.counts.cropped, out.counts.after_floor, out.counts.voxels,
+                  out.counts.after_self_filter, out.counts.clusters, out.counts.user, out.counts.hand, out.diagnostic.c_str());
     if (out_reaching) {
       ++f.window;
       ++f.results[tr::toString(out.result)];
@@ -189,8 +196,12 @@ int main(int argc, char** argv) {
       params.count = std::atoi(argv[++i]);
     } else if (std::strcmp(argv[i], "--seed") == 0 && i + 1 < argc) {
       params.seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (std::strcmp(argv[i], "--voxel_m") == 0 && i + 1 < argc) {
+      g_params.voxel_m = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--cluster_tolerance_m") == 0 && i + 1 < argc) {
+      g_params.cluster_tolerance_m = std::atof(argv[++i]);
     } else {
-      std::fprintf(stderr, "usage: %s [--users N (default 10)] [--seed S (default 13)]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--users N (default 10)] [--seed S (default 13)] [--voxel_m V] [--cluster_tolerance_m C]\n", argv[0]);
       return 2;
     }
   }
