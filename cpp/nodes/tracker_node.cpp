@@ -18,9 +18,11 @@
 #include <cstring>
 #include <deque>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 #include <sensor_msgs/JointState.h>
 #include <sensor_msgs/PointCloud2.h>
@@ -74,12 +76,18 @@ class TrackerNode {
         tf_listener_(tf_buffer_) {
     user_pub_ = nh.advertise<hwall::UserState>("/hwall/user", 10);
     if (publish_points) points_pub_ = pnh.advertise<sensor_msgs::PointCloud2>("user_points", 2);
-    joint_sub_ = nh.subscribe("/iiwa/joint_states", 200, &TrackerNode::onJoints, this, ros::TransportHints().tcpNoDelay());
+    // The joint states on their own queue and thread: a cloud takes tens of ms to process, and
+    // on the main queue the joint states of its stamp would wait behind it (the nearest one in
+    // the buffer was then 70 to 120 ms old: stale_joints in the rostest).
+    joint_nh_.setCallbackQueue(&joint_queue_);
+    joint_sub_ = joint_nh_.subscribe("/iiwa/joint_states", 200, &TrackerNode::onJoints, this, ros::TransportHints().tcpNoDelay());
+    joint_spinner_.start();
     cloud_sub_ = nh.subscribe("/camera/depth/points", 2, &TrackerNode::onCloud, this, ros::TransportHints().tcpNoDelay());
   }
 
  private:
   void onJoints(const sensor_msgs::JointState::ConstPtr& msg) {
+    const std::lock_guard<std::mutex> lock(joints_mutex_);
     if (index_.empty()) {
       for (const std::string& name : joint_names_) {
         const auto it = std::find(msg->name.begin(), msg->name.end(), name);
@@ -116,6 +124,7 @@ class TrackerNode {
       ROS_ERROR_THROTTLE(5.0, "hwall_tracker_node: %s", why.c_str());
     }
     // The joint state nearest the cloud's stamp (the tracker judges its age).
+    std::unique_lock<std::mutex> lock(joints_mutex_);
     if (!joints_.empty()) {
       const auto nearest = std::min_element(joints_.begin(), joints_.end(), [&](const JointSample& a, const JointSample& b) {
         return std::abs(a.t_s - in.cloud.stamp_s) < std::abs(b.t_s - in.cloud.stamp_s);
@@ -126,6 +135,7 @@ class TrackerNode {
       in.q_rad = Eigen::VectorXd::Constant(static_cast<Eigen::Index>(joint_names_.size()), 0.0);
       in.joints_stamp_s = -1e9;  // stale: no joint state yet
     }
+    lock.unlock();
     bool have_tf = true;
     try {
       const geometry_msgs::TransformStamped tf = tf_buffer_.lookupTransform(base_frame_, msg->header.frame_id, ros::Time(0));
@@ -209,6 +219,10 @@ class TrackerNode {
   double joint_buffer_s_;
   tf2_ros::Buffer tf_buffer_;
   tf2_ros::TransformListener tf_listener_;
+  ros::NodeHandle joint_nh_;
+  ros::CallbackQueue joint_queue_;
+  ros::AsyncSpinner joint_spinner_{1, &joint_queue_};
+  std::mutex joints_mutex_;
   std::vector<int> index_;
   std::deque<JointSample> joints_;
   tr::TrackerOutput held_;
