@@ -31,6 +31,7 @@ namespace {
 using map::Grid1D;
 using map::LookupBatchOutput;
 using map::LookupResult;
+using map::LookupRule;
 using map::LookupStatus;
 using map::MapData;
 using map::ReachabilityLookup;
@@ -368,6 +369,10 @@ void bindMap(py::module_& m) {
       .value("OUTSIDE_GRID", LookupStatus::kOutsideGrid)
       .value("INVALID_INPUT", LookupStatus::kInvalidInput);
 
+  py::enum_<LookupRule>(m, "LookupRule", "Which claim a cell makes between its nodes (map_lookup.hpp step 5).")
+      .value("INTERPOLATED", LookupRule::kInterpolated)
+      .value("FOUR_CORNER", LookupRule::kFourCorner);
+
   py::class_<LookupResult>(m, "LookupResult", "One lookup's answer (see map_lookup.hpp for the semantics).")
       .def_readonly("status", &LookupResult::status)
       .def_readonly("reachable", &LookupResult::reachable)
@@ -390,7 +395,14 @@ void bindMap(py::module_& m) {
       "Conservative lookup in a per-plane map (C++ hwall::map::ReachabilityLookup). Batch methods take "
       "yaw_rad (scalar or (N,)) and points (N, 3) in the base frame, any float array-like, and release the "
       "GIL while they run. margin_m None means the map's lookup_margin_m.")
-      .def(py::init<MapData>(), py::arg("map_data"), "Validates the map (MapFileError) and precomputes the cells.")
+      .def(py::init<MapData, LookupRule>(), py::arg("map_data"), py::arg("rule") = LookupRule::kInterpolated,
+           "Validates the map (MapFileError) and precomputes the cells' claims under `rule`.")
+      .def_property_readonly("rule", &ReachabilityLookup::rule)
+      .def_property_readonly_static(
+          "curvature_safety_factor", [](const py::object&) { return ReachabilityLookup::kCurvatureSafetyFactor; })
+      .def_property_readonly_static(
+          "step_second_difference_fraction",
+          [](const py::object&) { return ReachabilityLookup::kStepSecondDifferenceFraction; })
       .def_property_readonly("map", &ReachabilityLookup::map, py::return_value_policy::copy,
                              "A copy of the map's MapData.")
       .def_property_readonly("default_margin_m", &ReachabilityLookup::defaultMarginM)

@@ -10,9 +10,14 @@ are written out in cpp/core/include/hwall/map/map_lookup.hpp). In short:
   redirection_rad = wrap(g_i - yaw) in (-pi, pi] is the turn about world z to give the
   virtual scene (the avatar) so that the wall's normal becomes the sample's normal.
 - d = n_i . p, s = t_i . p, z = p_z. Outside the grid's node range in d or z: OUTSIDE_GRID.
-  Else reachable only if s lies in every one of the four neighbouring nodes' intervals, each
-  shrunk by the margin at both ends (a false "reachable" would send the board where the arm
-  cannot go; a false "unreachable" only loses a little workspace).
+  Else the cell between the four neighbouring nodes decides (map_lookup.hpp step 5; the
+  safety argument in docs/map_format.md, "The lookup between nodes"). LookupRule.INTERPOLATED
+  (the default): the interval ends are interpolated between the nodes with a margin from
+  their measured curvature, falling back to the four-corner claim where the ends step,
+  merge or split. LookupRule.FOUR_CORNER (the rule before issue 12, the baseline): s must
+  lie in every one of the four nodes' intervals. Either way each end is shrunk by the margin
+  (a false "reachable" would send the board where the arm cannot go; a false "unreachable"
+  only loses a little workspace).
 - boundary_distance_m: signed distance along s (the plane's horizontal only) to the nearest
   end of the cell's shrunk set; >= 0 exactly when reachable, -inf when there is no set.
 - NaN or inf anywhere in a query: INVALID_INPUT, unreachable.
@@ -48,6 +53,28 @@ class LookupStatus(enum.IntEnum):
 
 for _status in LookupStatus:  # the two enums must not drift apart
     assert int(getattr(_core.LookupStatus, _status.name)) == _status.value, _status
+
+
+class LookupRule(enum.Enum):
+    """Which claim a cell makes between its nodes (C++ hwall::map::LookupRule)."""
+
+    INTERPOLATED = "interpolated"  # interval ends interpolated with a curvature margin (default)
+    FOUR_CORNER = "four_corner"  # s inside all four corner nodes' intervals (the rule before issue 12)
+
+    @classmethod
+    def parse(cls, rule: "LookupRule | str") -> "LookupRule":
+        if isinstance(rule, cls):
+            return rule
+        try:
+            return cls(rule)
+        except ValueError:
+            raise ValueError(f"unknown lookup rule {rule!r}; use one of {[r.value for r in cls]}") from None
+
+    def core(self) -> Any:
+        return getattr(_core.LookupRule, self.name)
+
+
+assert {r.name for r in LookupRule} == set(_core.LookupRule.__members__), "LookupRule drifted from C++"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,17 +127,20 @@ class ReachabilityMap:
         self._source = source
 
     @classmethod
-    def load(cls, path: str | os.PathLike, margin_m: float | None = None) -> "ReachabilityMap":
+    def load(cls, path: str | os.PathLike, margin_m: float | None = None,
+             rule: LookupRule | str = LookupRule.INTERPOLATED) -> "ReachabilityMap":
         """Reads and validates a .hwmap file (C++ reader). margin_m None: the map's lookup_margin_m.
         Raises hwall_py.maps.MapFileError naming the file, the problem and the fix."""
         p = os.fspath(path)
-        return cls(_core.ReachabilityLookup(_core.read_map_file(p)), margin_m, source=p)
+        return cls(_core.ReachabilityLookup(_core.read_map_file(p), LookupRule.parse(rule).core()), margin_m, source=p)
 
     @classmethod
-    def from_contents(cls, contents: MapContents, margin_m: float | None = None) -> "ReachabilityMap":
+    def from_contents(cls, contents: MapContents, margin_m: float | None = None,
+                      rule: LookupRule | str = LookupRule.INTERPOLATED) -> "ReachabilityMap":
         """A map from in-memory contents (e.g. a builder's or synthetic.sphere_map's), validated by
         the same C++ rules as a file (raises MapFileError)."""
-        return cls(_core.ReachabilityLookup(contents_to_core(contents)), margin_m, source="<contents>")
+        return cls(_core.ReachabilityLookup(contents_to_core(contents), LookupRule.parse(rule).core()), margin_m,
+                   source="<contents>")
 
     # ---- properties --------------------------------------------------------------------
 
@@ -118,6 +148,11 @@ class ReachabilityMap:
     def margin_m(self) -> float:
         """The s-margin the queries use (metres, each end of every interval)."""
         return self._margin_m
+
+    @property
+    def rule(self) -> LookupRule:
+        """The claim between nodes (LookupRule)."""
+        return LookupRule[self._lookup.rule.name]
 
     @property
     def lookup_margin_m(self) -> float:
@@ -189,8 +224,8 @@ class ReachabilityMap:
         return (
             f"ReachabilityMap({self._source or ''!s}: robot {self._data.robot.robot_name!r}, "
             f"{len(self.yaw_samples_rad)} yaw samples, d {self._data.d_grid.count} x z {self._data.z_grid.count} "
-            f"nodes, margin {self._margin_m} m)"
+            f"nodes, margin {self._margin_m} m, rule {self.rule.value})"
         )
 
 
-__all__ = ["LookupStatus", "QueryResult", "ReachabilityMap", "SnapResult"]
+__all__ = ["LookupRule", "LookupStatus", "QueryResult", "ReachabilityMap", "SnapResult"]

@@ -146,3 +146,99 @@ def demo_sphere_map() -> MapContents:
         d_grid=Grid1D(0.2, 0.05, 17),
         z_grid=Grid1D(-0.3, 0.05, 29),
     )
+
+
+class Solid:
+    """A reachable set with an exactly known answer, the same on every orientation: the union
+    of closed balls minus open balls and open boxes, all in plane coordinates (d, s, z)
+    (metres, docs/map_format.md). Holes make the per-line sets split, merge and pinch (a hole
+    ball's chords close to a point where a line is tangent to it), and a box makes interval
+    ends step between nodes (like a collision cut): the cases a lookup between nodes must
+    not get wrong.
+
+    balls, hole_balls: ((d, s, z) centre, radius); hole_boxes: ((d0, d1), (s0, s1), (z0, z1)).
+    """
+
+    def __init__(self, balls, hole_balls=(), hole_boxes=()):
+        self.balls = [(np.asarray(c, dtype=np.float64).reshape(3), float(r)) for c, r in balls]
+        self.hole_balls = [(np.asarray(c, dtype=np.float64).reshape(3), float(r)) for c, r in hole_balls]
+        self.hole_boxes = [tuple((float(a), float(b)) for a, b in box) for box in hole_boxes]
+        if not self.balls:
+            raise ValueError("a Solid needs at least one ball")
+
+    def contains(self, d_m, s_m, z_m) -> np.ndarray:
+        """bool, broadcast over the arguments: is (d, s, z) in the set?"""
+        d, s, z = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (d_m, s_m, z_m)))
+        inside = np.zeros(d.shape, dtype=bool)
+        for c, r in self.balls:
+            inside |= (d - c[0]) ** 2 + (s - c[1]) ** 2 + (z - c[2]) ** 2 <= r * r
+        for c, r in self.hole_balls:
+            inside &= ~((d - c[0]) ** 2 + (s - c[1]) ** 2 + (z - c[2]) ** 2 < r * r)
+        for (d0, d1), (s0, s1), (z0, z1) in self.hole_boxes:
+            inside &= ~((d0 < d) & (d < d1) & (s0 < s) & (s < s1) & (z0 < z) & (z < z1))
+        return inside
+
+    def line_intervals(self, d_m: float, z_m: float) -> list[tuple[float, float]]:
+        """The set on line (d, z): sorted, strictly separated closed intervals of s."""
+        chords = []
+        for c, r in self.balls:
+            radicand = r * r - (d_m - c[0]) ** 2 - (z_m - c[2]) ** 2
+            if radicand >= 0.0:
+                chords.append((c[1] - math.sqrt(radicand), c[1] + math.sqrt(radicand)))
+        chords.sort()
+        merged: list[list[float]] = []
+        for lo, hi in chords:
+            if merged and lo <= merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], hi)
+            else:
+                merged.append([lo, hi])
+        cuts = []  # open intervals of s removed on this line
+        for c, r in self.hole_balls:
+            radicand = r * r - (d_m - c[0]) ** 2 - (z_m - c[2]) ** 2
+            if radicand > 0.0:
+                cuts.append((c[1] - math.sqrt(radicand), c[1] + math.sqrt(radicand)))
+        for (d0, d1), (s0, s1), (z0, z1) in self.hole_boxes:
+            if d0 < d_m < d1 and z0 < z_m < z1:
+                cuts.append((s0, s1))
+        out = [tuple(iv) for iv in merged]
+        for a, b in cuts:
+            kept = []
+            for lo, hi in out:
+                if b <= lo or a >= hi:  # the open cut misses [lo, hi] (or only touches an end)
+                    kept.append((lo, hi))
+                    continue
+                if lo <= a:
+                    kept.append((lo, a))
+                if b <= hi:
+                    kept.append((b, hi))
+            out = kept
+        return out
+
+
+def solid_map(solid: Solid, yaw_samples_rad: Sequence[float], d_grid: Grid1D, z_grid: Grid1D, *,
+              lookup_margin_m: float = 0.0, roll_free: bool = True) -> MapContents:
+    """The exact per-plane map of `solid` (the same on every orientation). Validated."""
+    yaw = np.asarray(yaw_samples_rad, dtype=np.float64).reshape(-1)
+    per_line = [solid.line_intervals(d_grid.node(j), z_grid.node(k))
+                for j in range(d_grid.count) for k in range(z_grid.count)]
+    counts = [len(v) for v in per_line] * len(yaw)
+    node_begin = np.zeros(len(counts) + 1, dtype=np.int64)
+    np.cumsum(counts, out=node_begin[1:])
+    rows = [iv for _ in yaw for v in per_line for iv in v]
+    build = {"builder": "hwall_py.maps.synthetic.solid_map", "synthetic": True,
+             "solid": {"balls": [[c.tolist(), r] for c, r in solid.balls],
+                       "hole_balls": [[c.tolist(), r] for c, r in solid.hole_balls],
+                       "hole_boxes": [list(map(list, b)) for b in solid.hole_boxes]}}
+    contents = MapContents(
+        robot=RobotIdentity(robot_name=SYNTHETIC_ROBOT_NAME, tool_name="synthetic_solid", urdf_sha256=NO_URDF_SHA256,
+                            base_frame="iiwa_link_0", panel_frame="panel"),
+        yaw_samples_rad=yaw,
+        d_grid=Grid1D(float(d_grid.origin_m), float(d_grid.spacing_m), int(d_grid.count)),
+        z_grid=Grid1D(float(z_grid.origin_m), float(z_grid.spacing_m), int(z_grid.count)),
+        roll_free=roll_free, lookup_margin_m=lookup_margin_m, joint_limit_margin_rad=0.0,
+        build_settings_json=canonical_json(build),
+        node_begin=node_begin.astype(np.uint32),
+        intervals_m=np.asarray(rows, dtype=np.float64).reshape(-1, 2),
+    )
+    contents.validate()
+    return contents

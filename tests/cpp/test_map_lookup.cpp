@@ -1,8 +1,12 @@
 // Tests of the conservative lookup (hwall/map/map_lookup.hpp) on maps with exactly known
-// answers: hand-written nodes, and exact plane slices of balls.
+// answers: hand-written nodes, and exact plane slices of balls. The tests on 2 x 2 nodes hold
+// for both rules (without a stencil the interpolated rule is the four-corner one); those that
+// compare with the four-corner reference pin LookupRule::kFourCorner; the interpolated rule's
+// own tests are at the end.
 #include "hwall/map/map_lookup.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -22,7 +26,9 @@ using hwall::geometry::kPi;
 using hwall::geometry::wrapToPi;
 using hwall::map::Grid1D;
 using hwall::map::LookupBatchOutput;
+using hwall::map::CellPiece;
 using hwall::map::LookupResult;
+using hwall::map::LookupRule;
 using hwall::map::LookupStatus;
 using hwall::map::MapData;
 using hwall::map::ReachabilityLookup;
@@ -681,7 +687,7 @@ TEST(ReachabilityLookup, TwoBallMapHasLinesWithTwoIntervals) {
 
 TEST(ReachabilityLookup, AgreesWithTheFourCornerRuleOnRandomQueries) {
   const MapData map = twoBallMap();
-  const ReachabilityLookup lookup(map);
+  const ReachabilityLookup lookup(map, LookupRule::kFourCorner);
   std::mt19937_64 rng(17);
   std::uniform_real_distribution<double> yaw(-kPi, kPi);
   std::uniform_real_distribution<double> x(-0.3, 1.3);
@@ -730,7 +736,7 @@ TEST(ReachabilityLookup, ManyPiecesPerCellTakeTheCsrPathWithTheSameAnswers) {
     return teeth;
   };
   const MapData map = buildMap(paperYawSamples(), grid(0.0, 0.1, 6), grid(0.0, 0.1, 5), comb);
-  const ReachabilityLookup lookup(map);
+  const ReachabilityLookup lookup(map, LookupRule::kFourCorner);
   ASSERT_EQ(lookup.paddedSlots(), 0);  // 6 pieces > kMaxPaddedSlots
   std::mt19937_64 rng(37);
   std::uniform_real_distribution<double> yaw(-0.9, 0.9);
@@ -755,7 +761,7 @@ TEST(ReachabilityLookup, ManyPiecesPerCellTakeTheCsrPathWithTheSameAnswers) {
   }
   EXPECT_GT(reachable, 5000);
   // And the padded path is the one the two-ball map takes.
-  EXPECT_EQ(ReachabilityLookup(twoBallMap()).paddedSlots(), 2);
+  EXPECT_EQ(ReachabilityLookup(twoBallMap(), LookupRule::kFourCorner).paddedSlots(), 2);
 }
 
 TEST(ReachabilityLookup, UnreachableDistanceIsTheGapToTheNearestShrunkPiece) {
@@ -895,4 +901,188 @@ TEST(ReachabilityLookup, BatchEqualsSingleQueries) {
   EXPECT_EQ(snap_index[7], -1);
 }
 
+// ---- the interpolated rule (map_lookup.hpp step 5) -----------------------------------------
+
+// One yaw (0, so d = x, s = y), 5 x 5 nodes 0.1 apart, one interval per node from lo(d, z),
+// hi(d, z).
+MapData functionMap(const std::function<double(double, double)>& lo,
+                    const std::function<double(double, double)>& hi) {
+  const Grid1D g = grid(0.0, 0.1, 5);
+  return buildMap({0.0}, g, g, [&](std::size_t, std::int32_t j, std::int32_t k) {
+    const double d = g.node(j), z = g.node(k);
+    return std::vector<Interval>{{lo(d, z), hi(d, z)}};
+  });
+}
+
+bool reachableAt(const ReachabilityLookup& lookup, double d, double s, double z) {
+  return lookup.lookup(0.0, Eigen::Vector3d(d, s, z), 0.0).reachable;
+}
+
+TEST(ReachabilityLookup, LinearEndsAreInterpolatedExactly) {
+  // Linear ends: every second difference is 0, so no margin and the claim is the true set.
+  const auto lo = [](double d, double z) { return -0.3 + 0.5 * d + 0.2 * z; };
+  const auto hi = [](double d, double z) { return 0.4 - 0.3 * d + 0.1 * z; };
+  const MapData map = functionMap(lo, hi);
+  const ReachabilityLookup interpolated(map);
+  const ReachabilityLookup four_corner(map, LookupRule::kFourCorner);
+  EXPECT_EQ(interpolated.rule(), LookupRule::kInterpolated);
+  for (const auto& [d, z] : std::vector<std::pair<double, double>>{{0.15, 0.15}, {0.03, 0.37}, {0.38, 0.02}}) {
+    constexpr double eps = 1e-9;
+    EXPECT_TRUE(reachableAt(interpolated, d, lo(d, z) + eps, z)) << d << " " << z;
+    EXPECT_TRUE(reachableAt(interpolated, d, hi(d, z) - eps, z)) << d << " " << z;
+    EXPECT_FALSE(reachableAt(interpolated, d, lo(d, z) - eps, z)) << d << " " << z;
+    EXPECT_FALSE(reachableAt(interpolated, d, hi(d, z) + eps, z)) << d << " " << z;
+    const LookupResult r = interpolated.lookup(0.0, Eigen::Vector3d(d, 0.0, z), 0.0);
+    EXPECT_NEAR(r.boundary_distance_m, std::min(0.0 - lo(d, z), hi(d, z) - 0.0), 1e-12);
+    // The four-corner rule refuses the stretch between its corners' ends.
+    EXPECT_FALSE(reachableAt(four_corner, d, lo(d, z) + eps, z)) << d << " " << z;
+  }
+  // With a margin, both ends move in by it.
+  const LookupResult r = interpolated.lookup(0.0, Eigen::Vector3d(0.15, lo(0.15, 0.15) + 0.004, 0.15), 0.005);
+  EXPECT_FALSE(r.reachable);
+  EXPECT_NEAR(r.boundary_distance_m, -0.001, 1e-12);
+}
+
+TEST(ReachabilityLookup, ConvexEndGetsTheCurvatureMargin) {
+  // hi bends inward (convex) along z: second differences 2 * 2 * 0.1^2 = 0.04 m on both
+  // sides (same sign: no step), so mu = 2 * (0 + 0.04) / 8 = 0.01 m.
+  const auto lo = [](double, double) { return -0.5; };
+  const auto hi = [](double, double z) { return 0.4 + 2.0 * (z - 0.2) * (z - 0.2); };
+  const ReachabilityLookup lookup(functionMap(lo, hi));
+  // Cell k = 2 (z 0.2 .. 0.3), mid-cell: bilinear hi 0.41, claim 0.40, true hi 0.405.
+  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.40 - 1e-9, 0.25));
+  EXPECT_FALSE(reachableAt(lookup, 0.15, 0.40 + 1e-9, 0.25));
+  EXPECT_LE(0.40, hi(0.15, 0.25));
+  // The piece holds the margin in its constant coefficient.
+  const std::size_t cell = lookup.cellIndex(0, 1, 2);
+  const CellPiece& piece = lookup.cellPieces()[lookup.cellBegin()[cell]];
+  EXPECT_NEAR(piece.hi_bilinear_m[0], 0.40 - 0.01, 1e-12);
+  EXPECT_EQ(piece.hi_const_m, -kInf);  // interpolated: no four-corner part
+}
+
+TEST(ReachabilityLookup, StepBetweenNodesIsNotInterpolated) {
+  // hi steps up by 0.1 m between z nodes 0.2 and 0.3 (a cut face): second differences +0.1
+  // and -0.1 at the two nodes, so hi keeps the four-corner end in that cell; lo (linear)
+  // is still interpolated.
+  const auto lo = [](double d, double) { return -0.3 + 0.5 * d; };
+  const auto hi = [](double, double z) { return z > 0.25 ? 0.5 : 0.4; };
+  const ReachabilityLookup lookup(functionMap(lo, hi));
+  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.4 - 1e-9, 0.25));
+  EXPECT_FALSE(reachableAt(lookup, 0.15, 0.4 + 1e-9, 0.25));   // the interpolation would say 0.45
+  EXPECT_TRUE(reachableAt(lookup, 0.15, lo(0.15, 0.0) + 1e-9, 0.25));  // lo interpolated
+  // Away from the step (cell k = 0, z 0 .. 0.1), hi is interpolated (constant 0.4 there).
+  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.4 - 1e-9, 0.05));
+}
+
+TEST(ReachabilityLookup, ComponentMissingAtACornerClaimsNothing) {
+  // The interval exists only for z <= 0.2: cell k = 2 has it at two corners only.
+  const Grid1D g = grid(0.0, 0.1, 5);
+  const MapData map = buildMap({0.0}, g, g, [&](std::size_t, std::int32_t, std::int32_t k) {
+    return k <= 2 ? std::vector<Interval>{{-0.2, 0.2}} : std::vector<Interval>{};
+  });
+  const ReachabilityLookup lookup(map);
+  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.0, 0.15));
+  EXPECT_FALSE(reachableAt(lookup, 0.15, 0.0, 0.201));
+  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.0, 0.199));  // the cell below has it at every corner
+}
+
+// The pieces' formula (map_lookup.hpp, CellPiece) evaluated directly: what the hot path must
+// compute, on the padded path (two balls) and the CSR path (a comb of 6 teeth).
+TEST(ReachabilityLookup, HotPathComputesThePieceFormula) {
+  const auto comb = [](std::size_t i, std::int32_t j, std::int32_t k) {
+    std::vector<Interval> teeth;
+    const double shift = 0.01 * static_cast<double>((j * 3 + k * 5 + static_cast<std::int32_t>(i)) % 4);
+    for (int t = 0; t < 6; ++t) teeth.emplace_back(-0.6 + 0.2 * t + shift, -0.5 + 0.2 * t + shift);
+    return teeth;
+  };
+  const std::vector<MapData> maps = {twoBallMap(),
+                                     buildMap(paperYawSamples(), grid(0.0, 0.1, 6), grid(0.0, 0.1, 5), comb)};
+  for (const MapData& map : maps) {
+    for (const LookupRule rule : {LookupRule::kInterpolated, LookupRule::kFourCorner}) {
+      const ReachabilityLookup lookup(map, rule);
+      std::mt19937_64 rng(41);
+      std::uniform_real_distribution<double> d(map.d_grid.node(0), map.d_grid.last());
+      std::uniform_real_distribution<double> s(-0.8, 0.8);
+      std::uniform_real_distribution<double> z(map.z_grid.node(0), map.z_grid.last());
+      int reachable = 0;
+      for (int n = 0; n < 20000; ++n) {
+        const std::size_t i = static_cast<std::size_t>(n) % map.yaw_samples_rad.size();
+        const double g = map.yaw_samples_rad[i];
+        const double dd = d(rng), ss = s(rng), zz = z(rng), margin = n % 2 == 0 ? 0.0 : 0.003;
+        const Eigen::Vector3d p = dd * Eigen::Vector3d(std::cos(g), std::sin(g), 0.0) +
+                                  ss * Eigen::Vector3d(-std::sin(g), std::cos(g), 0.0) +
+                                  Eigen::Vector3d(0.0, 0.0, zz);
+        const LookupResult r = lookup.lookup(g, p, margin);
+        const double dcell = (r.d_m - map.d_grid.origin_m) / map.d_grid.spacing_m;
+        const double zcell = (r.z_m - map.z_grid.origin_m) / map.z_grid.spacing_m;
+        const std::int32_t j = std::min(static_cast<std::int32_t>(dcell), lookup.cellCountD() - 1);
+        const std::int32_t k = std::min(static_cast<std::int32_t>(zcell), lookup.cellCountZ() - 1);
+        const double u = std::clamp(dcell - j, 0.0, 1.0), v = std::clamp(zcell - k, 0.0, 1.0);
+        const std::size_t cell = lookup.cellIndex(i, j, k);
+        double best = -kInf;
+        for (std::uint32_t m = lookup.cellBegin()[cell]; m < lookup.cellBegin()[cell + 1]; ++m) {
+          const CellPiece& c = lookup.cellPieces()[m];
+          const auto at = [u, v](const std::array<double, 4>& b) { return b[0] + b[1] * u + b[2] * v + b[3] * u * v; };
+          const double lo = std::min(c.lo_const_m, at(c.lo_bilinear_m)) + margin;
+          const double hi = std::max(c.hi_const_m, at(c.hi_bilinear_m)) - margin;
+          if (lo <= hi) best = std::max(best, std::min(r.s_m - lo, hi - r.s_m));
+        }
+        ASSERT_EQ(r.reachable, best >= 0.0) << n;
+        if (r.reachable) {
+          ASSERT_NEAR(r.boundary_distance_m, best, 1e-12) << n;
+          ++reachable;
+        }
+      }
+      EXPECT_GT(reachable, 1000);
+    }
+  }
+}
+
+// A shell (a ball minus a ball): the inner ends curve the unsafe way and the interval splits
+// where lines pass the hole. The interpolated rule claims nothing outside the shell, and more
+// of it than the four-corner rule. (tests/python/test_lookup_interpolated.py does the same on
+// more solids, with cuts and steps.)
+TEST(ReachabilityLookup, ShellIsNeverOverclaimed) {
+  const Eigen::Vector3d center(0.0, 0.0, 0.34);
+  const double outer = 0.8, inner = 0.231;
+  const Eigen::Vector3d hole(0.013, 0.007, 0.353);
+  const Grid1D dg = grid(-0.85, 0.05, 36), zg = grid(-0.5, 0.05, 29);
+  const MapData map = buildMap({0.0}, dg, zg, [&](std::size_t, std::int32_t j, std::int32_t k) {
+    const double d = dg.node(j), z = zg.node(k);
+    std::vector<Interval> out;
+    const double r2 = outer * outer - (d - center.x()) * (d - center.x()) - (z - center.z()) * (z - center.z());
+    if (r2 < 0.0) return out;
+    const double lo = center.y() - std::sqrt(r2), hi = center.y() + std::sqrt(r2);
+    const double h2 = inner * inner - (d - hole.x()) * (d - hole.x()) - (z - hole.z()) * (z - hole.z());
+    if (h2 <= 0.0) {
+      out.emplace_back(lo, hi);
+    } else {
+      out.emplace_back(lo, hole.y() - std::sqrt(h2));
+      out.emplace_back(hole.y() + std::sqrt(h2), hi);
+    }
+    return out;
+  });
+  const ReachabilityLookup interpolated(map);
+  const ReachabilityLookup four_corner(map, LookupRule::kFourCorner);
+  std::mt19937_64 rng(43);
+  std::uniform_real_distribution<double> d(dg.node(0), dg.last()), s(-0.9, 0.9), z(zg.node(0), zg.last());
+  int in_shell = 0, claimed_new = 0, claimed_old = 0;
+  for (int n = 0; n < 400000; ++n) {
+    const Eigen::Vector3d p(d(rng), s(rng), z(rng));
+    const bool truth = (p - center).norm() <= outer && (p - hole).norm() >= inner;
+    const bool a = interpolated.lookup(0.0, p, 0.0).reachable;
+    ASSERT_FALSE(a && !truth) << "claimed outside the shell at " << p.transpose();
+    in_shell += truth ? 1 : 0;
+    claimed_new += a ? 1 : 0;
+    claimed_old += four_corner.lookup(0.0, p, 0.0).reachable && truth ? 1 : 0;
+  }
+  EXPECT_GT(claimed_new, claimed_old + in_shell / 50);  // at least 2 % of the shell more
+}
+
+TEST(ReachabilityLookup, RuleNames) {
+  EXPECT_STREQ(hwall::map::toString(LookupRule::kInterpolated), "interpolated");
+  EXPECT_STREQ(hwall::map::toString(LookupRule::kFourCorner), "four_corner");
+}
+
 }  // namespace
+

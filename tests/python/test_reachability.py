@@ -1,4 +1,9 @@
-"""ReachabilityMap (hwall_py.maps.reachability) on synthetic ball maps with exactly known answers."""
+"""ReachabilityMap (hwall_py.maps.reachability) on synthetic ball maps with exactly known answers.
+
+Most tests pin the four-corner rule (LookupRule.FOUR_CORNER), whose answers follow from the
+nodes alone (oracles.reference_reachable); the interpolated rule, the default, has its own
+tests in test_lookup_interpolated.py, and the rule-free behaviour (snap, invalid input,
+batches) is the same for both."""
 
 from __future__ import annotations
 
@@ -9,7 +14,7 @@ import pytest
 
 from hwall_py import _core
 from hwall_py.maps import Grid1D, MapContents, MapFileError, sphere_map, write_map
-from hwall_py.maps.reachability import LookupStatus, QueryResult, ReachabilityMap
+from hwall_py.maps.reachability import LookupRule, LookupStatus, QueryResult, ReachabilityMap
 from oracles import reference_reachable  # tests/python/oracles.py (pytest puts tests/python on sys.path)
 
 PAPER_YAWS = np.radians(np.arange(-45.0, 46.0, 15.0))
@@ -38,7 +43,7 @@ def contents() -> MapContents:
 
 @pytest.fixture(scope="module")
 def rmap(contents) -> ReachabilityMap:
-    return ReachabilityMap.from_contents(contents)
+    return ReachabilityMap.from_contents(contents, rule=LookupRule.FOUR_CORNER)
 
 
 def plane_point(yaw: float, d: float, s: float, z: float) -> np.ndarray:
@@ -81,7 +86,7 @@ def test_properties_mirror_the_contents(contents, rmap):
 def test_load_reads_the_file_and_answers_like_from_contents(tmp_path, contents, rmap):
     path = tmp_path / "two_balls.hwmap"
     write_map(path, contents)
-    loaded = ReachabilityMap.load(path)
+    loaded = ReachabilityMap.load(path, rule="four_corner")
     assert loaded.contents() == contents
     yaw, points = random_queries(np.random.default_rng(1), 5000)
     assert np.array_equal(loaded.reachable(yaw, points), rmap.reachable(yaw, points))
@@ -159,7 +164,7 @@ def test_just_inside_and_just_outside_a_cell_boundary(contents, rmap):
     assert result.reachable.tolist() == [True, True, False, False, False]
     np.testing.assert_allclose(result.boundary_distance_m[:4], [eps, eps, -eps, -eps], atol=1e-12)
     # Without the margin the last one (2 margins below lo) is still outside, by one margin.
-    no_margin = ReachabilityMap.from_contents(contents, margin_m=0.0).query(yaw, points)
+    no_margin = ReachabilityMap.from_contents(contents, margin_m=0.0, rule=LookupRule.FOUR_CORNER).query(yaw, points)
     assert no_margin.reachable.tolist() == [True, True, True, True, False]
     np.testing.assert_allclose(no_margin.boundary_distance_m[4], -MARGIN, atol=1e-12)
 
@@ -206,9 +211,11 @@ def test_a_line_with_two_intervals(contents, rmap):
     np.testing.assert_allclose(result.boundary_distance_m[1], -(0.5 * (second_lo - first_hi)), atol=1e-12)
 
 
-def test_reachable_implies_inside_the_exact_ball_for_every_orientation():
+@pytest.mark.parametrize("rule", list(LookupRule))
+def test_reachable_implies_inside_the_exact_ball_for_every_orientation(rule):
     # One ball: its slices' half-width is concave in (d, z), so the four-corner rule is
-    # conservative against the exact geometry too, not only against the nodes. (A union of
+    # conservative against the exact geometry too, not only against the nodes, and so is the
+    # interpolated rule (concave ends: the interpolation lies inside). (A union of
     # two balls is not: between nodes the neck between them can be narrower than at every
     # corner, which is why the rule is stated on the nodes.)
     center, radius = BALL1
@@ -218,7 +225,7 @@ def test_reachable_implies_inside_the_exact_ball_for_every_orientation():
     yaw = rng.uniform(-math.pi, math.pi, 200000)
     points = center + radius * rng.uniform(-1.0, 1.0, (200000, 3))
     for margin in (0.0, MARGIN):
-        m = ReachabilityMap.from_contents(one_ball, margin_m=margin)
+        m = ReachabilityMap.from_contents(one_ball, margin_m=margin, rule=rule)
         result = m.query(yaw, points)
         reachable = result.reachable
         assert reachable.sum() > 20000
@@ -243,7 +250,7 @@ def test_matches_the_numpy_reference_rule(contents, rmap):
     rng = np.random.default_rng(4)
     yaw, points = random_queries(rng, 100000)
     for margin in (0.0, MARGIN, 0.04):
-        m = ReachabilityMap.from_contents(contents, margin_m=margin)
+        m = ReachabilityMap.from_contents(contents, margin_m=margin, rule=LookupRule.FOUR_CORNER)
         result = m.query(yaw, points)
         reference, sample = reference_reachable(contents, yaw, points, margin)
         assert np.array_equal(result.reachable, reference)
@@ -263,7 +270,7 @@ def test_reachable_iff_boundary_distance_not_negative(rmap):
 
 
 def test_batch_equals_single_queries(rmap, contents):
-    lookup = _core.ReachabilityLookup(rmap._lookup.map)  # a second, independent lookup
+    lookup = _core.ReachabilityLookup(rmap._lookup.map, _core.LookupRule.FOUR_CORNER)  # a second, independent one
     rng = np.random.default_rng(6)
     yaw, points = random_queries(rng, 3000)
     yaw[5] = np.nan

@@ -9,6 +9,7 @@
 
 #include "hwall/geometry/angles.hpp"
 #include "hwall/map/map_file.hpp"
+#include "map_lookup_cells.hpp"
 
 #if defined(__GNUC__)
 #define HWALL_LOOKUP_INLINE __attribute__((always_inline)) inline
@@ -48,29 +49,22 @@ LookupResult invalidResult() noexcept {
   return result;
 }
 
-// Intersection of two sorted, disjoint interval lists (pairs lo, hi), appended to `out`:
-// one piece [max lo, min hi] per overlapping pair, in order. Pieces are not merged, so that
-// shrinking each piece by a margin equals shrinking the inputs' intervals first.
-void intersectIntervals(const double* a, std::size_t a_count, const double* b,
-                        std::size_t b_count, std::vector<double>& out) {
-  std::size_t ia = 0;
-  std::size_t ib = 0;
-  while (ia < a_count && ib < b_count) {
-    const double a_lo = a[2 * ia], a_hi = a[2 * ia + 1];
-    const double b_lo = b[2 * ib], b_hi = b[2 * ib + 1];
-    const double lo = std::max(a_lo, b_lo);
-    const double hi = std::min(a_hi, b_hi);
-    if (lo <= hi) {
-      out.push_back(lo);
-      out.push_back(hi);
-    }
-    // The interval that ends first cannot overlap anything further in the other list.
-    if (a_hi < b_hi) {
-      ++ia;
-    } else {
-      ++ib;
-    }
-  }
+// A piece that claims nothing under any margin (the padding of short cells).
+CellPiece emptyPiece() noexcept {
+  CellPiece piece;
+  piece.lo_const_m = kInf;
+  piece.lo_bilinear_m = {kInf, 0.0, 0.0, 0.0};
+  piece.hi_const_m = -kInf;
+  piece.hi_bilinear_m = {-kInf, 0.0, 0.0, 0.0};
+  return piece;
+}
+
+// The hot-path layout of a piece: lo_const, lo_bilinear[4], hi_const, hi_bilinear[4].
+void appendSlot(const CellPiece& piece, std::vector<double>& out) {
+  out.push_back(piece.lo_const_m);
+  out.insert(out.end(), piece.lo_bilinear_m.begin(), piece.lo_bilinear_m.end());
+  out.push_back(piece.hi_const_m);
+  out.insert(out.end(), piece.hi_bilinear_m.begin(), piece.hi_bilinear_m.end());
 }
 
 inline void writeResult(const LookupBatchOutput& out, std::size_t q, const LookupResult& r) noexcept {
@@ -107,7 +101,23 @@ const char* toString(LookupStatus status) noexcept {
   return "unknown";
 }
 
-ReachabilityLookup::ReachabilityLookup(MapData map) : map_(std::move(map)) {
+const char* toString(LookupRule rule) noexcept {
+  switch (rule) {
+    case LookupRule::kInterpolated:
+      return "interpolated";
+    case LookupRule::kFourCorner:
+      return "four_corner";
+  }
+  return "unknown";
+}
+
+ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
+    : map_(std::move(map)), rule_(rule) {
+  if (rule_ != LookupRule::kInterpolated && rule_ != LookupRule::kFourCorner) {
+    throw std::invalid_argument("ReachabilityLookup: unknown LookupRule " +
+                                std::to_string(static_cast<int>(rule_)) +
+                                "; use kInterpolated or kFourCorner");
+  }
   validateMapData(map_);
 
   const std::size_t sample_count = map_.orientation_count();
@@ -138,43 +148,31 @@ ReachabilityLookup::ReachabilityLookup(MapData map) : map_(std::move(map)) {
   cell_begin_.reserve(cell_count + 1);
   cell_begin_.push_back(0);
   cell_intervals_m_.clear();
-  cell_intervals_m_.reserve(map_.intervals_m.size());
+  cell_pieces_.clear();
+  cell_pieces_flat_m_.clear();
 
-  const auto node_intervals = [this](std::size_t i, std::int32_t j, std::int32_t k) {
-    const std::size_t node = map_.node_index(i, j, k);
-    const std::uint32_t begin = map_.node_begin[node];
-    const std::uint32_t end = map_.node_begin[node + 1];
-    return std::make_pair(map_.intervals_m.data() + 2 * static_cast<std::size_t>(begin),
-                          static_cast<std::size_t>(end - begin));
-  };
-
-  std::vector<double> scratch_a;
-  std::vector<double> scratch_b;
   for (std::size_t i = 0; i < sample_count; ++i) {
     for (std::int32_t j = 0; j < cells_d_; ++j) {
       const std::int32_t j1 = std::min(j + 1, dg.count - 1);
       for (std::int32_t k = 0; k < cells_z_; ++k) {
         const std::int32_t k1 = std::min(k + 1, zg.count - 1);
-        const auto c00 = node_intervals(i, j, k);
-        const auto c10 = node_intervals(i, j1, k);
-        const auto c01 = node_intervals(i, j, k1);
-        const auto c11 = node_intervals(i, j1, k1);
-        scratch_a.clear();
-        intersectIntervals(c00.first, c00.second, c10.first, c10.second, scratch_a);
-        scratch_b.clear();
-        intersectIntervals(scratch_a.data(), scratch_a.size() / 2, c01.first, c01.second,
-                           scratch_b);
-        intersectIntervals(scratch_b.data(), scratch_b.size() / 2, c11.first, c11.second,
-                           cell_intervals_m_);
-        const std::size_t pieces = cell_intervals_m_.size() / 2;
+        detail::appendCellPieces(map_, i, j, j1, k, k1, rule_, cell_pieces_);
+        const std::size_t pieces = cell_pieces_.size();
         if (pieces > std::numeric_limits<std::uint32_t>::max()) {
           throw std::length_error(
-              "ReachabilityLookup: more than 2^32 cell intervals; the map is too large for "
+              "ReachabilityLookup: more than 2^32 cell pieces; the map is too large for "
               "32-bit cell offsets");
         }
         cell_begin_.push_back(static_cast<std::uint32_t>(pieces));
       }
     }
+  }
+  cell_intervals_m_.reserve(2 * cell_pieces_.size());
+  cell_pieces_flat_m_.reserve(kSlotDoubles * cell_pieces_.size());
+  for (const CellPiece& piece : cell_pieces_) {
+    cell_intervals_m_.push_back(piece.lo_const_m);
+    cell_intervals_m_.push_back(piece.hi_const_m);
+    appendSlot(piece, cell_pieces_flat_m_);
   }
 
   std::uint32_t most_pieces = 0;
@@ -187,15 +185,12 @@ ReachabilityLookup::ReachabilityLookup(MapData map) : map_(std::move(map)) {
   cell_slots_m_.clear();
   if (padded_slots_ > 0) {
     const std::size_t slots = static_cast<std::size_t>(padded_slots_);
-    cell_slots_m_.resize(2 * slots * cell_count);
+    cell_slots_m_.reserve(kSlotDoubles * slots * cell_count);
     for (std::size_t c = 0; c < cell_count; ++c) {
-      double* slot = cell_slots_m_.data() + 2 * slots * c;
       const std::uint32_t begin = cell_begin_[c];
       const std::uint32_t count = cell_begin_[c + 1] - begin;
       for (std::size_t m = 0; m < slots; ++m) {
-        // An empty slot [+inf, -inf] stays empty under any margin.
-        slot[2 * m] = m < count ? cell_intervals_m_[2 * (begin + m)] : kInf;
-        slot[2 * m + 1] = m < count ? cell_intervals_m_[2 * (begin + m) + 1] : -kInf;
+        appendSlot(m < count ? cell_pieces_[begin + m] : emptyPiece(), cell_slots_m_);
       }
     }
   }
@@ -352,31 +347,40 @@ HWALL_LOOKUP_INLINE LookupResult ReachabilityLookup::lookupImpl(double wall_yaw_
   }
   // In range, so the scaled offsets are >= 0 and truncation is floor. Rounding can only
   // move a query sitting on a node into the neighbouring cell, which shares that node.
-  std::int32_t j = static_cast<std::int32_t>((d_m - d_first_m_) * d_inv_spacing_);
-  std::int32_t k = static_cast<std::int32_t>((pz - z_first_m_) * z_inv_spacing_);
+  const double d_cells = (d_m - d_first_m_) * d_inv_spacing_;
+  const double z_cells = (pz - z_first_m_) * z_inv_spacing_;
+  std::int32_t j = static_cast<std::int32_t>(d_cells);
+  std::int32_t k = static_cast<std::int32_t>(z_cells);
   j = j < cells_d_ ? j : cells_d_ - 1;
   k = k < cells_z_ ? k : cells_z_ - 1;
   const std::size_t cell = cellIndex(i, j, k);
+  // Cell coordinates in [0, 1] (clamped against rounding at the cell's far edge).
+  const double u = std::min(std::max(d_cells - static_cast<double>(j), 0.0), 1.0);
+  const double v = std::min(std::max(z_cells - static_cast<double>(k), 0.0), 1.0);
 
-  // For one shrunk piece [lo, hi], min(s - lo, hi - s) is the signed distance of step 6:
-  // >= 0 inside (to the nearer end), minus the distance to the nearer end outside. Over
-  // disjoint pieces the answer is the largest of these; a piece the margin erased
-  // (lo > hi) counts as -inf. Written with min/max and a select, so it compiles without
-  // branches.
+  // For one piece [lo, hi] at (u, v), shrunk by the margin, min(s - lo, hi - s) is the
+  // signed distance of step 6: >= 0 inside (to the nearer end), minus the distance to the
+  // nearer end outside. Over disjoint pieces the answer is the largest of these; a piece
+  // the margin erased (lo > hi) counts as -inf. Written with min/max and a select, so it
+  // compiles without branches.
   const double* pieces;
   std::size_t piece_count;
   if (padded_slots_ > 0) {
     piece_count = static_cast<std::size_t>(padded_slots_);
-    pieces = cell_slots_m_.data() + 2 * piece_count * cell;
+    pieces = cell_slots_m_.data() + kSlotDoubles * piece_count * cell;
   } else {
     const std::uint32_t begin = cell_begin_[cell];
     piece_count = cell_begin_[cell + 1] - begin;
-    pieces = cell_intervals_m_.data() + 2 * static_cast<std::size_t>(begin);
+    pieces = cell_pieces_flat_m_.data() + kSlotDoubles * static_cast<std::size_t>(begin);
   }
+  const double uv = u * v;
   double signed_distance_m = -kInf;
   for (std::size_t m = 0; m < piece_count; ++m) {
-    const double lo = pieces[2 * m] + margin_m;
-    const double hi = pieces[2 * m + 1] - margin_m;
+    const double* p = pieces + kSlotDoubles * m;
+    const double lo_interp = p[1] + p[2] * u + p[3] * v + p[4] * uv;
+    const double hi_interp = p[6] + p[7] * u + p[8] * v + p[9] * uv;
+    const double lo = std::min(p[0], lo_interp) + margin_m;
+    const double hi = std::max(p[5], hi_interp) - margin_m;
     const double piece_distance_m = std::min(s_m - lo, hi - s_m);
     signed_distance_m = std::max(signed_distance_m, lo <= hi ? piece_distance_m : -kInf);
   }

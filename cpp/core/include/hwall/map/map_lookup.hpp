@@ -37,19 +37,36 @@
 //    nothing there. Otherwise the query is in cell (j, k) between d nodes j, j+1 and z nodes
 //    k, k+1 (a query on the last node uses the last cell).
 //
-// 5. Rule. The query is reachable only if s lies in the intervals of ALL FOUR corner
-//    nodes (i, j|j+1, k|k+1), each interval shrunk by margin_m at both ends
-//    ([lo + margin, hi - margin]; an interval shorter than 2 margin vanishes). For this to
-//    be fast, the constructor intersects the four corner nodes' interval sets of each cell
-//    once (pieces [max lo, min hi] of every pair of overlapping intervals, kept apart, not
-//    merged), so that a query reads one cell. Shrinking each piece by the margin at query
-//    time gives exactly the rule above, for any margin: [a + m, b - m] and [c + m, e - m]
-//    intersect in [max(a, c) + m, min(b, e) - m].
-//    What this guarantees: never reachable where any corner node is not (with the margin).
-//    Between nodes it is exact-conservative when the true reachable slices change
-//    concavely across the cell (a ball's do: the half-width sqrt(r^2 - dd^2 - dz^2) is
-//    concave); a neck narrower mid-cell than at every corner (e.g. between two balls) is
-//    not seen, which the map builder's grid spacing and lookup margin must cover.
+// 5. Rule. Two rules (LookupRule); the default is kInterpolated.
+//    kFourCorner (the rule before issue 12, kept as the baseline): reachable only if s lies
+//    in the intervals of ALL FOUR corner nodes (i, j|j+1, k|k+1), each interval shrunk by
+//    margin_m at both ends ([lo + margin, hi - margin]; an interval shorter than 2 margin
+//    vanishes). The constructor intersects the four corners' interval sets of each cell once
+//    (pieces [max lo, min hi] of every choice of overlapping intervals, kept apart, not
+//    merged); shrinking each piece by the margin at query time gives exactly the rule, for
+//    any margin: [a + m, b - m] and [c + m, e - m] intersect in [max(a, c) + m, min(b, e) - m].
+//    kInterpolated (issue 12): the interval ends interpolated between the nodes. In each
+//    cell the corners' intervals are grouped into components (intervals of different
+//    corners that overlap belong together); a component with an interval at every corner
+//    claims, at the cell coordinates u = (d - d_j) / h_d, v = (z - z_k) / h_z,
+//        s in [B_lo(u, v) + mu_lo, B_hi(u, v) - mu_hi]
+//    minus every corner's gaps between the component's intervals, each end shrunk by
+//    margin_m like an interval's. B is the bilinear interpolation of the corners' outer ends
+//    of the component, mu the interpolation margin kCurvatureSafetyFactor (D_d + D_z) / 8,
+//    D the largest inward second difference of that end on the cell's 4 x 4 stencil along
+//    d and along z (node values beyond the cell; inward: lo concave, hi convex), measured
+//    from the map at construction. An end is not interpolated, and takes the four-corner end
+//    instead (L4 = the largest corner lo, H4 = the smallest corner hi), when a stencil node
+//    beyond the cell merges the component with another one, when an axis has no stencil
+//    sample, or when the second differences at the two corners of a row have opposite signs
+//    and both exceed kStepSecondDifferenceFraction x the spacing (a step, e.g. where a
+//    collision cut begins between nodes). A component missing at some corner claims nothing.
+//    What this guarantees (the argument: docs/map_format.md, "The lookup between nodes"):
+//    an interpolated end is safe when its curvature inside the cell is at most
+//    kCurvatureSafetyFactor times its stencil estimate and holes between nodes are no wider
+//    than at the corners; an end that is not interpolated needs the four-corner rule's
+//    assumption. A neck narrower mid-cell than at every corner (e.g. between two balls) is
+//    seen by neither rule: the builder's grid spacing and lookup margin must cover it.
 //
 // 6. boundary_distance_m: the signed distance along s (the plane's horizontal only, not a
 //    3-D distance) to the nearest end of the cell's shrunk set: >= 0 exactly when
@@ -64,6 +81,7 @@
 // that repeats a few thousand queries hides that, so bench/map_lookup.cpp uses a million.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -76,13 +94,34 @@
 namespace hwall::map {
 
 enum class LookupStatus : std::uint8_t {
-  kReachable = 0,    // s inside every corner node's shrunk intervals
+  kReachable = 0,    // s inside the cell's claim (step 5), shrunk by the margin
   kUnreachable = 1,  // in the grid, but outside (or the cell has no reachable s)
   kOutsideGrid = 2,  // d or z outside the grid's node range: unknown, so unreachable
   kInvalidInput = 3  // NaN/inf input, negative margin, or a pose normal not horizontal
 };
 
 const char* toString(LookupStatus status) noexcept;
+
+// Which claim a cell makes between its nodes (step 5).
+enum class LookupRule : std::uint8_t {
+  kInterpolated = 0,  // interval ends interpolated with a curvature margin (issue 12)
+  kFourCorner = 1     // s inside all four corner nodes' intervals (the rule before)
+};
+
+const char* toString(LookupRule rule) noexcept;
+
+// One claim of a cell (step 5) at cell coordinates (u, v) in [0, 1]^2:
+//   lo(u, v) = min(lo_const_m, b0 + b1 u + b2 v + b3 u v) with b = lo_bilinear_m,
+//   hi(u, v) = max(hi_const_m, ...hi_bilinear_m...),
+// reachable when lo + margin <= s <= hi - margin. An end that is not interpolated has
+// bilinear (+inf, 0, 0, 0) for lo, (-inf, 0, 0, 0) for hi. A cell's pieces are in
+// increasing s and disjoint at every (u, v).
+struct CellPiece {
+  double lo_const_m = 0.0;
+  std::array<double, 4> lo_bilinear_m{};
+  double hi_const_m = 0.0;
+  std::array<double, 4> hi_bilinear_m{};
+};
 
 struct LookupResult {
   LookupStatus status = LookupStatus::kInvalidInput;
@@ -123,9 +162,18 @@ class ReachabilityLookup {
   // 1e-6 rad (rounding in a rotation built from a scene), not more.
   static constexpr double kNormalHorizontalTolerance = 1e-6;
 
+  // The interpolated rule's constants (step 5; docs/map_format.md, "The lookup between
+  // nodes"): the curvature inside a cell may be this many times its stencil estimate...
+  static constexpr double kCurvatureSafetyFactor = 2.0;
+  // ...and second differences of opposite sign, both above this fraction of the grid
+  // spacing, at the two nodes of a row mark a step (no interpolation of that end).
+  static constexpr double kStepSecondDifferenceFraction = 0.2;
+
   // Validates the map (map_file.hpp's validateMapData: throws MapFileError naming the
-  // problem) and precomputes every cell's intersected intervals.
-  explicit ReachabilityLookup(MapData map);
+  // problem) and precomputes every cell's claims under `rule`.
+  explicit ReachabilityLookup(MapData map, LookupRule rule = LookupRule::kInterpolated);
+
+  LookupRule rule() const noexcept { return rule_; }
 
   const MapData& map() const noexcept { return map_; }
   // The margin the lookups without a margin argument use: the map's lookup_margin_m.
@@ -157,8 +205,10 @@ class ReachabilityLookup {
   void snapBatch(const double* wall_yaw_rad, std::size_t count, std::int32_t* sample_index,
                  double* sample_yaw_rad, double* redirection_rad) const noexcept;
 
-  // The precomputed cell sets, for tests and plots: cell (i, j, k) with j < cellCountD(),
-  // k < cellCountZ() holds pieces [cellBegin(c), cellBegin(c + 1)) of cellIntervals().
+  // The precomputed cell claims, for tests and plots: cell (i, j, k) with j < cellCountD(),
+  // k < cellCountZ() holds pieces [cellBegin(c), cellBegin(c + 1)) of cellPieces();
+  // cellIntervals() holds their constant parts (lo_const_m, hi_const_m) as pairs, which for
+  // kFourCorner are the whole claims.
   std::int32_t cellCountD() const noexcept { return cells_d_; }
   std::int32_t cellCountZ() const noexcept { return cells_z_; }
   std::size_t cellIndex(std::size_t i, std::int32_t j, std::int32_t k) const noexcept {
@@ -168,6 +218,7 @@ class ReachabilityLookup {
   }
   const std::vector<std::uint32_t>& cellBegin() const noexcept { return cell_begin_; }
   const std::vector<double>& cellIntervals() const noexcept { return cell_intervals_m_; }
+  const std::vector<CellPiece>& cellPieces() const noexcept { return cell_pieces_; }
   // Pieces per cell in the padded hot-path table (every cell padded to the map's largest
   // piece count, at most kMaxPaddedSlots); 0 when some cell has more and the lookups read
   // the CSR arrays above instead.
@@ -182,6 +233,7 @@ class ReachabilityLookup {
   SnapResult snapImpl(double wall_yaw_rad) const noexcept;  // finite yaw only
 
   MapData map_;
+  LookupRule rule_ = LookupRule::kInterpolated;
   std::vector<double> cos_yaw_;  // cos g_i, sin g_i: no trigonometry per query
   std::vector<double> sin_yaw_;
   // Snap table: the circle cut into kSnapBins equal bins; a bin well inside one sample's
@@ -194,10 +246,14 @@ class ReachabilityLookup {
   double d_first_m_ = 0.0, d_last_m_ = 0.0, d_inv_spacing_ = 0.0;
   double z_first_m_ = 0.0, z_last_m_ = 0.0, z_inv_spacing_ = 0.0;
   std::vector<std::uint32_t> cell_begin_;  // size cell count + 1
-  std::vector<double> cell_intervals_m_;   // pairs [lo, hi]
-  // The same pieces, padded_slots_ per cell (unused slots [+inf, -inf]), so that a query
+  std::vector<double> cell_intervals_m_;   // pairs [lo_const, hi_const]
+  std::vector<CellPiece> cell_pieces_;
+  std::vector<double> cell_pieces_flat_m_;  // the same, kSlotDoubles each (the CSR path)
+  // The same pieces, kSlotDoubles doubles each (lo_const, lo_bilinear[4], hi_const,
+  // hi_bilinear[4]), padded_slots_ per cell (unused slots claim nothing), so that a query
   // reads one contiguous block and runs a loop of the same length for every cell: no
   // data-dependent branch for the branch predictor to miss.
+  static constexpr std::size_t kSlotDoubles = 10;
   std::int32_t padded_slots_ = 0;
   std::vector<double> cell_slots_m_;
 };
