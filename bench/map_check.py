@@ -3,7 +3,9 @@ settings (2000 points per orientation for precision and again for recall, 32 bis
 lines per orientation), on every available CPU.
 
 Prints one line per figure:
-  map_precision, map_recall, map_recall_lookup (fractions), map_boundary_p50_mm,
+  map_precision, map_recall, map_recall_lookup (through the default interpolated lookup),
+  map_recall_lookup_four_corner, map_precision_four_corner (the four-corner rule on the same
+  points: the baseline; fractions), map_boundary_p50_mm,
   map_boundary_p99_mm, map_boundary_max_mm, spikes, map_check_targets_met (1 or 0),
   ik_solve_ms (mean wall time per IK query, one process), map_check_seconds.
 Exits non-zero if no map is found (or the check could not run).
@@ -56,7 +58,8 @@ def main() -> int:
           f"{contents.d_grid.count} x {contents.z_grid.count} nodes); {jobs} job(s)")
     print(report.table())
     f = report.figures()
-    for name in ("map_precision", "map_recall", "map_recall_lookup", "map_boundary_p50_mm", "map_boundary_p99_mm",
+    for name in ("map_precision", "map_recall", "map_recall_lookup", "map_recall_lookup_four_corner",
+                 "map_precision_four_corner", "map_boundary_p50_mm", "map_boundary_p99_mm",
                  "map_boundary_max_mm", "spikes"):
         print(f"{name}: {f[name]:.6g}" if isinstance(f[name], float) else f"{name}: {f[name]}")
     print(f"map_check_targets_met: {1 if report.passed else 0}")

@@ -1,16 +1,21 @@
-// Single-query cost of the conservative reachability lookup (hwall/map/map_lookup.hpp),
-// against a naive lookup in the same run that searches the four corner nodes' intervals
-// at query time instead of reading one precomputed cell.
+// Single-query cost of the conservative reachability lookup (hwall/map/map_lookup.hpp): the
+// default interpolated rule, against the four-corner rule (the rule before issue 12, same
+// code path, its own cell table) and a naive four-corner lookup that searches the corner
+// nodes' intervals at query time, all in the same run.
 //
 // Map: 7 yaw samples (-45..45 deg), 38 d planes x 31 heights at 50 mm (the size of the
 // H-Wall authors' maps), exact slices of two overlapping balls, so some lines hold two
 // intervals. Queries: 2^20 random wall yaws in [-60, 60] deg and random points whose plane
 // coordinates fall inside the grid (so many that the branch predictor cannot learn their
-// answers). Before any timing, both lookups and the batch must agree on every query (a fast
-// wrong answer is worthless).
+// answers). Before any timing (a fast wrong answer is worthless): the four-corner lookup, the
+// naive one and the batch agree on every query; the interpolated lookup claims no point
+// outside the balls and agrees with its batch. Then the same on the shipped
+// roll-fixed map (maps/iiwa7_board_roll_fixed.hwmap), if present: real cells, more pieces.
 //
 // Prints (ns per query: the minimum over repeats of the mean over all queries):
-//   lookup_single_ns, lookup_single_naive_ns, lookup_batch_reachable_ns, speedup_vs_naive
+//   lookup_single_ns (interpolated), lookup_single_four_corner_ns, lookup_single_naive_ns,
+//   lookup_batch_reachable_ns (interpolated), speedup_vs_naive, and on the shipped map
+//   lookup_single_shipped_ns, lookup_single_shipped_four_corner_ns
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -18,6 +23,7 @@
 #include <cstdlib>
 #include <limits>
 #include <random>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -37,7 +43,9 @@ struct Ball {
   double radius_m;
 };
 
-MapData benchMap() {
+std::vector<Ball> benchBalls() { return {{{0.1, 0.0, 0.34}, 0.8}, {{0.6, 0.9, 0.3}, 0.35}}; }
+
+MapData benchMap(const std::vector<Ball>& balls) {
   MapData map;
   map.format_version = hwall::map::kMapFormatVersion;
   map.robot = {"bench_robot", "bench_tool", std::string(64, 'a'), "iiwa_link_0", "panel"};
@@ -46,7 +54,6 @@ MapData benchMap() {
   map.z_grid = {-0.5, 0.05, 31};
   map.lookup_margin_m = 0.01;
   map.build_settings_json = "{\"builder\":\"bench/map_lookup.cpp\"}";
-  const std::vector<Ball> balls = {{{0.1, 0.0, 0.34}, 0.8}, {{0.6, 0.9, 0.3}, 0.35}};
   map.node_begin.push_back(0);
   for (const double g : map.yaw_samples_rad) {
     const Eigen::Vector3d n(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
@@ -150,55 +157,97 @@ double minMeanNs(int repeats, std::size_t count, F&& pass) {
   return best;
 }
 
+
+struct Queries {
+  std::vector<double> yaws;
+  std::vector<Eigen::Vector3d> points;
+  std::vector<double> points_xyz;
+};
+
+// Random wall yaws in [-60, 60] deg and points whose plane coordinates on the snapped sample
+// fall inside the grid, s in [s_lo, s_hi].
+Queries randomQueries(const ReachabilityLookup& lookup, std::size_t count, double s_lo, double s_hi,
+                      std::uint64_t seed) {
+  const MapData& map = lookup.map();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> yaw(degToRad(-60.0), degToRad(60.0));
+  std::uniform_real_distribution<double> d(map.d_grid.node(0), map.d_grid.last());
+  std::uniform_real_distribution<double> s(s_lo, s_hi);
+  std::uniform_real_distribution<double> z(map.z_grid.node(0), map.z_grid.last());
+  Queries q;
+  q.yaws.resize(count);
+  q.points.resize(count);
+  q.points_xyz.resize(3 * count);
+  for (std::size_t n = 0; n < count; ++n) {
+    q.yaws[n] = yaw(rng);
+    const double g = lookup.snap(q.yaws[n]).sample_yaw_rad;
+    const Eigen::Vector3d normal(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
+    q.points[n] = d(rng) * normal + s(rng) * t + Eigen::Vector3d(0.0, 0.0, z(rng));
+    for (int c = 0; c < 3; ++c) q.points_xyz[3 * n + c] = q.points[n][c];
+  }
+  return q;
+}
+
+// Mean ns of one single lookup over all queries (minimum over repeats). The harness adds no
+// branch of its own on the answer (that would be mispredicted like one in the lookup): it
+// counts and sums the finite coordinates.
+double singleNs(const ReachabilityLookup& lookup, const Queries& q, double margin_m, int repeats) {
+  static volatile double sink = 0.0;
+  const std::size_t count = q.yaws.size();
+  return minMeanNs(repeats, count, [&] {
+    std::size_t reachable_sum = 0;
+    double acc = 0.0;
+    for (std::size_t n = 0; n < count; ++n) {
+      const LookupResult r = lookup.lookup(q.yaws[n], q.points[n], margin_m);
+      reachable_sum += r.reachable ? 1u : 0u;
+      acc += r.s_m;
+    }
+    sink = sink + acc + static_cast<double>(reachable_sum);
+  });
+}
+
 }  // namespace
 
 int main() {
-  const MapData map = benchMap();
-  const ReachabilityLookup lookup(map);
-  const NaiveLookup naive(lookup, lookup.map());
+  using hwall::map::LookupRule;
+  const std::vector<Ball> balls = benchBalls();
+  const MapData map = benchMap(balls);
+  const ReachabilityLookup lookup(map);  // the default: interpolated
+  const ReachabilityLookup four_corner(map, LookupRule::kFourCorner);
+  const NaiveLookup naive(four_corner, four_corner.map());
   const double margin_m = map.lookup_margin_m;
 
   // A few thousand queries repeated would let the branch predictor learn their answers
   // and hide what a real, unpredictable query costs. The inputs stream from memory in
   // order (prefetched), so the timing is still the lookup's.
   const std::size_t count = std::size_t{1} << 20;
-  std::mt19937_64 rng(42);
-  std::uniform_real_distribution<double> yaw(degToRad(-60.0), degToRad(60.0));
-  std::uniform_real_distribution<double> d(map.d_grid.node(0), map.d_grid.last());
-  std::uniform_real_distribution<double> s(-1.2, 1.4);
-  std::uniform_real_distribution<double> z(map.z_grid.node(0), map.z_grid.last());
-  std::vector<double> yaws(count);
-  std::vector<Eigen::Vector3d> points(count);
-  std::vector<double> points_xyz(3 * count);
-  for (std::size_t q = 0; q < count; ++q) {
-    yaws[q] = yaw(rng);
-    const double g = lookup.snap(yaws[q]).sample_yaw_rad;
-    const Eigen::Vector3d n(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
-    points[q] = d(rng) * n + s(rng) * t + Eigen::Vector3d(0.0, 0.0, z(rng));
-    for (int c = 0; c < 3; ++c) points_xyz[3 * q + c] = points[q][c];
-  }
+  const Queries q = randomQueries(lookup, count, -1.2, 1.4, 42);
 
-  // Correctness first: the fast lookup, the naive one and the batch agree on every query.
+  // Correctness first.
   std::vector<std::uint8_t> batch_reachable(count);
   hwall::map::LookupBatchOutput batch_out;
   batch_out.reachable = batch_reachable.data();
-  lookup.lookupBatch(yaws.data(), 1, points_xyz.data(), count, margin_m, batch_out);
-  std::size_t reachable_count = 0, outside_count = 0;
-  for (std::size_t q = 0; q < count; ++q) {
-    const LookupResult fast = lookup.lookup(yaws[q], points[q], margin_m);
+  lookup.lookupBatch(q.yaws.data(), 1, q.points_xyz.data(), count, margin_m, batch_out);
+  std::size_t reachable_count = 0, four_corner_count = 0, outside_count = 0;
+  for (std::size_t n = 0; n < count; ++n) {
+    const LookupResult fast = lookup.lookup(q.yaws[n], q.points[n], margin_m);
+    const LookupResult old = four_corner.lookup(q.yaws[n], q.points[n], margin_m);
     double naive_distance = 0.0;
-    const bool slow = naive.reachable(yaws[q], points[q], margin_m, &naive_distance);
-    const bool distance_ok = !fast.reachable || fast.boundary_distance_m == naive_distance;
-    if (fast.reachable != slow || !distance_ok || (batch_reachable[q] != 0) != fast.reachable ||
-        fast.reachable != (fast.boundary_distance_m >= 0.0)) {
+    const bool slow = naive.reachable(q.yaws[n], q.points[n], margin_m, &naive_distance);
+    const bool distance_ok = !old.reachable || old.boundary_distance_m == naive_distance;
+    bool in_a_ball = false;
+    for (const Ball& ball : balls) in_a_ball = in_a_ball || (q.points[n] - ball.center_m).norm() <= ball.radius_m;
+    if (old.reachable != slow || !distance_ok || (batch_reachable[n] != 0) != fast.reachable ||
+        fast.reachable != (fast.boundary_distance_m >= 0.0) || (fast.reachable && !in_a_ball)) {
       std::fprintf(stderr,
-                   "map_lookup: query %zu disagrees (fast %d dist %.17g, naive %d dist %.17g, "
-                   "batch %d): not timing a wrong answer\n",
-                   q, fast.reachable, fast.boundary_distance_m, slow, naive_distance,
-                   batch_reachable[q]);
+                   "map_lookup: query %zu disagrees (interpolated %d dist %.17g, batch %d, four-corner "
+                   "%d dist %.17g, naive %d dist %.17g, in a ball %d): not timing a wrong answer\n",
+                   n, fast.reachable, fast.boundary_distance_m, batch_reachable[n], old.reachable,
+                   old.boundary_distance_m, slow, naive_distance, in_a_ball);
       return 1;
     }
     reachable_count += fast.reachable ? 1 : 0;
+    four_corner_count += old.reachable ? 1 : 0;
     outside_count += fast.status == hwall::map::LookupStatus::kOutsideGrid ? 1 : 0;
   }
   if (outside_count != 0 || reachable_count < count / 10 || reachable_count > count - count / 10) {
@@ -209,39 +258,60 @@ int main() {
 
   const int repeats = 15;
   volatile double sink = 0.0;
-  const double single_ns = minMeanNs(repeats, count, [&] {
-    // The harness adds no branch of its own on the answer (that would be mispredicted
-    // like one in the lookup): it counts and sums the finite coordinates.
-    std::size_t reachable_sum = 0;
-    double acc = 0.0;
-    for (std::size_t q = 0; q < count; ++q) {
-      const LookupResult r = lookup.lookup(yaws[q], points[q], margin_m);
-      reachable_sum += r.reachable ? 1u : 0u;
-      acc += r.s_m;
-    }
-    sink = sink + acc + static_cast<double>(reachable_sum);
-  });
+  const double single_ns = singleNs(lookup, q, margin_m, repeats);
+  const double four_corner_ns = singleNs(four_corner, q, margin_m, repeats);
   const double naive_ns = minMeanNs(repeats, count, [&] {
     std::size_t reachable_sum = 0;
     double acc = 0.0;
-    for (std::size_t q = 0; q < count; ++q) {
+    for (std::size_t n = 0; n < count; ++n) {
       double distance = 0.0;
-      reachable_sum += naive.reachable(yaws[q], points[q], margin_m, &distance) ? 1u : 0u;
+      reachable_sum += naive.reachable(q.yaws[n], q.points[n], margin_m, &distance) ? 1u : 0u;
       acc += distance > 0.0 ? 0.0 : 1.0;
     }
     sink = sink + acc + static_cast<double>(reachable_sum);
   });
   const double batch_ns = minMeanNs(repeats, count, [&] {
-    lookup.lookupBatch(yaws.data(), 1, points_xyz.data(), count, margin_m, batch_out);
+    lookup.lookupBatch(q.yaws.data(), 1, q.points_xyz.data(), count, margin_m, batch_out);
     sink = sink + batch_reachable[count / 2];
   });
 
-  std::printf("# queries: %zu (%zu reachable), repeats: %d, cells: %zu, cell pieces: %zu\n", count,
-              reachable_count, repeats, lookup.cellBegin().size() - 1,
-              lookup.cellIntervals().size() / 2);
+  std::printf("# synthetic two-ball map: queries: %zu (interpolated %zu reachable, four-corner %zu), "
+              "repeats: %d, cells: %zu, cell pieces: interpolated %zu (%d slots), four-corner %zu (%d slots)\n",
+              count, reachable_count, four_corner_count, repeats, lookup.cellBegin().size() - 1,
+              lookup.cellPieces().size(), lookup.paddedSlots(), four_corner.cellPieces().size(),
+              four_corner.paddedSlots());
   std::printf("lookup_single_ns: %.2f\n", single_ns);
+  std::printf("lookup_single_four_corner_ns: %.2f\n", four_corner_ns);
   std::printf("lookup_single_naive_ns: %.2f\n", naive_ns);
   std::printf("lookup_batch_reachable_ns: %.2f\n", batch_ns);
   std::printf("speedup_vs_naive: %.2f\n", naive_ns / single_ns);
+
+  // The shipped roll-fixed map, if present: real cells (collision cuts, holes, more pieces).
+  const std::string shipped = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
+  if (std::FILE* f = std::fopen(shipped.c_str(), "rb")) {
+    std::fclose(f);
+    const MapData real = hwall::map::readMapFile(shipped);
+    const ReachabilityLookup real_lookup(real);
+    const ReachabilityLookup real_four_corner(real, LookupRule::kFourCorner);
+    const Queries rq = randomQueries(real_lookup, count, -0.9, 0.9, 43);
+    std::size_t real_new = 0, real_old = 0;
+    for (std::size_t n = 0; n < count; ++n) {
+      const bool a = real_lookup.lookup(rq.yaws[n], rq.points[n]).reachable;
+      const bool b = real_four_corner.lookup(rq.yaws[n], rq.points[n]).reachable;
+      real_new += a ? 1 : 0;
+      real_old += b ? 1 : 0;
+    }
+    const double real_margin = real.lookup_margin_m;
+    std::printf("# shipped map %s: %zu queries (interpolated %zu reachable, four-corner %zu), cell pieces: "
+                "interpolated %zu (%d slots), four-corner %zu (%d slots)\n",
+                "maps/iiwa7_board_roll_fixed.hwmap", count, real_new, real_old,
+                real_lookup.cellPieces().size(), real_lookup.paddedSlots(),
+                real_four_corner.cellPieces().size(), real_four_corner.paddedSlots());
+    std::printf("lookup_single_shipped_ns: %.2f\n", singleNs(real_lookup, rq, real_margin, repeats));
+    std::printf("lookup_single_shipped_four_corner_ns: %.2f\n",
+                singleNs(real_four_corner, rq, real_margin, repeats));
+  } else {
+    std::printf("# shipped map %s not found: no shipped-map figures\n", shipped.c_str());
+  }
   return 0;
 }

@@ -9,7 +9,8 @@ oracle.py):
 - map_recall: random points on stored node lines (d, z at grid nodes, s random); of those the
   oracle reaches, the share inside the node's stored intervals. This measures the builder.
 - map_recall_lookup: as map_recall but through the lookup at the precision points: the price of
-  conservativeness (informational; a 50 mm grid loses a few % at curved boundaries by design).
+  conservativeness (informational). Through the runtime's rule (LookupRule.INTERPOLATED), with
+  map_recall_lookup_four_corner, the four-corner rule's, on the same points as the baseline.
 - boundary error: on randomly chosen node lines, every stored interval end against the oracle's
   boundary, found by bracketing and bisection along s to `tolerance_m`.
 - spikes: interval ends more than spike_threshold_m from the nearest corresponding end of
@@ -347,6 +348,9 @@ class OrientationReport:
     oracle_seconds: float
     seconds: float
     claimed_reached_map: int = 0  # claimed and reached in the map's own sense (for recall_lookup)
+    claimed_reached_map_four_corner: int = 0  # the same through the four-corner rule (the baseline)
+    claimed_four_corner: int = 0
+    claimed_reached_four_corner: int = 0
     claims_checked: int = 0  # claimed points checked for a collision-free configuration
     claims_free: int = 0
     blocked: list = dataclasses.field(default_factory=list)  # every blocked claim: where, and what touched
@@ -379,6 +383,7 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
     oracle.reseed([settings.seed, i, 11])
     s_lo, s_hi = orientation_s_range(contents, i, settings.s_pad_m)
     lookup = ReachabilityMap.from_contents(contents, margin_m=settings.lookup_margin_m)
+    four_corner = ReachabilityMap.from_contents(contents, margin_m=settings.lookup_margin_m, rule="four_corner")
 
     # precision and recall through the lookup: uniform points of the orientation's box
     N = int(settings.samples)
@@ -387,6 +392,7 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
     s = rng.uniform(s_lo, s_hi, N)
     pts = node_line_points(yaw, d, s, z)
     claimed = lookup.reachable(yaw, pts)
+    claimed_four = four_corner.reachable(yaw, pts)
     # precision against IK on the joint limits; recall_lookup against the map's own notion
     # (collision-free at its margin, if it was built so)
     kinematic = getattr(oracle, "query_kinematic", oracle.query)
@@ -479,7 +485,9 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
         boundary_errors_m=errors, boundary_not_found=not_found, spikes=spikes, spike_candidates=len(candidates),
         refuted=refuted, missed=missed, oracle_queries=oracle.queries - q0, oracle_seconds=oracle.seconds - t0,
         seconds=time.perf_counter() - start, claims_checked=claims_checked, claims_free=claims_free, blocked=blocked,
-        claimed_reached_map=int((claimed & reached_map).sum()))
+        claimed_reached_map=int((claimed & reached_map).sum()),
+        claimed_reached_map_four_corner=int((claimed_four & reached_map).sum()),
+        claimed_four_corner=int(claimed_four.sum()), claimed_reached_four_corner=int((claimed_four & reached).sum()))
 
 
 def _spike_record(contents, i, c, oracle_s, error, status) -> dict:
@@ -529,6 +537,10 @@ class CheckReport:
             "map_precision": claimed_reached / claimed if claimed else math.nan,
             "map_recall": node_hit / node_reached if node_reached else math.nan,
             "map_recall_lookup": claimed_reached_map / reached if reached else math.nan,
+            "map_recall_lookup_four_corner": (sum(r.claimed_reached_map_four_corner for r in o) / reached
+                                              if reached else math.nan),
+            "map_precision_four_corner": (sum(r.claimed_reached_four_corner for r in o) / four
+                                          if (four := sum(r.claimed_four_corner for r in o)) else math.nan),
             "map_claims_collision_free": sum(r.claims_free for r in o) / checked if checked else math.nan,
             "map_claims_blocked": sum(len(r.blocked) for r in o),
             "map_boundary_p50_mm": float(np.percentile(errors, 50)) * 1e3 if errors.size else math.nan,
@@ -607,8 +619,11 @@ class CheckReport:
             f"{sum(r.node_reached - r.node_reached_claimed for r in self.orientations):7d} {_pc(f['map_recall']):>8} "
             f"{_pc(f['map_recall_lookup']):>9} {sum(len(r.boundary_errors_m) for r in self.orientations):5d} "
             f"{_num(f['map_boundary_p50_mm']):>8} {_num(f['map_boundary_p99_mm']):>8} {f['spikes']:6d}")
+        lines.append(f"four-corner lookup on the same points (the baseline): recall {_pc(f['map_recall_lookup_four_corner'])}, "
+                     f"precision {_pc(f['map_precision_four_corner'])}")
         lines.append("(claimed/refuted: lookup points the map claims / the oracle refutes; reached/missed: node-line points "
-                     "the oracle reaches / the map does not store; boundary errors in mm)")
+                     "the oracle reaches / the map does not store; recall_lk: through the interpolated lookup; boundary "
+                     "errors in mm)")
         spikes = [s for r in self.orientations for s in r.spikes]
         for s in spikes[:40]:
             where = f"yaw {s['yaw_deg']:.2f} deg, d {s['d_m']:.4f} m, z {s['z_m']:.4f} m"
