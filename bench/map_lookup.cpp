@@ -8,8 +8,10 @@
 // intervals. Queries: 2^20 random wall yaws in [-60, 60] deg and random points whose plane
 // coordinates fall inside the grid (so many that the branch predictor cannot learn their
 // answers). Before any timing (a fast wrong answer is worthless): the four-corner lookup, the
-// naive one and the batch agree on every query; the interpolated lookup claims no point
-// outside the balls and agrees with its batch. Then the same on the shipped
+// naive one and the batch agree on every query; the interpolated lookup agrees with its
+// batch and claims no point outside the balls that the four-corner rule does not claim too
+// (between two balls the four-corner rule can claim a point of the waist outside both:
+// its documented limit, docs/map_format.md). Then the same on the shipped
 // roll-fixed map (maps/iiwa7_board_roll_fixed.hwmap), if present: real cells, more pieces.
 //
 // Prints (ns per query: the minimum over repeats of the mean over all queries):
@@ -238,7 +240,8 @@ int main() {
     bool in_a_ball = false;
     for (const Ball& ball : balls) in_a_ball = in_a_ball || (q.points[n] - ball.center_m).norm() <= ball.radius_m;
     if (old.reachable != slow || !distance_ok || (batch_reachable[n] != 0) != fast.reachable ||
-        fast.reachable != (fast.boundary_distance_m >= 0.0) || (fast.reachable && !in_a_ball)) {
+        fast.reachable != (fast.boundary_distance_m >= 0.0) ||
+        (fast.reachable && !in_a_ball && !old.reachable)) {
       std::fprintf(stderr,
                    "map_lookup: query %zu disagrees (interpolated %d dist %.17g, batch %d, four-corner "
                    "%d dist %.17g, naive %d dist %.17g, in a ball %d): not timing a wrong answer\n",

@@ -945,19 +945,20 @@ TEST(ReachabilityLookup, LinearEndsAreInterpolatedExactly) {
 
 TEST(ReachabilityLookup, ConvexEndGetsTheCurvatureMargin) {
   // hi bends inward (convex) along z: second differences 2 * 2 * 0.1^2 = 0.04 m on both
-  // sides (same sign: no step), so mu = 2 * (0 + 0.04) / 8 = 0.01 m.
+  // sides (same sign: no step), so mu = F * (0 + 0.04) / 8.
   const auto lo = [](double, double) { return -0.5; };
   const auto hi = [](double, double z) { return 0.4 + 2.0 * (z - 0.2) * (z - 0.2); };
   const ReachabilityLookup lookup(functionMap(lo, hi));
-  // Cell k = 2 (z 0.2 .. 0.3), mid-cell: bilinear hi 0.41, claim 0.40, true hi 0.405.
-  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.40 - 1e-9, 0.25));
-  EXPECT_FALSE(reachableAt(lookup, 0.15, 0.40 + 1e-9, 0.25));
-  EXPECT_LE(0.40, hi(0.15, 0.25));
+  const double mu = ReachabilityLookup::kCurvatureSafetyFactor * 0.04 / 8.0;
+  // Cell k = 2 (z 0.2 .. 0.3), mid-cell: bilinear hi 0.41, claim 0.41 - mu, true hi 0.405.
+  EXPECT_TRUE(reachableAt(lookup, 0.15, 0.41 - mu - 1e-9, 0.25));
+  EXPECT_FALSE(reachableAt(lookup, 0.15, 0.41 - mu + 1e-9, 0.25));
+  EXPECT_LE(0.41 - mu, hi(0.15, 0.25));
   // The piece holds the margin in its constant coefficient.
   const std::size_t cell = lookup.cellIndex(0, 1, 2);
   const CellPiece& piece = lookup.cellPieces()[lookup.cellBegin()[cell]];
-  EXPECT_NEAR(piece.hi_bilinear_m[0], 0.40 - 0.01, 1e-12);
-  EXPECT_EQ(piece.hi_const_m, -kInf);  // interpolated: no four-corner part
+  EXPECT_NEAR(piece.hi_bilinear_m[0], 0.40 - mu, 1e-12);
+  EXPECT_EQ(piece.hi_const_m, kInf);  // interpolated: no four-corner part
 }
 
 TEST(ReachabilityLookup, StepBetweenNodesIsNotInterpolated) {
@@ -1023,8 +1024,8 @@ TEST(ReachabilityLookup, HotPathComputesThePieceFormula) {
         for (std::uint32_t m = lookup.cellBegin()[cell]; m < lookup.cellBegin()[cell + 1]; ++m) {
           const CellPiece& c = lookup.cellPieces()[m];
           const auto at = [u, v](const std::array<double, 4>& b) { return b[0] + b[1] * u + b[2] * v + b[3] * u * v; };
-          const double lo = std::min(c.lo_const_m, at(c.lo_bilinear_m)) + margin;
-          const double hi = std::max(c.hi_const_m, at(c.hi_bilinear_m)) - margin;
+          const double lo = std::max(c.lo_const_m, at(c.lo_bilinear_m)) + margin;
+          const double hi = std::min(c.hi_const_m, at(c.hi_bilinear_m)) - margin;
           if (lo <= hi) best = std::max(best, std::min(r.s_m - lo, hi - r.s_m));
         }
         ASSERT_EQ(r.reachable, best >= 0.0) << n;

@@ -53,9 +53,9 @@ LookupResult invalidResult() noexcept {
 CellPiece emptyPiece() noexcept {
   CellPiece piece;
   piece.lo_const_m = kInf;
-  piece.lo_bilinear_m = {kInf, 0.0, 0.0, 0.0};
+  piece.lo_bilinear_m = {-kInf, 0.0, 0.0, 0.0};
   piece.hi_const_m = -kInf;
-  piece.hi_bilinear_m = {-kInf, 0.0, 0.0, 0.0};
+  piece.hi_bilinear_m = {kInf, 0.0, 0.0, 0.0};
   return piece;
 }
 
@@ -379,8 +379,8 @@ HWALL_LOOKUP_INLINE LookupResult ReachabilityLookup::lookupImpl(double wall_yaw_
     const double* p = pieces + kSlotDoubles * m;
     const double lo_interp = p[1] + p[2] * u + p[3] * v + p[4] * uv;
     const double hi_interp = p[6] + p[7] * u + p[8] * v + p[9] * uv;
-    const double lo = std::min(p[0], lo_interp) + margin_m;
-    const double hi = std::max(p[5], hi_interp) - margin_m;
+    const double lo = std::max(p[0], lo_interp) + margin_m;
+    const double hi = std::min(p[5], hi_interp) - margin_m;
     const double piece_distance_m = std::min(s_m - lo, hi - s_m);
     signed_distance_m = std::max(signed_distance_m, lo <= hi ? piece_distance_m : -kInf);
   }

@@ -36,9 +36,9 @@ std::vector<Interval> nodeIntervals(const MapData& map, std::size_t i, std::int3
 CellPiece constantPiece(double lo, double hi) {
   CellPiece piece;
   piece.lo_const_m = lo;
-  piece.lo_bilinear_m = {kInf, 0.0, 0.0, 0.0};
+  piece.lo_bilinear_m = {-kInf, 0.0, 0.0, 0.0};
   piece.hi_const_m = hi;
-  piece.hi_bilinear_m = {-kInf, 0.0, 0.0, 0.0};
+  piece.hi_bilinear_m = {kInf, 0.0, 0.0, 0.0};
   return piece;
 }
 
@@ -144,6 +144,17 @@ double interpolationMarginM(const MapData& map, const CellFrame& cell,
     return Interval{corners[q][component.first[q]].lo, corners[q][component.last[q]].hi};
   };
   const auto endOf = [end](const Interval& v) { return end == 0 ? v.lo : v.hi; };
+  // The end must belong to the same piece at all four corners: the corners' end intervals
+  // overlap pairwise. (Where a piece dies between nodes inside a component, e.g. one of two
+  // merged balls, the outer end at one corner is another piece's, and the end jumps.)
+  const auto endInterval = [&](std::size_t q) {
+    return corners[q][end == 0 ? component.first[q] : component.last[q]];
+  };
+  for (std::size_t a = 0; a < 4; ++a) {
+    for (std::size_t b = a + 1; b < 4; ++b) {
+      if (!overlaps(endInterval(a), endInterval(b))) return -1.0;
+    }
+  }
   std::array<double, 2> inward_second_difference_m = {0.0, 0.0};  // d, z
   std::array<bool, 2> sampled = {false, false};
   // second[axis][row][side]: the second difference centred on the row's corner at that side.
@@ -164,13 +175,17 @@ double interpolationMarginM(const MapData& map, const CellFrame& cell,
       const std::vector<Interval> beyond = nodeIntervals(map, cell.i, nj, nk);
       bool any = false;
       Interval beyond_hull{kInf, -kInf};
+      Interval beyond_end{kInf, -kInf};  // the end interval beyond: lowest (lo) or highest (hi)
       for (const Interval& v : beyond) {
         if (!overlaps(v, here)) continue;
+        if (!any || end == 1) beyond_end = v;  // sorted: the first for lo, the last for hi
         any = true;
         beyond_hull.lo = std::min(beyond_hull.lo, v.lo);
         beyond_hull.hi = std::max(beyond_hull.hi, v.hi);
       }
       if (!any) continue;  // the component ends beyond this corner: no sample here
+      // The same piece's end beyond the cell, or no curvature estimate from it.
+      if (!overlaps(beyond_end, endInterval(q))) return -1.0;
       // The component merges with another one beyond the cell: its ends there belong to a
       // different shape; do not interpolate.
       for (std::size_t m = 0; m < corners[q].size(); ++m) {
@@ -231,26 +246,26 @@ void appendInterpolated(const MapData& map, const CellFrame& cell,
     }
     // An end that is interpolated is the interpolation alone (not also the four-corner end:
     // that would bring back the four-corner rule's assumption); one that is not is L4 / H4.
-    double first_lo_const = *std::max_element(lo_m.begin(), lo_m.end());  // L4
-    double last_hi_const = *std::min_element(hi_m.begin(), hi_m.end());   // H4
-    std::array<double, 4> lo_bilinear = {kInf, 0.0, 0.0, 0.0};
-    std::array<double, 4> hi_bilinear = {-kInf, 0.0, 0.0, 0.0};
+    double lo_const = *std::max_element(lo_m.begin(), lo_m.end());  // L4
+    double hi_const = *std::min_element(hi_m.begin(), hi_m.end());  // H4
+    std::array<double, 4> lo_bilinear = {-kInf, 0.0, 0.0, 0.0};
+    std::array<double, 4> hi_bilinear = {kInf, 0.0, 0.0, 0.0};
     const double lo_margin = interpolationMarginM(map, cell, corners, component, 0);
     if (lo_margin >= 0.0) {
       lo_bilinear = bilinear(lo_m);
       lo_bilinear[0] += lo_margin;
-      first_lo_const = kInf;
+      lo_const = -kInf;
     }
     const double hi_margin = interpolationMarginM(map, cell, corners, component, 1);
     if (hi_margin >= 0.0) {
       hi_bilinear = bilinear(hi_m);
       hi_bilinear[0] -= hi_margin;
-      last_hi_const = -kInf;
+      hi_const = kInf;
     }
-    // The union of the gaps, merged, cuts the component's span into pieces whose inner ends
-    // are the gaps' edges (constant over the cell).
+    // The union of the gaps, merged, cuts the component's span [lo, hi] into pieces: piece
+    // m runs from max(lo, the previous gap's end) to min(hi, the next gap's start).
     std::sort(gaps.begin(), gaps.end(),
-              [](const Interval& a, const Interval& b) { return a.lo < b.lo; });
+              [](const Interval& x, const Interval& y) { return x.lo < y.lo; });
     std::vector<Interval> merged;
     for (const Interval& gap : gaps) {
       if (!merged.empty() && gap.lo <= merged.back().hi) {
@@ -259,16 +274,17 @@ void appendInterpolated(const MapData& map, const CellFrame& cell,
         merged.push_back(gap);
       }
     }
-    CellPiece piece = constantPiece(first_lo_const, last_hi_const);
-    piece.lo_bilinear_m = lo_bilinear;
-    for (const Interval& gap : merged) {
-      piece.hi_const_m = gap.lo;
-      piece.hi_bilinear_m = {-kInf, 0.0, 0.0, 0.0};
+    double start = -kInf;
+    for (std::size_t g = 0; g <= merged.size(); ++g) {
+      const double stop = g < merged.size() ? merged[g].lo : kInf;
+      CellPiece piece;
+      piece.lo_const_m = std::max(lo_const, start);
+      piece.lo_bilinear_m = lo_bilinear;
+      piece.hi_const_m = std::min(hi_const, stop);
+      piece.hi_bilinear_m = hi_bilinear;
       out.push_back(piece);
-      piece = constantPiece(gap.hi, last_hi_const);
+      if (g < merged.size()) start = merged[g].hi;
     }
-    piece.hi_bilinear_m = hi_bilinear;
-    out.push_back(piece);
   }
 }
 

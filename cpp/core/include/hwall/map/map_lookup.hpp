@@ -56,11 +56,14 @@
 //    D the largest inward second difference of that end on the cell's 4 x 4 stencil along
 //    d and along z (node values beyond the cell; inward: lo concave, hi convex), measured
 //    from the map at construction. An end is not interpolated, and takes the four-corner end
-//    instead (L4 = the largest corner lo, H4 = the smallest corner hi), when a stencil node
-//    beyond the cell merges the component with another one, when an axis has no stencil
-//    sample, or when the second differences at the two corners of a row have opposite signs
-//    and both exceed kStepSecondDifferenceFraction x the spacing (a step, e.g. where a
-//    collision cut begins between nodes). A component missing at some corner claims nothing.
+//    instead (L4 = the largest corner lo, H4 = the smallest corner hi), when the corners'
+//    end intervals do not overlap pairwise (not the same piece's end at all four corners),
+//    when a stencil node beyond the cell merges the component with another one or its end
+//    interval misses the corner's, when an axis has no stencil sample, or when the second
+//    differences at the two corners of a row have opposite signs and both exceed
+//    kStepSecondDifferenceFraction x the spacing, or only one exists and bends inward by
+//    more (a step, e.g. where a collision cut begins between nodes). A component missing
+//    at some corner claims nothing.
 //    What this guarantees (the argument: docs/map_format.md, "The lookup between nodes"):
 //    an interpolated end is safe when its curvature inside the cell is at most
 //    kCurvatureSafetyFactor times its stencil estimate and holes between nodes are no wider
@@ -111,11 +114,12 @@ enum class LookupRule : std::uint8_t {
 const char* toString(LookupRule rule) noexcept;
 
 // One claim of a cell (step 5) at cell coordinates (u, v) in [0, 1]^2:
-//   lo(u, v) = min(lo_const_m, b0 + b1 u + b2 v + b3 u v) with b = lo_bilinear_m,
-//   hi(u, v) = max(hi_const_m, ...hi_bilinear_m...),
+//   lo(u, v) = max(lo_const_m, b0 + b1 u + b2 v + b3 u v) with b = lo_bilinear_m,
+//   hi(u, v) = min(hi_const_m, ...hi_bilinear_m...),
 // reachable when lo + margin <= s <= hi - margin. An end that is not interpolated has
-// bilinear (+inf, 0, 0, 0) for lo, (-inf, 0, 0, 0) for hi. A cell's pieces are in
-// increasing s and disjoint at every (u, v).
+// bilinear (-inf, 0, 0, 0) for lo, (+inf, 0, 0, 0) for hi; the constant is a gap's edge, the
+// four-corner end, or -inf / +inf when there is none. A cell's pieces are in increasing s
+// and disjoint at every (u, v).
 struct CellPiece {
   double lo_const_m = 0.0;
   std::array<double, 4> lo_bilinear_m{};
@@ -164,7 +168,7 @@ class ReachabilityLookup {
 
   // The interpolated rule's constants (step 5; docs/map_format.md, "The lookup between
   // nodes"): the curvature inside a cell may be this many times its stencil estimate...
-  static constexpr double kCurvatureSafetyFactor = 2.0;
+  static constexpr double kCurvatureSafetyFactor = 4.0;
   // ...and second differences of opposite sign, both above this fraction of the grid
   // spacing, at the two nodes of a row mark a step (no interpolation of that end).
   static constexpr double kStepSecondDifferenceFraction = 0.2;
