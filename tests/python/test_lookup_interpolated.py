@@ -129,8 +129,8 @@ def test_dense_near_the_pinch(case):
             f"z {z[wrong[0]]:.4f} m")
 
 
-def test_on_the_nodes_both_rules_answer_the_node():
-    """On a node line the cell's claim is the node's own intervals under both rules."""
+def test_on_node_lines_neither_rule_claims_outside_the_solid():
+    """Queries on node lines (where rounding picks either neighbouring cell) claim nothing outside the solid."""
     solid = SOLIDS["hole_and_cut"]
     contents = solid_map(solid, YAWS, D_GRID, Z_GRID)
     rng = np.random.default_rng(5)
