@@ -70,16 +70,6 @@ struct UserResult {
   double min_scale_s = kNaN;           // time before the touch the limit first fell below the board's speed
 };
 
-hwall::control::HapticTarget wallOf(const hwall::sim::QuickUser& u) {
-  hwall::control::HapticTarget target;
-  target.kind = hwall::control::TargetKind::kStaticWall;
-  target.target_id = static_cast<std::uint32_t>(u.id + 1);
-  target.wall_yaw_rad = u.wall_yaw_rad;
-  target.sample_index = -1;
-  target.p_BaseContact_m = u.p_BaseContact_m;
-  return target;
-}
-
 int g_trace_user = -1;  // --trace ID: a 10 ms trace of that user's approach
 
 // Each user's run starts with the board held at the previous user's wall (streamed from t = 0
@@ -92,8 +82,8 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
                    std::shared_ptr<const hwall::map::ReachabilityLookup> map) {
   hwall::sim::QuickUserScript script = hwall::sim::quickUserScenario(u, kSettle_s);
   hwall::sim::ClosedLoop loop(config, model, std::move(map), std::move(script.scenario));
-  const hwall::control::HapticTarget target = wallOf(u);
-  loop.streamTarget(wallOf(previous));
+  const hwall::control::HapticTarget target = hwall::sim::wallTargetOf(u);
+  loop.streamTarget(hwall::sim::wallTargetOf(previous));
   UserResult r;
   bool sent = false;
   double last_onset_s = loop.status().contact_time_s;

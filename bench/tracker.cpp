@@ -59,16 +59,6 @@ double threadCpu_s() {
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
-hwall::control::HapticTarget wallOf(const hs::QuickUser& u) {
-  hwall::control::HapticTarget target;
-  target.kind = hwall::control::TargetKind::kStaticWall;
-  target.target_id = static_cast<std::uint32_t>(u.id + 1);
-  target.wall_yaw_rad = u.wall_yaw_rad;
-  target.sample_index = -1;
-  target.p_BaseContact_m = u.p_BaseContact_m;
-  return target;
-}
-
 struct Figures {
   std::vector<double> cpu_ms;
   double palm_sq = 0, head_sq = 0, vel_sq = 0, raw_palm_sq = 0, raw_head_sq = 0, held_sq = 0;
@@ -92,7 +82,7 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
              const tr::RobotShapes& shapes, std::uint64_t seed, Figures& f) {
   hs::QuickUserScript script = hs::quickUserScenario(u, kSettle_s);
   hs::ClosedLoop loop(config, model, std::move(map), std::move(script.scenario));
-  loop.streamTarget(wallOf(previous));
+  loop.streamTarget(hwall::sim::wallTargetOf(previous));
   hs::DepthCameraParams cp;
   cp.seed = seed;
   hs::DepthCamera camera(cp);
@@ -107,7 +97,7 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
   ++f.users;
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= script.target_s - 1e-9) {
-      loop.streamTarget(wallOf(u));
+      loop.streamTarget(hwall::sim::wallTargetOf(u));
       sent = true;
     }
     loop.tick();

@@ -271,24 +271,15 @@ QuickOutcome runQuickUser(int id) {
   const std::vector<hwall::sim::QuickUser> users = hwall::sim::drawQuickUsers(params, *map);
   const hwall::sim::QuickUser& u = users.at(static_cast<std::size_t>(id));
   const hwall::sim::QuickUser& previous = users[(static_cast<std::size_t>(id) + users.size() - 1) % users.size()];
-  const auto wallOf = [](const hwall::sim::QuickUser& w) {
-    hwall::control::HapticTarget t;
-    t.kind = hwall::control::TargetKind::kStaticWall;
-    t.target_id = static_cast<std::uint32_t>(w.id + 1);
-    t.wall_yaw_rad = w.wall_yaw_rad;
-    t.sample_index = -1;
-    t.p_BaseContact_m = w.p_BaseContact_m;
-    return t;
-  };
   hwall::sim::QuickUserScript script = hwall::sim::quickUserScenario(u, 2.5);
   hwall::sim::ClosedLoop loop(config, model, map, std::move(script.scenario));
-  loop.streamTarget(wallOf(previous));
+  loop.streamTarget(hwall::sim::wallTargetOf(previous));
   QuickOutcome out;
   bool sent = false;
   hwall::sim::LoopTruth prev = loop.truth();
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= script.target_s - 1e-9) {
-      loop.streamTarget(wallOf(u));
+      loop.streamTarget(hwall::sim::wallTargetOf(u));
       sent = true;
     }
     loop.tick();
@@ -314,7 +305,9 @@ TEST(SeparationMonitorQuickUsers, ALateBoardDoesNotComeBetweenHandAndUser) {
   for (int id : {5, 16}) {
     SCOPED_TRACE("quick user " + std::to_string(id));
     const QuickOutcome out = runQuickUser(id);
-    if (out.touched) EXPECT_LE(out.toward_palm_mps, kIssueContactSpeed_mps);
+    if (out.touched) {
+      EXPECT_LE(out.toward_palm_mps, kIssueContactSpeed_mps);
+    }
     EXPECT_FALSE(out.safe_stop);
   }
 }

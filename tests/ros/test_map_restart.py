@@ -30,44 +30,19 @@ import rospy
 import rostest
 from geometry_msgs.msg import Point
 from roslib.packages import find_node
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from hwall.msg import HapticStatus, HapticTarget
 from hwall.srv import QueryReachability, QueryReachabilityRequest
+from scripted_robot import HOME_PANEL_M, ScriptedRobot
 from status_wait import first_status
 
-JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
-HOME_RAD = [0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0]
-STATE_RATE_HZ = 500.0
 WAIT_S = 30.0
 SERVICE = "/map/query"
 WALL_ID = 7
 WALL_YAW_RAD = 0.0
-# The panel at the home pose (forward kinematics of HOME_RAD on the rig's URDF), facing +x:
-# the scripted robot cannot move, so the wall is where the board already is.
-WALL_POINT_M = (0.804727149, 0.0, 0.486727149)
-
-
-class ScriptedRobot(threading.Thread):
-    """A rigid robot at rest at the home pose: its torque sensors read the last command (no
-    external force, so the controller's observer sees no contact)."""
-
-    def __init__(self):
-        super().__init__(daemon=True)
-        self.pub = rospy.Publisher("/iiwa/joint_states", JointState, queue_size=10, tcp_nodelay=True)
-        self.effort = [0.0] * 7
-
-    def run(self):
-        rate = rospy.Rate(STATE_RATE_HZ)
-        while not rospy.is_shutdown():
-            msg = JointState(name=JOINTS, position=list(HOME_RAD), velocity=[0.0] * 7, effort=list(self.effort))
-            msg.header.stamp = rospy.Time.now()
-            self.pub.publish(msg)
-            try:
-                rate.sleep()
-            except rospy.ROSInterruptException:
-                return
+# The scripted robot cannot move, so the wall is where the board already is.
+WALL_POINT_M = HOME_PANEL_M
 
 
 class VrSide(threading.Thread):

@@ -21,41 +21,18 @@ import unittest
 
 import rospy
 import rostest
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from hwall.msg import HapticStatus, HapticTarget
 from hwall_py.bridge import protocol
 from hwall_py.bridge.client import UnityClient
 from hwall_py.bridge.malformed import malformed
+from scripted_robot import HOME_PANEL_M, ScriptedRobot
 from status_wait import first_status
 
-JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
-HOME_RAD = [0.0, 0.5235987755982988, 0.0, -1.5707963267948966, 0.0, -0.5235987755982988, 0.0]
-STATE_RATE_HZ = 500.0
 WAIT_S = 30.0
 # The panel at the home pose (test_map_restart.py), facing +x: their orientation 180.
-WALL_POINT_MM = (804.727149, 0.0, 486.727149)
-
-
-class ScriptedRobot(threading.Thread):
-    """A rigid robot at rest at the home pose: its torque sensors read the last command."""
-
-    def __init__(self):
-        super().__init__(daemon=True)
-        self.pub = rospy.Publisher("/iiwa/joint_states", JointState, queue_size=10, tcp_nodelay=True)
-        self.effort = [0.0] * 7
-
-    def run(self):
-        rate = rospy.Rate(STATE_RATE_HZ)
-        while not rospy.is_shutdown():
-            msg = JointState(name=JOINTS, position=list(HOME_RAD), velocity=[0.0] * 7, effort=list(self.effort))
-            msg.header.stamp = rospy.Time.now()
-            try:
-                self.pub.publish(msg)
-                rate.sleep()
-            except rospy.ROSException:  # shutting down (ROSInterruptException is one too)
-                return
+WALL_POINT_MM = tuple(1000.0 * x for x in HOME_PANEL_M)
 
 
 class Stream(threading.Thread):

@@ -119,4 +119,14 @@ double boardSpeedTowardPalm(const Eigen::Isometry3d& X_BasePanel, const Eigen::V
   return v_BasePanel_mps.dot(X_BasePanel.linear() * d.normalized());
 }
 
+hwall::control::HapticTarget wallTargetOf(const QuickUser& user) {
+  hwall::control::HapticTarget target;
+  target.kind = hwall::control::TargetKind::kStaticWall;
+  target.target_id = static_cast<std::uint32_t>(user.id + 1);
+  target.wall_yaw_rad = user.wall_yaw_rad;
+  target.sample_index = -1;
+  target.p_BaseContact_m = user.p_BaseContact_m;
+  return target;
+}
+
 }  // namespace hwall::sim

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "hwall/control/haptic_controller.hpp"
 #include "hwall/map/map_lookup.hpp"
 #include "hwall/sim/scenario.hpp"
 
@@ -61,6 +62,10 @@ struct QuickUser {
 // Throws std::invalid_argument naming a bad parameter, std::runtime_error if the map rejects
 // too many draws (1000 per user).
 std::vector<QuickUser> drawQuickUsers(const PopulationParams& params, const hwall::map::ReachabilityLookup& map);
+
+// The user's wall as the VR side sends it: a static wall, target id = the user's id + 1, its
+// yaw and contact point, no sample index (the controller snaps).
+hwall::control::HapticTarget wallTargetOf(const QuickUser& user);
 
 struct QuickUserScript {
   Scenario scenario;
