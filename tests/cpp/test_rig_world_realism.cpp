@@ -2,16 +2,21 @@
 // and together as launch_ros1/config/sim.yaml switches them on: the brakes (the ideal rig
 // falls without commands: the start-up fall of issue 11; the realistic rig holds until the
 // first valid command), series-elastic joints (the sensor reads the spring, the robot
-// reports the motor side, the motor's implicit step is stable and rings at sqrt(K/B)), the
-// FRI-like command link (delay 1 to 2 ms, loss, hold, then stop), the torque rate limit and
+// reports the motor side, the motor and the link share each step's spring torque: no
+// numerical damping, the motor rings at sqrt(K/B), the fastest mode is stable), the FRI-like
+// command link (delay 1 to 2 ms, loss, hold, then stop), the torque rate limit and
 // the KUKA safety monitoring (joint torque, Cartesian speed; STOP 0 and STOP 1; the stop
 // stays until released).
 #include <gtest/gtest.h>
 
 #include <dart/dynamics/BodyNode.hpp>
+#include <dart/dynamics/DegreeOfFreedom.hpp>
+#include <dart/dynamics/Skeleton.hpp>
 
 #include <cmath>
+#include <random>
 #include <set>
+#include <utility>
 #include <string>
 
 #include "hwall/sim/joint_elasticity.hpp"
@@ -122,19 +127,21 @@ TEST(RigBrakes, AStaleCommandEngagesThemAndResetReEngagesThem) {
 
 // --- Series-elastic joints ------------------------------------------------------------------
 
-TEST(RigElasticJoints, TheMotorRingsAtItsPredictedFrequencyAndTheImplicitStepIsStable) {
-  // One motor on its spring, the link held at 0: B theta'' = -K theta. The implicit step's
-  // period matches 2 pi sqrt(B / K) at a fine step, and stays bounded at a step far beyond
-  // the explicit limit (omega dt = 5).
+TEST(RigElasticJoints, TheMotorRingsAtItsPredictedFrequencyWithoutLosingAmplitude) {
+  // One motor on its spring, the link held at 0: B theta'' = -K theta, the spring torque of
+  // each step shared as the rig shares it. The period matches 2 pi sqrt(B / K) at a fine
+  // step; at the rig's 1 ms step (omega dt = 0.18) the swing keeps its amplitude (symplectic
+  // Euler: bounded within a factor 1 / sqrt(1 - (omega dt / 2)^2), no decay). The former
+  // motor step, implicit in its spring, lost about 8 % per period here.
   const double K = 10000.0, B = 0.325;
   const double f_Hz = hwall::sim::lockedLinkMotorFrequency_Hz(K, B);
   EXPECT_NEAR(f_Hz, std::sqrt(K / B) / (2 * M_PI), 1e-12);
-  for (const double dt : {1e-5, 5.0 / std::sqrt(K / B)}) {
-    double theta = 0.01, v = 0.0, t = 0.0, first_crossing = -1.0, last_crossing = -1.0, peak = 0.0;
+  for (const double dt : {1e-5, 1e-3}) {
+    double theta = 0.01, v = 0.0, t = 0.0, first_crossing = -1.0, last_crossing = -1.0, peak = 0.0, late_peak = 0.0;
     int crossings = 0;
     for (int k = 0; k < 200000 && t < 0.5; ++k) {
-      hwall::sim::MotorStep m{theta, v, 0.0, 0.0, 0.0, B, K, 0.0, 0.0, 0.0, dt};
-      v = hwall::sim::motorVelocityAfterStep(m);
+      const double tau_s = hwall::sim::springTorque_Nm(K, 0.0, theta, v, 0.0, 0.0);
+      v = hwall::sim::motorVelocityAfterStep(hwall::sim::MotorStep{v, tau_s, 0.0, B, 0.0, 0.0, dt});
       const double next = theta + dt * v;
       if (theta > 0.0 && next <= 0.0) {
         ++crossings;
@@ -143,12 +150,119 @@ TEST(RigElasticJoints, TheMotorRingsAtItsPredictedFrequencyAndTheImplicitStepIsS
       theta = next;
       t += dt;
       peak = std::max(peak, std::abs(theta));
+      if (t > 0.4) late_peak = std::max(late_peak, std::abs(theta));
     }
-    EXPECT_LE(peak, 0.01 + 1e-12) << "dt = " << dt << ": the implicit step never adds energy";
+    const double omega_dt = std::sqrt(K / B) * dt;
+    EXPECT_LE(peak, 0.01 / std::sqrt(1.0 - omega_dt * omega_dt / 4.0) + 1e-9) << "dt = " << dt;
+    EXPECT_GE(late_peak, 0.0099) << "dt = " << dt << ": no numerical damping after 14 periods";
+    ASSERT_GE(crossings, 3);
     if (dt < 1e-4) {
-      ASSERT_GE(crossings, 3);
       EXPECT_NEAR((last_crossing - first_crossing) / (crossings - 1), 1.0 / f_Hz, 0.01 / f_Hz);
     }
+  }
+}
+
+// The realistic rig's joints with no physical damping (no damper, no friction), in zero
+// gravity, the command link and the safety off: the arm's energy, the links' kinetic energy
+// plus the motors' (apparent inertia) plus the springs', changes only by the commands' work.
+struct FreeElasticArm {
+  RigWorldConfig config;
+  explicit FreeElasticArm(double damper_scale) {
+    config = quietIdeal();
+    config.elastic_joints = realistic().elastic_joints;
+    config.elastic_joints.damping_Nm_s_rad *= damper_scale;
+    config.joint_damping_Nm_s_rad = Eigen::VectorXd::Zero(7);
+    config.joint_coulomb_friction_Nm = Eigen::VectorXd::Zero(7);
+    config.gravity_World_m_s2.setZero();
+  }
+  static double energy_J(RigWorld& rig) {
+    const hwall::sim::ElasticJointsConfig& e = rig.config().elastic_joints;
+    const RigState& s = rig.state();
+    double E = rig.skeleton()->computeKineticEnergy();
+    for (int j = 0; j < 7; ++j) {
+      const double B = e.motor_inertia_kg_m2[j] / (1.0 + e.torque_feedback_gain);
+      const double deflection = s.theta_motor_rad[j] - s.q_link_rad[j];
+      E += 0.5 * B * s.thetadot_motor_rad_s[j] * s.thetadot_motor_rad_s[j] +
+           0.5 * e.stiffness_Nm_rad[j] * deflection * deflection;
+    }
+    return E;
+  }
+  // A torque doublet (+tau for 15 ms, -tau for 15 ms: no net impulse, the arm stays near its
+  // pose) rings the motors against the links; then zero torque. The mean energy over
+  // [t0, t0 + 0.2 s], for t0 = 0.05 s and 1.8 s after the doublet.
+  static std::pair<double, double> ringDown(const RigWorldConfig& c) {
+    RigWorld rig(c);
+    Eigen::VectorXd tau(7);
+    tau << 6.0, -6.0, 3.0, -3.0, 1.5, -0.6, 0.6;
+    double early = 0.0, late = 0.0;
+    int n_early = 0, n_late = 0;
+    for (int k = 0; k < 2100; ++k) {
+      rig.setJointTorqueCommand(k < 15 ? tau : k < 30 ? Eigen::VectorXd(-tau) : Eigen::VectorXd::Zero(7));
+      rig.step();
+      const double t = (k - 29) * c.time_step_s;
+      if (t >= 0.05 && t < 0.25) { early += energy_J(rig); ++n_early; }
+      if (t >= 1.8 && t < 2.0) { late += energy_J(rig); ++n_late; }
+    }
+    return {early / n_early, late / n_late};
+  }
+};
+
+TEST(RigElasticJoints, AFreeOscillationWithoutDampingKeepsItsEnergy) {
+  // The motor and the link share each step's spring torque (action and reaction), so no
+  // energy leaks between them. The former scheme (each side implicit in the spring on its
+  // own) damped every motor by K dt, 2 to 10 N m s/rad: this swing lost nearly all of its
+  // energy within the 2 s.
+  const FreeElasticArm arm(0.0);
+  const auto [early_J, late_J] = FreeElasticArm::ringDown(arm.config);
+  ASSERT_GT(early_J, 1e-4) << "the doublet rings the joints";
+  EXPECT_NEAR(late_J / early_J, 1.0, 0.02) << "energy " << early_J << " J, 1.75 s later " << late_J << " J";
+  RecordProperty("energy_kept_ratio", std::to_string(late_J / early_J));
+}
+
+TEST(RigElasticJoints, TheConfiguredDampersAreWhatTakesTheEnergy) {
+  // With the configured dampers (about 10 % of critical) the same swing decays: the dampers
+  // are what takes the energy, and at a tenth of them the decay is much slower (the energy
+  // loss scales with D, not with the step).
+  const FreeElasticArm full(1.0), tenth(0.1);
+  const auto [early_full, late_full] = FreeElasticArm::ringDown(full.config);
+  const auto [early_tenth, late_tenth] = FreeElasticArm::ringDown(tenth.config);
+  EXPECT_LT(late_full / early_full, 0.05);
+  EXPECT_GT(late_tenth / early_tenth, 3.0 * late_full / early_full);
+  RecordProperty("energy_kept_ratio_dampers", std::to_string(late_full / early_full));
+  RecordProperty("energy_kept_ratio_tenth_dampers", std::to_string(late_tenth / early_tenth));
+}
+
+TEST(RigElasticJoints, TheFastestModeStaysWellInsideTheStepsStabilityLimit) {
+  // The realistic rig at q0 and at poses across the joint ranges: the fastest motor-spring-link
+  // mode (the links' own mass matrix at the pose) has omega dt < 1 at the 1 ms step, half the
+  // explicit spring's limit of 2.
+  const RigWorldConfig c = realistic();
+  RigWorld rig(c);
+  double worst = rig.fastestElasticMode_rad_s() * c.time_step_s;
+  EXPECT_GT(worst, 0.1);
+  std::mt19937 rng(7);
+  Eigen::VectorXd q(7);
+  for (int sample = 0; sample < 40; ++sample) {
+    for (int j = 0; j < 7; ++j) {
+      const auto* dof = rig.skeleton()->getDof(rig.armDofIndices()[j]);
+      std::uniform_real_distribution<double> u(0.9 * dof->getPositionLowerLimit(), 0.9 * dof->getPositionUpperLimit());
+      q[j] = u(rng);
+    }
+    rig.reset(q);
+    worst = std::max(worst, rig.fastestElasticMode_rad_s() * c.time_step_s);
+  }
+  EXPECT_LT(worst, 1.0) << "the fastest mode's omega dt over the poses";
+  RecordProperty("fastest_elastic_mode_omega_dt", std::to_string(worst));
+}
+
+TEST(RigElasticJoints, ARigTooStiffForItsStepIsRefusedWithTheFix) {
+  RigWorldConfig c = realistic();
+  c.elastic_joints.stiffness_Nm_rad *= 100.0;
+  try {
+    RigWorld rig(c);
+    FAIL() << "a spring 100 times stiffer is past the step's limit";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("elastic_joints/stiffness_Nm_rad"), std::string::npos) << e.what();
   }
 }
 
@@ -239,7 +353,9 @@ TEST(RigCommandLink, TheRobotHoldsTheLastCommandThenStops) {
     const RigState& s = rig.step();
     if (!s.brakes_engaged) {
       // The packets still in flight (sent 1 to 2 ms before) arrive; then nothing new.
-      if (k >= 2) EXPECT_TRUE(s.command_held) << "step " << k;
+      if (k >= 2) {
+        EXPECT_TRUE(s.command_held) << "step " << k;
+      }
       EXPECT_LT(maxDeviation(s.tau_applied_Nm, last), 1e-3);
     } else if (braked_at < 0) {
       braked_at = k;

@@ -30,6 +30,9 @@ constexpr int kArmJoints = 7;
 // enough that the arm's own weight deflects it by about 1e-4 rad (joint 2, about 60 N m).
 constexpr double kBrakeStiffness_Nm_rad = 5e5;
 constexpr double kBrakeDamping_Nm_s_rad = 2e3;
+// Elastic joints: the largest omega dt of the fastest motor-spring-link mode at q0 the rig
+// accepts (the shared explicit spring step goes unstable at 2; the mode moves with the pose).
+constexpr double kMaxElasticOmegaDt = 1.0;
 // Links lighter than this are frames (rig_skeleton gives them 1e-12 kg): never scaled.
 constexpr double kFrameMassBelow_kg = 1e-9;
 
@@ -217,8 +220,10 @@ RigWorld::RigWorld(const RigWorldConfig& config)
     dof->setDampingCoefficient(damping[j]);
     dof->setCoulombFriction(friction[j]);
   }
-  // Elastic joints: the friction acts on the motor (joint_elasticity.hpp); DART's joint
-  // carries the spring (resting at the motor position) and the spring's damper.
+  // Elastic joints: the friction acts on the motor (joint_elasticity.hpp); the link gets the
+  // spring torque as its joint force, the damper's link-side part -D qdot as DART's implicit
+  // joint damping (DART's joint spring stays off: implicit on the link side alone, it would
+  // not be the torque the motor gets).
   elastic_ = config_.elastic_joints.enabled;
   report_motor_ = config_.elastic_joints.reported_position == "motor";
   viscous_ = damping;
@@ -232,9 +237,10 @@ RigWorld::RigWorld(const RigWorldConfig& config)
       dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
       dof->setCoulombFriction(0.0);
       dof->setDampingCoefficient(D_[j]);
-      dof->setSpringStiffness(K_[j]);
+      dof->setSpringStiffness(0.0);
     }
   }
+  q_step_start_ = Eigen::VectorXd::Zero(kArmJoints);
   theta_ = Eigen::VectorXd::Zero(kArmJoints);
   thetadot_ = Eigen::VectorXd::Zero(kArmJoints);
   q_brake_ = Eigen::VectorXd::Zero(kArmJoints);
@@ -299,6 +305,31 @@ RigWorld::RigWorld(const RigWorldConfig& config)
   state_.theta_motor_rad = Eigen::VectorXd::Zero(kArmJoints);
   state_.thetadot_motor_rad_s = Eigen::VectorXd::Zero(kArmJoints);
   reset(orZeros(config_.q0_rad));
+  if (elastic_) {
+    // The shared spring step is explicit in K: stable for omega dt < 2 at the fastest mode,
+    // which moves with the pose (the links' mass matrix); keep a factor 2 at the start pose.
+    const double omega_dt = fastestElasticMode_rad_s() * config_.time_step_s;
+    if (!(omega_dt < kMaxElasticOmegaDt)) {
+      throw std::invalid_argument(
+          "RigWorld: elastic_joints too stiff for time_step_s = " + std::to_string(config_.time_step_s) +
+          " s: the fastest motor-spring-link mode at q0 has omega dt = " + std::to_string(omega_dt) + " (at most " +
+          std::to_string(kMaxElasticOmegaDt) +
+          "; the step is unstable at 2): lower elastic_joints/stiffness_Nm_rad, raise motor_inertia_kg_m2 or "
+          "shorten time_step_s");
+    }
+  }
+}
+
+double RigWorld::fastestElasticMode_rad_s() const {
+  if (!elastic_) return 0.0;
+  const Eigen::MatrixXd& M_all = skeleton_->getMassMatrix();
+  Eigen::MatrixXd M(kArmJoints, kArmJoints);
+  for (int a = 0; a < kArmJoints; ++a) {
+    for (int b = 0; b < kArmJoints; ++b) {
+      M(a, b) = M_all(static_cast<Eigen::Index>(arm_dofs_[a]), static_cast<Eigen::Index>(arm_dofs_[b]));
+    }
+  }
+  return hwall::sim::fastestElasticMode_rad_s(M, K_, B_apparent_);
 }
 
 void RigWorld::reset(const Eigen::Ref<const Eigen::VectorXd>& q_rad) {
@@ -527,10 +558,11 @@ void RigWorld::applyMotorTorques() {
     state_.tau_applied_Nm[j] = tau;
     dart::dynamics::DegreeOfFreedom* dof = skeleton_->getDof(arm_dofs_[j]);
     if (elastic_) {
-      // The link feels the spring, resting at the motor, and the damper's motor-side part
-      // (the link-side part -D q-dot is DART's implicit joint damping).
-      dof->setRestPosition(theta_[j]);
-      skeleton_->setForce(arm_dofs_[j], D_[j] * thetadot_[j]);
+      // The link feels the spring at the step's start and the damper's motor-side part (the
+      // link-side part -D q-dot is DART's implicit joint damping); updateMotorsAfterStep gives
+      // the motor the same torque.
+      q_step_start_[j] = skeleton_->getPosition(arm_dofs_[j]);
+      skeleton_->setForce(arm_dofs_[j], K_[j] * (theta_[j] - q_step_start_[j]) + D_[j] * thetadot_[j]);
     } else {
       if (state_.brakes_engaged) {
         // Rigid joints have no motor side: the brake is a stiff, damped implicit spring
@@ -550,27 +582,25 @@ void RigWorld::updateMotorsAfterStep() {
   for (int j = 0; j < kArmJoints; ++j) {
     const double q = skeleton_->getPosition(arm_dofs_[j]);
     const double qdot = skeleton_->getVelocity(arm_dofs_[j]);
-    // What the spring transmitted during the step (DART's implicit spring: theta of the
-    // step's start, the link's new state): the torque sensor's reading.
-    state_.tau_transmitted_Nm[j] = K_[j] * (theta_[j] - q) + D_[j] * (thetadot_[j] - qdot);
     if (state_.brakes_engaged) {
       thetadot_[j] = 0.0;  // the brake sits on the motor shaft
-      continue;
+    } else {
+      // What the link got during the step (applyMotorTorques' joint force and DART's implicit
+      // damping at the link's new velocity): the motor's reaction, the same torque.
+      const double tau_step_Nm = springTorque_Nm(K_[j], D_[j], theta_[j], thetadot_[j], q_step_start_[j], qdot);
+      MotorStep m{};
+      m.thetadot_rad_s = thetadot_[j];
+      m.tau_spring_Nm = tau_step_Nm;
+      m.tau_drive_Nm = tau_drive_Nm_[j];
+      m.inertia_kg_m2 = B_apparent_[j];
+      m.viscous_Nm_s_rad = viscous_[j];
+      m.coulomb_Nm = coulomb_[j];
+      m.dt_s = dt;
+      thetadot_[j] = motorVelocityAfterStep(m);
+      theta_[j] += dt * thetadot_[j];
     }
-    MotorStep m{};
-    m.theta_rad = theta_[j];
-    m.thetadot_rad_s = thetadot_[j];
-    m.q_rad = q;
-    m.qdot_rad_s = qdot;
-    m.tau_drive_Nm = tau_drive_Nm_[j];
-    m.inertia_kg_m2 = B_apparent_[j];
-    m.stiffness_Nm_rad = K_[j];
-    m.damping_Nm_s_rad = D_[j];
-    m.viscous_Nm_s_rad = viscous_[j];
-    m.coulomb_Nm = coulomb_[j];
-    m.dt_s = dt;
-    thetadot_[j] = motorVelocityAfterStep(m);
-    theta_[j] += dt * thetadot_[j];
+    // The sensor reads the spring and damper at the sample (the state reported with it).
+    state_.tau_transmitted_Nm[j] = springTorque_Nm(K_[j], D_[j], theta_[j], thetadot_[j], q, qdot);
   }
 }
 

@@ -109,7 +109,9 @@ struct RigState {
   // What each joint torque sensor reads (noise, bias, quantisation applied) and the true
   // torque it measures: the torque joint i transmits from link i-1 to link i about its axis
   // during the step (the motor torque minus friction and damping, plus the joint-limit
-  // reaction), in the sign of the command.
+  // reaction), in the sign of the command. Elastic joints: the spring and damper of the state
+  // reported with it, K (theta - q) + D (thetadot - qdot) (the torque the motor and the link
+  // share in the next step; joint_elasticity.hpp).
   Eigen::VectorXd tau_measured_Nm;
   Eigen::VectorXd tau_transmitted_Nm;
   Eigen::VectorXd tau_applied_Nm;   // motor torque applied during the step (after clamping)
@@ -169,6 +171,11 @@ class RigWorld {
   const RigState& step();
   const RigState& state() const { return state_; }
 
+  // Elastic joints: the fastest undamped motor-spring-link mode at the current pose (rad/s,
+  // fastestElasticMode_rad_s with the links' mass matrix); 0 with rigid joints. The step is
+  // stable for this times time_step_s < 2; the constructor refuses a rig past half of that at q0.
+  double fastestElasticMode_rad_s() const;
+
   // Back to q (at rest), time and command unchanged. Throws if q is not one finite value per
   // joint or outside the joint limits. With brakes, they engage (kStartUp) until the next
   // valid command arrives; a safety stop in force is cleared (a restart of the robot).
@@ -216,6 +223,7 @@ class RigWorld {
   bool report_motor_ = true;
   Eigen::VectorXd K_, D_, B_apparent_, viscous_, coulomb_;
   Eigen::VectorXd theta_, thetadot_;   // motor side (elastic joints)
+  Eigen::VectorXd q_step_start_;       // elastic joints: the links' positions when the step began
   Eigen::VectorXd q_brake_;            // rigid joints: where the brakes hold
   Eigen::VectorXd tau_previous_Nm_;    // the last applied motor torque (rate limit)
   Eigen::VectorXd tau_drive_Nm_;       // the motor torque of the current step
