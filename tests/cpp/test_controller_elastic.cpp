@@ -90,7 +90,9 @@ TEST(ControllerElastic, DelayedDampingIsBoundedPerJointAndStaysPassive) {
   for (int i = 0; i < 7; ++i) {
     const double bound = 0.6 * M(i, i) / 0.003;
     EXPECT_LE(D(i, i), bound * (1.0 + 1e-12)) << "joint " << i;
-    if (D_before(i, i) <= bound) EXPECT_EQ(scale[i], 1.0);
+    if (D_before(i, i) <= bound) {
+      EXPECT_EQ(scale[i], 1.0);  // braces: gtest's macro is an if/else (-Wdangling-else)
+    }
   }
   EXPECT_TRUE(D.isApprox(D.transpose()));
   EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(D).eigenvalues().minCoeff(), -1e-9);
