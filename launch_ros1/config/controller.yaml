@@ -40,7 +40,7 @@ hold_stiffness_N_per_m: 20000.0           # static wall in contact: 30 N deflect
 hold_rot_stiffness_Nm_per_rad: 300.0
 damping_ratio: 0.8                        # of critical, for the effective mass and inertia below
 effective_mass_kg: 4.0                    # the arm's apparent mass at the panel (for the damping)
-effective_inertia_kg_m2: 0.15
+effective_inertia_kg_m2: 0.8               # with the wrist motors behind it (sim.yaml motor_inertia / 4: 0.2, 0.075, 0.075): 0.15 left the board swinging 6 mm at 0.36 s half-periods after a path on the elastic rig
 integral_gain_per_s: 4.0                  # free-motion integral that removes the gravity model's
 integral_limit_N: 30.0                    #   static error before contact (frozen in contact), and its bounds
 integral_limit_Nm: 3.0                    #   (the rotational part: joint friction holds the yaw back)

@@ -156,6 +156,45 @@ TEST(ControllerElastic, RealisticRigPlacesTheBoardWithoutASafeStopOrAFalseContac
   EXPECT_LT((loop.truth().X_BasePanel.translation() - wall.p_BaseContact_m).norm(), 2e-3);
 }
 
+// The touch session's move from touch 3 to touch 4 (bench_haptic_controller, realistic rig):
+// from (0.695, 0.186, 0.30) m, wall yaw 15 deg, to (0.624, -0.360, 0.60) m, yaw -30 deg, at
+// the path's 1 m/s. The law's feed-forward D_Cart V_ref beside its delay-bounded damping
+// -D_joint qdot pushed the board along the path by (J^T D_Cart J - D_joint) qdot: it ran
+// 29 mm ahead of its reference at 1.15 m/s, overshot the path's end into a false contact,
+// HOLD's gains on a 38 mm error clamped J1-J3's torques (-167/-125/-105 N m) and a joint
+// speed SAFE_STOP followed. The bounded damping on qdot - J^+ V_ref pushes nothing.
+TEST(ControllerElastic, RealisticRigApproachAcrossTheWorkspaceTracksItsReferenceWithoutASafeStop) {
+  const hwall::sim::ClosedLoopConfig config = demoLoop();
+  hwall::sim::ClosedLoop loop(config);
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 1;
+  wall.sample_index = -1;
+  wall.wall_yaw_rad = 15.0 * M_PI / 180.0;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.695, 0.186, 0.30);
+  double lag_max_m = 0.0, tau_max_Nm = 0.0;
+  for (int k = 0; k < 7000; ++k) {
+    if (k == 500) loop.streamTarget(wall);
+    if (k == 3500) {
+      wall.target_id = 2;
+      wall.wall_yaw_rad = -30.0 * M_PI / 180.0;
+      wall.p_BaseContact_m = Eigen::Vector3d(0.624, -0.360, 0.60);
+      loop.streamTarget(wall);
+    }
+    loop.tick();
+    ASSERT_NE(loop.status().mode, Mode::kSafeStop) << "at t = " << loop.time_s();
+    ASSERT_NE(loop.status().mode, Mode::kHold) << "a false contact at t = " << loop.time_s();
+    if (k > 3500) {
+      lag_max_m = std::max(lag_max_m, (loop.status().X_BasePanelRef.translation() - loop.status().X_BasePanel.translation()).norm());
+      tau_max_Nm = std::max(tau_max_Nm, loop.torqueCommand_Nm().cwiseAbs().maxCoeff());
+    }
+  }
+  EXPECT_LT(lag_max_m, 0.01) << "the board left its reference along the path";
+  EXPECT_LT(tau_max_Nm, 80.0);
+  EXPECT_EQ(loop.status().mode, Mode::kApproach);
+  EXPECT_LT((loop.truth().X_BasePanel.translation() - wall.p_BaseContact_m).norm(), 2e-3);
+}
+
 // The door on the realistic rig (issue 11): the benchmark's door (bench_haptic_controller),
 // a tap as a palm's arrival gives (15 N for 20 ms), then a steady 12 N push for 6 s, then
 // nothing for 4 s. With the door as an admittance driven by the observer's f_perp (door_impedance 0,

@@ -20,7 +20,10 @@
 // the momentum observer is our own on the tick's M, C, g, J): the old answers and the new
 // differ by at most 2.3e-8 N m (in the door phase: the door's admittance integrates the
 // periods of float64 stamps, which differ from tick_s by rounding, ~1e-16 s, and the stiff
-// hold amplifies that), with every mode, fault and flag the same. Regenerate only for a
+// hold amplifies that), with every mode, fault and flag the same. Regenerated again on
+// purpose (branch elastic): the delay-bounded damping acts on qdot - J^+ V_ref instead of a
+// feed-forward D V_ref beside it, and effective_inertia_kg_m2 is 0.8 (was 0.15): torques
+// differed by up to 11.9 N m, every mode, fault and flag the same. Regenerate only for a
 // change of the torques made on purpose, said in its commit:
 //   HWALL_GOLDEN_REGENERATE=/tmp/new.bin build/tests/test_controller_golden; cp /tmp/new.bin tests/cpp/data/...
 //

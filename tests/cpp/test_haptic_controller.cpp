@@ -963,7 +963,9 @@ TEST(HapticController, InFreeMotionJointDampingActsInTheNullspaceOnly) {
   }
   const HapticTarget door = doorTarget();
   const Eigen::VectorXd added_door = torqueAdded(damped, undamped, moving, &door, Mode::kDoor);
-  EXPECT_LT((added_door + 5.0 * qdot).cwiseAbs().maxCoeff(), 1e-9) << added_door.transpose();
+  // (On the motion relative to the reference's, qdot - J^+ V_ref: the door's reference has
+  // just started and moves by about 5e-5 rad/s at the joints here.)
+  EXPECT_LT((added_door + 5.0 * qdot).cwiseAbs().maxCoeff(), 1e-3) << added_door.transpose();
 }
 
 TEST(HapticController, AJointFasterThanTheBrakeFractionIsBraked) {

@@ -425,15 +425,12 @@ Vector6d impedanceWrench(const ControllerConfig& c, double stiff_blend, const Ei
   }
   const Vector6d e = poseError(d.ref.X_BasePanel, X);
   integrateColocation(c, d.dt_s, d.in_contact, d.gains.K, e, d.integral_F);
-  // -D V is applied in joint space (jointTorques), where the loop delay bounds it.
+  // D (V_ref - V) is applied in joint space (jointTorques), where the loop delay bounds it:
+  // there, not here, so that its V_ref part is bounded with its V part (a door's leaf too).
   (void)V;
-  // (An impedance-rendered door: no feed-forward D V_ref; the damping acts on the motion
-  // relative to the leaf's, jointTorques.)
   const bool door_free = d.door_free_axis.squaredNorm() > 0.0;
   Vector6d F = d.gains.K * e + d.integral_F + d.door_F;
-  if (!door_free) {
-    F.noalias() += d.gains.D * d.ref.V;
-  } else {
+  if (door_free) {
     // The co-location integral stood against K e along the leaf's normal, which the free
     // axis no longer has: there it would push the hand (3 to 5 N on the elastic rig).
     F.head<3>() -= d.door_free_axis * d.door_free_axis.dot(d.integral_F.head<3>());
@@ -463,14 +460,16 @@ void jointTorques(const ControllerModel& m, const RobotState& s, const Vector6d&
   d.D_joint.noalias() = d.JtD * d.kin.J;
   if (damp_all) d.D_joint.diagonal().array() += c.joint_damping_Nm_s_per_rad;
   boundDelayedDamping(c, d.kin.rigid.M_kg_m2, d.D_joint, d.damping_scale);
-  if (d.door_free_axis.squaredNorm() > 0.0) {
-    // An impedance-rendered door: the leaf's own motion (the measured swing) is not damped.
-    d.qdot_leaf_rad_s.noalias() = d.kin.jt_pinv * d.ref.V;
-    d.qdot_relative_rad_s = d.qdot_damped_rad_s - d.qdot_leaf_rad_s;
-    d.tau.noalias() -= d.D_joint * d.qdot_relative_rad_s;
-  } else {
-    d.tau.noalias() -= d.D_joint * d.qdot_damped_rad_s;
-  }
+  // The damping acts on the motion relative to the reference's (an impedance-rendered door:
+  // the leaf's, so its measured swing is not damped): D_joint (qdot - J^+ V_ref), the bounded
+  // matrix on both parts. A feed-forward D_Cart V_ref beside a bounded -D_joint qdot pushed
+  // the board along its path by (J^T D_Cart J - D_joint) qdot: on the elastic rig, where the
+  // bound takes most of J1-J3's damping, the board ran 29 mm ahead of its reference at
+  // 1.15 m/s (K e = 174 N against D V = 285 N) and overshot the path's end into a false
+  // contact, HOLD's gains on a 38 mm error, clamped torques and a joint speed SAFE_STOP.
+  d.qdot_leaf_rad_s.noalias() = d.kin.jt_pinv * d.ref.V;
+  d.qdot_relative_rad_s = d.qdot_damped_rad_s - d.qdot_leaf_rad_s;
+  d.tau.noalias() -= d.D_joint * d.qdot_relative_rad_s;
 }
 
 void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& lim, const RobotState& s,

@@ -100,7 +100,12 @@ struct ControllerConfig {
   double hold_rot_stiffness_Nm_per_rad = 300.0;
   double damping_ratio = 0.8;
   double effective_mass_kg = 4.0;
-  double effective_inertia_kg_m2 = 0.15;
+  // The board's rotational inertia as the damping sees it, with the wrist's motors behind
+  // it on elastic joints (the rig's apparent motor inertias 0.2, 0.075, 0.075 kg m^2 on
+  // J5-J7): at 0.15 the board still swung 6 mm (0.36 s half-periods, J5 and J7 at +-1 rad/s)
+  // half a second after a path ended on the realistic rig, and the hand met it at 42 to
+  // 63 mm/s (docs/controller.md, "Elastic joints").
+  double effective_inertia_kg_m2 = 0.8;
   double integral_gain_per_s = 4.0;      // of the free-motion co-location integral
   double integral_limit_N = 30.0;
   double integral_limit_Nm = 3.0;
