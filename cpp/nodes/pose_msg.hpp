@@ -1,4 +1,5 @@
-// Eigen pose -> geometry_msgs/Pose, shared by the nodes. Writes into the caller's message, so
+// Eigen pose -> geometry_msgs/Pose and Eigen vector -> any x/y/z message (Point, Vector3),
+// shared by the nodes. Writes into the caller's message, so
 // a realtime publisher's preallocated message is filled without a copy.
 #pragma once
 
@@ -7,10 +8,15 @@
 
 namespace hwall::nodes {
 
+template <class XyzMsg>
+inline void toXyzMsg(const Eigen::Vector3d& v, XyzMsg& m) {
+  m.x = v.x();
+  m.y = v.y();
+  m.z = v.z();
+}
+
 inline void toPoseMsg(const Eigen::Isometry3d& X, geometry_msgs::Pose& pose) {
-  pose.position.x = X.translation().x();
-  pose.position.y = X.translation().y();
-  pose.position.z = X.translation().z();
+  toXyzMsg(X.translation(), pose.position);
   const Eigen::Quaterniond q(X.linear());
   pose.orientation.x = q.x();
   pose.orientation.y = q.y();

@@ -370,22 +370,14 @@ class SimNode {
       hwall::UserState user;
       user.header.stamp = ros::Time(state.time_s);
       user.header.frame_id = "iiwa_link_0";
-      user.head_m.x = truth.X_BaseHead.translation().x();
-      user.head_m.y = truth.X_BaseHead.translation().y();
-      user.head_m.z = truth.X_BaseHead.translation().z();
-      user.palm_m.x = truth.X_BasePalm.translation().x();
-      user.palm_m.y = truth.X_BasePalm.translation().y();
-      user.palm_m.z = truth.X_BasePalm.translation().z();
+      hwall::nodes::toXyzMsg(truth.X_BaseHead.translation(), user.head_m);
+      hwall::nodes::toXyzMsg(truth.X_BasePalm.translation(), user.palm_m);
       const Eigen::Matrix3d R_BaseWorld =
           rig_.skeleton()->getBodyNode("iiwa_link_0")->getWorldTransform().linear().transpose();
       const Eigen::Vector3d v = R_BaseWorld * user_->truth().v_WorldPalm;
-      user.palm_velocity_mps.x = v.x();
-      user.palm_velocity_mps.y = v.y();
-      user.palm_velocity_mps.z = v.z();
+      hwall::nodes::toXyzMsg(v, user.palm_velocity_mps);
       const Eigen::Vector3d n = truth.X_BasePalm.linear().col(2);  // the palm frame's z: its normal
-      user.palm_normal.x = n.x();
-      user.palm_normal.y = n.y();
-      user.palm_normal.z = n.z();
+      hwall::nodes::toXyzMsg(n, user.palm_normal);
       user.confidence = 1.0f;
       user_pub_.publish(user);
     }

@@ -34,6 +34,7 @@
 #include "hwall/model/robot_model.hpp"
 #include "hwall/tracking/tracker.hpp"
 #include "node_params.hpp"
+#include "pose_msg.hpp"
 #include "unknown_params.hpp"
 
 namespace {
@@ -174,18 +175,10 @@ class TrackerNode {
     hwall::UserState u;
     u.header.frame_id = base_frame_;
     u.header.stamp = out.stamp_s > 0.0 ? ros::Time(out.stamp_s) : cloud_stamp;
-    u.head_m.x = out.p_BaseHead_m.x();
-    u.head_m.y = out.p_BaseHead_m.y();
-    u.head_m.z = out.p_BaseHead_m.z();
-    u.palm_m.x = out.p_BasePalm_m.x();
-    u.palm_m.y = out.p_BasePalm_m.y();
-    u.palm_m.z = out.p_BasePalm_m.z();
-    u.palm_velocity_mps.x = out.v_BasePalm_mps.x();
-    u.palm_velocity_mps.y = out.v_BasePalm_mps.y();
-    u.palm_velocity_mps.z = out.v_BasePalm_mps.z();
-    u.palm_normal.x = out.n_BasePalm.x();
-    u.palm_normal.y = out.n_BasePalm.y();
-    u.palm_normal.z = out.n_BasePalm.z();
+    hwall::nodes::toXyzMsg(out.p_BaseHead_m, u.head_m);
+    hwall::nodes::toXyzMsg(out.p_BasePalm_m, u.palm_m);
+    hwall::nodes::toXyzMsg(out.v_BasePalm_mps, u.palm_velocity_mps);
+    hwall::nodes::toXyzMsg(out.n_BasePalm, u.palm_normal);
     u.confidence = static_cast<float>(out.confidence);
     user_pub_.publish(u);
   }
