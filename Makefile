@@ -46,8 +46,9 @@ build: $(VENV_STAMP)
 	@cmake --build $(BUILD) -j $(JOBS) > $(BUILD)/build.log 2>&1 \
 	    || { grep -E "error|Error" -A3 $(BUILD)/build.log | head -n 80; echo "build failed: full log in $(BUILD)/build.log"; exit 1; }
 
+# make demo VIEW=1: the web viewer too (docs/viewer.md); it prints its URL.
 demo: build
-	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo
+	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view)
 
 test: build
 	@scripts/run-tests $(BUILD) $(PY)

@@ -8,7 +8,8 @@
     hwall map plot MAP [MAP ...] --out-dir DIR   PNG figures (docs/map_plots.md)
     hwall report RECORDING.npz | --bag BAG  a session's report again (docs/session_report.md)
     hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
-    hwall view [--port 8080]                a web viewer of the running session (docs/viewer.md)
+    hwall view [--port 8080] [--bag BAG]    a web viewer of the running session, or a recorded one
+                                            (docs/viewer.md)
 """
 from __future__ import annotations
 
@@ -48,20 +49,71 @@ def _urdf(argv: list[str]) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
+    from hwall_py.view.scene import SessionScene
+
+    if args.bag is not None:
+        return _view_replay(args)
+    import rosgraph
     import rospy
 
     from hwall_py.view import ros_source
-    from hwall_py.view.scene import SessionScene
 
-    scene = SessionScene(args.urdf, host=args.host, port=args.port)
+    if not rosgraph.is_master_online():
+        raise OSError(f"no ROS master at {rosgraph.get_master_uri()}: start the session first "
+                      f"(roslaunch hwall session.launch, make demo), or replay a recording with --bag FILE")
     rospy.init_node("hwall_view", anonymous=True)
-    ros_source.connect(scene)
-    import rosgraph
-
-    print(f"hwall view: open {scene.url} (live from the ROS master {rosgraph.get_master_uri()})", flush=True)
+    map_path = args.map or rospy.get_param("/controller/map_path", "") or None
+    scene_path = args.scene or rospy.get_param("/vr/scene", "") or None
+    scene = SessionScene(args.urdf, host=args.host, port=args.port)
+    _load_building(scene, scene_path)
+    ros_source.connect(scene, _slicer(map_path))
+    print(f"hwall view: open {scene.url} (live from the ROS master {rosgraph.get_master_uri()}; "
+          f"map slice: {map_path or 'none (no map)'}; scene: {scene_path or 'none'})", flush=True)
     rospy.spin()
     scene.close()
     return 0
+
+
+def _view_replay(args: argparse.Namespace) -> int:
+    import time
+
+    from hwall_py.view.replay import Player, read_tape
+    from hwall_py.view.scene import SessionScene
+
+    scene = SessionScene(args.urdf, host=args.host, port=args.port)
+    try:
+        tape = read_tape(args.bag, scene.joint_names)
+        map_path = args.map or tape.meta.get("map") or str(Path(__file__).resolve().parent.parent / "maps" /
+                                                             "iiwa7_board_roll_fixed.hwmap")
+        _load_building(scene, args.scene)
+        player = Player(scene, tape, _slicer(map_path), speed=args.speed)
+        t0, t1 = tape.span_s
+        print(f"hwall view: open {scene.url} (replay of {args.bag}: {t1 - t0:.1f} s of session, "
+              + ", ".join(f"{n} {k}" for k, n in tape.counts().items()) + " messages; Ctrl-C ends)", flush=True)
+        if args.play:
+            player.toggle()
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        scene.close()
+
+
+def _slicer(map_path):
+    if not map_path:
+        return None
+    from hwall_py.maps.reachability import ReachabilityMap
+    from hwall_py.view.target_slice import TargetSlicer
+
+    return TargetSlicer(ReachabilityMap.load(map_path))
+
+
+def _load_building(scene, scene_path) -> None:
+    if scene_path:
+        from hwall_py.vr.scene import load_scene
+
+        scene.set_building(load_scene(scene_path))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -113,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
                       help="the rig's URDF (default: the shipped one)")
     view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")
     view.add_argument("--port", type=int, default=8080)
+    view.add_argument("--bag", type=Path, default=None,
+                      help="replay this recorded session (a rosbag: make demo's session.bag, record:=true) "
+                           "instead of showing the live one")
+    view.add_argument("--map", default=None, help="the map whose slice of the active wall is shown (default: "
+                                                  "live /controller/map_path; replay: the bag's, else the shipped one)")
+    view.add_argument("--scene", default=None, help="the VR scene (scenes/*.yaml) whose walls and doors are shown "
+                                                    "(default: live /vr/scene, if the VR side runs)")
+    view.add_argument("--speed", type=float, default=1.0, help="--bag: replay speed (0.25, 0.5, 1, 2, 4)")
+    view.add_argument("--play", action="store_true", help="--bag: start playing at once")
     view.set_defaults(run=_view)
     return parser
 

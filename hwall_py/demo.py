@@ -152,6 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--session", type=Path, default=DEFAULT_SESSION, help="the session to run (sessions/*.yaml)")
     parser.add_argument("--real-time-factor", type=float, default=1.0,
                         help="simulation speed: 1 = real time, 0 = as fast as the machine allows")
+    parser.add_argument("--view", action="store_true", help="also show the session in the web viewer (prints its URL)")
+    parser.add_argument("--view-port", type=int, default=8080, help="--view: the viewer's port")
     parser.add_argument("--tour", action="store_true", help="the rig-and-map tour instead of a session (no ROS)")
     parser.add_argument("--seed", type=int, default=1, help="--tour: seed of the random batch of points")
     args = parser.parse_args(argv)
@@ -165,7 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     print("hwall demo: one haptic session of the simulated rig")
     describe_setup(Path(args.urdf), args.map)
     try:
-        code = run_session(args.session, args.report_dir, args.real_time_factor, args.map, record_bag=True)
+        code = run_session(args.session, args.report_dir, args.real_time_factor, args.map, record_bag=True,
+                           view=args.view, view_port=args.view_port)
     except SessionError as error:
         print(error, file=sys.stderr)
         return error.exit_code

@@ -10,6 +10,8 @@
          roslaunch hwall session.launch session:=/any/folder/my_session.yaml
          roslaunch hwall session.launch record:=true bag:=/tmp/my_session.bag    # a rosbag too
          roslaunch hwall session.launch rviz:=true                        # and RViz (launch_ros1/rviz/hwall.rviz)
+         roslaunch hwall session.launch view:=true                        # and the web viewer (docs/viewer.md;
+                                                                          # it prints its URL)
          roslaunch hwall session.launch targets:=unity                    # targets from a Unity scene
                                                                           # (docs/unity_bridge.md), not the script
        The session file alone names the user's scenario (its `scenario:`, relative to the
@@ -34,6 +36,8 @@
        joints, the user and tf. -->
   <arg name="record_topics" default="/hwall/status /hwall/sim/truth /hwall/target /iiwa/joint_states /hwall/user /tf /tf_static"/>
   <arg name="rviz" default="false" doc="show the session in RViz (launch_ros1/rviz/hwall.rviz)"/>
+  <arg name="view" default="false" doc="show the session in the web viewer (hwall view, docs/viewer.md); it prints its URL"/>
+  <arg name="view_port" default="8080" doc="view:=true only: the viewer's port (served on 127.0.0.1)"/>
   <arg name="unity_host" default="127.0.0.1" doc="targets:=unity only: the bridge's UDP address (another one accepts any host that greets)"/>
   <arg name="unity_port" default="5005" doc="targets:=unity only: the bridge's UDP port (the Unity scene's Port)"/>
   <!-- Who makes the targets: script = the session file's scripted targets (hwall_target_source_node,
@@ -105,6 +109,10 @@
     <param name="map_path" value="$(arg map)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hwall)/launch_ros1/rviz/hwall.rviz"/>
+  <!-- The web viewer (scripts/hwall_view runs `hwall view` in the venv's Python); not required:
+       a taken port ends the viewer, not the session. -->
+  <node if="$(arg view)" pkg="hwall" type="hwall_view" name="view" output="screen"
+        args="--port $(arg view_port) --urdf $(arg urdf)"/>
   <node if="$(eval arg('tracking') == 'camera')" pkg="hwall" type="hwall_tracker_node" name="tracker" output="screen">
     <rosparam command="load" file="$(arg tracker_config)"/>
     <param name="urdf_path" value="$(arg urdf)"/>

@@ -31,9 +31,9 @@ class BagError(ValueError):
     """A bag that cannot be reported, with what to do."""
 
 
-def read_bag(path: Path, contact_threshold_n: float | None = None) -> Recording:
-    """The Recording of a session's bag. BagError when the file is not a bag, lacks the
-    status stream, or holds a report topic with another message type."""
+def open_bag(path: Path):
+    """A session's bag opened for reading (rosbag.Bag); BagError when there is no such file (an
+    unclosed .active one is named, with its repair) or it is not a readable rosbag."""
     import rosbag
 
     path = Path(path)
@@ -43,10 +43,16 @@ def read_bag(path: Path, contact_threshold_n: float | None = None) -> Recording:
                 f"`rosbag reindex {active}` repairs it") if active.is_file() else ""
         raise BagError(f"bag: no such file {path}{hint}")
     try:
-        bag = rosbag.Bag(str(path))
+        return rosbag.Bag(str(path))
     except (rosbag.ROSBagException, OSError) as error:
         raise BagError(f"bag: {path} is not a readable rosbag ({error}); `rosbag check {path}` says more") from error
-    with bag:
+
+
+def read_bag(path: Path, contact_threshold_n: float | None = None) -> Recording:
+    """The Recording of a session's bag. BagError when the file is not a bag, lacks the
+    status stream, or holds a report topic with another message type."""
+    path = Path(path)
+    with open_bag(path) as bag:
         info = bag.get_type_and_topic_info().topics
         for topic, (stream, datatype) in REPORT_TOPICS.items():
             if topic in info and info[topic].msg_type != datatype:

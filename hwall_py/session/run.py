@@ -251,8 +251,10 @@ BAG_NAME = "session.bag"
 
 def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, map_path: Path | None = None,
                 wall_timeout_override_s: float | None = None, launch_file: Path | None = None,
-                record_bag: bool = False) -> int:
-    """Runs, records and reports one session; returns the exit status (see the module doc)."""
+                record_bag: bool = False, view: bool = False, view_port: int = 8080) -> int:
+    """Runs, records and reports one session; returns the exit status (see the module doc).
+    view: the launch also starts the web viewer (session.launch view:=true) on view_port,
+    whose URL is printed when it is up."""
     session = session.resolve()
     content = check_session_file(session)
     if launch_file is not None and not launch_file.is_file():
@@ -300,7 +302,11 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
             for stale in (bag_path, bag_path.with_name(bag_path.name + ".active")):
                 stale.unlink(missing_ok=True)  # a bag of an earlier run must not pass for this one's
             argv += ["record:=true", f"bag:={bag_path}"]
+        if view:
+            argv += ["view:=true", f"view_port:={view_port}"]
         launch = Child("roslaunch", argv, report_dir / "launch.log")
+        if view:
+            threading.Thread(target=_print_viewer_url, args=(launch,), daemon=True).start()
         failure = _wait_for_launch(launch, recorder, real_time_factor, meta, wall_timeout_override_s)
     finally:
         recorder.stop()
@@ -328,6 +334,20 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
               f"{launch.tail() if launch else ''}", file=sys.stderr)
         return 1
     return 0
+
+
+def _print_viewer_url(launch: Child, timeout_s: float = 120.0) -> None:
+    """Prints the viewer's own line with its URL ("hwall view: open ...") from the launch's log
+    when it appears, or why it did not."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and launch.running():
+        for line in launch.log_path.read_text(errors="replace").splitlines():
+            if "hwall view: open" in line or line.startswith("hwall view:") or line.startswith("hwall_view:"):
+                print(_TERMINAL_ESCAPES.sub("", line), flush=True)
+                return
+        time.sleep(0.5)
+    if launch.running():
+        print(f"session: the viewer printed no URL in {timeout_s:g} s; see {launch.log_path}", flush=True)
 
 
 def _finish_bag(bag_path: Path, meta: dict) -> str | None:
@@ -406,10 +426,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="another launch file with the same arguments (default: hwall session.launch)")
     parser.add_argument("--record", action="store_true",
                         help=f"also record the session's topics to REPORT_DIR/{BAG_NAME} (rosbag)")
+    parser.add_argument("--view", action="store_true", help="also start the web viewer (docs/viewer.md)")
+    parser.add_argument("--view-port", type=int, default=8080, help="--view: the viewer's port")
     args = parser.parse_args(argv)
     try:
         return run_session(args.session, args.report_dir, args.real_time_factor, args.map, args.wall_timeout_s,
-                           args.launch_file, args.record)
+                           args.launch_file, args.record, args.view, args.view_port)
     except SessionError as error:
         print(error, file=sys.stderr)
         return error.exit_code
