@@ -4,8 +4,9 @@
 /hwall/user (the tracked head and palm), /hwall/sim/truth and /hwall/sim/user_truth (the true
 ones, in simulation), /tf's vr_world -> world (where the scene's building stands in the room)
 and /hwall/vr/doors (the scene's door leaves). The 1 kHz joint states and truths and the 100 Hz
-statuses are drawn at most `max_rate_hz` (60) times a second each: every update is a
-websocket message per client, and a browser shows no more."""
+statuses and users are drawn at most `max_rate_hz` (60) times a second each: every update is a
+websocket message per client, and a browser shows no more. The targets are not thinned (a
+new one must show at once); an unchanged one sends nothing."""
 
 from __future__ import annotations
 
@@ -47,7 +48,7 @@ def connect(scene, slicer=None, max_rate_hz: float = 60.0) -> list:
 
     from hwall.msg import HapticStatus, HapticTarget, SimTruth, UserState
 
-    joints, statuses, truths, placements = (_Throttle(max_rate_hz) for _ in range(4))
+    joints, statuses, truths, users, placements = (_Throttle(max_rate_hz) for _ in range(5))
     index = {name: i for i, name in enumerate(scene.joint_names)}
     last = {"reachable": False, "placement": None}
 
@@ -79,6 +80,8 @@ def connect(scene, slicer=None, max_rate_hz: float = 60.0) -> list:
                 scene.set_slice(points)
 
     def on_user(msg):
+        if not users.due():
+            return
         scene.set_user((msg.head_m.x, msg.head_m.y, msg.head_m.z), (msg.palm_m.x, msg.palm_m.y, msg.palm_m.z),
                        msg.confidence > 0)
 

@@ -90,6 +90,7 @@ class SessionScene:
         self.updates = 0
         self._building = None  # hwall_py.vr.scene.Scene
         self._door_leaves: dict[str, object] = {}
+        self._nodes: dict[str, object] = {}
         self.set_joints(np.zeros(len(self.joint_names)))
 
     @property
@@ -112,6 +113,21 @@ class SessionScene:
             self.board_text.value = f"{BOARD_PREFIX}{p[0]:+.3f} y {p[1]:+.3f} z {p[2]:+.3f}"
             self.updates += 1
 
+    def _node(self, name: str, make, position=None, wxyz=None, visible: bool = True):
+        """The scene node `name`, made by make() the first time, then only moved and shown or
+        hidden: a node re-made at every message makes the browser rebuild it (its geometry
+        and material) each time, which a 100 Hz topic turns into a stalled page."""
+        handle = self._nodes.get(name)
+        if handle is None:
+            handle = self._nodes[name] = make()
+        if position is not None:
+            handle.position = position
+        if wxyz is not None:
+            handle.wxyz = wxyz
+        if handle.visible != visible:
+            handle.visible = visible
+        return handle
+
     def set_status(self, mode: int, target_id: int, reachable: bool, normal_force_n: float, door_angle_rad: float,
                    p_BaseReference=None, yaw_reference_rad: float = 0.0) -> None:
         with self._lock:
@@ -120,28 +136,30 @@ class SessionScene:
             self.force_text.value = f"{normal_force_n:.1f}"
             self.door_text.value = f"{math.degrees(door_angle_rad):.1f}"
             if p_BaseReference is not None:
-                self.server.scene.add_box("/board_reference", dimensions=(0.005, 0.4, 0.3), color=(240, 230, 90),
-                                          opacity=0.35, position=self._root(p_BaseReference),
-                                          wxyz=_quat_wxyz_yaw(self._base_yaw + yaw_reference_rad))
+                scene = self.server.scene
+                self._node("/board_reference", lambda: scene.add_box("/board_reference", dimensions=(0.005, 0.4, 0.3),
+                                                                     color=(240, 230, 90), opacity=0.35),
+                           self._root(p_BaseReference), _quat_wxyz_yaw(self._base_yaw + yaw_reference_rad))
 
     def set_target(self, kind: int, wall_yaw_rad: float, p_BaseContact, reachable: bool, p_BaseHinge=None) -> None:
         """kind: HapticTarget's NONE 0, STATIC_WALL 1, DOOR 2."""
         with self._lock:
             scene = self.server.scene
-            if kind == 0:
-                for name in ("/target/wall", "/target/point", "/target/hinge"):
-                    scene.add_box(name, dimensions=(1e-4, 1e-4, 1e-4), visible=False)
-                return
-            yaw = self._base_yaw + wall_yaw_rad
-            scene.add_box("/target/wall", dimensions=(0.005, 0.8, 0.8), color=(200, 200, 210), opacity=0.3,
-                          position=self._root(p_BaseContact), wxyz=_quat_wxyz_yaw(yaw))
-            scene.add_icosphere("/target/point", radius=0.02, color=(30, 220, 60) if reachable else (230, 30, 30),
-                                position=self._root(p_BaseContact))
-            if kind == 2 and p_BaseHinge is not None:
-                scene.add_cylinder("/target/hinge", radius=0.01, height=0.8, color=(230, 150, 30),
-                                   position=self._root(p_BaseHinge))
-            else:
-                scene.add_box("/target/hinge", dimensions=(1e-4, 1e-4, 1e-4), visible=False)
+            active = kind != 0
+            p = self._root(p_BaseContact) if active else None
+            self._node("/target/wall", lambda: scene.add_box("/target/wall", dimensions=(0.005, 0.8, 0.8),
+                                                             color=(200, 200, 210), opacity=0.3),
+                       p, _quat_wxyz_yaw(self._base_yaw + wall_yaw_rad) if active else None, active)
+            self._node("/target/reachable", lambda: scene.add_icosphere("/target/reachable", radius=0.02,
+                                                                        color=(30, 220, 60), subdivisions=1),
+                       p, None, active and reachable)
+            self._node("/target/unreachable", lambda: scene.add_icosphere("/target/unreachable", radius=0.02,
+                                                                          color=(230, 30, 30), subdivisions=1),
+                       p, None, active and not reachable)
+            door = kind == 2 and p_BaseHinge is not None
+            self._node("/target/hinge", lambda: scene.add_cylinder("/target/hinge", radius=0.01, height=0.8,
+                                                                   color=(230, 150, 30)),
+                       self._root(p_BaseHinge) if door else None, None, door)
 
     def set_slice(self, p_BaseReachable_m) -> None:
         """The reachable points of the active wall's plane (hwall_py.viz.map_slice.PlaneSlice.
@@ -162,20 +180,24 @@ class SessionScene:
         """The tracked head and palm (/hwall/user)."""
         with self._lock:
             scene = self.server.scene
-            scene.add_icosphere("/user/head", radius=0.11, color=(250, 205, 160), visible=tracked,
-                                position=self._root(p_BaseHead))
-            scene.add_icosphere("/user/palm", radius=0.04, color=(250, 130, 80), visible=tracked,
-                                position=self._root(p_BasePalm))
+            self._node("/user/head", lambda: scene.add_icosphere("/user/head", radius=0.11, color=(250, 205, 160),
+                                                                 subdivisions=2),
+                       self._root(p_BaseHead), None, tracked)
+            self._node("/user/palm", lambda: scene.add_icosphere("/user/palm", radius=0.04, color=(250, 130, 80),
+                                                                 subdivisions=1),
+                       self._root(p_BasePalm), None, tracked)
 
     def set_truth(self, p_BaseHead, p_BasePalm) -> None:
         """The simulated user's true head and palm (/hwall/sim/truth or /hwall/sim/user_truth):
         wire spheres, so that the tracked ones show how far off they are."""
         with self._lock:
             scene = self.server.scene
-            scene.add_icosphere("/truth/head", radius=0.11, color=(40, 200, 90), wireframe=True, subdivisions=1,
-                                position=self._root(p_BaseHead))
-            scene.add_icosphere("/truth/palm", radius=0.04, color=(40, 200, 90), wireframe=True, subdivisions=1,
-                                position=self._root(p_BasePalm))
+            self._node("/truth/head", lambda: scene.add_icosphere("/truth/head", radius=0.11, color=(40, 200, 90),
+                                                                  wireframe=True, subdivisions=1),
+                       self._root(p_BaseHead))
+            self._node("/truth/palm", lambda: scene.add_icosphere("/truth/palm", radius=0.04, color=(40, 200, 90),
+                                                                  wireframe=True, subdivisions=1),
+                       self._root(p_BasePalm))
 
     def set_building(self, building) -> None:
         """The scene's walls and doors (a hwall_py.vr.scene.Scene, vr_world), drawn once under

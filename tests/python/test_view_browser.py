@@ -6,7 +6,8 @@ selenium. Three ways in:
 - live from ROS: `hwall view` on a private master while a scripted publisher plays a short
   session (joint states, statuses, a target, the user, the truth, the vr_world -> world tf):
   the displayed mode, force and board position change with it, the scene's building is placed;
-- a replay of a small bag (`hwall view --bag`): Play in the page plays the session's modes.
+- a replay of a small bag (`hwall view --bag`): Play in the page plays the session to its end,
+  seeking shows any moment's mode and force again.
 
 Every screenshot lands in the test's output folder (pytest's tmp_path)."""
 
@@ -174,7 +175,7 @@ def ros_master(tmp_path):
 
 
 PUBLISHER = r'''
-import math, sys, time
+import math, select, sys, time
 import rospy
 from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import JointState
@@ -186,12 +187,17 @@ pubs = {n: rospy.Publisher(t, c, queue_size=10) for n, t, c in (
     ("target", "/hwall/target", HapticTarget), ("user", "/hwall/user", UserState),
     ("truth", "/hwall/sim/truth", SimTruth), ("tf", "/tf", TFMessage))}
 home = [0.0, 0.5236, 0.0, -1.5708, 0.0, -0.5236, 0.0]
-# The session: (mode, normal force) phases of 2 s, repeated until killed.
+# The session's (mode, normal force) phases; a line on stdin moves on to the next one (the test
+# moves on once the viewer shows the current one: no race with a slow page).
 phases = [(1, 0.5), (2, 11.5), (3, 6.5), (0, 0.0)]
+phase = 0
 start = time.monotonic()
 while not rospy.is_shutdown():
     t = time.monotonic() - start
-    mode, force = phases[int(t / 2.0) % len(phases)]
+    if select.select([sys.stdin], [], [], 0)[0]:
+        sys.stdin.readline()
+        phase = min(phase + 1, len(phases) - 1)
+    mode, force = phases[phase]
     q = list(home); q[0] = 0.3 * math.sin(t)
     js = JointState(name=[f"iiwa_joint_{i}" for i in range(1, 8)], position=q)
     js.header.stamp = rospy.Time.now(); pubs["joints"].publish(js)
@@ -222,8 +228,9 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
     view = subprocess.Popen([sys.executable, "-m", "hwall_py.cli", "view", "--port", str(port), "--map", str(MAP),
                              "--scene", str(SCENE)], env=ros_master, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)
-    publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=ros_master, stdout=subprocess.DEVNULL,
-                                 stderr=subprocess.DEVNULL, start_new_session=True)
+    publisher_log = open(tmp_path / "publisher.log", "w")
+    publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=ros_master, stdout=publisher_log,
+                                 stderr=subprocess.STDOUT, stdin=subprocess.PIPE, text=True, start_new_session=True)
     try:
         url = wait_until(lambda: next((line.split("open ", 1)[1].split()[0] for line in
                                        (tmp_path / "view.log").read_text().splitlines() if "hwall view: open" in line),
@@ -232,10 +239,12 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
                          "hwall view's URL line")
         assert url == f"http://127.0.0.1:{port}"
         browser.get(url)
-        # The scripted session's phases, in the panel as they come (each at least once).
-        for mode, force in (("HOLD", "11.5"), ("DOOR", "6.5"), ("IDLE", "0.0"), ("APPROACH", "0.5")):
+        # The scripted session's phases, in the panel one after the other.
+        for mode, force in (("APPROACH", "0.5"), ("HOLD", "11.5"), ("DOOR", "6.5"), ("IDLE", "0.0")):
             wait_until(lambda: mode in shown_values(browser) and force in shown_values(browser),
                        f"mode {mode} and force {force} N in the panel")
+            publisher.stdin.write("next\n")
+            publisher.stdin.flush()
         wait_until(lambda: "test: 5 walls, 1 doors" in shown_values(browser), "the building placed by the tf")
         first = wait_until(lambda: board_shown(browser), "the board's position")
         wait_until(lambda: (board_shown(browser) or first) != first, "the board's position moving with the joints")
@@ -250,6 +259,7 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
                 os.killpg(process.pid, 9)
                 process.wait()
         log.close()
+        publisher_log.close()
 
 
 # ---- replay ---------------------------------------------------------------------------------
@@ -357,12 +367,15 @@ def test_replay_in_headless_chromium(scene, browser, small_bag, tmp_path):
         play = wait_until(lambda: [b for b in browser.find_elements(By.TAG_NAME, "button") if b.text == "Play"],
                           "the Play button")
         play[0].click()
-        wait_until(lambda: "HOLD" in shown_values(browser) and "9.5" in shown_values(browser), "HOLD at 9.5 N")
-        wait_until(lambda: "DOOR" in shown_values(browser) and "4.5" in shown_values(browser), "DOOR at 4.5 N")
-        wait_until(lambda: not player.playing, "the replay's end")
-        assert player.t_s == pytest.approx(player.t1_s)
+        # The page's Play plays the session to its end (its last phase, DOOR at 4.5 N, stays shown);
+        # the slider (here its callback, seek) shows any moment again.
+        wait_until(lambda: player.playing or player.t_s > player.t0_s, "the replay playing after Play was clicked")
+        wait_until(lambda: not player.playing and player.t_s == player.t1_s, "the replay's end")
+        wait_until(lambda: "DOOR" in shown_values(browser) and "4.5" in shown_values(browser), "DOOR at 4.5 N at the end")
         assert_not_blank(browser, tmp_path / "replay_end.png")
-        player.seek(100.5)  # the slider's job: back to the start
-        wait_until(lambda: "APPROACH" in shown_values(browser), "APPROACH again after seeking to 0.5 s")
+        player.seek(101.5)
+        wait_until(lambda: "HOLD" in shown_values(browser) and "9.5" in shown_values(browser), "HOLD at 9.5 N at 1.5 s")
+        player.seek(100.5)
+        wait_until(lambda: "APPROACH" in shown_values(browser), "APPROACH again at 0.5 s")
     finally:
         player.close()
