@@ -80,6 +80,9 @@ class SessionScene:
         self._R_RootBase, self._p_RootBase = X[:3, :3], X[:3, 3]
         self._base_yaw = math.atan2(X[1, 0], X[0, 0])
         self.server.scene.add_grid("/floor", width=6.0, height=6.0, cell_size=0.5)
+        # The first view: the rig and the space in front of it (the user's side, +x of the base).
+        self.server.initial_camera.position = (3.2, -2.6, 2.4)
+        self.server.initial_camera.look_at = (0.6, 0.0, 0.9)
         gui = self.server.gui
         self.mode_text = gui.add_text("Mode", initial_value="no status", disabled=True)
         self.target_text = gui.add_text("Target", initial_value="none", disabled=True)
