@@ -101,9 +101,14 @@ door_swing_check_step_rad: 0.03490658503988659  # 2 deg: the swing is checked on
 door_min_swing_rad: 1.0e-3          # ... but opens at least this far
 door_rest_angle_rad: 1.0e-4         # a released door this close to shut and ...
 door_rest_rate_rad_s: 1.0e-3        # ... this slow is shut: it waits for the next push
-door_impedance: 1                   # the hand's door is an impedance on the measured board, no force estimate in its loop
+door_impedance: 1                   # the hand's door is an impedance on the measured board (the estimate only in the low-passed, bounded door_force_* loop)
                                     #   (DIFFERS from the header's 0, the admittance: on the elastic iiwa the observer's
                                     #   error as the joint springs wind up drove the admittance into a SAFE_STOP)
+door_force_gain: 2.0                # the impedance door's force loop (docs/controller.md, "Doors"): the law's force less 2 (f_perp - f_law) ...
+door_force_limit_N: 5.0             # ... at most this (the arm's friction and inertia it cancels: 2 to 5 N) ...
+door_force_filter_s: 0.02           # ... on f_perp - f_law low-passed (unfiltered it excites the elastic arm's joint modes)
+door_friction_coulomb_Nm: [0.24, 0.24, 0.16, 0.16, 0.08, 0.04, 0.04]  # the impedance door's motor friction compensation: 80 % of sim.yaml's (ASSUMPTION, as K; at most the true friction: passive)
+door_friction_speed_rad_s: 0.01     # ... ramping in up to this joint speed (0 at rest: no dither)
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
 
 # Speed and separation monitoring against the user's hand (/hwall/user; in the simulated rig

@@ -251,12 +251,23 @@ TEST(ControllerElastic, RealisticRigDoorYieldsToAPushAndClosesWithoutRunningAway
   runDoorPushes(config, tap_rad, push_dx_m, closed_rad, safe_stop);
   ASSERT_FALSE(safe_stop);
   EXPECT_LT(tap_rad, 0.05) << "a 20 ms tap swung the door open";
-  // Not within 5 %: the rig's motor friction (joint_coulomb_friction_Nm on the motors, which
-  // the simulated torque loop does not reduce) holds back 1.45 N of the 12 (measured: k dx
-  // 10.55 N after 6 s). Without the door's free axis the hold stiffness would leave k dx near 0.
-  EXPECT_NEAR(150.0 * push_dx_m, 12.0, 0.15 * 12.0) << "k dx at rest against the 12 N push";
-  EXPECT_LT(150.0 * push_dx_m, 12.0) << "the door opened farther than the push can hold it";
+  // Within 5 % (issue 11's door target): without the door's motor friction compensation and
+  // force loop (door_friction_coulomb_Nm, door_force_*) the rig's motor friction
+  // (joint_coulomb_friction_Nm on the motors, before the torque sensors) held back 1.45 N of
+  // the 12 (k dx 10.55 N after 6 s, 12 % short). Without the door's free axis the hold
+  // stiffness would leave k dx near 0.
+  EXPECT_NEAR(150.0 * push_dx_m, 12.0, 0.05 * 12.0) << "k dx at rest against the 12 N push";
   EXPECT_LT(std::abs(closed_rad), 0.02) << "the door did not close after the push";
+  const double with_dx_m = push_dx_m;
+
+  // The same push with neither: the friction's shortfall this test guards against.
+  hwall::sim::ClosedLoopConfig bare = config;
+  bare.controller.door_force_gain = 0.0;
+  bare.controller.door_friction_coulomb_Nm.resize(0);
+  runDoorPushes(bare, tap_rad, push_dx_m, closed_rad, safe_stop);
+  ASSERT_FALSE(safe_stop);
+  EXPECT_LT(150.0 * push_dx_m, 0.95 * 12.0) << "the rig's motor friction no longer holds the bare door back: revisit the test";
+  EXPECT_GT(with_dx_m, push_dx_m);
 
   // The admittance on this rig: the SAFE_STOP this test guards against.
   config.controller.door_impedance = 0;

@@ -360,6 +360,121 @@ TEST(ControllerStages, TheReferenceFollowsThePathOrTheEngagedDoorUntilItRestsShu
   EXPECT_EQ(f.d.door->state().angle_rad, 0.0) << "reset shut";
 }
 
+// The impedance door's force loop (door_force_*): the law's force along the leaf's normal is
+// lowered by door_force_gain times f_perp - f_law through a first-order low-pass, bounded by
+// the limit times the authority; a push under release_threshold_N counts as no error; an
+// invalid estimate keeps the correction; off the loop (not in contact) it is reset.
+TEST(ControllerStages, TheDoorForceLoopTakesTheHandsExcessOffTheLawBounded) {
+  Fixture f;
+  f.config.door_force_gain = 2.0;
+  f.config.door_force_limit_N = 5.0;
+  f.config.door_force_filter_s = 0.004;  // 1 ms ticks: a quarter of the way each tick
+  f.d.dt_s = 1e-3;
+  f.d.status.wrench.valid = true;
+  // The hand pushes 2 N more than the law: the filtered error 0.5 N, the correction 1 N.
+  EXPECT_NEAR(st::doorForceCorrection(f.config, 12.0, 10.0, 1.0, f.d), 1.0, 1e-12);
+  EXPECT_NEAR(f.d.door_force_error_N, 0.5, 1e-12);
+  // Next tick: 0.5 + 0.25 (2 - 0.5) = 0.875 N of error.
+  EXPECT_NEAR(st::doorForceCorrection(f.config, 12.0, 10.0, 1.0, f.d), 1.75, 1e-12);
+  // Half the authority: half the limit.
+  for (int i = 0; i < 100; ++i) st::doorForceCorrection(f.config, 20.0, 10.0, 0.5, f.d);
+  EXPECT_NEAR(f.d.door_force_error_N, 10.0, 1e-9);
+  EXPECT_EQ(f.d.door_force_correction_N, 2.5);
+  for (int i = 0; i < 100; ++i) st::doorForceCorrection(f.config, 20.0, 10.0, 1.0, f.d);
+  EXPECT_EQ(f.d.door_force_correction_N, 5.0);
+  // Pushing less than the law: the correction turns negative (the board pushes on).
+  for (int i = 0; i < 100; ++i) st::doorForceCorrection(f.config, 9.0, 10.0, 1.0, f.d);
+  EXPECT_NEAR(f.d.door_force_correction_N, -2.0, 1e-9);
+  // A push under release_threshold_N is a hand letting go: no error, the correction decays.
+  for (int i = 0; i < 100; ++i) st::doorForceCorrection(f.config, 0.5 * f.config.release_threshold_N, 10.0, 1.0, f.d);
+  EXPECT_NEAR(f.d.door_force_correction_N, 0.0, 1e-9);
+  // An invalid estimate (or a NaN) says nothing of the hand: the correction stays.
+  for (int i = 0; i < 100; ++i) st::doorForceCorrection(f.config, 20.0, 10.0, 1.0, f.d);
+  f.d.status.wrench.valid = false;
+  EXPECT_EQ(st::doorForceCorrection(f.config, 0.0, 10.0, 1.0, f.d), 5.0);
+  f.d.status.wrench.valid = true;
+  EXPECT_EQ(st::doorForceCorrection(f.config, kNaN, 10.0, 1.0, f.d), 5.0);
+
+  // In stepReference: an engaged impedance door under the hand pushes back with the law less
+  // the correction along the leaf's normal; the authority is 0 while the door is shut (a
+  // palm's knock is not compensated); released, the loop is reset.
+  hwall::model::TickDynamicsSolver solver(rigModel());
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, restingAt(home()), f.d.kin));
+  f.config.door_impedance = 1;
+  f.config.door_force_filter_s = 0.0;
+  hwall::control::DoorParams p;
+  p.p_BaseContact_m = f.d.kin.X_BasePanel.translation();
+  const Eigen::Vector3d n_Base = f.d.kin.X_BasePanel.linear().col(2);
+  p.closed_yaw_rad = std::atan2(n_Base.y(), n_Base.x());
+  // The hinge 0.35 m along the board's plane (horizontal, normal to n).
+  p.p_BaseHinge_m = p.p_BaseContact_m + 0.35 * Eigen::Vector3d(-n_Base.y(), n_Base.x(), 0.0).normalized();
+  p.width_m = 0.5;
+  p.stiffness_N_per_m = 150.0;
+  p.damping_Ns_per_m = 5.0;
+  f.d.door.emplace(p);
+  f.d.mode = Mode::kDoor;
+  f.d.door_engaged = true;
+  f.d.in_contact = true;
+  f.d.door_force_correction_N = 0.0;
+  f.d.door_force_error_N = 0.0;
+  const st::ControllerModel m = st::makeControllerModel(rigModel(), rigMap(), f.config);
+  st::stepReference(m, 4.0, f.d);
+  EXPECT_EQ(f.d.door->state().angle_rad, 0.0) << "the board is on the closed leaf";
+  EXPECT_EQ(f.d.door_force_correction_N, 0.0) << "a shut door's knock is not taken off the law";
+  ASSERT_GT(f.d.door_free_axis.norm(), 0.5);
+  EXPECT_NEAR(f.d.door_F.head<3>().dot(f.d.door_free_axis), f.d.door->lawForce_N(), 1e-12);
+  // Open for a second, the board 5 cm into the swing: the full authority. The law 7.5 N, the
+  // push 1 N more: the correction 2 N off it.
+  f.d.door->follow(1.0, 0.05 / f.d.door->radius_m(), 0.0);
+  f.d.kin.X_BasePanel = f.d.door->X_BasePanel();
+  st::stepReference(m, 8.5, f.d);
+  EXPECT_NEAR(f.d.door->lawForce_N(), 7.5, 1e-6);
+  EXPECT_NEAR(f.d.door_force_correction_N, 2.0 * (8.5 - f.d.door->lawForce_N()), 1e-3);
+  EXPECT_NEAR(f.d.door_F.head<3>().dot(f.d.door_free_axis), f.d.door->lawForce_N() - f.d.door_force_correction_N, 1e-12);
+  // Released: the loop is reset.
+  f.d.in_contact = false;
+  st::stepReference(m, 0.0, f.d);
+  EXPECT_EQ(f.d.door_force_correction_N, 0.0);
+  EXPECT_EQ(f.d.door_force_error_N, 0.0);
+}
+
+// The impedance door's motor friction compensation (door_friction_*): f_c sat(v / v_s) per
+// joint on the damped (motor) velocity, weighted by the push from release_threshold_N (none)
+// to door_contact_threshold_N (all); nothing unless the door is impedance-rendered.
+TEST(ControllerStages, TheDoorFrictionCompensationIsBoundedRampedAndOnlyUnderAPush) {
+  Fixture f;
+  f.config.door_friction_coulomb_Nm = Eigen::VectorXd::Constant(7, 0.2);
+  f.config.door_friction_speed_rad_s = 0.01;
+  f.d.tau = Eigen::VectorXd::Zero(7);
+  f.d.qdot_damped_rad_s = Eigen::VectorXd::Zero(7);
+  f.d.qdot_damped_rad_s << 0.1, -0.1, 0.005, -0.0025, 0.0, 1.0, -1.0;
+  f.d.status.wrench.valid = true;
+  f.d.f_perp_N = f.config.door_contact_threshold_N;
+  st::addDoorFrictionCompensation(f.config, f.d);
+  EXPECT_EQ(f.d.tau.norm(), 0.0) << "not an impedance-rendered door";
+  f.d.door_free_axis = Eigen::Vector3d::UnitX();
+  st::addDoorFrictionCompensation(f.config, f.d);
+  Eigen::VectorXd expected(7);
+  expected << 0.2, -0.2, 0.1, -0.05, 0.0, 0.2, -0.2;
+  EXPECT_LT((f.d.tau - expected).norm(), 1e-12);
+  // Half-way between the release and the door's contact threshold: half of it.
+  f.d.tau.setZero();
+  f.d.f_perp_N = 0.5 * (f.config.release_threshold_N + f.config.door_contact_threshold_N);
+  st::addDoorFrictionCompensation(f.config, f.d);
+  EXPECT_LT((f.d.tau - 0.5 * expected).norm(), 1e-12);
+  // No push (or no estimate), or a compensation of another size: nothing.
+  f.d.tau.setZero();
+  f.d.f_perp_N = f.config.release_threshold_N;
+  st::addDoorFrictionCompensation(f.config, f.d);
+  f.d.f_perp_N = 10.0;
+  f.d.status.wrench.valid = false;
+  st::addDoorFrictionCompensation(f.config, f.d);
+  f.d.status.wrench.valid = true;
+  f.config.door_friction_coulomb_Nm = Eigen::VectorXd::Constant(6, 0.2);
+  st::addDoorFrictionCompensation(f.config, f.d);
+  EXPECT_EQ(f.d.tau.norm(), 0.0);
+}
+
 TEST(ControllerStages, PastTheForceLimitTheReferenceBacksOffAlongTheNormal) {
   ControllerConfig c;
   Eigen::Isometry3d X = hwall::control::boardPose(Eigen::Vector3d(0.8, 0.1, 0.5), 0.3);

@@ -287,11 +287,53 @@ double stepTimeScale(const ControllerConfig& c, double previous_scale, double al
   return 1.0;
 }
 
+double doorForceCorrection(const ControllerConfig& c, double f_perp_N, double f_law_N, double authority,
+                           ControllerData& d) {
+  // An invalid estimate (f_perp 0) says nothing of the hand: the loop keeps its correction.
+  if (!d.status.wrench.valid || !std::isfinite(f_perp_N) || !std::isfinite(f_law_N) || !std::isfinite(authority))
+    return d.door_force_correction_N;
+  const double limit_N = c.door_force_limit_N * std::clamp(authority, 0.0, 1.0);
+  // The hand pushes this much more than the law, through the loop's low-pass. A hand letting
+  // go (the push under release_threshold_N) is not a door the arm holds back: there the error
+  // counts as 0 and the correction decays, instead of the board pushing after the hand (the
+  // law plus the limit) until the release is confirmed.
+  const double raw_error_N = f_perp_N < c.release_threshold_N ? 0.0 : f_perp_N - f_law_N;
+  const double alpha = c.door_force_filter_s > 0.0 ? std::min(1.0, d.dt_s / c.door_force_filter_s) : 1.0;
+  d.door_force_error_N += alpha * (raw_error_N - d.door_force_error_N);
+  d.door_force_correction_N = std::clamp(c.door_force_gain * d.door_force_error_N, -limit_N, limit_N);
+  return d.door_force_correction_N;
+}
+
+void addDoorFrictionCompensation(const ControllerConfig& c, ControllerData& d) {
+  if (d.door_free_axis.squaredNorm() == 0.0) return;
+  const Eigen::Index n = d.tau.size();
+  if (c.door_friction_coulomb_Nm.size() != n || d.qdot_damped_rad_s.size() != n || !(c.door_friction_speed_rad_s > 0.0))
+    return;
+  // Only under a push: from release_threshold_N (nothing) to door_contact_threshold_N (all).
+  // A palm that taps the door and bounces off would otherwise send the board on, the arm's
+  // friction no longer stopping it (on the bench the board ran 15 mm/s away from the palm
+  // for 0.1 s after its arrival).
+  const double f_N = d.status.wrench.valid ? d.f_perp_N : 0.0;
+  const double span_N = c.door_contact_threshold_N - c.release_threshold_N;
+  const double weight = span_N > 0.0 ? std::clamp((f_N - c.release_threshold_N) / span_N, 0.0, 1.0)
+                                     : (f_N >= c.door_contact_threshold_N ? 1.0 : 0.0);
+  if (!(weight > 0.0)) return;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double v = d.qdot_damped_rad_s[i];
+    d.tau[i] += weight * c.door_friction_coulomb_Nm[i] * std::clamp(v / c.door_friction_speed_rad_s, -1.0, 1.0);
+  }
+}
+
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d) {
   const ControllerConfig& c = m.config;
   const bool door_moves = d.mode == Mode::kDoor && d.door && d.door_engaged;
   d.door_F.setZero();
   d.door_free_axis.setZero();
+  const bool door_force_loop = door_moves && c.door_impedance != 0 && d.in_contact;
+  if (!door_force_loop) {
+    d.door_force_correction_N = 0.0;
+    d.door_force_error_N = 0.0;
+  }
   if (door_moves) {
     DoorModel& door = *d.door;
     if (c.door_impedance != 0 && d.in_contact) {
@@ -302,7 +344,12 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
       V_motor.noalias() = d.kin.J * d.qdot_damped_rad_s;
       const Eigen::Vector3d& p = d.kin.X_BasePanel.translation();
       door.follow(d.dt_s, door.angleThrough(p), door.rateThrough(p, V_motor.head<3>()));
-      double force_N = door.lawForce_N();
+      // The loop's authority grows as the door leaves its frame (door_impact_damping_time_s):
+      // a palm's arrival is a knock of 10 to 15 N against the arm's inertia, and a loop taking
+      // that off the law would throw the board away from the palm (on the bench it ran 23 mm/s
+      // ahead of it for 0.1 s).
+      const double authority = 1.0 - std::exp(-door.state().open_time_s / c.door_impact_damping_time_s);
+      double force_N = door.lawForce_N() - doorForceCorrection(c, f_perp_N, door.lawForce_N(), authority, d);
       // The door closer: closing faster than door_max_closing_speed_mps meets the hold's damping.
       const double closing_excess_mps = -door.state().speed_mps - c.door_max_closing_speed_mps;
       if (closing_excess_mps > 0.0)

@@ -272,6 +272,7 @@ struct HapticController::Impl {
     // (its nullspace part stays, as in APPROACH).
     const bool damp_all = (stiff || d.mode == Mode::kDoor) && d.door_free_axis.squaredNorm() == 0.0;
     stages::jointTorques(m, s, F, damp_all, d);
+    stages::addDoorFrictionCompensation(config, d);
     stages::addJointLimitTorques(config, model.limits(), s, d.tau);
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
     if (clamped && d.fault == Fault::kNone) d.fault = Fault::kTorqueClamped;

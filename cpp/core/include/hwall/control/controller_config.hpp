@@ -218,10 +218,34 @@ struct ControllerConfig {
   // (exact on a rigid arm, whose observer is exact); 1, an impedance: the door takes the
   // board's measured motion along its swing, the board is free along the swing but for the
   // door law's force k dx + b dx' (and the door closer), stiff across it. No force estimate
-  // closes the loop: on elastic joints the observer's error while the springs wind up (+12 N
-  // within 10 ms of a 4 N tap, bench_haptic_controller --door-trace) drove the admittance
-  // away. Released, either door closes as the model's own spring swings it.
+  // drives the door's motion (only the low-passed, bounded correction below): on elastic
+  // joints the observer's error while the springs wind up (+12 N within 10 ms of a 4 N tap,
+  // bench_haptic_controller --door-trace) drove the admittance away. Released, either door closes as the model's own spring swings it.
   int door_impedance = 0;
+  // Beside the door law k dx + b dx' the hand on an impedance-rendered door feels the arm:
+  // the motors' Coulomb friction, which sits before the joint torque sensors and under the
+  // robot's own torque loop (0.05 to 0.3 N m per joint: 2 to 5 N at the board in a swing), and
+  // the arm's inertia. Two terms take it off (docs/controller.md, "Doors"), both only while
+  // the hand is on an engaged impedance door (door_impedance 1):
+  // - Motor friction compensation: each joint gets f_c sat(thetadot / door_friction_speed_rad_s),
+  //   thetadot the velocity the joint damping acts on (the motor's with damp_motor_velocity 1),
+  //   f_c = door_friction_coulomb_Nm (one per joint; empty: none), weighted from 0 at a push of
+  //   release_threshold_N to 1 at door_contact_threshold_N. Dither-free: 0 at rest, no sign
+  //   switching on noise. Passive while f_c is at most the joint's true Coulomb friction: its
+  //   power f_c |thetadot| min(1, |thetadot| / v_s) is at most what that friction dissipates.
+  // - A force loop on the leaf's normal: the law's force is lowered by
+  //   c = clamp(door_force_gain e, +-door_force_limit_N a), e = f_perp - f_law through a
+  //   first-order low-pass of door_force_filter_s (0 below release_threshold_N: a hand
+  //   letting go), a = 1 - exp(-t_open / door_impact_damping_time_s) (a palm's arrival knocks
+  //   10 to 15 N against the arm's inertia; taken off the law it threw the board off the palm).
+  //   Without the low-pass the loop excites the elastic arm's joint modes, which the observer
+  //   reads as a push of +-20 N (door_force_gain 4: f_est -12 to +41 N, the true force smooth).
+  // 0: off (the header's default; controller.yaml sets both).
+  double door_force_gain = 0.0;
+  double door_force_limit_N = 0.0;
+  double door_force_filter_s = 0.0;
+  Eigen::VectorXd door_friction_coulomb_Nm;
+  double door_friction_speed_rad_s = 0.01;
   double map_margin_m = -1.0;            // < 0: the map's own lookup margin
   // Speed and separation monitoring against the user's hand (separation_monitor.hpp). The
   // board's speed toward the hand may be at most what lets it brake to ssm_contact_speed_mps
@@ -393,7 +417,12 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"door_min_swing_rad", openClosed(0.0, 0.1), "a door opens at least this far even where the map cuts it"}, c.door_min_swing_rad);
   visit(FieldSpec{"door_rest_angle_rad", openClosed(0.0, 0.1), "a released door this close to shut ..."}, c.door_rest_angle_rad);
   visit(FieldSpec{"door_rest_rate_rad_s", openClosed(0.0, 0.1), "... and this slow is shut again"}, c.door_rest_rate_rad_s);
-  visit(FieldSpec{"door_impedance", FieldRange{0.0, 1.0, false, false}, "1: an engaged door under the hand is an impedance on the measured board (no force estimate in its loop); 0: an admittance driven by f_perp"}, c.door_impedance);
+  visit(FieldSpec{"door_impedance", FieldRange{0.0, 1.0, false, false}, "1: an engaged door under the hand is an impedance on the measured board (the estimate only in the bounded door_force_* loop); 0: an admittance driven by f_perp"}, c.door_impedance);
+  visit(FieldSpec{"door_force_gain", FieldRange{0.0, 5.0}, "impedance door: gain of the leaf-normal force loop on f_perp - f_law (0: off)"}, c.door_force_gain);
+  visit(FieldSpec{"door_force_limit_N", FieldRange{0.0, 20.0}, "... its correction at most this in size (the arm's friction and inertia it may cancel)"}, c.door_force_limit_N);
+  visit(FieldSpec{"door_force_filter_s", FieldRange{0.0, 0.2}, "... on f_perp - f_law through a low-pass of this time constant (0: none)"}, c.door_force_filter_s);
+  visit(FieldSpec{"door_friction_coulomb_Nm", FieldRange{0.0, 5.0}, "impedance door: motor Coulomb friction compensated, one per joint (at most the joint's true friction: passive); empty: none"}, c.door_friction_coulomb_Nm);
+  visit(FieldSpec{"door_friction_speed_rad_s", openClosed(0.0, 1.0), "... ramping in up to this joint speed (no switching at rest)"}, c.door_friction_speed_rad_s);
   visit(FieldSpec{"map_margin_m", FieldRange{-kInf, 0.1}, "s-margin of the reachability lookup; < 0: the map's own"}, c.map_margin_m);
   visit(FieldSpec{"ssm_contact_speed_mps", openClosed(0.0, 0.25), "the board's speed toward the hand once contact is possible (ISO 10218-1's reduced speed 0.25 m/s at most)"}, c.ssm_contact_speed_mps);
   visit(FieldSpec{"ssm_reaction_time_s", FieldRange{0.0, 0.5}, "the controller's lag from a lower speed limit to a slower board"}, c.ssm_reaction_time_s);

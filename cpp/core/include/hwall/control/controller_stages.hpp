@@ -126,6 +126,10 @@ struct ControllerData {
   // The leaf's normal when the door is impedance-rendered this tick (zero otherwise): the
   // board's stiffness and damping along it are taken out (impedanceWrench).
   Eigen::Vector3d door_free_axis = Eigen::Vector3d::Zero();
+  // The impedance-rendered door's force loop (door_force_*): this tick's correction of the
+  // law's force along the leaf's normal (N; 0 while the loop is off).
+  double door_force_correction_N = 0.0;
+  double door_force_error_N = 0.0;  // f_perp - f_law through the loop's low-pass
   // Its leaf's motion in joint speeds (J^+ V_leaf) and the joint speeds relative to it, which
   // the joint-space damping acts on (the swing itself is not damped but by the door law's b).
   Eigen::VectorXd qdot_leaf_rad_s, qdot_relative_rad_s;
@@ -228,6 +232,19 @@ double referenceTimeScale(const ControllerConfig& c, const Eigen::VectorXd& velo
 // so the reference's speed never steps up; a rise below reference_rise_ratio times the scale
 // waits (unless it is to full speed).
 double stepTimeScale(const ControllerConfig& c, double previous_scale, double allowed_scale, BoardTrajectory& trajectory);
+// The impedance door's force loop, one tick (ControllerConfig::door_force_*): the correction
+// (N) to take off the law's force f_law along the leaf's normal, door_force_gain times
+// f_perp - f_law low-passed (door_force_filter_s), bounded by door_force_limit_N times
+// authority (clamped to [0, 1]); a push under release_threshold_N counts as no error (a hand
+// letting go). Updates d.door_force_error_N and d.door_force_correction_N. An invalid estimate
+// (d.status.wrench) or a non-finite input keeps the last correction.
+double doorForceCorrection(const ControllerConfig& c, double f_perp_N, double f_law_N, double authority,
+                           ControllerData& d);
+// The impedance door's motor friction compensation (ControllerConfig::door_friction_*),
+// added to d.tau while the door is impedance-rendered (d.door_free_axis set): per joint
+// f_c sat(qdot / v_s) on d.qdot_damped_rad_s, weighted by the push d.f_perp_N from 0 at
+// release_threshold_N to 1 at door_contact_threshold_N. f_c of another size than tau: none.
+void addDoorFrictionCompensation(const ControllerConfig& c, ControllerData& d);
 // The reference of this tick into d.ref: the door's leaf (engaged door) or the path.
 void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d);
 
