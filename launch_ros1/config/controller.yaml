@@ -109,6 +109,8 @@ door_force_limit_N: 5.0             # ... at most this (the arm's friction and i
 door_force_filter_s: 0.02           # ... on f_perp - f_law low-passed (unfiltered it excites the elastic arm's joint modes)
 door_friction_coulomb_Nm: [0.24, 0.24, 0.16, 0.16, 0.08, 0.04, 0.04]  # the impedance door's motor friction compensation: 80 % of sim.yaml's (ASSUMPTION, as K; at most the true friction: passive)
 door_friction_speed_rad_s: 0.01     # ... ramping in up to this joint speed (0 at rest: no dither)
+                                    #   (the four door_force_* / door_friction_coulomb_Nm DIFFER from the header's 0 / none:
+                                    #   they act on the impedance door only, the elastic iiwa's; docs/controller.md, "Doors")
 map_margin_m: -1.0                  # s-margin of the reachability lookup; < 0: the map's own
 
 # Speed and separation monitoring against the user's hand (/hwall/user; in the simulated rig

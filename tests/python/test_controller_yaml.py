@@ -39,6 +39,10 @@ DIFFERS: dict[str, str] = {
     "path_lead_slow_m": _ELASTIC,
     "path_lead_stop_m": _ELASTIC,
     "door_impedance": _ELASTIC,
+    "door_force_gain": _ELASTIC,
+    "door_force_limit_N": _ELASTIC,
+    "door_force_filter_s": _ELASTIC,
+    "door_friction_coulomb_Nm": _ELASTIC,
     "observer.onset_gain_per_s": "the observer's onset channel: on for the demo (docs/controller.md, 'Contact onset'); "
     "off in the header, so that the unit tests' and the golden replay's contact timing is the main estimate's alone",
 }
