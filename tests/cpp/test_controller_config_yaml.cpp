@@ -49,6 +49,13 @@ TEST(ControllerConfigYaml, TheDemosFileIsTheHeadersDefaults) {
   loaded.path_lead_slow_m = rigid.path_lead_slow_m;
   loaded.path_lead_stop_m = rigid.path_lead_stop_m;
   loaded.door_impedance = rigid.door_impedance;
+  // The impedance door's friction compensation and force loop (the elastic iiwa's door only).
+  EXPECT_EQ(loaded.door_friction_coulomb_Nm.size(), 7);
+  EXPECT_GT(loaded.door_force_gain, 0.0);
+  loaded.door_force_gain = rigid.door_force_gain;
+  loaded.door_force_limit_N = rigid.door_force_limit_N;
+  loaded.door_force_filter_s = rigid.door_force_filter_s;
+  loaded.door_friction_coulomb_Nm = rigid.door_friction_coulomb_Nm;
   EXPECT_EQ(fieldsText(loaded), fieldsText(ControllerConfig{}));
 }
 
