@@ -15,6 +15,8 @@
 // with the true palm >= 0.3 m ahead of the head, horizontally):
 //   tracker_ms_per_frame_p99 / _median   CPU time of Tracker::update (this thread, one core,
 //                                        640 x 480), over all frames
+//   tracker_stage_ms_<stage>             each stage's CPU time (TrackerOutput::times), p99 and
+//                                        median over all frames
 //   palm_rms_mm, head_rms_mm             published (filtered) vs true, frames with confidence > 0
 //   palm_velocity_rms_mps                published palm velocity vs the true one
 //   palm_contact_error_mm                max over users of the published palm's error at the
@@ -61,6 +63,7 @@ double threadCpu_s() {
 
 struct Figures {
   std::vector<double> cpu_ms;
+  std::map<std::string, std::vector<double>> stage_ms;  // per stage, every frame
   double palm_sq = 0, head_sq = 0, vel_sq = 0, raw_palm_sq = 0, raw_head_sq = 0, held_sq = 0;
   long tracked = 0, raw = 0, window = 0, in_view = 0, lost_in_view = 0, frames = 0, held = 0;
   double contact_max_mm = 0.0;
@@ -115,6 +118,11 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
     const tr::TrackerOutput& out = tracker.update(in);
     f.cpu_ms.push_back(1e3 * (threadCpu_s() - cpu0));
     ++f.frames;
+    const tr::StageTimes& st = out.times;
+    for (const auto& [name, ms] : {std::pair<const char*, double>{"check", st.check_ms}, {"voxels", st.voxels_ms},
+                                   {"self_filter", st.self_filter_ms}, {"cluster", st.cluster_ms}, {"user", st.user_ms},
+                                   {"hand", st.hand_ms}, {"head", st.head_ms}, {"kalman", st.kalman_ms}})
+      f.stage_ms[name].push_back(ms);
 
     const hs::UserTruth& truth = loop.user().truth();
     const Eigen::Vector3d palm = X_BaseWorld * truth.X_WorldPalm.translation();
@@ -130,19 +138,29 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
       ++f.contacts;
       f.contact_max_mm = std::max(f.contact_max_mm, 1e3 * (out.p_BasePalm_m - palm).norm());
     }
-    if (std::getenv("HWALL_TRACKER_TRACE") && (out_reaching || first_touch))
-      std::printf("# trace t %.3f %s conf %.2f err %.0f mm cpu %.1f ms | valid %zu crop %zu floor %zu vox %zu robot %zu "
-                  "clusters %zu user %zu hand %zu | %s\n",
-                  truth.t_s, tr::toString(out.result), out.confidence, 1e3 * (out.p_BasePalm_m - palm).norm(), f.cpu_ms.back(),
-                  out.counts.valid, out.counts.cropped, out.counts.after_floor, out.counts.voxels,
-                  out.counts.after_self_filter, out.counts.clusters, out.counts.user, out.counts.hand, out.diagnostic.c_str());
+    int palm_pixels = 0;
+    if (out_reaching || first_touch) {
+      const int id = palmPrimitiveId(world, camera, loop.user());
+      for (std::size_t i = 0; i < cloud.points.size(); ++i)
+        palm_pixels += camera.hitId()[i] == id && std::isfinite(cloud.points[i].z()) ? 1 : 0;
+    }
+    if (std::getenv("HWALL_TRACKER_TRACE") && (out_reaching || first_touch)) {
+      // The true and the measured palm in the panel's frame (z: out of the board's user face).
+      const Eigen::Isometry3d X_PanelBase = shapes.linkPose(in.q_rad, "panel").inverse();
+      const Eigen::Vector3d p_PanelPalm = X_PanelBase * palm, p_PanelMeasured = X_PanelBase * out.p_BasePalmMeasured_m;
+      std::printf("# trace u %d t %.3f %s%s conf %.2f err %.0f mm cpu %.1f ms | palm_px %d palm@panel (%.0f %.0f %.0f) "
+                  "meas@panel (%.0f %.0f %.0f) mm | valid %zu crop %zu floor %zu vox %zu robot %zu clusters %zu user %zu "
+                  "hand %zu | %s\n",
+                  f.users, truth.t_s, tr::toString(out.result), first_touch ? " FIRST_TOUCH" : "", out.confidence,
+                  1e3 * (out.p_BasePalm_m - palm).norm(), f.cpu_ms.back(), palm_pixels, 1e3 * p_PanelPalm.x(),
+                  1e3 * p_PanelPalm.y(), 1e3 * p_PanelPalm.z(), 1e3 * p_PanelMeasured.x(), 1e3 * p_PanelMeasured.y(),
+                  1e3 * p_PanelMeasured.z(), out.counts.valid, out.counts.cropped, out.counts.after_floor,
+                  out.counts.voxels, out.counts.after_self_filter, out.counts.clusters, out.counts.user, out.counts.hand,
+                  out.diagnostic.c_str());
+    }
     if (out_reaching) {
       ++f.window;
       ++f.results[tr::toString(out.result)];
-      const int id = palmPrimitiveId(world, camera, loop.user());
-      int palm_pixels = 0;
-      for (std::size_t i = 0; i < cloud.points.size(); ++i)
-        palm_pixels += camera.hitId()[i] == id && std::isfinite(cloud.points[i].z()) ? 1 : 0;
       if (palm_pixels >= 20) {
         ++f.in_view;
         f.lost_in_view += out.confidence > 0.0 ? 0 : 1;
@@ -178,6 +196,7 @@ double percentile(std::vector<double> v, double q) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress lines as they come (the run takes minutes)
   hs::PopulationParams params;
   params.count = 10;
   params.seed = 13;
@@ -219,6 +238,9 @@ int main(int argc, char** argv) {
                 "with other builds: CPU time, not wall; target <= 5)\n",
                 percentile(f.cpu_ms, 0.99), f.frames);
     std::printf("tracker_ms_per_frame_median: %.2f\n", percentile(f.cpu_ms, 0.5));
+    for (const char* name : {"check", "voxels", "self_filter", "cluster", "user", "hand", "head", "kalman"})
+      std::printf("tracker_stage_ms_%s: %.2f   (p99; median %.2f)\n", name, percentile(f.stage_ms[name], 0.99),
+                  percentile(f.stage_ms[name], 0.5));
     std::printf("palm_rms_mm: %.1f   (published vs true, %ld of %ld hand-out frames with confidence > 0; target <= 10)\n",
                 1e3 * rms(f.palm_sq, f.tracked), f.tracked, f.window);
     std::printf("palm_contact_error_mm: %.1f   (max over the %d users whose palm touched the board, at the first "

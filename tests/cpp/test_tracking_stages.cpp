@@ -4,8 +4,13 @@
 // the voxels, the robot self-filter (against the URDF posed at the joints), the clusters, the
 // user's choice, the hand (with the back-of-hand bias) and the head, and the Kalman filter.
 #include <gtest/gtest.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "hwall/model/robot_model.hpp"
@@ -139,6 +144,63 @@ TEST(TrackingVoxels, OneCentroidPerOccupiedVoxel) {
   for (const auto& p : cloud.points) mean_in += p.getVector3fMap().cast<double>();
   for (const auto& p : out.points) mean_out += p.getVector3fMap().cast<double>();
   EXPECT_LT((mean_in / cloud.size() - mean_out / out.size()).norm(), 0.003);
+}
+
+// The voxels' centroids sorted by their voxel (a centroid lies in its voxel), for comparing
+// two downsamplings.
+std::vector<Eigen::Vector3f> sortedPoints(const Cloud& c, float voxel_m) {
+  std::vector<std::pair<std::uint64_t, Eigen::Vector3f>> keyed;
+  for (const auto& p : c.points) keyed.emplace_back(detail::cellKey(p.getVector3fMap(), 1.0f / voxel_m), p.getVector3fMap());
+  std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Eigen::Vector3f> out;
+  for (const auto& k : keyed) out.push_back(k.second);
+  return out;
+}
+
+// The one-pass crop, floor and voxels the tracker runs give the voxels of the three stages
+// in turn, and downsampleVoxels gives PCL VoxelGrid's: on a person in front of the robot seen
+// by the simulated Kinect (noise on).
+TEST(TrackingVoxels, TheOnePassCropFloorAndVoxelsAreTheStagesInTurnAndPclsVoxelGrid) {
+  const RobotShapes robot = RobotShapes::fromUrdfFile(ht::rigUrdfPath(), ht::iiwaJointNames());
+  std::vector<hs::RayPrimitive> prims;
+  ht::addFloor(prims);
+  ht::addRobot(robot, ht::homeJoints(), prims);
+  ht::addPerson(ht::PersonSpec{}, prims);
+  hs::DepthCamera camera;
+  hs::DepthCloud frame;
+  camera.render(prims, frame);
+  TrackerParams p;
+  const UserVolume volume = UserVolume::fromParams(p);
+  const CloudView view = ht::viewOf(frame, 0.0);
+  Cloud cropped;
+  cropToUserVolume(view, ht::X_BaseCamera(camera), volume, cropped);
+  const std::optional<FloorPlane> floor = fitFloor(cropped, p);
+  ASSERT_TRUE(floor);
+  const std::size_t in_volume = cropped.size();
+  removeFloor(*floor, p.floor_distance_m, cropped);
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setInputCloud(Cloud::ConstPtr(&cropped, [](const Cloud*) {}));
+  grid.setLeafSize(0.012f, 0.012f, 0.012f);
+  Cloud pcl_voxels, ours, one_pass;
+  grid.filter(pcl_voxels);
+  downsampleVoxels(cropped, 0.012, ours);
+  VoxelAccumulator acc;
+  std::size_t counted = 0;
+  const std::size_t kept = cropFloorVoxels(view, ht::X_BaseCamera(camera), volume, floor, p.floor_distance_m, 0.012, acc, &counted);
+  acc.centroids(one_pass);
+  EXPECT_EQ(counted, in_volume);
+  EXPECT_EQ(kept, cropped.size());
+  ASSERT_GT(pcl_voxels.size(), 3000u);
+  const std::vector<Eigen::Vector3f> a = sortedPoints(pcl_voxels, 0.012f), b = sortedPoints(ours, 0.012f),
+                                     c = sortedPoints(one_pass, 0.012f);
+  ASSERT_EQ(b.size(), a.size());
+  ASSERT_EQ(c.size(), a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_LT((a[k] - b[k]).norm(), 1e-5f) << k;
+    EXPECT_LT((a[k] - c[k]).norm(), 1e-5f) << k;
+  }
+  // Without a floor, the one pass keeps every point of the volume.
+  EXPECT_EQ(cropFloorVoxels(view, ht::X_BaseCamera(camera), volume, std::nullopt, p.floor_distance_m, 0.012, acc), in_volume);
 }
 
 TEST(TrackingRobotShapes, PosesTheUrdfsLinksAsTheControllersModel) {
@@ -310,6 +372,56 @@ TEST(TrackingClusters, SeparatesObjectsFartherApartThanTheTolerance) {
   EXPECT_EQ(clusters[1].indices.size(), 6u * 6u * 6u);
   EXPECT_NEAR(clusters[0].centroid.x(), 1.1f, 1e-3f);
   EXPECT_NEAR(clusters[0].height_m(), 0.2f, 1e-3f);
+}
+
+// The clusters are single-linkage components at the tolerance, exactly PCL
+// EuclideanClusterExtraction's partition: random blobs and chains, some joined by a bridge of
+// points just under the tolerance apart, some split by a gap just over it.
+TEST(TrackingClusters, ThePartitionOfPclsEuclideanClusterExtraction) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    Cloud cloud;
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int blob = 0; blob < 12; ++blob) {
+      const Eigen::Vector3f centre(1.5f * u(rng), 1.5f * u(rng), 0.8f * u(rng));
+      const float r = 0.03f + 0.1f * std::abs(u(rng));
+      const int count = 30 + static_cast<int>(200 * std::abs(u(rng)));
+      for (int k = 0; k < count; ++k)
+        cloud.points.emplace_back(centre.x() + r * u(rng), centre.y() + r * u(rng), centre.z() + r * u(rng));
+    }
+    // Chains of points spaced just under and just over the tolerance.
+    for (const float step : {0.038f, 0.042f}) {
+      const Eigen::Vector3f a(u(rng), u(rng), u(rng)), dir = Eigen::Vector3f(u(rng), u(rng), u(rng)).normalized();
+      for (int k = 0; k < 40; ++k) cloud.points.emplace_back(a.x() + k * step * dir.x(), a.y() + k * step * dir.y(), a.z() + k * step * dir.z());
+    }
+    cloud.width = static_cast<std::uint32_t>(cloud.size());
+    cloud.height = 1;
+    const double tol = 0.04;
+    const int min_points = trial % 2 == 0 ? 1 : 20;
+    const std::vector<ClusterInfo> ours = clusterPoints(cloud, tol, min_points);
+    pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+    const Cloud::ConstPtr input(&cloud, [](const Cloud*) {});
+    tree->setInputCloud(input);
+    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+    ec.setClusterTolerance(tol);
+    ec.setMinClusterSize(min_points);
+    ec.setMaxClusterSize(std::numeric_limits<int>::max());
+    ec.setSearchMethod(tree);
+    ec.setInputCloud(input);
+    std::vector<pcl::PointIndices> theirs;
+    ec.extract(theirs);
+    ASSERT_EQ(ours.size(), theirs.size()) << "trial " << trial;
+    // Same sets: each of ours, sorted, is one of theirs.
+    std::vector<std::vector<int>> a, b;
+    for (const ClusterInfo& c : ours) a.push_back(c.indices);
+    for (const pcl::PointIndices& c : theirs) b.push_back(c.indices);
+    for (auto& v : a) std::sort(v.begin(), v.end());
+    for (auto& v : b) std::sort(v.begin(), v.end());
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    EXPECT_EQ(a, b) << "trial " << trial;
+    for (std::size_t k = 1; k < ours.size(); ++k) EXPECT_GE(ours[k - 1].indices.size(), ours[k].indices.size());
+  }
 }
 
 TEST(TrackingChooseUser, OnePersonIsTheUserTwoAreRefusedAndAStrangerIsNotTheTrack) {

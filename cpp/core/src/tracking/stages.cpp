@@ -1,9 +1,6 @@
 #include "hwall/tracking/stages.hpp"
 
 #include <pcl/ModelCoefficients.h>
-#include <pcl/filters/voxel_grid.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
 #include <Eigen/Eigenvalues>
@@ -12,15 +9,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 
 namespace hwall::tracking {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// A non-owning pointer for PCL's shared-pointer inputs.
-Cloud::ConstPtr view(const Cloud& cloud) { return Cloud::ConstPtr(&cloud, [](const Cloud*) {}); }
 
 Eigen::Vector3f point(const Cloud& cloud, int i) { return cloud.points[static_cast<std::size_t>(i)].getVector3fMap(); }
 
@@ -222,26 +217,21 @@ void removeFloor(const FloorPlane& floor, double floor_distance_m, Cloud& cloud)
   compact(cloud, k);
 }
 
-void downsampleVoxels(const Cloud& in, double voxel_m, Cloud& out) {
-  if (in.points.empty()) {
-    compact(out, 0);
-    return;
-  }
-  pcl::VoxelGrid<pcl::PointXYZ> grid;
-  grid.setInputCloud(view(in));
-  const float leaf = static_cast<float>(voxel_m);
-  grid.setLeafSize(leaf, leaf, leaf);
-  grid.filter(out);
-}
-
 std::size_t removeRobotPoints(const std::vector<PosedShape>& shapes, const std::optional<FrontOfBoard>& keep,
                               Cloud& cloud) {
+  // The box around every shape's bounding sphere: most of the user's points are outside it.
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity()), hi = -lo;
+  for (const PosedShape& s : shapes) {
+    lo = lo.cwiseMin(s.p_BaseCentre_m - Eigen::Vector3f::Constant(s.bound_radius_m));
+    hi = hi.cwiseMax(s.p_BaseCentre_m + Eigen::Vector3f::Constant(s.bound_radius_m));
+  }
   std::size_t k = 0;
   const std::size_t n = cloud.points.size();
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
     bool robot = false;
-    if (!(keep && keep->contains(p))) {
+    const bool near = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+    if (near && !(keep && keep->contains(p))) {
       for (const PosedShape& s : shapes) {
         if (s.contains(p)) {
           robot = true;
@@ -253,40 +243,6 @@ std::size_t removeRobotPoints(const std::vector<PosedShape>& shapes, const std::
   }
   compact(cloud, k);
   return n - k;
-}
-
-std::vector<ClusterInfo> clusterPoints(const Cloud& cloud, double tolerance_m, int min_points) {
-  std::vector<ClusterInfo> out;
-  if (cloud.points.empty()) return out;
-  const Cloud::ConstPtr input = view(cloud);
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-  tree->setInputCloud(input);
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-  ec.setClusterTolerance(tolerance_m);
-  ec.setMinClusterSize(std::max(1, min_points));
-  ec.setMaxClusterSize(std::numeric_limits<int>::max());
-  ec.setSearchMethod(tree);
-  ec.setInputCloud(input);
-  std::vector<pcl::PointIndices> clusters;
-  ec.extract(clusters);
-  out.reserve(clusters.size());
-  for (pcl::PointIndices& c : clusters) {
-    ClusterInfo info;
-    info.indices = std::move(c.indices);
-    info.min_m = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
-    info.max_m = -info.min_m;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int i : info.indices) {
-      const Eigen::Vector3f p = point(cloud, i);
-      sum += p.cast<double>();
-      info.min_m = info.min_m.cwiseMin(p);
-      info.max_m = info.max_m.cwiseMax(p);
-    }
-    info.centroid = (sum / static_cast<double>(info.indices.size())).cast<float>();
-    out.push_back(std::move(info));
-  }
-  std::sort(out.begin(), out.end(), [](const ClusterInfo& a, const ClusterInfo& b) { return a.indices.size() > b.indices.size(); });
-  return out;
 }
 
 Eigen::Vector3f topPoint(const Cloud& cloud, const std::vector<int>& indices) {

@@ -1,5 +1,7 @@
 #include "hwall/tracking/tracker.hpp"
 
+#include <time.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -19,6 +21,23 @@ bool poseMoved(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   const double angle = Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
   return (a.translation() - b.translation()).norm() > 0.01 || angle > 0.5 * 3.14159265358979323846 / 180.0;
 }
+
+// This thread's CPU time (ms): the stage times.
+double cpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e3 * static_cast<double>(ts.tv_sec) + 1e-6 * static_cast<double>(ts.tv_nsec);
+}
+
+// Adds the time since the last lap to `slot`.
+struct Laps {
+  double last = cpuMs();
+  void lap(double& slot) {
+    const double now = cpuMs();
+    slot += now - last;
+    last = now;
+  }
+};
 
 }  // namespace
 
@@ -56,6 +75,8 @@ const TrackerOutput& Tracker::reject(TrackResult result, std::string diagnostic,
 
 const TrackerOutput& Tracker::update(const TrackerInput& in) {
   out_.counts = StageCounts{};
+  out_.times = StageTimes{};
+  Laps laps;
   user_cloud_.clear();
   const double stamp = in.cloud.stamp_s;
   std::string why;
@@ -77,27 +98,32 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
     return reject(TrackResult::kStaleJoints, line, stamp);
   }
 
-  // Crop, floor, voxels, robot.
-  cropToUserVolume(in.cloud, in.X_BaseCamera, volume_, cropped_);
-  out_.counts.cropped = cropped_.size();
+  laps.lap(out_.times.check_ms);
+
+  // Crop, floor, voxels: one pass over the image once the floor is known; until then (the
+  // first frames, or the camera moved) the cropped points are gathered for the floor's fit.
   if (floor_ && poseMoved(X_BaseCamera_floor_, in.X_BaseCamera)) floor_.reset();  // the camera moved: refit
   if (!floor_) {
+    cropToUserVolume(in.cloud, in.X_BaseCamera, volume_, cropped_);
     floor_ = fitFloor(cropped_, params_);
     X_BaseCamera_floor_ = in.X_BaseCamera;
   }
-  if (floor_) removeFloor(*floor_, params_.floor_distance_m, cropped_);
-  out_.counts.after_floor = cropped_.size();
-  downsampleVoxels(cropped_, params_.voxel_m, voxels_);
+  out_.counts.after_floor = cropFloorVoxels(in.cloud, in.X_BaseCamera, volume_, floor_, params_.floor_distance_m,
+                                            params_.voxel_m, voxel_sums_, &out_.counts.cropped);
+  voxel_sums_.centroids(voxels_);
   out_.counts.voxels = voxels_.size();
+  laps.lap(out_.times.voxels_ms);
   robot_.pose(in.q_rad, params_.self_filter_padding_m, shapes_);
   removeRobotPoints(shapes_, robot_.frontOfBoard(in.q_rad, params_.board_front_margin_m), voxels_);
   out_.counts.after_self_filter = voxels_.size();
+  laps.lap(out_.times.self_filter_ms);
 
   // The user.
   const bool live = stamp - last_accept_s_ <= params_.track_timeout_s && palm_kf_.initialised();
   const std::vector<ClusterInfo> clusters =
       clusterPoints(voxels_, params_.cluster_tolerance_m, params_.cluster_min_points);
   out_.counts.clusters = clusters.size();
+  laps.lap(out_.times.cluster_ms);
   std::optional<Eigen::Vector3f> head_track;
   if (live && head_kf_.initialised()) head_track = head_kf_.positionAt(stamp).cast<float>();
   const TrackResult user_ok = chooseUser(voxels_, clusters, params_, head_track, user_indices_, why);
@@ -107,15 +133,18 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   for (int i : user_indices_) user_cloud_.points.push_back(voxels_.points[static_cast<std::size_t>(i)]);
   user_cloud_.width = static_cast<std::uint32_t>(user_cloud_.points.size());
   user_cloud_.height = 1;
+  laps.lap(out_.times.user_ms);
 
   const Eigen::Vector3f p_BaseCamera = in.X_BaseCamera.translation().cast<float>();
   const Eigen::Vector3f top = topPoint(voxels_, user_indices_);
   HandMeasurement hand;
   const TrackResult hand_ok = findHand(voxels_, user_indices_, top, p_BaseCamera, params_, hand, why);
   out_.counts.hand = hand.indices.size();
+  laps.lap(out_.times.hand_ms);
   Eigen::Vector3f head;
   const std::optional<Eigen::Vector3f> near = head_track ? head_track : std::optional<Eigen::Vector3f>(top);
   const bool head_ok = findHead(voxels_, user_indices_, hand.indices, near, p_BaseCamera, params_, head);
+  laps.lap(out_.times.head_ms);
   if (!live) {
     palm_kf_.reset();
     head_kf_.reset();
@@ -153,6 +182,7 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   const double points = std::min(1.0, static_cast<double>(hand.face_points) / params_.hand_full_points);
   const double warm = std::min(1.0, static_cast<double>(updates_) / params_.warmup_updates);
   out_.confidence = std::clamp(points * warm, 0.0, 1.0);
+  laps.lap(out_.times.kalman_ms);
   return out_;
 }
 

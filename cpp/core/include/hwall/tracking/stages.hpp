@@ -1,7 +1,7 @@
 // The tracker's stages, each a function of its own with its own tests (tests/cpp/
 // test_tracking_stages.cpp). Tracker (tracker.hpp) runs them in this order:
-//   checkCloud -> cropToUserVolume -> removeFloor -> downsampleVoxels -> removeRobotPoints
-//   -> clusterPoints -> chooseUser -> findHand -> findHead -> (Kalman, tracker.hpp)
+//   checkCloud -> cropFloorVoxels (= cropToUserVolume -> removeFloor -> downsampleVoxels in one
+//   pass; fitFloor on the cropped points until a floor is found) -> removeRobotPoints -> clusterPoints -> chooseUser -> findHand -> findHead -> (Kalman, tracker.hpp)
 // The cloud is organised, in the camera's optical frame; from the crop on, points are in the
 // robot base frame (iiwa_link_0). PCL (pcl::PointCloud<pcl::PointXYZ>) from the crop on.
 #pragma once
@@ -13,10 +13,12 @@
 #include <Eigen/Geometry>
 
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "hwall/tracking/grid_index.hpp"
 #include "hwall/tracking/robot_shapes.hpp"
 #include "hwall/tracking/tracker_params.hpp"
 
@@ -88,15 +90,58 @@ std::optional<FloorPlane> fitFloor(const Cloud& cloud, const TrackerParams& para
 // Stage 2b: removes the points less than floor_distance_m above the plane (and all below it).
 void removeFloor(const FloorPlane& floor, double floor_distance_m, Cloud& cloud);
 
-// Stage 3: voxel-grid downsampling (PCL VoxelGrid: the centroid of each occupied voxel).
+// Stage 3: voxel-grid downsampling: the centroid of each occupied voxel, the voxels being
+// floor(p / voxel_m) per axis (PCL VoxelGrid's partition and centroids; a hash of the occupied
+// voxels instead of VoxelGrid's sort of every point's index). The accumulator keeps its memory
+// from frame to frame.
+class VoxelAccumulator {
+ public:
+  void reset(double voxel_m);
+  void add(const Eigen::Vector3f& p_Base_m) {
+    const std::uint64_t key = detail::cellKey(p_Base_m, inverse_voxel_);
+    if (key != last_key_) {  // the pixels of an image row often fall in the voxel of the last one
+      last_key_ = key;
+      last_ = grid_.insert(key);
+      if (static_cast<std::size_t>(last_) == sums_.size()) sums_.emplace_back(Eigen::Vector4f::Zero());
+    }
+    sums_[static_cast<std::size_t>(last_)] += Eigen::Vector4f(p_Base_m.x(), p_Base_m.y(), p_Base_m.z(), 1.0f);
+    ++points_;
+  }
+  std::size_t points() const { return points_; }
+  std::size_t voxels() const { return sums_.size(); }
+  // Each occupied voxel's centroid, in the order the voxels were first met.
+  void centroids(Cloud& out) const;
+
+ private:
+  detail::GridIndex grid_;
+  std::vector<Eigen::Vector4f> sums_;  // x, y, z sums and the count
+  float inverse_voxel_ = 1.0f;
+  std::uint64_t last_key_ = detail::GridIndex::kEmpty;
+  int last_ = -1;
+  std::size_t points_ = 0;
+};
 void downsampleVoxels(const Cloud& in, double voxel_m, Cloud& out);
+
+// Stages 1 to 3 in one pass over the organised cloud, as the tracker runs them: each valid
+// pixel into the base frame, kept if it lies in `volume` and (given a floor) at least
+// floor_distance_m above it, and added to its voxel (`voxels`, reset to voxel_m here). No
+// cloud in between: one transform per valid pixel, one hash look-up per voxel change. The
+// same voxels as cropToUserVolume, removeFloor and downsampleVoxels in turn. Returns the
+// points kept (in the volume and above the floor); *in_volume (if given): those in the volume.
+std::size_t cropFloorVoxels(const CloudView& cloud, const Eigen::Isometry3d& X_BaseCamera, const UserVolume& volume,
+                            const std::optional<FloorPlane>& floor, double floor_distance_m, double voxel_m,
+                            VoxelAccumulator& voxels, std::size_t* in_volume = nullptr);
 
 // Stage 4: removes the points inside any posed shape (RobotShapes::pose, padded), except those
 // in front of the board (`keep`, RobotShapes::frontOfBoard). Returns how many were removed.
 std::size_t removeRobotPoints(const std::vector<PosedShape>& shapes, const std::optional<FrontOfBoard>& keep,
                               Cloud& cloud);
 
-// Stage 5: Euclidean clusters (PCL EuclideanClusterExtraction), biggest first.
+// Stage 5: Euclidean clusters, biggest first: the connected components of the graph linking
+// points at most tolerance_m apart (single linkage: PCL EuclideanClusterExtraction's
+// partition), found by union-find over a grid of tolerance_m cells (a point's neighbours lie
+// in its cell and the 26 around it) instead of a kd-tree radius search per point; a cell pair
+// already joined costs one look-up.
 struct ClusterInfo {
   std::vector<int> indices;
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();

@@ -42,6 +42,13 @@ struct StageCounts {
   std::size_t clusters = 0, user = 0, hand = 0;
 };
 
+// CPU time of each stage in this frame (this thread's clock, ms): for the benchmark's
+// per-stage figures. A stage not reached is 0.
+struct StageTimes {
+  double check_ms = 0, voxels_ms = 0, self_filter_ms = 0, cluster_ms = 0, user_ms = 0, hand_ms = 0, head_ms = 0,
+         kalman_ms = 0;
+};
+
 struct TrackerOutput {
   TrackResult result = TrackResult::kNoUser;
   std::string diagnostic;          // empty when tracked
@@ -59,6 +66,7 @@ struct TrackerOutput {
   Eigen::Vector3d p_BasePalmMeasured_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d p_BaseHeadMeasured_m = Eigen::Vector3d::Zero();
   StageCounts counts;
+  StageTimes times;
 };
 
 class Tracker {
@@ -90,6 +98,7 @@ class Tracker {
   TrackerOutput out_;
   // Buffers reused frame to frame.
   Cloud cropped_, voxels_, user_cloud_;
+  VoxelAccumulator voxel_sums_;
   std::vector<PosedShape> shapes_;
   std::vector<int> user_indices_;
 };
