@@ -24,8 +24,9 @@ voxel_m: 0.012      # 0.002 .. 0.05 m: voxel-grid leaf size
 cluster_tolerance_m: 0.04       # 0.005 .. 0.2 m: Euclidean clustering distance (> voxel_m)
 cluster_min_points: 20         # 1 .. 100000 points: smaller clusters are dropped
 person_min_points: 400        # 10 .. 1000000 points: a person's cluster at least this big
-person_min_height_m: 0.9        # 0.2 .. 2.5 m: a person's cluster at least this tall
+person_min_height_m: 0.6        # 0.2 .. 2.5 m: a person's cluster at least this tall
 user_merge_radius_m: 1.0        # 0.0 .. 2.0 m: small clusters this close (horizontal) to the top join the user
+person_separation_m: 0.1        # 0.0 .. 1.5 m: person-like clusters whose footprints come this close are one person
 head_radius_m: 0.10       # 0.05 .. 0.2 m: head sphere radius
 head_cap_m: 0.15       # 0.03 .. 0.4 m: top of the user fitted as the head
 reach_min_m: 0.25       # 0.0 .. 1.0 m: a reaching hand is this far ahead of the head (horizontal)

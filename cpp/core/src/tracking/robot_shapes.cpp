@@ -183,6 +183,7 @@ std::optional<FrontOfBoard> RobotShapes::frontOfBoard(const Eigen::VectorXd& q_r
   f.X_BoardBase = (linkPose(q_rad, board_link) * box.X_LinkShape).inverse().cast<float>();
   f.half_m = box.half_m.head<2>().cast<float>();
   f.front_m = static_cast<float>(box.half_m.z() + margin_m);
+  f.face_m = static_cast<float>(box.half_m.z());
   return f;
 }
 

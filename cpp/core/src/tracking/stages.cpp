@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <numeric>
 
 namespace hwall::tracking {
 
@@ -268,12 +269,53 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
   std::vector<std::size_t> persons;
   std::vector<Eigen::Vector3f> tops;
   std::string far;
+  auto height = [](const ClusterInfo& info) { return info.height_m(); };
+  auto personLike = [&](const ClusterInfo& info) {
+    return static_cast<int>(info.indices.size()) >= params.person_min_points && height(info) >= params.person_min_height_m;
+  };
+  // The person-like clusters, highest top first; one whose footprint (its occupied cells of
+  // person_separation_m on the floor plane) touches a higher one's (8-neighbourhood) is a part
+  // of that person: the robot's arm in front of the user cuts the user's cluster in two.
+  std::vector<std::size_t> candidates;
+  std::vector<Eigen::Vector3f> candidate_tops;
   for (std::size_t c = 0; c < clusters.size(); ++c) {
-    const ClusterInfo& info = clusters[c];
-    if (static_cast<int>(info.indices.size()) < params.person_min_points || info.height_m() < params.person_min_height_m)
-      continue;
-    persons.push_back(c);
-    tops.push_back(topPoint(cloud, info.indices));
+    if (!personLike(clusters[c])) continue;
+    candidates.push_back(c);
+    candidate_tops.push_back(topPoint(cloud, clusters[c].indices));
+  }
+  std::vector<std::size_t> order(candidates.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return candidate_tops[a].z() > candidate_tops[b].z(); });
+  const float inverse_cell = static_cast<float>(1.0 / std::max(1e-3, params.person_separation_m));
+  auto footprintKey = [&](const Eigen::Vector3f& p, int dx, int dy) {
+    return detail::packCell(static_cast<std::int64_t>(std::floor(p.x() * inverse_cell)) + dx,
+                            static_cast<std::int64_t>(std::floor(p.y() * inverse_cell)) + dy, 0);
+  };
+  std::vector<detail::GridIndex> footprints;  // per person, the cells of its parts
+  std::vector<std::vector<std::size_t>> parts;  // per person, its clusters
+  for (std::size_t k : order) {
+    const ClusterInfo& info = clusters[candidates[k]];
+    std::size_t g = 0;
+    for (; g < persons.size(); ++g) {
+      bool touches = false;
+      for (int i : info.indices) {
+        const Eigen::Vector3f p = point(cloud, i);
+        for (int dx = -1; dx <= 1 && !touches; ++dx)
+          for (int dy = -1; dy <= 1 && !touches; ++dy) touches = footprints[g].find(footprintKey(p, dx, dy)) >= 0;
+        if (touches) break;
+      }
+      if (touches && params.person_separation_m > 0.0) break;
+    }
+    if (g == persons.size()) {
+      persons.push_back(candidates[k]);
+      tops.push_back(candidate_tops[k]);
+      parts.emplace_back();
+      footprints.emplace_back();
+      footprints.back().clear(256);
+    }
+    parts[g].push_back(candidates[k]);
+    for (int i : info.indices) footprints[g].insert(footprintKey(point(cloud, i), 0, 0));
   }
   // Continuity: with a live track, the one person must be where the track is (a stranger who
   // walked in as the user left is not the user). Two people are refused whatever the track.
@@ -287,7 +329,7 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
     const ClusterInfo* biggest = clusters.empty() ? nullptr : &clusters.front();
     diagnostic = "no person in the user volume: " + std::to_string(clusters.size()) + " clusters" +
                  (biggest ? fmt(", the biggest %.0f points and %.2f m tall", static_cast<double>(biggest->indices.size()),
-                                biggest->height_m())
+                                height(*biggest))
                           : std::string()) +
                  fmt(" (a person: >= %.0f points, >= %.2f m tall)", params.person_min_points, params.person_min_height_m) + far;
     return TrackResult::kNoUser;
@@ -298,15 +340,11 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
     diagnostic += " m: the tracker cannot tell whose hand to follow (one person in the volume)";
     return TrackResult::kTwoPeople;
   }
-  const ClusterInfo& person = clusters[persons.front()];
-  user_indices = person.indices;
+  for (std::size_t c : parts.front()) user_indices.insert(user_indices.end(), clusters[c].indices.begin(), clusters[c].indices.end());
   const Eigen::Vector2f top_xy = tops.front().head<2>();
   for (std::size_t c = 0; c < clusters.size(); ++c) {
-    if (c == persons.front()) continue;
     const ClusterInfo& info = clusters[c];
-    const bool person_like =
-        static_cast<int>(info.indices.size()) >= params.person_min_points && info.height_m() >= params.person_min_height_m;
-    if (!person_like && (info.centroid.head<2>() - top_xy).norm() <= params.user_merge_radius_m)
+    if (!personLike(info) && (info.centroid.head<2>() - top_xy).norm() <= params.user_merge_radius_m)
       user_indices.insert(user_indices.end(), info.indices.begin(), info.indices.end());
   }
   return TrackResult::kTracked;
@@ -314,7 +352,7 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
 
 TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, const Eigen::Vector3f& p_BaseHeadTop_m,
                      const Eigen::Vector3f& p_BaseCamera_m, const TrackerParams& params, HandMeasurement& hand,
-                     std::string& diagnostic) {
+                     std::string& diagnostic, const std::optional<FrontOfBoard>& board) {
   hand = HandMeasurement{};
   Eigen::Vector2f d = -p_BaseHeadTop_m.head<2>();  // toward the robot (the base's z axis)
   if (!(d.norm() > 1e-3f)) {
@@ -322,13 +360,35 @@ TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, c
     return TrackResult::kHandHidden;
   }
   d.normalize();
+  // At the board (enough of the user within hand_depth_m in front of its face, over its
+  // rectangle widened by hand_radius_m): the hand is the user's extremity toward the board's
+  // face, along its normal, not toward the robot's axis (a board held off to the side, a
+  // wrist nearer the axis than the palm).
+  if (board) {
+    const Eigen::Vector3f n_Base = board->X_BoardBase.linear().row(2).transpose();  // the face's normal (user side)
+    const float r = static_cast<float>(params.hand_radius_m);
+    int near_face = 0;
+    for (int i : user_indices) {
+      const Eigen::Vector3f q = board->X_BoardBase * point(cloud, i);
+      near_face += q.z() >= board->front_m && q.z() <= board->face_m + params.hand_depth_m &&
+                           std::abs(q.x()) <= board->half_m.x() + r &&
+                           std::abs(q.y()) <= board->half_m.y() + r
+                       ? 1
+                       : 0;
+    }
+    const Eigen::Vector2f toward = -n_Base.head<2>();
+    if (near_face >= params.hand_min_points && toward.norm() > 0.5f) {
+      d = toward.normalized();
+      hand.at_board = true;
+    }
+  }
   auto ahead = [&](const Eigen::Vector3f& p) { return (p - p_BaseHeadTop_m).head<2>().dot(d); };
   std::vector<float> s;
   s.reserve(user_indices.size());
   for (int i : user_indices) s.push_back(ahead(point(cloud, i)));
   const float reach = kthLargest(s, 3);
   hand.reach_m = reach;
-  if (reach < params.reach_min_m) {
+  if (reach < params.reach_min_m && !hand.at_board) {
     diagnostic = fmt("no reaching hand: the user's extremity toward the robot is %.2f m ahead of the head (< reach_min_m "
                      "%.2f m)",
                      reach, params.reach_min_m);

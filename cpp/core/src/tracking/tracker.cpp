@@ -114,7 +114,8 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   out_.counts.voxels = voxels_.size();
   laps.lap(out_.times.voxels_ms);
   robot_.pose(in.q_rad, params_.self_filter_padding_m, shapes_);
-  removeRobotPoints(shapes_, robot_.frontOfBoard(in.q_rad, params_.board_front_margin_m), voxels_);
+  const std::optional<FrontOfBoard> board = robot_.frontOfBoard(in.q_rad, params_.board_front_margin_m);
+  removeRobotPoints(shapes_, board, voxels_);
   out_.counts.after_self_filter = voxels_.size();
   laps.lap(out_.times.self_filter_ms);
 
@@ -138,7 +139,7 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   const Eigen::Vector3f p_BaseCamera = in.X_BaseCamera.translation().cast<float>();
   const Eigen::Vector3f top = topPoint(voxels_, user_indices_);
   HandMeasurement hand;
-  const TrackResult hand_ok = findHand(voxels_, user_indices_, top, p_BaseCamera, params_, hand, why);
+  const TrackResult hand_ok = findHand(voxels_, user_indices_, top, p_BaseCamera, params_, hand, why, board);
   out_.counts.hand = hand.indices.size();
   laps.lap(out_.times.hand_ms);
   Eigen::Vector3f head;

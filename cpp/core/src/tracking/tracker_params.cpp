@@ -37,6 +37,7 @@ std::vector<TrackerField> trackerFields(TrackerParams& p) {
       i("person_min_points", p.person_min_points, 10, 1000000, "points", "a person's cluster at least this big"),
       d("person_min_height_m", p.person_min_height_m, 0.2, 2.5, "m", "a person's cluster at least this tall"),
       d("user_merge_radius_m", p.user_merge_radius_m, 0.0, 2.0, "m", "small clusters this close (horizontal) to the top join the user"),
+      d("person_separation_m", p.person_separation_m, 0.0, 1.5, "m", "person-like clusters whose footprints come this close are one person"),
       d("head_radius_m", p.head_radius_m, 0.05, 0.2, "m", "head sphere radius"),
       d("head_cap_m", p.head_cap_m, 0.03, 0.4, "m", "top of the user fitted as the head"),
       d("reach_min_m", p.reach_min_m, 0.0, 1.0, "m", "a reaching hand is this far ahead of the head (horizontal)"),

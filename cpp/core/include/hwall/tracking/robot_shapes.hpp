@@ -43,6 +43,7 @@ struct FrontOfBoard {
   Eigen::Isometry3f X_BoardBase = Eigen::Isometry3f::Identity();  // base -> board link
   Eigen::Vector2f half_m = Eigen::Vector2f::Zero();
   float front_m = 0.0f;  // the prism starts at this board-frame z
+  float face_m = 0.0f;   // the board's user-side face (board-frame z)
   bool contains(const Eigen::Vector3f& p_Base_m) const {
     const Eigen::Vector3f q = X_BoardBase * p_Base_m;
     return q.z() >= front_m && std::abs(q.x()) <= half_m.x() && std::abs(q.y()) <= half_m.y();

@@ -156,6 +156,9 @@ std::vector<ClusterInfo> clusterPoints(const Cloud& cloud, double tolerance_m, i
 // (`p_BaseHeadTrack`), a person whose top lies farther than user_merge_radius_m from it is
 // not the user (continuity). Two or more people: kTwoPeople whatever the track (whose hand
 // would it be?); none: kNoUser (the diagnostic says how many, where, and why).
+// Person-like clusters whose footprints (occupied cells of person_separation_m on the floor
+// plane) touch a higher one's are parts of that person: the robot's arm in front of a user
+// cuts the user's cluster in two.
 TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clusters, const TrackerParams& params,
                        const std::optional<Eigen::Vector3f>& p_BaseHeadTrack, std::vector<int>& user_indices,
                        std::string& diagnostic);
@@ -171,11 +174,16 @@ struct HandMeasurement {
   bool back_seen = false;      // the camera saw the back of the hand (bias corrected)
   int face_points = 0;         // points of the face the palm was measured on
   float reach_m = 0.0f;        // extremity's horizontal distance ahead of the head
+  bool at_board = false;       // the hand was sought toward the board's face (`board` given and the user at it)
   std::vector<int> indices;    // the hand's points (into the cloud)
 };
+// With the `board` (RobotShapes::frontOfBoard) and at least hand_min_points of the user within
+// hand_depth_m in front of its face (over its rectangle widened by hand_radius_m), the hand is
+// the extremity toward the board's face (horizontally, against its normal) instead of toward
+// the base's z axis, and reach_min_m does not apply: the user is at the board.
 TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, const Eigen::Vector3f& p_BaseHeadTop_m,
                      const Eigen::Vector3f& p_BaseCamera_m, const TrackerParams& params, HandMeasurement& hand,
-                     std::string& diagnostic);
+                     std::string& diagnostic, const std::optional<FrontOfBoard>& board = std::nullopt);
 
 // Stage 8: the head: a sphere of head_radius_m fitted (Gauss-Newton, fixed radius) to the top
 // head_cap_m of the user, away from the hand. `near` (a track's prediction or the user's top)

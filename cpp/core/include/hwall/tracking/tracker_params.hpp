@@ -43,8 +43,13 @@ struct TrackerParams {
   // user_merge_radius_m (horizontal) of the person's top join the user (an arm cut off by the
   // robot in front of it).
   int person_min_points = 400;
-  double person_min_height_m = 0.9;
+  // 0.6 m: seen from behind the robot, the cart hides the legs; a 1.5 m user shows about 0.7 m.
+  double person_min_height_m = 0.6;
   double user_merge_radius_m = 1.0;
+  // Person-like clusters whose footprints on the floor plane come this close (their occupied
+  // cells of this size touch) are one person that the robot's arm, seen in front of it, cuts
+  // in two; two people stand farther apart. 0: every person-like cluster is a person.
+  double person_separation_m = 0.1;
   // Head: a sphere of head_radius_m fitted to the top head_cap_m of the user.
   double head_radius_m = 0.10;
   double head_cap_m = 0.15;
