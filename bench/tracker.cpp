@@ -148,6 +148,24 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
       // The true and the measured palm in the panel's frame (z: out of the board's user face).
       const Eigen::Isometry3d X_PanelBase = shapes.linkPose(in.q_rad, "panel").inverse();
       const Eigen::Vector3d p_PanelPalm = X_PanelBase * palm, p_PanelMeasured = X_PanelBase * out.p_BasePalmMeasured_m;
+      if (std::string(std::getenv("HWALL_TRACKER_TRACE")) == "2") {
+        // The palm's visible pixels in the panel's frame: mean and extent.
+        const int id = palmPrimitiveId(world, camera, loop.user());
+        Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo, mean = Eigen::Vector3d::Zero();
+        int k = 0;
+        for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+          if (camera.hitId()[i] != id || !std::isfinite(cloud.points[i].z())) continue;
+          const Eigen::Vector3d q = X_PanelBase * (X_BaseCamera * cloud.points[i].cast<double>());
+          lo = lo.cwiseMin(q);
+          hi = hi.cwiseMax(q);
+          mean += q;
+          ++k;
+        }
+        if (k > 0)
+          std::printf("# palm_px_panel mean (%.0f %.0f %.0f) lo (%.0f %.0f %.0f) hi (%.0f %.0f %.0f) mm\n", 1e3 * mean.x() / k,
+                      1e3 * mean.y() / k, 1e3 * mean.z() / k, 1e3 * lo.x(), 1e3 * lo.y(), 1e3 * lo.z(), 1e3 * hi.x(),
+                      1e3 * hi.y(), 1e3 * hi.z());
+      }
       std::printf("# trace u %d t %.3f %s%s conf %.2f err %.0f mm cpu %.1f ms | palm_px %d palm@panel (%.0f %.0f %.0f) "
                   "meas@panel (%.0f %.0f %.0f) mm | valid %zu crop %zu floor %zu vox %zu robot %zu clusters %zu user %zu "
                   "hand %zu | %s\n",

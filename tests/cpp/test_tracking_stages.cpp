@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <random>
 
 #include "hwall/model/robot_model.hpp"
@@ -468,6 +469,92 @@ UserView userOf(const hs::DepthCamera& camera, const hs::DepthCloud& frame, cons
   EXPECT_EQ(chooseUser(v.voxels, clusters, p, std::nullopt, v.user, why), TrackResult::kTracked) << why;
   v.p_BaseCamera = ht::X_BaseCamera(camera).translation().cast<float>();
   return v;
+}
+
+// Seen from behind the robot, the arm in front of the user cuts the user's cluster in two
+// person-like parts (each over a metre tall here): one person, not two; and the cart hides
+// a short user's legs: the 0.7 m of upper body the camera sees is a person.
+TEST(TrackingChooseUser, AUserCutInTwoByTheArmIsOnePersonAndAShortUsersUpperBodyIsAPerson) {
+  TrackerParams p;
+  Cloud cloud;
+  append(cloud, boxCloud({1.5f, -0.2f, -0.8f}, {1.7f, 0.2f, 0.15f}, 0.03f));  // below the arm's shadow
+  append(cloud, boxCloud({1.5f, -0.2f, 0.3f}, {1.7f, 0.2f, 1.25f}, 0.03f));   // above it
+  std::vector<ClusterInfo> clusters = clusterPoints(cloud, p.cluster_tolerance_m, p.cluster_min_points);
+  ASSERT_EQ(clusters.size(), 2u);
+  std::vector<int> user;
+  std::string why;
+  ASSERT_EQ(chooseUser(cloud, clusters, p, std::nullopt, user, why), TrackResult::kTracked) << why;
+  EXPECT_EQ(user.size(), cloud.size());
+  TrackerParams every_cluster_a_person = p;  // the rule before: each person-like cluster is a person
+  every_cluster_a_person.person_separation_m = 0.0;
+  EXPECT_EQ(chooseUser(cloud, clusters, every_cluster_a_person, std::nullopt, user, why), TrackResult::kTwoPeople);
+  // Two people 0.4 m apart stay two.
+  Cloud two = boxCloud({1.5f, -0.2f, -0.8f}, {1.7f, 0.2f, 1.0f}, 0.03f);
+  append(two, boxCloud({1.5f, 0.6f, -0.8f}, {1.7f, 1.0f, 1.0f}, 0.03f));
+  clusters = clusterPoints(two, p.cluster_tolerance_m, p.cluster_min_points);
+  EXPECT_EQ(chooseUser(two, clusters, p, std::nullopt, user, why), TrackResult::kTwoPeople) << why;
+  // A short user's head and torso, the legs hidden: 0.7 m tall.
+  Cloud upper = boxCloud({1.5f, -0.2f, 0.0f}, {1.7f, 0.2f, 0.7f}, 0.03f);
+  clusters = clusterPoints(upper, p.cluster_tolerance_m, p.cluster_min_points);
+  EXPECT_EQ(chooseUser(upper, clusters, p, std::nullopt, user, why), TrackResult::kTracked) << why;
+  TrackerParams before = p;
+  before.person_min_height_m = 0.9;  // the default before
+  EXPECT_EQ(chooseUser(upper, clusters, before, std::nullopt, user, why), TrackResult::kNoUser);
+}
+
+// At the board the hand is the user's extremity toward the board's face: here the board is
+// reached sideways, the elbow lies nearer the robot's axis than the palm, and the extremity
+// toward the axis (the rule away from the board) would be the elbow.
+TEST(TrackingHandAndHead, AtTheBoardTheHandIsTheExtremityTowardItsFace) {
+  const RobotShapes robot = RobotShapes::fromUrdfFile(ht::rigUrdfPath(), ht::iiwaJointNames());
+  TrackerParams p;
+  const Eigen::VectorXd q = ht::homeJoints();
+  const Eigen::Isometry3f X_BasePanel = robot.linkPose(q, "panel").cast<float>();
+  const std::optional<FrontOfBoard> board = robot.frontOfBoard(q, p.board_front_margin_m);
+  ASSERT_TRUE(board);
+  Eigen::Vector3f n = X_BasePanel.linear().col(2);  // out of the face, toward the user
+  const Eigen::Vector3f n_h = Eigen::Vector3f(n.x(), n.y(), 0.0f).normalized();
+  const Eigen::Vector3f p_palm = X_BasePanel * Eigen::Vector3f(0.0f, 0.0f, 0.004f);
+  const Eigen::Vector3f side = Eigen::Vector3f::UnitZ().cross(n_h);  // horizontal, along the face
+  // The user stands off to the side of the board.
+  const Eigen::Vector3f head = p_palm + 0.45f * n_h + 0.6f * side + Eigen::Vector3f(0.0f, 0.0f, 0.35f);
+  const Eigen::Vector3f d = Eigen::Vector3f(-head.x(), -head.y(), 0.0f).normalized();  // toward the axis
+  const float l = side.dot(d) < 0.0f ? -1.0f : 1.0f;  // along the face toward the axis
+  ASSERT_GT(std::abs(side.dot(d)), 0.2f);
+  Cloud cloud;
+  for (float x = -0.04f; x <= 0.0401f; x += 0.01f)  // the palm on the face (8 x 10 cm)
+    for (float y = -0.05f; y <= 0.0501f; y += 0.01f) {
+      const Eigen::Vector3f pt = X_BasePanel * Eigen::Vector3f(x, y, 0.004f);
+      cloud.points.emplace_back(pt.x(), pt.y(), pt.z());
+    }
+  // The forearm from the wrist (behind the palm's lower edge) to an elbow 0.12 m further from
+  // the face and ahead of the palm toward the axis.
+  const Eigen::Vector3f wrist = X_BasePanel * Eigen::Vector3f(0.0f, -0.06f, 0.05f);
+  const float c = (0.1f - 0.12f * n_h.dot(d)) / std::abs(side.dot(d));
+  const Eigen::Vector3f elbow = wrist + 0.12f * n_h + c * l * side - Eigen::Vector3f(0.0f, 0.0f, 0.1f);
+  for (float t = 0.0f; t <= 1.0f; t += 0.02f)
+    for (float o = -0.02f; o <= 0.0201f; o += 0.01f) {
+      const Eigen::Vector3f pt = wrist + t * (elbow - wrist) + Eigen::Vector3f(0.0f, 0.0f, o);
+      cloud.points.emplace_back(pt.x(), pt.y(), pt.z());
+    }
+  const Eigen::Vector3f top = head;
+  cloud.points.emplace_back(top.x(), top.y(), top.z());
+  std::vector<int> user(cloud.size());
+  std::iota(user.begin(), user.end(), 0);
+  ASSERT_GT((elbow - top).dot(d), (p_palm - top).dot(d) + 0.05f);  // the elbow is the extremity toward the axis
+  const Eigen::Vector3f camera = X_BasePanel * Eigen::Vector3f(0.0f, 0.0f, -2.0f);  // behind the robot
+  HandMeasurement hand;
+  std::string why;
+  ASSERT_EQ(findHand(cloud, user, top, camera, p, hand, why, board), TrackResult::kTracked) << why;
+  EXPECT_TRUE(hand.at_board);
+  // The palm is measured on the face: at its level along the normal, over the palm's area.
+  const Eigen::Vector3f on_panel = X_BasePanel.inverse() * hand.p_BasePalm_m;
+  EXPECT_NEAR(on_panel.z(), 0.004f, 0.01f) << on_panel.transpose();
+  EXPECT_LT(on_panel.head<2>().norm(), 0.08f) << on_panel.transpose();
+  HandMeasurement toward_axis;
+  const TrackResult r = findHand(cloud, user, top, camera, p, toward_axis, why);
+  EXPECT_FALSE(r == TrackResult::kTracked && (toward_axis.p_BasePalm_m - p_palm).norm() < 0.05f)
+      << toward_axis.p_BasePalm_m.transpose();
 }
 
 TEST(TrackingHandAndHead, FindsThePalmFaceNormalAndHeadOfASyntheticPerson) {

@@ -362,8 +362,9 @@ TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, c
   d.normalize();
   // At the board (enough of the user within hand_depth_m in front of its face, over its
   // rectangle widened by hand_radius_m): the hand is the user's extremity toward the board's
-  // face, along its normal, not toward the robot's axis (a board held off to the side, a
+  // face, along its normal (3-D), not horizontally toward the robot's axis (a board held off to the side, a
   // wrist nearer the axis than the palm).
+  Eigen::Vector3f toward_board = Eigen::Vector3f::Zero();
   if (board) {
     const Eigen::Vector3f n_Base = board->X_BoardBase.linear().row(2).transpose();  // the face's normal (user side)
     const float r = static_cast<float>(params.hand_radius_m);
@@ -376,13 +377,14 @@ TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, c
                        ? 1
                        : 0;
     }
-    const Eigen::Vector2f toward = -n_Base.head<2>();
-    if (near_face >= params.hand_min_points && toward.norm() > 0.5f) {
-      d = toward.normalized();
+    if (near_face >= params.hand_min_points) {
+      toward_board = -n_Base;
       hand.at_board = true;
     }
   }
-  auto ahead = [&](const Eigen::Vector3f& p) { return (p - p_BaseHeadTop_m).head<2>().dot(d); };
+  // The direction the hand is sought along: horizontal toward the axis, or into the board's face.
+  const Eigen::Vector3f d3 = hand.at_board ? toward_board : Eigen::Vector3f(d.x(), d.y(), 0.0f);
+  auto ahead = [&](const Eigen::Vector3f& p) { return (p - p_BaseHeadTop_m).dot(d3); };
   std::vector<float> s;
   s.reserve(user_indices.size());
   for (int i : user_indices) s.push_back(ahead(point(cloud, i)));
@@ -423,9 +425,10 @@ TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, c
   // normal, the face's points the final one; the extremity is a corner of the hand, so the
   // hand's points are gathered again about the face's centre (the whole face, not the part
   // near the corner).
-  const Eigen::Vector3f d3(d.x(), d.y(), 0.0f);
   Pca fit = pca(cloud, hand.indices);
-  Eigen::Vector3f n = fit.normal.dot(d3) < 0.0f ? -fit.normal : fit.normal;
+  // At the board the palm lies on its face: the face's normal is the first guess (the hand's
+  // points with the forearm in them would tilt a PCA normal).
+  Eigen::Vector3f n = hand.at_board ? d3 : (fit.normal.dot(d3) < 0.0f ? -fit.normal : fit.normal);
   std::vector<int> face;
   for (int pass = 0; pass < 3; ++pass) {
     std::vector<float> t;

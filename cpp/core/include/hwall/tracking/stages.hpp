@@ -179,7 +179,7 @@ struct HandMeasurement {
 };
 // With the `board` (RobotShapes::frontOfBoard) and at least hand_min_points of the user within
 // hand_depth_m in front of its face (over its rectangle widened by hand_radius_m), the hand is
-// the extremity toward the board's face (horizontally, against its normal) instead of toward
+// the extremity toward the board's face (against its normal, in 3-D) instead of toward
 // the base's z axis, and reach_min_m does not apply: the user is at the board.
 TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, const Eigen::Vector3f& p_BaseHeadTop_m,
                      const Eigen::Vector3f& p_BaseCamera_m, const TrackerParams& params, HandMeasurement& hand,
