@@ -4,8 +4,14 @@
 // the voxels, the robot self-filter (against the URDF posed at the joints), the clusters, the
 // user's choice, the hand (with the back-of-hand bias) and the head, and the Kalman filter.
 #include <gtest/gtest.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <numeric>
 #include <random>
 
 #include "hwall/model/robot_model.hpp"
@@ -139,6 +145,63 @@ TEST(TrackingVoxels, OneCentroidPerOccupiedVoxel) {
   for (const auto& p : cloud.points) mean_in += p.getVector3fMap().cast<double>();
   for (const auto& p : out.points) mean_out += p.getVector3fMap().cast<double>();
   EXPECT_LT((mean_in / cloud.size() - mean_out / out.size()).norm(), 0.003);
+}
+
+// The voxels' centroids sorted by their voxel (a centroid lies in its voxel), for comparing
+// two downsamplings.
+std::vector<Eigen::Vector3f> sortedPoints(const Cloud& c, float voxel_m) {
+  std::vector<std::pair<std::uint64_t, Eigen::Vector3f>> keyed;
+  for (const auto& p : c.points) keyed.emplace_back(detail::cellKey(p.getVector3fMap(), 1.0f / voxel_m), p.getVector3fMap());
+  std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::vector<Eigen::Vector3f> out;
+  for (const auto& k : keyed) out.push_back(k.second);
+  return out;
+}
+
+// The one-pass crop, floor and voxels the tracker runs give the voxels of the three stages
+// in turn, and downsampleVoxels gives PCL VoxelGrid's: on a person in front of the robot seen
+// by the simulated Kinect (noise on).
+TEST(TrackingVoxels, TheOnePassCropFloorAndVoxelsAreTheStagesInTurnAndPclsVoxelGrid) {
+  const RobotShapes robot = RobotShapes::fromUrdfFile(ht::rigUrdfPath(), ht::iiwaJointNames());
+  std::vector<hs::RayPrimitive> prims;
+  ht::addFloor(prims);
+  ht::addRobot(robot, ht::homeJoints(), prims);
+  ht::addPerson(ht::PersonSpec{}, prims);
+  hs::DepthCamera camera;
+  hs::DepthCloud frame;
+  camera.render(prims, frame);
+  TrackerParams p;
+  const UserVolume volume = UserVolume::fromParams(p);
+  const CloudView view = ht::viewOf(frame, 0.0);
+  Cloud cropped;
+  cropToUserVolume(view, ht::X_BaseCamera(camera), volume, cropped);
+  const std::optional<FloorPlane> floor = fitFloor(cropped, p);
+  ASSERT_TRUE(floor);
+  const std::size_t in_volume = cropped.size();
+  removeFloor(*floor, p.floor_distance_m, cropped);
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setInputCloud(Cloud::ConstPtr(&cropped, [](const Cloud*) {}));
+  grid.setLeafSize(0.012f, 0.012f, 0.012f);
+  Cloud pcl_voxels, ours, one_pass;
+  grid.filter(pcl_voxels);
+  downsampleVoxels(cropped, 0.012, ours);
+  VoxelAccumulator acc;
+  std::size_t counted = 0;
+  const std::size_t kept = cropFloorVoxels(view, ht::X_BaseCamera(camera), volume, floor, p.floor_distance_m, 0.012, acc, &counted);
+  acc.centroids(one_pass);
+  EXPECT_EQ(counted, in_volume);
+  EXPECT_EQ(kept, cropped.size());
+  ASSERT_GT(pcl_voxels.size(), 3000u);
+  const std::vector<Eigen::Vector3f> a = sortedPoints(pcl_voxels, 0.012f), b = sortedPoints(ours, 0.012f),
+                                     c = sortedPoints(one_pass, 0.012f);
+  ASSERT_EQ(b.size(), a.size());
+  ASSERT_EQ(c.size(), a.size());
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    EXPECT_LT((a[k] - b[k]).norm(), 1e-5f) << k;
+    EXPECT_LT((a[k] - c[k]).norm(), 1e-5f) << k;
+  }
+  // Without a floor, the one pass keeps every point of the volume.
+  EXPECT_EQ(cropFloorVoxels(view, ht::X_BaseCamera(camera), volume, std::nullopt, p.floor_distance_m, 0.012, acc), in_volume);
 }
 
 TEST(TrackingRobotShapes, PosesTheUrdfsLinksAsTheControllersModel) {
@@ -312,6 +375,56 @@ TEST(TrackingClusters, SeparatesObjectsFartherApartThanTheTolerance) {
   EXPECT_NEAR(clusters[0].height_m(), 0.2f, 1e-3f);
 }
 
+// The clusters are single-linkage components at the tolerance, exactly PCL
+// EuclideanClusterExtraction's partition: random blobs and chains, some joined by a bridge of
+// points just under the tolerance apart, some split by a gap just over it.
+TEST(TrackingClusters, ThePartitionOfPclsEuclideanClusterExtraction) {
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 20; ++trial) {
+    Cloud cloud;
+    std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+    for (int blob = 0; blob < 12; ++blob) {
+      const Eigen::Vector3f centre(1.5f * u(rng), 1.5f * u(rng), 0.8f * u(rng));
+      const float r = 0.03f + 0.1f * std::abs(u(rng));
+      const int count = 30 + static_cast<int>(200 * std::abs(u(rng)));
+      for (int k = 0; k < count; ++k)
+        cloud.points.emplace_back(centre.x() + r * u(rng), centre.y() + r * u(rng), centre.z() + r * u(rng));
+    }
+    // Chains of points spaced just under and just over the tolerance.
+    for (const float step : {0.038f, 0.042f}) {
+      const Eigen::Vector3f a(u(rng), u(rng), u(rng)), dir = Eigen::Vector3f(u(rng), u(rng), u(rng)).normalized();
+      for (int k = 0; k < 40; ++k) cloud.points.emplace_back(a.x() + k * step * dir.x(), a.y() + k * step * dir.y(), a.z() + k * step * dir.z());
+    }
+    cloud.width = static_cast<std::uint32_t>(cloud.size());
+    cloud.height = 1;
+    const double tol = 0.04;
+    const int min_points = trial % 2 == 0 ? 1 : 20;
+    const std::vector<ClusterInfo> ours = clusterPoints(cloud, tol, min_points);
+    pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+    const Cloud::ConstPtr input(&cloud, [](const Cloud*) {});
+    tree->setInputCloud(input);
+    pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+    ec.setClusterTolerance(tol);
+    ec.setMinClusterSize(min_points);
+    ec.setMaxClusterSize(std::numeric_limits<int>::max());
+    ec.setSearchMethod(tree);
+    ec.setInputCloud(input);
+    std::vector<pcl::PointIndices> theirs;
+    ec.extract(theirs);
+    ASSERT_EQ(ours.size(), theirs.size()) << "trial " << trial;
+    // Same sets: each of ours, sorted, is one of theirs.
+    std::vector<std::vector<int>> a, b;
+    for (const ClusterInfo& c : ours) a.push_back(c.indices);
+    for (const pcl::PointIndices& c : theirs) b.push_back(c.indices);
+    for (auto& v : a) std::sort(v.begin(), v.end());
+    for (auto& v : b) std::sort(v.begin(), v.end());
+    std::sort(a.begin(), a.end());
+    std::sort(b.begin(), b.end());
+    EXPECT_EQ(a, b) << "trial " << trial;
+    for (std::size_t k = 1; k < ours.size(); ++k) EXPECT_GE(ours[k - 1].indices.size(), ours[k].indices.size());
+  }
+}
+
 TEST(TrackingChooseUser, OnePersonIsTheUserTwoAreRefusedAndAStrangerIsNotTheTrack) {
   TrackerParams p;
   Cloud cloud;
@@ -356,6 +469,92 @@ UserView userOf(const hs::DepthCamera& camera, const hs::DepthCloud& frame, cons
   EXPECT_EQ(chooseUser(v.voxels, clusters, p, std::nullopt, v.user, why), TrackResult::kTracked) << why;
   v.p_BaseCamera = ht::X_BaseCamera(camera).translation().cast<float>();
   return v;
+}
+
+// Seen from behind the robot, the arm in front of the user cuts the user's cluster in two
+// person-like parts (each over a metre tall here): one person, not two; and the cart hides
+// a short user's legs: the 0.7 m of upper body the camera sees is a person.
+TEST(TrackingChooseUser, AUserCutInTwoByTheArmIsOnePersonAndAShortUsersUpperBodyIsAPerson) {
+  TrackerParams p;
+  Cloud cloud;
+  append(cloud, boxCloud({1.5f, -0.2f, -0.8f}, {1.7f, 0.2f, 0.15f}, 0.03f));  // below the arm's shadow
+  append(cloud, boxCloud({1.5f, -0.2f, 0.3f}, {1.7f, 0.2f, 1.25f}, 0.03f));   // above it
+  std::vector<ClusterInfo> clusters = clusterPoints(cloud, p.cluster_tolerance_m, p.cluster_min_points);
+  ASSERT_EQ(clusters.size(), 2u);
+  std::vector<int> user;
+  std::string why;
+  ASSERT_EQ(chooseUser(cloud, clusters, p, std::nullopt, user, why), TrackResult::kTracked) << why;
+  EXPECT_EQ(user.size(), cloud.size());
+  TrackerParams every_cluster_a_person = p;  // the rule before: each person-like cluster is a person
+  every_cluster_a_person.person_separation_m = 0.0;
+  EXPECT_EQ(chooseUser(cloud, clusters, every_cluster_a_person, std::nullopt, user, why), TrackResult::kTwoPeople);
+  // Two people 0.4 m apart stay two.
+  Cloud two = boxCloud({1.5f, -0.2f, -0.8f}, {1.7f, 0.2f, 1.0f}, 0.03f);
+  append(two, boxCloud({1.5f, 0.6f, -0.8f}, {1.7f, 1.0f, 1.0f}, 0.03f));
+  clusters = clusterPoints(two, p.cluster_tolerance_m, p.cluster_min_points);
+  EXPECT_EQ(chooseUser(two, clusters, p, std::nullopt, user, why), TrackResult::kTwoPeople) << why;
+  // A short user's head and torso, the legs hidden: 0.7 m tall.
+  Cloud upper = boxCloud({1.5f, -0.2f, 0.0f}, {1.7f, 0.2f, 0.7f}, 0.03f);
+  clusters = clusterPoints(upper, p.cluster_tolerance_m, p.cluster_min_points);
+  EXPECT_EQ(chooseUser(upper, clusters, p, std::nullopt, user, why), TrackResult::kTracked) << why;
+  TrackerParams before = p;
+  before.person_min_height_m = 0.9;  // the default before
+  EXPECT_EQ(chooseUser(upper, clusters, before, std::nullopt, user, why), TrackResult::kNoUser);
+}
+
+// At the board the hand is the user's extremity toward the board's face: here the board is
+// reached sideways, the elbow lies nearer the robot's axis than the palm, and the extremity
+// toward the axis (the rule away from the board) would be the elbow.
+TEST(TrackingHandAndHead, AtTheBoardTheHandIsTheExtremityTowardItsFace) {
+  const RobotShapes robot = RobotShapes::fromUrdfFile(ht::rigUrdfPath(), ht::iiwaJointNames());
+  TrackerParams p;
+  const Eigen::VectorXd q = ht::homeJoints();
+  const Eigen::Isometry3f X_BasePanel = robot.linkPose(q, "panel").cast<float>();
+  const std::optional<FrontOfBoard> board = robot.frontOfBoard(q, p.board_front_margin_m);
+  ASSERT_TRUE(board);
+  Eigen::Vector3f n = X_BasePanel.linear().col(2);  // out of the face, toward the user
+  const Eigen::Vector3f n_h = Eigen::Vector3f(n.x(), n.y(), 0.0f).normalized();
+  const Eigen::Vector3f p_palm = X_BasePanel * Eigen::Vector3f(0.0f, 0.0f, 0.004f);
+  const Eigen::Vector3f side = Eigen::Vector3f::UnitZ().cross(n_h);  // horizontal, along the face
+  // The user stands off to the side of the board.
+  const Eigen::Vector3f head = p_palm + 0.45f * n_h + 0.6f * side + Eigen::Vector3f(0.0f, 0.0f, 0.35f);
+  const Eigen::Vector3f d = Eigen::Vector3f(-head.x(), -head.y(), 0.0f).normalized();  // toward the axis
+  const float l = side.dot(d) < 0.0f ? -1.0f : 1.0f;  // along the face toward the axis
+  ASSERT_GT(std::abs(side.dot(d)), 0.2f);
+  Cloud cloud;
+  for (float x = -0.04f; x <= 0.0401f; x += 0.01f)  // the palm on the face (8 x 10 cm)
+    for (float y = -0.05f; y <= 0.0501f; y += 0.01f) {
+      const Eigen::Vector3f pt = X_BasePanel * Eigen::Vector3f(x, y, 0.004f);
+      cloud.points.emplace_back(pt.x(), pt.y(), pt.z());
+    }
+  // The forearm from the wrist (behind the palm's lower edge) to an elbow 0.12 m further from
+  // the face and ahead of the palm toward the axis.
+  const Eigen::Vector3f wrist = X_BasePanel * Eigen::Vector3f(0.0f, -0.06f, 0.05f);
+  const float c = (0.1f - 0.12f * n_h.dot(d)) / std::abs(side.dot(d));
+  const Eigen::Vector3f elbow = wrist + 0.12f * n_h + c * l * side - Eigen::Vector3f(0.0f, 0.0f, 0.1f);
+  for (float t = 0.0f; t <= 1.0f; t += 0.02f)
+    for (float o = -0.02f; o <= 0.0201f; o += 0.01f) {
+      const Eigen::Vector3f pt = wrist + t * (elbow - wrist) + Eigen::Vector3f(0.0f, 0.0f, o);
+      cloud.points.emplace_back(pt.x(), pt.y(), pt.z());
+    }
+  const Eigen::Vector3f top = head;
+  cloud.points.emplace_back(top.x(), top.y(), top.z());
+  std::vector<int> user(cloud.size());
+  std::iota(user.begin(), user.end(), 0);
+  ASSERT_GT((elbow - top).dot(d), (p_palm - top).dot(d) + 0.05f);  // the elbow is the extremity toward the axis
+  const Eigen::Vector3f camera = X_BasePanel * Eigen::Vector3f(0.0f, 0.0f, -2.0f);  // behind the robot
+  HandMeasurement hand;
+  std::string why;
+  ASSERT_EQ(findHand(cloud, user, top, camera, p, hand, why, board), TrackResult::kTracked) << why;
+  EXPECT_TRUE(hand.at_board);
+  // The palm is measured on the face: at its level along the normal, over the palm's area.
+  const Eigen::Vector3f on_panel = X_BasePanel.inverse() * hand.p_BasePalm_m;
+  EXPECT_NEAR(on_panel.z(), 0.004f, 0.01f) << on_panel.transpose();
+  EXPECT_LT(on_panel.head<2>().norm(), 0.08f) << on_panel.transpose();
+  HandMeasurement toward_axis;
+  const TrackResult r = findHand(cloud, user, top, camera, p, toward_axis, why);
+  EXPECT_FALSE(r == TrackResult::kTracked && (toward_axis.p_BasePalm_m - p_palm).norm() < 0.05f)
+      << toward_axis.p_BasePalm_m.transpose();
 }
 
 TEST(TrackingHandAndHead, FindsThePalmFaceNormalAndHeadOfASyntheticPerson) {

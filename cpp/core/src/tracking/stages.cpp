@@ -1,9 +1,6 @@
 #include "hwall/tracking/stages.hpp"
 
 #include <pcl/ModelCoefficients.h>
-#include <pcl/filters/voxel_grid.h>
-#include <pcl/search/kdtree.h>
-#include <pcl/segmentation/extract_clusters.h>
 #include <pcl/segmentation/sac_segmentation.h>
 
 #include <Eigen/Eigenvalues>
@@ -12,15 +9,14 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
+#include <numeric>
 
 namespace hwall::tracking {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-// A non-owning pointer for PCL's shared-pointer inputs.
-Cloud::ConstPtr view(const Cloud& cloud) { return Cloud::ConstPtr(&cloud, [](const Cloud*) {}); }
 
 Eigen::Vector3f point(const Cloud& cloud, int i) { return cloud.points[static_cast<std::size_t>(i)].getVector3fMap(); }
 
@@ -222,26 +218,21 @@ void removeFloor(const FloorPlane& floor, double floor_distance_m, Cloud& cloud)
   compact(cloud, k);
 }
 
-void downsampleVoxels(const Cloud& in, double voxel_m, Cloud& out) {
-  if (in.points.empty()) {
-    compact(out, 0);
-    return;
-  }
-  pcl::VoxelGrid<pcl::PointXYZ> grid;
-  grid.setInputCloud(view(in));
-  const float leaf = static_cast<float>(voxel_m);
-  grid.setLeafSize(leaf, leaf, leaf);
-  grid.filter(out);
-}
-
 std::size_t removeRobotPoints(const std::vector<PosedShape>& shapes, const std::optional<FrontOfBoard>& keep,
                               Cloud& cloud) {
+  // The box around every shape's bounding sphere: most of the user's points are outside it.
+  Eigen::Vector3f lo = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity()), hi = -lo;
+  for (const PosedShape& s : shapes) {
+    lo = lo.cwiseMin(s.p_BaseCentre_m - Eigen::Vector3f::Constant(s.bound_radius_m));
+    hi = hi.cwiseMax(s.p_BaseCentre_m + Eigen::Vector3f::Constant(s.bound_radius_m));
+  }
   std::size_t k = 0;
   const std::size_t n = cloud.points.size();
   for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f p = cloud.points[i].getVector3fMap();
     bool robot = false;
-    if (!(keep && keep->contains(p))) {
+    const bool near = (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+    if (near && !(keep && keep->contains(p))) {
       for (const PosedShape& s : shapes) {
         if (s.contains(p)) {
           robot = true;
@@ -253,40 +244,6 @@ std::size_t removeRobotPoints(const std::vector<PosedShape>& shapes, const std::
   }
   compact(cloud, k);
   return n - k;
-}
-
-std::vector<ClusterInfo> clusterPoints(const Cloud& cloud, double tolerance_m, int min_points) {
-  std::vector<ClusterInfo> out;
-  if (cloud.points.empty()) return out;
-  const Cloud::ConstPtr input = view(cloud);
-  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
-  tree->setInputCloud(input);
-  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
-  ec.setClusterTolerance(tolerance_m);
-  ec.setMinClusterSize(std::max(1, min_points));
-  ec.setMaxClusterSize(std::numeric_limits<int>::max());
-  ec.setSearchMethod(tree);
-  ec.setInputCloud(input);
-  std::vector<pcl::PointIndices> clusters;
-  ec.extract(clusters);
-  out.reserve(clusters.size());
-  for (pcl::PointIndices& c : clusters) {
-    ClusterInfo info;
-    info.indices = std::move(c.indices);
-    info.min_m = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
-    info.max_m = -info.min_m;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int i : info.indices) {
-      const Eigen::Vector3f p = point(cloud, i);
-      sum += p.cast<double>();
-      info.min_m = info.min_m.cwiseMin(p);
-      info.max_m = info.max_m.cwiseMax(p);
-    }
-    info.centroid = (sum / static_cast<double>(info.indices.size())).cast<float>();
-    out.push_back(std::move(info));
-  }
-  std::sort(out.begin(), out.end(), [](const ClusterInfo& a, const ClusterInfo& b) { return a.indices.size() > b.indices.size(); });
-  return out;
 }
 
 Eigen::Vector3f topPoint(const Cloud& cloud, const std::vector<int>& indices) {
@@ -312,12 +269,53 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
   std::vector<std::size_t> persons;
   std::vector<Eigen::Vector3f> tops;
   std::string far;
+  auto height = [](const ClusterInfo& info) { return info.height_m(); };
+  auto personLike = [&](const ClusterInfo& info) {
+    return static_cast<int>(info.indices.size()) >= params.person_min_points && height(info) >= params.person_min_height_m;
+  };
+  // The person-like clusters, highest top first; one whose footprint (its occupied cells of
+  // person_separation_m on the floor plane) touches a higher one's (8-neighbourhood) is a part
+  // of that person: the robot's arm in front of the user cuts the user's cluster in two.
+  std::vector<std::size_t> candidates;
+  std::vector<Eigen::Vector3f> candidate_tops;
   for (std::size_t c = 0; c < clusters.size(); ++c) {
-    const ClusterInfo& info = clusters[c];
-    if (static_cast<int>(info.indices.size()) < params.person_min_points || info.height_m() < params.person_min_height_m)
-      continue;
-    persons.push_back(c);
-    tops.push_back(topPoint(cloud, info.indices));
+    if (!personLike(clusters[c])) continue;
+    candidates.push_back(c);
+    candidate_tops.push_back(topPoint(cloud, clusters[c].indices));
+  }
+  std::vector<std::size_t> order(candidates.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return candidate_tops[a].z() > candidate_tops[b].z(); });
+  const float inverse_cell = static_cast<float>(1.0 / std::max(1e-3, params.person_separation_m));
+  auto footprintKey = [&](const Eigen::Vector3f& p, int dx, int dy) {
+    return detail::packCell(static_cast<std::int64_t>(std::floor(p.x() * inverse_cell)) + dx,
+                            static_cast<std::int64_t>(std::floor(p.y() * inverse_cell)) + dy, 0);
+  };
+  std::vector<detail::GridIndex> footprints;  // per person, the cells of its parts
+  std::vector<std::vector<std::size_t>> parts;  // per person, its clusters
+  for (std::size_t k : order) {
+    const ClusterInfo& info = clusters[candidates[k]];
+    std::size_t g = 0;
+    for (; g < persons.size(); ++g) {
+      bool touches = false;
+      for (int i : info.indices) {
+        const Eigen::Vector3f p = point(cloud, i);
+        for (int dx = -1; dx <= 1 && !touches; ++dx)
+          for (int dy = -1; dy <= 1 && !touches; ++dy) touches = footprints[g].find(footprintKey(p, dx, dy)) >= 0;
+        if (touches) break;
+      }
+      if (touches && params.person_separation_m > 0.0) break;
+    }
+    if (g == persons.size()) {
+      persons.push_back(candidates[k]);
+      tops.push_back(candidate_tops[k]);
+      parts.emplace_back();
+      footprints.emplace_back();
+      footprints.back().clear(256);
+    }
+    parts[g].push_back(candidates[k]);
+    for (int i : info.indices) footprints[g].insert(footprintKey(point(cloud, i), 0, 0));
   }
   // Continuity: with a live track, the one person must be where the track is (a stranger who
   // walked in as the user left is not the user). Two people are refused whatever the track.
@@ -331,7 +329,7 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
     const ClusterInfo* biggest = clusters.empty() ? nullptr : &clusters.front();
     diagnostic = "no person in the user volume: " + std::to_string(clusters.size()) + " clusters" +
                  (biggest ? fmt(", the biggest %.0f points and %.2f m tall", static_cast<double>(biggest->indices.size()),
-                                biggest->height_m())
+                                height(*biggest))
                           : std::string()) +
                  fmt(" (a person: >= %.0f points, >= %.2f m tall)", params.person_min_points, params.person_min_height_m) + far;
     return TrackResult::kNoUser;
@@ -342,15 +340,11 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
     diagnostic += " m: the tracker cannot tell whose hand to follow (one person in the volume)";
     return TrackResult::kTwoPeople;
   }
-  const ClusterInfo& person = clusters[persons.front()];
-  user_indices = person.indices;
+  for (std::size_t c : parts.front()) user_indices.insert(user_indices.end(), clusters[c].indices.begin(), clusters[c].indices.end());
   const Eigen::Vector2f top_xy = tops.front().head<2>();
   for (std::size_t c = 0; c < clusters.size(); ++c) {
-    if (c == persons.front()) continue;
     const ClusterInfo& info = clusters[c];
-    const bool person_like =
-        static_cast<int>(info.indices.size()) >= params.person_min_points && info.height_m() >= params.person_min_height_m;
-    if (!person_like && (info.centroid.head<2>() - top_xy).norm() <= params.user_merge_radius_m)
+    if (!personLike(info) && (info.centroid.head<2>() - top_xy).norm() <= params.user_merge_radius_m)
       user_indices.insert(user_indices.end(), info.indices.begin(), info.indices.end());
   }
   return TrackResult::kTracked;
@@ -358,7 +352,7 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
 
 TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, const Eigen::Vector3f& p_BaseHeadTop_m,
                      const Eigen::Vector3f& p_BaseCamera_m, const TrackerParams& params, HandMeasurement& hand,
-                     std::string& diagnostic) {
+                     std::string& diagnostic, const std::optional<FrontOfBoard>& board) {
   hand = HandMeasurement{};
   Eigen::Vector2f d = -p_BaseHeadTop_m.head<2>();  // toward the robot (the base's z axis)
   if (!(d.norm() > 1e-3f)) {
@@ -366,13 +360,37 @@ TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, c
     return TrackResult::kHandHidden;
   }
   d.normalize();
-  auto ahead = [&](const Eigen::Vector3f& p) { return (p - p_BaseHeadTop_m).head<2>().dot(d); };
+  // At the board (enough of the user within hand_depth_m in front of its face, over its
+  // rectangle widened by hand_radius_m): the hand is the user's extremity toward the board's
+  // face, along its normal (3-D), not horizontally toward the robot's axis (a board held off to the side, a
+  // wrist nearer the axis than the palm).
+  Eigen::Vector3f toward_board = Eigen::Vector3f::Zero();
+  if (board) {
+    const Eigen::Vector3f n_Base = board->X_BoardBase.linear().row(2).transpose();  // the face's normal (user side)
+    const float r = static_cast<float>(params.hand_radius_m);
+    int near_face = 0;
+    for (int i : user_indices) {
+      const Eigen::Vector3f q = board->X_BoardBase * point(cloud, i);
+      near_face += q.z() >= board->front_m && q.z() <= board->face_m + params.hand_depth_m &&
+                           std::abs(q.x()) <= board->half_m.x() + r &&
+                           std::abs(q.y()) <= board->half_m.y() + r
+                       ? 1
+                       : 0;
+    }
+    if (near_face >= params.hand_min_points) {
+      toward_board = -n_Base;
+      hand.at_board = true;
+    }
+  }
+  // The direction the hand is sought along: horizontal toward the axis, or into the board's face.
+  const Eigen::Vector3f d3 = hand.at_board ? toward_board : Eigen::Vector3f(d.x(), d.y(), 0.0f);
+  auto ahead = [&](const Eigen::Vector3f& p) { return (p - p_BaseHeadTop_m).dot(d3); };
   std::vector<float> s;
   s.reserve(user_indices.size());
   for (int i : user_indices) s.push_back(ahead(point(cloud, i)));
   const float reach = kthLargest(s, 3);
   hand.reach_m = reach;
-  if (reach < params.reach_min_m) {
+  if (reach < params.reach_min_m && !hand.at_board) {
     diagnostic = fmt("no reaching hand: the user's extremity toward the robot is %.2f m ahead of the head (< reach_min_m "
                      "%.2f m)",
                      reach, params.reach_min_m);
@@ -407,9 +425,10 @@ TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, c
   // normal, the face's points the final one; the extremity is a corner of the hand, so the
   // hand's points are gathered again about the face's centre (the whole face, not the part
   // near the corner).
-  const Eigen::Vector3f d3(d.x(), d.y(), 0.0f);
   Pca fit = pca(cloud, hand.indices);
-  Eigen::Vector3f n = fit.normal.dot(d3) < 0.0f ? -fit.normal : fit.normal;
+  // At the board the palm lies on its face: the face's normal is the first guess (the hand's
+  // points with the forearm in them would tilt a PCA normal).
+  Eigen::Vector3f n = hand.at_board ? d3 : (fit.normal.dot(d3) < 0.0f ? -fit.normal : fit.normal);
   std::vector<int> face;
   for (int pass = 0; pass < 3; ++pass) {
     std::vector<float> t;
