@@ -144,7 +144,12 @@ class ParamReader {
   }
   void operator()(const hwall::control::FieldSpec& f, int& value) {
     const std::string name = paramKey(f.name);
-    if (pnh_.hasParam(name) && !pnh_.getParam(name, value)) bad("a whole number", name);
+    if (!pnh_.hasParam(name) || pnh_.getParam(name, value)) return;
+    // A switch (range 0 .. 1: dry_run, robot_compensates_gravity, ...) takes true/false too.
+    bool flag = false;
+    const bool is_switch = f.range.min == 0.0 && f.range.max == 1.0;
+    if (is_switch && pnh_.getParam(name, flag)) value = flag ? 1 : 0;
+    else bad(is_switch ? "0, 1, true or false" : "a whole number", name);
   }
   void operator()(const hwall::control::FieldSpec& f, Eigen::VectorXd& value) {
     const std::string name = paramKey(f.name);
@@ -795,5 +800,15 @@ int main(int argc, char** argv) {
   }
   ROS_INFO("hwall_controller_node: %s, map %s, %d joints; waiting for /iiwa/joint_states", urdf_path.c_str(),
            map_path.c_str(), model->numJoints());
+  // What goes out on the command topic (docs/real_robot.md): said once, loudly, at start.
+  if (config.dry_run != 0)
+    ROS_WARN("hwall_controller_node: DRY RUN (~dry_run): everything is computed, but the command is %s; the board "
+             "will not move",
+             config.robot_compensates_gravity != 0 ? "ZERO (~robot_compensates_gravity: the robot holds itself)"
+                                                    : "the gravity torque g(q) only");
+  else
+    ROS_INFO("hwall_controller_node: the torque command %s g(q) (~robot_compensates_gravity = %d)",
+             config.robot_compensates_gravity != 0 ? "excludes (the robot compensates gravity itself)" : "includes",
+             config.robot_compensates_gravity);
   return node->run() ? EXIT_SUCCESS : EXIT_FAILURE;
 }

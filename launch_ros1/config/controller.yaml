@@ -6,6 +6,14 @@
 # urdf_path and map_path (required) come from the launch file's args.
 status_rate_hz: 100.0               # /hwall/status at most this often (state time)
 
+# What the command carries (docs/real_robot.md). 1 on the real iiwa in FRI torque mode, which
+# adds its own gravity compensation (with the load data set on the cabinet): the command then
+# excludes g(q). 0 for the simulator, which applies the command as it is. robot.launch sets 1.
+robot_compensates_gravity: 0
+# 1: a dry run: everything is computed (status, map lookups, modes), the command is only g(q)
+# (ZERO with robot_compensates_gravity): the board does not move. robot.launch dry_run:=true.
+dry_run: 0
+
 tick_s: 0.001                       # the robot's state period: one update per state message (1 kHz)
 max_period_s: 0.002                 # longer measured periods are a gap: bounded step, observer restarts
 late_period_s: 0.0015               # status timing counts periods above this ...

@@ -12,6 +12,7 @@ ControllerModel makeControllerModel(const model::RobotModel& robot, const map::R
 
 void ControllerData::resize(int n) {
   tau.setZero(n);
+  command.setZero(n);
   q_good.setZero(n);
   gravity_good.setZero(n);
   q_hold.setZero(n);
@@ -507,6 +508,22 @@ bool clampTorque(const Eigen::VectorXd& tau_limit, Eigen::VectorXd& tau) {
     }
   }
   return clamped;
+}
+
+void commandTorque(const ControllerModel& m, ControllerData& d) {
+  const ControllerConfig& c = m.config;
+  const bool compensated = c.robot_compensates_gravity != 0;
+  if (c.dry_run != 0) {
+    if (compensated) {
+      d.command.setZero();
+    } else {
+      d.command = d.gravity_good;
+      clampTorque(m.tau_limit_Nm, d.command);
+    }
+    return;
+  }
+  d.command = d.tau;
+  if (compensated) d.command -= d.gravity_good;
 }
 
 bool boardArrived(const ControllerConfig& c, bool was, bool reference_at_goal, Mode mode,

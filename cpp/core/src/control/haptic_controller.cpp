@@ -255,7 +255,8 @@ struct HapticController::Impl {
       stages::safeStopTorque(m, d, s, true);
       stages::clampTorque(m.tau_limit_Nm, d.tau);
       stages::fillStatus(config, X, V, d);
-      return d.tau;
+      stages::commandTorque(m, d);
+      return d.command;
     }
 
     stages::watchTarget(config, s.t_s, d);
@@ -278,7 +279,8 @@ struct HapticController::Impl {
     if (!clamped && d.fault == Fault::kTorqueClamped) d.fault = Fault::kNone;
     stages::watchGoal(config, s.t_s, d);
     stages::fillStatus(config, X, V, d);
-    return d.tau;
+    stages::commandTorque(m, d);
+    return d.command;
   }
 
   // A state off the time base (state_time.hpp): as if it never came. The last command holds
@@ -286,7 +288,7 @@ struct HapticController::Impl {
   const Eigen::VectorXd& skipState() noexcept {
     if (!stages::isSafeStopFault(d.fault)) d.fault = Fault::kStateTimeRejected;
     d.status.fault = d.fault;
-    return d.tau;
+    return d.command;
   }
 
   // A state the controller cannot act on: SAFE_STOP. A state over a limit is still usable
@@ -304,9 +306,10 @@ struct HapticController::Impl {
     stages::safeStopTorque(m, d, s, usable);
     if (usable) d.last_t_s = s.t_s;
     stages::clampTorque(m.tau_limit_Nm, d.tau);
+    stages::commandTorque(m, d);
     d.status.mode = d.mode;
     d.status.fault = d.fault;
-    return d.tau;
+    return d.command;
   }
 
   // Reference at rest at the measured board pose (false: the pose cannot be computed).
@@ -418,7 +421,8 @@ const Eigen::VectorXd& HapticController::update(const RobotState& state) noexcep
   if (!impl_->d.started) {
     // Not started: nothing is known of the arm; the only safe output is no torque change.
     impl_->d.tau.setZero();
-    return impl_->d.tau;
+    impl_->d.command.setZero();
+    return impl_->d.command;
   }
   return impl_->update(state);
 }

@@ -25,6 +25,19 @@ namespace hwall::control {
 
 struct ControllerConfig {
   double tick_s = 1e-3;
+  // ---- The command's gravity part, and the dry run (docs/real_robot.md) -------------------
+  // The law computes the whole joint torque the arm needs, gravity g(q) included. A robot that
+  // compensates gravity itself (KUKA's FRI in torque mode: the commanded torque is added to
+  // the robot's own gravity compensation, computed with the load data set on the cabinet)
+  // must get the command without g(q): robot_compensates_gravity = 1. The simulator, which
+  // applies the command as it is, needs 0. The torque clamp acts on the whole torque before
+  // g(q) is taken out, so the robot's total stays within torque_limit_fraction.
+  int robot_compensates_gravity = 0;
+  // 1: every stage runs (the state checks, the estimators, the targets' map lookups, the
+  // modes, the status) but the command is only the gravity torque g(q): the arm floats and
+  // the board does not move. With robot_compensates_gravity the command is then ZERO. For a
+  // first check on hardware.
+  int dry_run = 0;
   // ---- Tick timing (issue 11): the measured period and the deadline monitor --------------
   // update() integrates the measured period: the state's t_s minus the last usable state's.
   // Up to max_period_s it is integrated as measured; a longer one is a gap in the stream (a
@@ -322,6 +335,8 @@ template <class Config, class Visitor>
 void visitFields(Config&& c, Visitor&& visit) {
   using namespace range;
   visit(FieldSpec{"tick_s", openClosed(0.0, 0.01), "the robot's state period (FRI: 1 to 10 ms): one update per state message"}, c.tick_s);
+  visit(FieldSpec{"robot_compensates_gravity", FieldRange{0.0, 1.0, false, false}, "1: the robot adds its own gravity compensation (KUKA FRI torque mode): the command excludes g(q); 0: the command includes it (the simulator)"}, c.robot_compensates_gravity);
+  visit(FieldSpec{"dry_run", FieldRange{0.0, 1.0, false, false}, "1: everything is computed, but the command is only g(q) (zero with robot_compensates_gravity): the board does not move"}, c.dry_run);
   // Tick timing (issue 11): measured period and deadline monitor.
   visit(FieldSpec{"max_period_s", openClosed(0.0, 0.01), "longer measured periods are a gap: a bounded step of this, the observer restarts"}, c.max_period_s);
   visit(FieldSpec{"late_period_s", openClosed(0.0, 0.01), "status.timing.late_periods counts measured periods above this"}, c.late_period_s);

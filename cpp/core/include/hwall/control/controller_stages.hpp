@@ -136,6 +136,8 @@ struct ControllerData {
   double f_perp_N = 0.0;
   double stiff_blend = 0.0;  // 0: approach gains, 1: hold gains (gain_transition_s ramps it)
   Eigen::VectorXd tau, tau_task, tau_null, qdot_ref;
+  // What update() returns: d.tau as the robot is to get it (commandTorque).
+  Eigen::VectorXd command;
   Eigen::MatrixXd null_projector;
   // Link-side state (elastic joints, ControllerConfig::joint_stiffness_Nm_per_rad): the
   // state every stage after checkState works on, the last torque reading and the filtered
@@ -266,6 +268,16 @@ void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& l
 
 // Clamps tau to +-tau_limit; returns whether any joint was clamped.
 bool clampTorque(const Eigen::VectorXd& tau_limit, Eigen::VectorXd& tau);
+
+// The command update() returns, from the law's d.tau (clamped, gravity included) and the
+// gravity torque in it, d.gravity_good (this state's; the last good one's for an unusable
+// state): dry_run: only the gravity torque (clamped), robot_compensates_gravity: without it.
+//   dry_run 0, robot_compensates_gravity 0:  tau            (the simulator)
+//   dry_run 0, robot_compensates_gravity 1:  tau - g        (KUKA FRI torque mode)
+//   dry_run 1, robot_compensates_gravity 0:  g
+//   dry_run 1, robot_compensates_gravity 1:  0
+// Writes d.command; no allocation.
+void commandTorque(const ControllerModel& m, ControllerData& d);
 
 // board_arrived with its hysteresis (was: the last tick's).
 bool boardArrived(const ControllerConfig& c, bool was, bool reference_at_goal, Mode mode,

@@ -52,6 +52,10 @@
 // the gravity model's static error before contact (co-location) and is frozen in contact.
 // Past force_limit_N of f_perp (ISO/TS 15066 hand limit) the reference backs off along the
 // normal so that the board yields instead of pushing.
+// update() returns tau as the robot is to get it: without g(q) for a robot that compensates
+// gravity itself (robot_compensates_gravity, KUKA's FRI torque mode), and in a dry run
+// (dry_run) only g(q), or zero on such a robot, while every stage above still runs
+// (stages::commandTorque).
 #pragma once
 
 #include <Eigen/Core>
