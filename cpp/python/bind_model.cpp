@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bindings.hpp"
+#include "hwall/model/robot_dynamics.hpp"
 #include "hwall/model/robot_model.hpp"
 
 namespace py = pybind11;
@@ -87,6 +88,14 @@ class PyRobotModel {
 
   Eigen::MatrixXd jacobian(const DoubleArray& q) {
     return model::tipJacobian(model_, data_, configuration(q, "q"));
+  }
+
+  // g(q), N m: the joint torques that hold the chain against gravity g_Base (m/s^2, base frame).
+  Eigen::VectorXd gravityTorques(const DoubleArray& q, const Eigen::Vector3d& g_Base_m_s2) {
+    const Eigen::VectorXd config = configuration(q, "q");
+    if (!g_Base_m_s2.allFinite()) throw py::value_error("g_base_m_s2 has a NaN or infinite entry");
+    model::DynamicsData dynamics(model_, g_Base_m_s2);
+    return model::gravityTorques(model_, dynamics, config);
   }
 
   // Per row of Q: X_BaseTip (R, p); with_axes: each moving joint's axis and a point on it
@@ -350,6 +359,10 @@ void bindModel(py::module_& m) {
       .def("jacobian", &PyRobotModel::jacobian, py::arg("q"),
            "Geometric Jacobian of the tip in the base frame, reference point at the tip: (6, num_joints), rows "
            "(vx, vy, vz, wx, wy, wz).")
+      .def("gravity_torques", &PyRobotModel::gravityTorques, py::arg("q"),
+           py::arg("g_base_m_s2") = Eigen::Vector3d(0.0, 0.0, -9.81),
+           "g(q): the joint torques (N m) that hold the chain still against gravity g_base_m_s2 (base frame), "
+           "the controller's gravity compensation (hwall::model::gravityTorques).")
       .def("__repr__", [](const PyRobotModel& self) {
         return "<hwall_py._core.RobotModel " + self.model().baseFrame() + " -> " + self.model().tipFrame() + ", " +
                std::to_string(self.model().numJoints()) + " joints>";
