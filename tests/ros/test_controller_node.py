@@ -12,7 +12,8 @@
   good states again, success);
 - the node refuses to start on a map that was not built from its URDF (all-zero hash,
   another robot's map, the shipped map under a 0.4 m tool) naming both files and hashes and
-  the rebuild command, and on parameters outside their ranges naming the parameter.
+  the rebuild command, and on parameters outside their ranges naming the parameter (the
+  command switches dry_run and robot_compensates_gravity too: 0, 1, true or false).
 """
 import hashlib
 import math
@@ -238,6 +239,19 @@ class ControllerNodeTest(unittest.TestCase):
         self.assertIn("~state_timeout_s", output)
         output = self.refusal("bad_bool", *base, "_realtime/required:=sometimes")
         self.assertIn("~realtime/required", output)
+
+    def test_g_refuses_bad_command_switches_and_takes_true_for_1(self):
+        # dry_run and robot_compensates_gravity (docs/real_robot.md): 0, 1, true or false.
+        base = [f"_map_path:={self.shipped_map}", f"_urdf_path:={self.rig_urdf}"]
+        output = self.refusal("bad_dry_run", *base, "_dry_run:=2")
+        self.assertIn("dry_run must be", output)
+        output = self.refusal("bad_gravity_switch", *base, "_robot_compensates_gravity:=sometimes")
+        self.assertIn("~robot_compensates_gravity must be 0, 1, true or false", output)
+        # true is taken (the node gets as far as the next refusal, a bad status rate, and says
+        # nothing of the switch).
+        output = self.refusal("true_switch", *base, "_robot_compensates_gravity:=true", "_status_rate_hz:=0.0")
+        self.assertIn("~status_rate_hz", output)
+        self.assertNotIn("robot_compensates_gravity", output)
 
 
 if __name__ == "__main__":
