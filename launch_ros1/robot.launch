@@ -145,13 +145,17 @@
   </include>
 
   <!-- The rig's frames (board and tool included) for RViz, `hwall view` and the tracker's
-       debugging; the robot's own joint states drive them. -->
-  <param if="$(eval arg('publish_tf') or arg('rviz'))" name="robot_description" textfile="$(arg urdf)"/>
-  <node if="$(arg publish_tf)" pkg="robot_state_publisher" type="robot_state_publisher" name="rig_state_publisher">
-    <remap from="joint_states" to="$(arg state_topic)"/>
-  </node>
+       debugging; the robot's own joint states drive them. The rig's description is
+       /hwall/robot_description, not the global one the robot's driver may have set (iiwa_ros
+       does, from its own URDF). -->
+  <group ns="hwall">
+    <param if="$(eval arg('publish_tf') or arg('rviz'))" name="robot_description" textfile="$(arg urdf)"/>
+    <node if="$(arg publish_tf)" pkg="robot_state_publisher" type="robot_state_publisher" name="rig_state_publisher">
+      <remap from="joint_states" to="$(arg state_topic)"/>
+    </node>
+    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hwall)/launch_ros1/rviz/hwall.rviz"/>
+  </group>
   <node if="$(arg rviz)" pkg="hwall" type="hwall_rviz_markers" name="rviz_markers" output="screen">
     <param name="map_path" value="$(arg map)"/>
   </node>
-  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find hwall)/launch_ros1/rviz/hwall.rviz"/>
 </launch>

@@ -15,7 +15,8 @@ controller sends on iiwa_ros's /iiwa/TorqueController/command.
 In every case: the commands are std_msgs/Float64MultiArray of 7 on the remapped topic and none
 go to the controller's own /iiwa/command/joint_torque; the status reports the script's target
 (target 1, APPROACH, reachable) while the commands are checked; the tracker, the target script
-and the map server run (robot.launch's other nodes).
+and the map server run (robot.launch's other nodes); the rig's frames (from the states) and the
+camera's pose are on tf.
 """
 import math
 import threading
@@ -28,6 +29,8 @@ import rospy
 import rostest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
+
+from tf2_msgs.msg import TFMessage
 
 from hwall.msg import HapticStatus
 from status_wait import first_status
@@ -82,6 +85,9 @@ class RobotLaunchTest(unittest.TestCase):
         rospy.Subscriber("/iiwa/TorqueController/command", Float64MultiArray, cls.on_command, queue_size=1000,
                          tcp_nodelay=True)
         rospy.Subscriber("/iiwa/command/joint_torque", Float64MultiArray, cls.on_own_topic, queue_size=10)
+        cls.frames = set()  # (parent, child) of every transform on /tf and /tf_static
+        rospy.Subscriber("/tf", TFMessage, cls.on_tf, queue_size=100)
+        rospy.Subscriber("/tf_static", TFMessage, cls.on_tf, queue_size=100)
         cls.robot = ScriptedIiwa(cls.effort)
         cls.robot.start()
 
@@ -94,6 +100,11 @@ class RobotLaunchTest(unittest.TestCase):
     def on_command(cls, msg):
         with cls.lock:
             cls.commands.append((time.monotonic(), tuple(msg.data)))
+
+    @classmethod
+    def on_tf(cls, msg):
+        with cls.lock:
+            cls.frames.update((t.header.frame_id, t.child_frame_id) for t in msg.transforms)
 
     @classmethod
     def on_own_topic(cls, msg):
@@ -143,7 +154,7 @@ class RobotLaunchTest(unittest.TestCase):
     def test_the_other_nodes_run(self):
         master = rosgraph.Master("/test_robot_launch")
         deadline = time.monotonic() + WAIT_S
-        wanted = {"/controller", "/tracker", "/target_script", "/map", "/rig_state_publisher", "/camera_pose"}
+        wanted = {"/controller", "/tracker", "/target_script", "/map", "/hwall/rig_state_publisher", "/camera_pose"}
         while time.monotonic() < deadline:
             publishers, subscribers, services = master.getSystemState()
             nodes = {node for _, names in publishers + subscribers + services for node in names}
@@ -157,6 +168,19 @@ class RobotLaunchTest(unittest.TestCase):
         subscriptions = {topic for topic, names in subscribers if "/tracker" in names}
         self.assertIn("/camera/depth/points", subscriptions)
         self.assertIn("/iiwa/joint_states", subscriptions)
+
+    def test_the_rig_and_the_camera_are_on_tf(self):
+        # The rig's moving joints from the robot's states, its fixed board frames, and the
+        # camera's root placed in the robot base by camera_pose.
+        wanted = {("iiwa_link_6", "iiwa_link_7"), ("board_link", "panel"), ("iiwa_link_0", "camera_link")}
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline:
+            with self.lock:
+                if wanted <= self.frames:
+                    return
+            time.sleep(0.1)
+        with self.lock:
+            self.fail(f"not on /tf or /tf_static: {sorted(wanted - self.frames)}")
 
 
 if __name__ == "__main__":
