@@ -242,6 +242,7 @@ struct TouchResult {
   double first_touch_tilt_deg = kNaN; // angle between the true board normal and the wall's then
   Mode mode_at_onset = Mode::kIdle;   // the controller's mode when the true force passed the threshold
   int controller_onsets = 0;          // onsets the controller reported in this touch's window
+  int false_contacts = 0;             // of them, before the palm first touched the board (DART's truth)
   double lead_s = kNaN;               // status().board_arrived held this long before the palm's first touch
   double ref_lead_s = kNaN;           // the reference stood at the contact point this long before it (path vs. convergence)
   double speed_before_mps = kNaN;     // DART panel frame speed the tick before the palm's first touch
@@ -389,6 +390,7 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
   double arrived_since_s = kNaN;
   double ref_since_s = kNaN;
   double speed_prev_mps = 0.0;
+  Eigen::Vector3d ref_prev_m = loop.status().X_BasePanelRef.translation();
   Mode last_mode = loop.status().mode;
   hwall::control::Fault last_fault = loop.status().fault;
   double still_since_s = kNaN;
@@ -444,6 +446,19 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
         last_onset_s = st.contact_time_s;
         ++r.controller_onsets;
         if (st.contact_time_s < touch.reach_s) ++out.false_onsets;
+        // Issue 11: a contact called while the palm has not touched the board (DART's truth) is
+        // a false contact; what the board and its reference did then says why.
+        if (!r.first_touch_seen && !truth.palm_on_board) {
+          ++r.false_contacts;
+          std::printf("# false contact: touch %zu at %.3f s (reach from %.3f s): mode %s, f_perp %.2f N, onset channel "
+                      "%.2f N, reference %.1f mm/s, board (truth) %.1f mm/s, board (controller) %.1f mm/s, board arrived "
+                      "%d, reference at the contact point for %.3f s\n",
+                      current, st.contact_time_s, touch.reach_s, hwall::control::toString(st.mode),
+                      st.wrench.normal_force_N, st.wrench.onset_normal_force_N,
+                      1e3 * (st.X_BasePanelRef.translation() - ref_prev_m).norm() / loop.config().controller.tick_s,
+                      1e3 * truth.v_BasePanel_mps.norm(), 1e3 * st.V_BasePanel.head<3>().norm(), st.board_arrived ? 1 : 0,
+                      std::isfinite(ref_since_s) ? truth.t_s - ref_since_s : -1.0);
+        }
       }
       // The palm's first touch of the board (DART's truth), judged as the board was the tick
       // before (the touch itself moves it).
@@ -460,6 +475,7 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
       }
     }
     speed_prev_mps = truth.v_BasePanel_mps.norm();
+    ref_prev_m = loop.status().X_BasePanelRef.translation();
     ++ticks;
   }
   out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_begin).count();
@@ -859,6 +875,10 @@ void printTouchFigures(const SessionResult& run, const char* prefix, const char*
   std::printf("%scontact_detect_p50_ms%s: %.2f   (%zu touches detected; %zu of them before the hand or before any true "
               "force passed the threshold: a false contact)\n",
               prefix, x, percentile(detect, 0.50), countFinite(detect), early);
+  int false_contacts = 0;
+  for (const TouchResult& r : sel.touches) false_contacts += r.false_contacts;
+  std::printf("%sfalse_contacts%s: %d   (controller onsets while the palm had not yet touched the board, DART's truth; "
+              "target 0)\n", prefix, x, false_contacts);
   std::printf("%scontact_detect_p99_ms%s: %.2f\n", prefix, x, percentile(detect, 0.99));
   std::printf("%scontact_detect_ms%s: %.2f   (max over touches: controller onset - first truth sample whose 5-sample median "
               "is >= the threshold, or - the raw force's crossing when the palm's impact was detected first)\n",

@@ -22,6 +22,9 @@
 // every seed (safety must hold for every user: the max is over all of them).
 //
 //   build/bench/bench_quick_users [--users N] [--seeds S1,S2,...] [--rig-only real|ideal] [--trace ID]
+//                                 [--set FIELD=VALUE]...
+// --set changes a ControllerConfig field on both rigs for an investigation and says so; the
+// figures that count are those of the demo's configuration (no --set).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -94,6 +97,7 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
   double prev_ref_toward = 0.0;
   double worst_excess = -std::numeric_limits<double>::infinity();
   double first_binding_s = kNaN;
+  double touch_s = kNaN;
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= script.target_s - 1e-9) {
       loop.streamTarget(target);
@@ -123,7 +127,8 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
         if (!std::isfinite(first_binding_s) && toward > st.approach_speed_limit_mps) first_binding_s = truth.t_s;
       }
     }
-    if (u.id == g_trace_user && !r.touched && truth.t_s >= script.target_s &&
+    // The trace runs on for 0.6 s after the first touch (what the touch led to: a SAFE_STOP?).
+    if (u.id == g_trace_user && (!r.touched || truth.t_s < touch_s + 0.6) && truth.t_s >= script.target_s &&
         std::fmod(truth.t_s - script.target_s + 1e-9, 0.01) < dt) {
       const Eigen::Vector3d p_PanelPalm = truth.X_BasePanel.inverse() * truth.p_BasePalm_m;
       std::printf("# trace %d t %.3f mode %-8s sep %7.1f lim %7.1f board_n %7.1f ref_n %7.1f |v| %6.1f hand_n %7.1f palm_P "
@@ -132,6 +137,12 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
                   1e3 * truth.v_BasePanel_mps.dot(n_now), 1e3 * ref_toward, 1e3 * truth.v_BasePanel_mps.norm(),
                   -1e3 * truth.v_BasePalm_mps.dot(n_now), 1e3 * p_PanelPalm.x(), 1e3 * p_PanelPalm.y(), 1e3 * p_PanelPalm.z(),
                   1e3 * st.goal_error_m, st.board_arrived ? 1 : 0);
+      double qdot_fraction = 0.0;
+      for (int j = 0; j < model.numJoints(); ++j)
+        qdot_fraction = std::max(qdot_fraction, std::abs(loop.state().qdot_rad_s[j]) / model.limits().velocity_rad_s[j]);
+      if (r.touched)
+        std::printf("#   after the touch: f_perp %.1f N, contact %d, palm on board %d, qdot max %.2f of its limit\n",
+                    st.wrench.normal_force_N, st.in_contact ? 1 : 0, truth.palm_on_board ? 1 : 0, qdot_fraction);
       if (std::getenv("HWALL_TRACE_BASE"))
         std::printf("#   base: palm %.3f %.3f %.3f board %.3f %.3f %.3f contact %.3f %.3f %.3f on %d\n", truth.p_BasePalm_m.x(),
                     truth.p_BasePalm_m.y(), truth.p_BasePalm_m.z(), truth.X_BasePanel.translation().x(),
@@ -153,6 +164,7 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
       r.worst_excess_mps = worst_excess;
       r.min_scale_s = std::isfinite(first_binding_s) ? truth.t_s - first_binding_s : kNaN;
       r.touched = true;
+      touch_s = truth.t_s;
       r.v_toward_mps = hwall::sim::boardSpeedTowardPalm(prev.X_BasePanel, prev.v_BasePanel_mps, truth.p_BasePalm_m);
       r.v_normal_mps = prev.v_BasePanel_mps.dot(prev.X_BasePanel.linear().col(2));
       r.v_total_mps = prev.v_BasePanel_mps.norm();
@@ -271,6 +283,7 @@ int main(int argc, char** argv) {
   hwall::sim::PopulationParams params;
   std::string rig_only;
   std::vector<std::uint64_t> seeds;
+  std::vector<std::string> overrides;  // --set FIELD=VALUE: a ControllerConfig field, for investigations
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--users") == 0 && i + 1 < argc) {
       params.count = std::atoi(argv[++i]);
@@ -287,11 +300,13 @@ int main(int argc, char** argv) {
       }
     } else if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
       g_trace_user = std::atoi(argv[++i]);
+    } else if (std::strcmp(argv[i], "--set") == 0 && i + 1 < argc) {
+      overrides.push_back(argv[++i]);
     } else if (std::strcmp(argv[i], "--rig-only") == 0 && i + 1 < argc) {
       rig_only = argv[++i];
     } else {
       std::fprintf(stderr, "usage: %s [--users N (default 20)] [--seeds S1,S2,... (default 11: PopulationParams::seed)] "
-                           "[--rig-only real|ideal] [--trace ID]\n", argv[0]);
+                           "[--rig-only real|ideal] [--trace ID] [--set FIELD=VALUE]...\n", argv[0]);
       return 2;
     }
   }
@@ -301,8 +316,18 @@ int main(int argc, char** argv) {
   }
   if (seeds.empty()) seeds.push_back(params.seed);
   try {
-    const hwall::sim::ClosedLoopConfig real = hwall::bench::demoLoopConfig();
-    const hwall::sim::ClosedLoopConfig ideal = hwall::bench::idealLoopConfig();
+    hwall::sim::ClosedLoopConfig real = hwall::bench::demoLoopConfig();
+    hwall::sim::ClosedLoopConfig ideal = hwall::bench::idealLoopConfig();
+    for (const std::string& o : overrides) {
+      const std::size_t eq = o.find('=');
+      if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
+      const std::string name = o.substr(0, eq);
+      const std::string before = hwall::control::controllerConfigFieldText(real.controller, name);
+      hwall::control::setControllerConfigField(real.controller, name, o.substr(eq + 1));
+      hwall::control::setControllerConfigField(ideal.controller, name, o.substr(eq + 1));
+      std::printf("# MODIFIED ControllerConfig (both rigs): %s = %s (controller.yaml: %s)\n", name.c_str(),
+                  hwall::control::controllerConfigFieldText(real.controller, name).c_str(), before.c_str());
+    }
     if (rig_only != "ideal") hwall::bench::printRig("quick users, realistic", real.rig);
     if (rig_only != "real") hwall::bench::printIdealRig("quick users, ideal", ideal.rig);
     PopulationResult real_all, ideal_all;
