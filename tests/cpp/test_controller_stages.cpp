@@ -155,6 +155,50 @@ TEST(ControllerStages, TheOnsetChannelStartsAContactOnlyConfirmedAndAtRest) {
   f.config.observer.onset_gain_per_s = 0.0;
 }
 
+// Issue 11: an elastic board still settling onto a reference that has stopped showed the onset
+// channel 4.4 to 5.8 N with the main estimate at 2.0 to 2.3 N and no hand near it
+// (bench_haptic_controller, realistic rig: false contacts with the board at 27, 48 and 59 mm/s).
+// While the board itself moves faster than contact_onset_board_speed_mps the channel is not
+// watched; the main estimate's threshold still starts a contact.
+TEST(ControllerStages, TheOnsetChannelIsNotWatchedWhileTheBoardStillSettles) {
+  Fixture f;
+  f.config.observer.onset_gain_per_s = 400.0;
+  const auto settling = [&](double board_speed_mps) {
+    f.d = st::ControllerData{f.config};
+    f.d.resize(7);
+    f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);  // the reference at rest at its goal
+    f.d.mode = Mode::kApproach;
+    f.d.target_active = true;
+    f.d.status.reachable = true;
+    f.d.target.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
+    f.d.kin.V_BasePanel.setZero();
+    f.d.kin.V_BasePanel[0] = board_speed_mps;  // the board still closing on it, for 0.1 s
+    for (int i = 0; i < 100; ++i) st::detectContact(f.m, 1.9 + 1e-3 * i, 0.0, 0.0, f.d);
+    ASSERT_FALSE(f.d.in_contact);
+  };
+  // The bench's false contact: main 2.17 N, onset channel 4.36 N, the board at 27.5 mm/s.
+  ASSERT_LT(f.config.contact_onset_board_speed_mps, 0.0275);
+  settling(0.0275);
+  st::detectContact(f.m, 2.0, 2.17, 4.36, f.d);
+  EXPECT_FALSE(f.d.in_contact);
+  // The same estimates with the board at rest: a contact (the channel's speed is kept).
+  settling(0.5 * f.config.contact_onset_board_speed_mps);
+  st::detectContact(f.m, 2.0, 2.17, 4.36, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  // The settling board pushed past the main threshold: a contact.
+  settling(0.0275);
+  st::detectContact(f.m, 2.0, 1.01 * f.config.contact_threshold_N, 4.36, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  // A board at rest that the palm's impact has just set moving (one tick at 30 mm/s): the
+  // channel is still watched (the gate's speed is low-passed; on the raw speed the true
+  // onsets were detected up to 7 ms late instead of 4).
+  settling(0.0);
+  f.d.kin.V_BasePanel[0] = 0.03;
+  st::detectContact(f.m, 2.0, 2.17, 4.36, f.d);
+  EXPECT_TRUE(f.d.in_contact);
+  f.config.observer.onset_gain_per_s = 0.0;
+}
+
 // A door engages only with the board at its leaf: engaging puts the reference on the leaf, so
 // a contact met on the way must not (in the soak a false onset of the accelerating elastic arm
 // 0.46 m short of the door jumped the reference there: a joint-speed SAFE_STOP). Short of the

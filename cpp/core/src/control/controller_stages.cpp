@@ -223,8 +223,16 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
   // The onset channel (observer.onset_gain_per_s): a wall's board at rest only (where the
   // low threshold applies: the dynamic model's error while the reference moves is larger in
   // the faster channel too), confirmed by the main estimate above contact_onset_confirm_N.
+  // And the board itself at rest: an elastic board still settling onto a stopped reference
+  // carries the same model error (contact_onset_board_speed_mps). Its speed low-passed over
+  // contact_onset_board_speed_filter_s: the palm's impact moves the board within a tick or two
+  // (the raw speed gated the true onsets too: detection 4 -> 7 ms), the settling lasts 0.1 to 0.4 s.
+  const double alpha = d.dt_s / (c.contact_onset_board_speed_filter_s + d.dt_s);
+  d.board_speed_filtered_mps += alpha * (d.kin.V_BasePanel.head<3>().norm() - d.board_speed_filtered_mps);
+  const bool board_settled =
+      !(c.contact_onset_board_speed_mps > 0.0) || !(d.board_speed_filtered_mps > c.contact_onset_board_speed_mps);
   const bool onset_watched = c.observer.onset_gain_per_s > 0.0 && d.mode == Mode::kApproach &&
-                             !(reference_speed_mps > c.contact_moving_speed_mps);
+                             !(reference_speed_mps > c.contact_moving_speed_mps) && board_settled;
   const bool fast_onset =
       onset_watched && f_onset_N > c.contact_onset_threshold_N && f_perp_N > c.contact_onset_confirm_N;
   const bool onset = f_perp_N > threshold_N || fast_onset;

@@ -166,6 +166,13 @@ struct ControllerConfig {
   // main estimate's agreement is what keeps its noise out.
   double contact_onset_threshold_N = 3.0;
   double contact_onset_confirm_N = 2.0;
+  // ... and only while the board itself (the measured, link-side twist) is slower than
+  // contact_onset_board_speed_mps: an elastic board still settling onto a reference that
+  // has stopped (at 5 to 60 mm/s for up to 0.4 s) showed the onset channel 4.4 to 5.8 N
+  // with the main estimate at 2.0 to 2.3 N and no hand (bench_haptic_controller, realistic
+  // rig: 4 false contacts in 27 touches). The main estimate's thresholds are unchanged.
+  double contact_onset_board_speed_mps = 0.01;  // 0: off
+  double contact_onset_board_speed_filter_s = 0.02;
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;
   double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
@@ -368,6 +375,8 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"contact_moving_speed_mps", FieldRange{0.0, 0.5}, "the reference 'moves': faster than this"}, c.contact_moving_speed_mps);
   visit(FieldSpec{"contact_onset_threshold_N", openClosed(0.0, 20.0), "the onset channel's f_perp above it (the reference at rest): in contact"}, c.contact_onset_threshold_N);
   visit(FieldSpec{"contact_onset_confirm_N", openClosed(0.0, 20.0), "... while the main estimate's f_perp is above this"}, c.contact_onset_confirm_N);
+  visit(FieldSpec{"contact_onset_board_speed_mps", FieldRange{0.0, 0.5}, "... and the board itself slower than this (0: off)"}, c.contact_onset_board_speed_mps);
+  visit(FieldSpec{"contact_onset_board_speed_filter_s", openClosed(0.0, 0.5), "its speed low-passed over this (a palm's impact moves the board within a tick)"}, c.contact_onset_board_speed_filter_s);
   visit(FieldSpec{"release_threshold_N", openClosed(0.0, 20.0), "below it for release_time_s: released"}, c.release_threshold_N);
   visit(FieldSpec{"release_time_s", openClosed(0.0, 2.0), "how long below the release threshold"}, c.release_time_s);
   visit(FieldSpec{"force_limit_N", openClosed(0.0, 140.0), "past it the board yields: at most ISO/TS 15066's quasi-static hand limit, 140 N"}, c.force_limit_N);

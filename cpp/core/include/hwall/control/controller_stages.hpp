@@ -99,6 +99,7 @@ struct ControllerData {
   bool following = false;
   bool door_engaged = false;
   double below_release_s = 0.0;
+  double board_speed_filtered_mps = 0.0;  // the onset channel's gate (detectContact)
   double yield_m = 0.0;
   double time_scale = 1.0;  // reference time per real time (joint speed limit)
   double last_t_s = 0.0;
