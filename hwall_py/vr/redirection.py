@@ -79,6 +79,10 @@ class RedirectionConfig:
     shift_step_m: float = 0.02  # the shift search's grid
     inside_m: float = 0.02  # a shifted point must lie this far inside the map (its boundary distance)
     done_rad: float = math.radians(0.05)  # a remaining turn below this is finished
+    # A face keeps its sample until its yaw is this far past the middle between two samples (our
+    # choice: more than the gaze's and the stick's jitter, well under a sample gap), so that the
+    # snapped sample, the turn's sense and the board do not flip between two samples.
+    sample_hysteresis_rad: float = math.radians(1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,18 +115,42 @@ class Redirector:
         keep = np.hypot(a, b) <= config.max_shift_m + 1e-12
         order = np.argsort(np.hypot(a[keep], b[keep]), kind="stable")
         self._shift_grid = np.stack([a[keep][order], b[keep][order]], axis=1)  # (K, 2) along t, n; nearest first
+        self._held: dict[str, int] = {}  # the face being redirected -> its sample (the hysteresis)
+        self._injected_for_face_rad = 0.0  # the avatar turns injected since that face came up
+
+    def snap(self, yaw_base_rad: float, object_id: str | None = None) -> tuple[int, float, float]:
+        """(sample index, sample yaw, r = wrap(sample - yaw)) for a face's yaw in the base frame: the
+        nearest sample, except that the face named object_id keeps the sample it had while its yaw
+        stays within the middle between the two samples plus `sample_hysteresis_rad`. The face's
+        yaw judged so is the one it would have without the turns injected for it (the injected
+        turns move it toward the held sample: judged on the yaw with them, a hold would lock in
+        and fight the user's own drift toward the other sample)."""
+        if object_id is not None and object_id not in self._held:
+            self._injected_for_face_rad = 0.0
+        natural = wrap_angle(yaw_base_rad + self._injected_for_face_rad) if object_id is not None else yaw_base_rad
+        snap = self.map.snap(natural)
+        index, sample = int(snap.sample_index), float(snap.sample_yaw_rad)
+        held = self._held.get(object_id) if object_id is not None else None
+        if held is not None and held != index:
+            held_yaw = float(np.asarray(self.map.yaw_samples_rad, dtype=np.float64)[held])
+            # Past the middle by x, the held sample is 2 x farther than the nearest (a neighbour;
+            # one farther off is a whole gap farther and is dropped).
+            excess = abs(wrap_angle(held_yaw - natural)) - abs(wrap_angle(sample - natural))
+            if excess <= 2.0 * self.config.sample_hysteresis_rad:
+                index, sample = held, held_yaw
+        if object_id is not None:
+            self._held = {object_id: index}  # one face at a time: another face starts afresh
+        return index, sample, wrap_angle(sample - yaw_base_rad)
 
     def to_base(self, X_VrWorldWorld: Pose2, p_VrWorld) -> np.ndarray:
         return X_VrWorldWorld.inverse().apply(p_VrWorld) - self._base
 
     def plan(self, face_yaw_VrWorld_rad: float, p_VrWorldContact_m, X_VrWorldWorld: Pose2, pivot_VrWorld_xy,
-             shift_done_World_m=None) -> Plan:
+             object_id: str | None = None) -> Plan:
         """The plan for a face of vr_world yaw face_yaw_VrWorld_rad, contact point p (vr_world, (3,)),
-        the current room transform, turning about pivot (the head)."""
+        the current room transform, turning about pivot; object_id: the face's (the sample's hysteresis)."""
         yaw_base = wrap_angle(face_yaw_VrWorld_rad - X_VrWorldWorld.yaw_rad)
-        snap = self.map.snap(yaw_base)
-        r = float(snap.redirection_rad)
-        sample_yaw = float(snap.sample_yaw_rad)
+        sample_index, sample_yaw, r = self.snap(yaw_base, object_id)
         p_now = self.to_base(X_VrWorldWorld, p_VrWorldContact_m)
         reachable_now = bool(self.map.reachable(sample_yaw, p_now.reshape(1, 3))[0])
         X_turned = _turned_room(X_VrWorldWorld, pivot_VrWorld_xy, -r)
@@ -141,18 +169,22 @@ class Redirector:
             if not ok.any():
                 ok = result.reachable  # a narrow section: anywhere inside it
         if not ok.any():
-            return Plan(int(snap.sample_index), sample_yaw, yaw_base, r, np.zeros(2), p_now, p_turned, reachable_now,
+            return Plan(sample_index, sample_yaw, yaw_base, r, np.zeros(2), p_now, p_turned, reachable_now,
                         False, f"no room shift within {self.config.max_shift_m} m puts the point "
                                f"({p_turned[0]:.3f}, {p_turned[1]:.3f}, {p_turned[2]:.3f}) m (base) in the map "
                                f"at yaw {math.degrees(sample_yaw):.1f} deg")
         shift = candidates[int(np.argmax(ok))]
         p_final = p_turned.copy()
         p_final[:2] += shift
-        return Plan(int(snap.sample_index), sample_yaw, yaw_base, r, shift, p_now, p_final, reachable_now, True, "")
+        return Plan(sample_index, sample_yaw, yaw_base, r, shift, p_now, p_final, reachable_now, True, "")
 
-    def step(self, avatar, plan: Plan, pivot_VrWorld_xy, dt_s: float, head_yaw_rate_rad_s: float = 0.0) -> tuple:
+    def step(self, avatar, plan: Plan, pivot_VrWorld_xy, dt_s: float, head_yaw_rate_rad_s: float = 0.0,
+             head_VrWorld_xy=None) -> tuple:
         """Inject this step's share of the plan into the avatar (avatar.turn_about / avatar.shift);
         the motion that hides it is the avatar's own (its turn rate plus the head's, and its speed).
+        A pivot away from the head (the contact point, while walking: `pivot_for`) also moves the
+        head sideways by |turn| times its distance to the pivot; that sideways move is kept within
+        the translation gain's share of the walk ((g_T,max - 1) v dt).
         Returns (turn applied rad, shift applied in vr_world (2,))."""
         turn_needed = -plan.redirection_rad
         turn = 0.0
@@ -160,9 +192,14 @@ class Redirector:
         speed = math.hypot(avatar.v_forward_mps, avatar.v_strafe_mps)
         if abs(turn_needed) > self.config.done_rad:
             allowance = self.thresholds.turn_allowance_rad_s(math.copysign(1.0, turn_needed), real_w, speed)
+            if head_VrWorld_xy is not None:
+                lever_m = float(np.hypot(*(np.asarray(pivot_VrWorld_xy, float)[:2] - np.asarray(head_VrWorld_xy, float)[:2])))
+                if lever_m > 1e-6:
+                    allowance = min(allowance, (self.thresholds.translation_gain_max - 1.0) * speed / lever_m)
             turn = math.copysign(min(abs(turn_needed), allowance * dt_s), turn_needed)
             if turn != 0.0:
                 avatar.turn_about(pivot_VrWorld_xy, turn)
+                self._injected_for_face_rad += turn
         shift_vr = np.zeros(2)
         if plan.servable and float(np.hypot(*plan.shift_World_m)) > 1e-4 and speed > 0.0:
             # Moving the point by s in the room is moving the avatar by -R(theta) s in vr_world.
@@ -178,6 +215,18 @@ class Redirector:
             shift_vr = along * u
             avatar.shift(shift_vr)
         return turn, shift_vr
+
+
+def pivot_for(avatar, head_VrWorld_xy, p_VrWorldContact_m, moving_mps: float = 0.05) -> np.ndarray:
+    """Where to turn the avatar about. While it walks: the contact point. Turning the avatar and the
+    room about it keeps the point where it was in the room and keeps its bearing from the avatar,
+    so a user who steers the stick toward it has nothing to correct (turned about the head, the
+    point swings aside by the turn and the steering turns the avatar back, undoing the
+    redirection). Standing (a head or stick turn hides the injection): the head, whose view
+    turns without a sideways jump."""
+    if math.hypot(avatar.v_forward_mps, avatar.v_strafe_mps) > moving_mps and p_VrWorldContact_m is not None:
+        return np.asarray(p_VrWorldContact_m, dtype=np.float64)[:2].copy()
+    return np.asarray(head_VrWorld_xy, dtype=np.float64)[:2].copy()
 
 
 def _turned_room(X_VrWorldWorld: Pose2, pivot_VrWorld_xy, delta_rad: float) -> Pose2:

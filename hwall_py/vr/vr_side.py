@@ -29,7 +29,7 @@ import numpy as np
 from hwall_py.vr.avatar import Avatar, AvatarConfig, StickCommand
 from hwall_py.vr.geometry import Pose2, wrap_angle
 from hwall_py.vr.intent import Intent, IntentConfig, IntentKind, TouchIntent
-from hwall_py.vr.redirection import GainThresholds, Plan, RedirectionConfig, Redirector
+from hwall_py.vr.redirection import GainThresholds, Plan, RedirectionConfig, Redirector, pivot_for
 from hwall_py.vr.scene import Scene
 
 
@@ -89,6 +89,7 @@ class VrSide:
         samples = np.sort(np.asarray(reachability.yaw_samples_rad, dtype=np.float64))
         self._half_gap_rad = 0.5 * float(np.max(np.diff(samples))) if len(samples) > 1 else math.pi
         self.command = StickCommand(0.0, 0.0, 0.0)
+        self.injected_rad_total = 0.0  # the avatar's injected turn, summed over the steps (signed)
         self._last_t_s: float | None = None
         self._gaze_yaw_World: float | None = None
         self._target_id = 0
@@ -144,9 +145,11 @@ class VrSide:
         turn, shift = 0.0, np.zeros(2)
         if face is not None and point is not None:
             face_yaw = _face_yaw_for_target(self.scene, face)
-            plan = self.redirector.plan(face_yaw, point, X, head[:2])
+            pivot = pivot_for(self.avatar, head[:2], point)
+            plan = self.redirector.plan(face_yaw, point, X, pivot, object_id=face.object_id)
             if self.redirect:
-                turn, shift = self.redirector.step(self.avatar, plan, head[:2], dt, head_rate)
+                turn, shift = self.redirector.step(self.avatar, plan, pivot, dt, head_rate, head_VrWorld_xy=head[:2])
+                self.injected_rad_total += turn
             X = self.avatar.X_VrWorldWorld
 
         if intent.kind == IntentKind.NONE:
@@ -176,21 +179,51 @@ class VrSide:
             hinge = self._to_base(X, np.array([door.hinge_m[0], door.hinge_m[1], p_vr[2]]))
         yaw_vr = _face_yaw_for_target(self.scene, intent.face)
         yaw_base = wrap_angle(yaw_vr - X.yaw_rad)
-        snap = self.map.snap(yaw_base)
-        if abs(float(snap.redirection_rad)) > self._half_gap_rad:
+        nearest = self.map.snap(yaw_base)
+        if abs(float(nearest.redirection_rad)) > self._half_gap_rad:
             # The controller refuses a yaw this far from its sample (validateTarget): the wall is
             # beyond the map's yaw range and the turn toward its end sample is still under way.
             return none, (f"waiting: {intent.object_id}: the wall's yaw {math.degrees(yaw_base):.1f} deg is "
-                          f"{abs(math.degrees(float(snap.redirection_rad))):.1f} deg from the nearest sample; "
+                          f"{abs(math.degrees(float(nearest.redirection_rad))):.1f} deg from the nearest sample; "
                           f"turning it")
+        # The plan's sample (held through the hysteresis band past the middle between two samples,
+        # unless the plan is about another face). In the band the wall is up to
+        # sample_hysteresis_rad past the middle: the published yaw is the middle's, within the
+        # controller's bound of the sample (the board renders the sample either way).
+        if plan is not None:  # with a touch intent the plan is the touch's face's
+            sample_index, sample_yaw = plan.sample_index, plan.sample_yaw_rad
+        else:
+            sample_index, sample_yaw = int(nearest.sample_index), float(nearest.sample_yaw_rad)
+        r = wrap_angle(sample_yaw - yaw_base)
+        yaw_published = wrap_angle(sample_yaw - max(-self._half_gap_rad, min(self._half_gap_rad, r)))
         p_base = self._to_base(X, p_vr)
-        if not bool(self.map.reachable(float(snap.sample_yaw_rad), p_base.reshape(1, 3))[0]):
+        if not bool(self.map.reachable(sample_yaw, p_base.reshape(1, 3))[0]):
+            late = self._shift_too_late(intent, plan)
+            if late:
+                return none, f"not served: {intent.object_id}: {late}"
             return none, (f"waiting: {intent.object_id}: the point ({p_base[0]:.3f}, {p_base[1]:.3f}, "
                           f"{p_base[2]:.3f}) m (base) is outside the map; room shift under way")
         kind = intent.kind
-        return Target(kind, self._target_id, yaw_base, int(snap.sample_index), p_base, hinge,
+        return Target(kind, self._target_id, yaw_published, sample_index, p_base, hinge,
                       door.width_m if door else 0.0, door.stiffness_n_per_m if door else 0.0,
                       door.damping_n_s_per_m if door else 0.0, intent.object_id), f"serving {intent.object_id}"
+
+    def _shift_too_late(self, intent: Intent, plan: Plan | None) -> str:
+        """Why the room shift the point needs cannot be done before the hand arrives ("" if it can):
+        the shift is made of the avatar's walk (at most (g_T,max - 1) of it), so a standing avatar
+        shifts nothing, and a slow one too little in the time to contact."""
+        if plan is None or not plan.servable:
+            return ""
+        shift_m = float(np.hypot(*plan.shift_World_m))
+        ttc = intent.time_to_contact_s
+        if shift_m <= 1e-4 or not math.isfinite(ttc):
+            return ""
+        speed = math.hypot(self.avatar.v_forward_mps, self.avatar.v_strafe_mps)
+        rate = (self.redirector.thresholds.translation_gain_max - 1.0) * speed
+        if rate * ttc >= shift_m:
+            return ""
+        return (f"the point needs a room shift of {shift_m:.3f} m, the avatar moves at {speed:.2f} m/s and the hand "
+                f"arrives in {ttc:.2f} s (a shift is at most {100 * (rate / speed if speed else 0.26):.0f} % of the walk)")
 
     def _to_base(self, X: Pose2, p_VrWorld) -> np.ndarray:
         return X.inverse().apply(p_VrWorld) - self.base_in_world_m

@@ -133,3 +133,52 @@ def test_unservable_when_no_shift_reaches_the_map(ball_map):
     X = _room(180.0)
     plan = red.plan(X.yaw_rad, X.apply([2.0, 0.0, 1.25]), X, X.apply([2.3, 0.0]))
     assert not plan.servable and "no room shift within 0.3 m" in plan.reason
+
+
+def test_the_sample_does_not_flip_about_the_middle_between_two_samples(ball_map):
+    # A wall jittering +-0.6 deg about 7.5 deg, the middle between the samples 0 and 15: the
+    # snapped sample (and with it the turn's sense and the board) must not flip with it.
+    red = Redirector(ball_map, RedirectionConfig(base_in_world_m=BASE))
+    X = _room(0.0)
+    p_vr = X.apply([0.75, 0.0, 1.25])
+    pivot = X.apply([1.3, 0.0])
+    samples = [red.plan(math.radians(7.5 + (0.6 if k % 2 else -0.6)), p_vr, X, pivot, object_id="front").sample_index
+               for k in range(20)]
+    assert samples == [samples[0]] * 20 and math.degrees(ball_map.yaw_samples_rad[samples[0]]) == pytest.approx(0.0)
+    # Past the band (1 deg beyond the middle) it does change, and then holds the new one.
+    assert red.plan(math.radians(9.5), p_vr, X, pivot, object_id="front").sample_index == samples[0] + 1
+    assert red.plan(math.radians(6.9), p_vr, X, pivot, object_id="front").sample_index == samples[0] + 1
+    # Another face starts from its own nearest sample.
+    assert red.plan(math.radians(6.9), p_vr, X, pivot, object_id="other").sample_index == samples[0]
+
+
+def test_a_turn_while_walking_keeps_the_points_bearing_so_steering_does_not_undo_it(ball_map, scene):
+    # Turned about the head, the contact point swings aside by the turn and a user who steers the
+    # stick toward it turns the avatar back (the last session's gap: the net injected turn was
+    # twice the snap). Turned about the point while the avatar walks, its bearing from the avatar
+    # and its place in the room stay; the head's sideways move stays within the translation gain.
+    from hwall_py.vr.redirection import pivot_for
+
+    red = Redirector(ball_map, RedirectionConfig(base_in_world_m=BASE))
+    avatar = Avatar(scene, AvatarConfig(), start=Pose2(-0.5, 0.0, 0.0))
+    avatar.v_forward_mps = 1.1
+    X = avatar.X_VrWorldWorld
+    p_vr = X.apply([0.75, 0.1, 1.25])
+    face_yaw = wrap_angle(X.yaw_rad + math.radians(-7.0))
+
+    def bearing():
+        return wrap_angle(math.atan2(p_vr[1] - avatar.pose.y_m, p_vr[0] - avatar.pose.x_m) - avatar.pose.yaw_rad)
+
+    before, head = bearing(), np.array([avatar.pose.x_m, avatar.pose.y_m])
+    pivot = pivot_for(avatar, head, p_vr)
+    plan = red.plan(face_yaw, p_vr, X, pivot, object_id="front")
+    turn, _ = red.step(avatar, plan, pivot, DT, head_VrWorld_xy=head)
+    assert turn == pytest.approx(-1.1 / 22.0 * DT)  # the curvature allowance, as about the head
+    assert bearing() == pytest.approx(before, abs=1e-12)
+    np.testing.assert_allclose(avatar.X_VrWorldWorld.inverse().apply(p_vr), X.inverse().apply(p_vr), atol=1e-12)
+    sideways = float(np.hypot(avatar.pose.x_m - head[0], avatar.pose.y_m - head[1]))
+    assert 0.0 < sideways <= 0.26 * 1.1 * DT
+    # Standing, the turn is about the head (no sideways move at all).
+    avatar.v_forward_mps = 0.0
+    np.testing.assert_allclose(pivot_for(avatar, [avatar.pose.x_m, avatar.pose.y_m], p_vr),
+                               [avatar.pose.x_m, avatar.pose.y_m])

@@ -130,3 +130,23 @@ def test_no_target_while_the_wall_is_beyond_the_maps_yaw_range(ball_map):
     assert step.intent.object_id == "front"
     assert step.target.kind == IntentKind.NONE
     assert step.verdict.startswith("waiting: front: the wall's yaw 60.0 deg is 15.0 deg from the nearest sample")
+
+
+def test_a_shift_a_standing_avatar_cannot_make_is_announced_not_served(ball_map):
+    # The avatar stands 0.3 m before the front wall; the station puts that wall 5 cm beyond the
+    # ball map (room x 1.05). A room shift of a few cm would bring the point in, but a shift is
+    # made of the avatar's walk, and the hand is already on its way: the VR side must say so.
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map,
+                AvatarConfig(station_in_world=Pose2(1.35, 0.0, math.pi)))
+    vr.avatar.pose = Pose2(1.7, 0.0, 0.0)
+    head = np.array([1.35, 0.0, 1.65])
+    gaze = np.array([1.05, 0.0, 1.29]) - head
+    step = None
+    for k in range(15):
+        t = k * 0.02
+        palm = np.array([1.25 - 0.5 * t, -0.05, 1.25])
+        step = vr.step(UserSample(t, head - BASE, palm - BASE, np.array([-0.5, 0.0, 0.0]), gaze / np.linalg.norm(gaze)))
+    assert step.intent.kind == IntentKind.WALL and step.intent.object_id == "front"
+    assert step.plan.servable and not step.plan.reachable_now  # a shift exists, yet none is possible now
+    assert step.target.kind == IntentKind.NONE
+    assert step.verdict.startswith("not served: front: the point needs a room shift"), step.verdict
