@@ -1,14 +1,21 @@
-"""`make demo`: one haptic session of the simulated rig, recorded and reported.
+"""`make demo`: a walk through the virtual gym on the simulated rig, recorded and reported.
 
 It says in two lines which rig and map it uses, then runs the session (default
-sessions/demo.yaml) through hwall_py.session.run: the DART simulator, the haptic controller
-and the scripted target source driven by the simulated user, in roslaunch on a private
-master, recorded by this process. It prints the per-touch summary table and writes the
-report (summary.txt, summary.json, plots, recording.npz) into REPORT_DIR, whose path it
-prints (docs/session_report.md). It also records the session to a rosbag (session.bag) and
-checks that the bag's report equals the live one (`bag_report_matches`). Needs the build's ROS environment (source
-build/devel/setup.bash, as `make demo` does).
+sessions/gym.yaml) through hwall_py.session.run: the DART simulator, the haptic controller, the
+VR side (hwall_vr_node in scenes/gym.yaml: the avatar, touch intent, redirection, the targets)
+and the virtual user (hwall_virtual_user, tours/gym.yaml: the simulated person drives the avatar
+with a scripted joystick, looks, reaches and pushes, seeing the gym through the VR side's
+current transform with its own reaction delay), in roslaunch on a private master, recorded by
+this process. It prints the per-touch summary table and the VR side's per-touch table (intent
+lead time, redirection angle, whether each touch was served: hwall_py/vr/touch_log.py) and
+writes the report (summary.txt, summary.json, vr_touches.json, plots, recording.npz) into
+REPORT_DIR, whose path it prints (docs/session_report.md). It also records the session to a
+rosbag (session.bag) and checks that the bag's report equals the live one
+(`bag_report_matches`). Needs the build's ROS environment (source build/devel/setup.bash, as
+`make demo` does).
 
+--targets script runs a scripted session instead (the test tool: --session sessions/demo.yaml,
+its walls and door listed in the session file, no VR side).
 --tour prints the older tour instead (no ROS): the rig's frames, limits and home pose, and
 answers from the reachability map (named touches and a batch of random points), with a
 copy in REPORT_DIR/summary.txt.
@@ -124,7 +131,12 @@ def _reachable_volume_m3(contents, sample_index: int) -> float:
     return float(np.sum(lengths) * contents.z_grid.spacing_m * contents.d_grid.spacing_m)
 
 
-DEFAULT_SESSION = REPO / "sessions" / "demo.yaml"
+DEFAULT_SESSION = REPO / "sessions" / "gym.yaml"
+SCRIPTED_SESSION = REPO / "sessions" / "demo.yaml"
+DEFAULT_SCENE = REPO / "scenes" / "gym.yaml"
+DEFAULT_TOUR = REPO / "tours" / "gym.yaml"
+STATION_IN_WORLD = "[1.3, 0.0, 180.0]"  # scenarios/gym_walk.yaml's start: the user stands there
+VR_TOUCHES = "vr_touches.json"
 
 
 def describe_setup(urdf_path: Path, map_path: Path) -> None:
@@ -149,7 +161,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--urdf", type=Path, default=DEFAULT_URDF_PATH, help="robot description")
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="reachability map (.hwmap)")
     parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where the report goes")
-    parser.add_argument("--session", type=Path, default=DEFAULT_SESSION, help="the session to run (sessions/*.yaml)")
+    parser.add_argument("--session", type=Path, help="the session to run (sessions/*.yaml; default "
+                        "sessions/gym.yaml, with --targets script sessions/demo.yaml)")
+    parser.add_argument("--targets", choices=("vr", "script"), default="vr",
+                        help="vr: the VR side and the virtual user (default); script: the session's scripted targets")
+    parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="--targets vr: the scene (scenes/*.yaml)")
+    parser.add_argument("--vr-tour", type=Path, default=DEFAULT_TOUR,
+                        help="--targets vr: the virtual user's tour (tours/*.yaml)")
     parser.add_argument("--real-time-factor", type=float, default=1.0,
                         help="simulation speed: 1 = real time, 0 = as fast as the machine allows")
     parser.add_argument("--tour", action="store_true", help="the rig-and-map tour instead of a session (no ROS)")
@@ -162,17 +180,54 @@ def main(argv: list[str] | None = None) -> int:
         return _tour(args)
     from hwall_py.session.run import SessionError, run_session
 
-    print("hwall demo: one haptic session of the simulated rig")
+    session = args.session or (DEFAULT_SESSION if args.targets == "vr" else SCRIPTED_SESSION)
+    launch_args = []
+    touch_log = args.report_dir.resolve() / VR_TOUCHES
+    if args.targets == "vr":
+        for what, path in (("scene", args.scene), ("tour", args.vr_tour)):
+            if not path.is_file():
+                print(f"demo: no {what} file {path}", file=sys.stderr)
+                return 2
+        args.report_dir.mkdir(parents=True, exist_ok=True)
+        touch_log.unlink(missing_ok=True)  # an earlier run's must not pass for this one's
+        launch_args = ["targets:=vr", f"scene:={args.scene.resolve()}", f"tour:={args.vr_tour.resolve()}",
+                       f"station_in_world:={STATION_IN_WORLD}", f"touch_log:={touch_log}"]
+        print(f"hwall demo: a walk through the virtual {args.scene.stem} ({_short(args.vr_tour)}) on the simulated rig")
+    else:
+        print("hwall demo: one scripted haptic session of the simulated rig")
     describe_setup(Path(args.urdf), args.map)
     try:
-        code = run_session(args.session, args.report_dir, args.real_time_factor, args.map, record_bag=True)
+        code = run_session(session, args.report_dir, args.real_time_factor, args.map, record_bag=True,
+                           launch_args=launch_args)
     except SessionError as error:
         print(error, file=sys.stderr)
         return error.exit_code
     except KeyboardInterrupt:
         print("demo: interrupted; every child process was stopped", file=sys.stderr)
         return 130
+    if code == 0 and args.targets == "vr":
+        code = _vr_touches(touch_log)
     return code if code != 0 else _check_bag_report(args.report_dir)
+
+
+def _vr_touches(path: Path) -> int:
+    """The VR side's per-touch table (hwall_py/vr/touch_log.py) from the virtual user's log."""
+    import json
+
+    from hwall_py.vr.touch_log import TouchFigures, format_table
+
+    if not path.is_file():
+        print(f"demo: the virtual user wrote no {path} (did its tour end? see launch.log)", file=sys.stderr)
+        return 1
+    touches = [TouchFigures(**{k: (math.nan if v is None else v) for k, v in t.items()})
+               for t in json.loads(path.read_text())["touches"]]
+    print("VR side, per touch (lead: intent lead time; redir: the avatar turn injected for it; resid: the wall's "
+          "yaw left off its sample at contact):")
+    print(format_table(touches))
+    served = [t.served for t in touches]
+    print(f"touches_served_pct: {100.0 * sum(served) / len(served):.1f}  ({sum(served)} of {len(served)} touches of "
+          f"the walk; unserved and announced in advance: {sum(t.announced and not t.served for t in touches)})")
+    return 0
 
 
 def _check_bag_report(report_dir: Path) -> int:

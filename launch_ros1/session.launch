@@ -44,6 +44,8 @@
   <arg name="scene" default="$(find hwall)/scenes/test.yaml" doc="targets:=vr only: the scene file"/>
   <arg name="station_in_world" default="[1.3, 0.0, 180.0]" doc="targets:=vr only: the user's spot in the room [x, y, yaw_deg]"/>
   <arg name="vr_end_s" default="0" doc="targets:=vr only: the VR node's end (sim s; 0: never)"/>
+  <arg name="tour" default="" doc="targets:=vr only: a tours/*.yaml file: the virtual user (hwall_virtual_user) drives /joy and the simulated user toward its goals; empty: none"/>
+  <arg name="touch_log" default="" doc="with a tour: write its per-touch figures (JSON) here"/>
 
   <param name="/use_sim_time" value="true"/>
 
@@ -84,6 +86,16 @@
     <rosparam param="station_in_world" subst_value="true">$(arg station_in_world)</rosparam>
     <param name="end_s" value="$(arg vr_end_s)"/>
     <param name="gaze_source" value="sim_truth"/>
+  </node>
+  <!-- The simulated person of a VR session: goals in vr_world (the tour), seen through the VR node's
+       vr_world -> world with its own reaction delay; it ends the session when its tour is done. -->
+  <node if="$(eval targets == 'vr' and tour != '')" pkg="hwall" type="hwall_virtual_user" name="virtual_user"
+        output="screen" required="$(arg required)">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="tour" value="$(arg tour)"/>
+    <rosparam param="station_in_world" subst_value="true">$(arg station_in_world)</rosparam>
+    <param name="end_s" value="$(arg vr_end_s)"/>
+    <param name="touch_log_path" value="$(arg touch_log)"/>
   </node>
 
 

@@ -251,7 +251,7 @@ BAG_NAME = "session.bag"
 
 def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, map_path: Path | None = None,
                 wall_timeout_override_s: float | None = None, launch_file: Path | None = None,
-                record_bag: bool = False) -> int:
+                record_bag: bool = False, launch_args: list[str] | None = None) -> int:
     """Runs, records and reports one session; returns the exit status (see the module doc)."""
     session = session.resolve()
     content = check_session_file(session)
@@ -295,6 +295,7 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
         argv = ["roslaunch", *where, f"session:={session}", f"real_time_factor:={real_time_factor:g}"]
         if map_path is not None:
             argv.append(f"map:={map_path.resolve()}")
+        argv += list(launch_args or [])  # name:=value pairs of the launch's other arguments
         bag_path = report_dir / BAG_NAME
         if record_bag:
             for stale in (bag_path, bag_path.with_name(bag_path.name + ".active")):

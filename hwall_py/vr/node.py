@@ -20,7 +20,8 @@ Parameters (~):
 Subscribes /joy (sensor_msgs/Joy), /hwall/user (hwall/UserState, base frame), /hwall/status
 (hwall/HapticStatus: the door leaf's angle). Publishes /hwall/target (hwall/HapticTarget, frame
 iiwa_link_0), /tf (vr_world -> world), /hwall/vr/avatar (geometry_msgs/PoseStamped in vr_world),
-/hwall/vr/doors (sensor_msgs/JointState: door ids, leaf angles in rad), /hwall/vr/touch
+/hwall/vr/doors (sensor_msgs/JointState: door ids, leaf angles in rad), /hwall/vr/redirection
+(std_msgs/Float64: the avatar's injected turn summed since the start, rad), /hwall/vr/touch
 (std_msgs/String, latched: the verdict when it or its object changes: "serving ID", "waiting: ID: ...",
 "not served: ID: ...", "" for no touch).
 """
@@ -54,7 +55,7 @@ def main() -> int:
     from geometry_msgs.msg import PoseStamped, TransformStamped
     from hwall.msg import HapticStatus, HapticTarget, UserState
     from sensor_msgs.msg import JointState, Joy
-    from std_msgs.msg import String
+    from std_msgs.msg import Float64, String
     from tf2_msgs.msg import TFMessage
 
     from hwall_py.maps.reachability import ReachabilityMap
@@ -116,6 +117,7 @@ def main() -> int:
     avatar_pub = rospy.Publisher("/hwall/vr/avatar", PoseStamped, queue_size=10)
     doors_pub = rospy.Publisher("/hwall/vr/doors", JointState, queue_size=10)
     touch_pub = rospy.Publisher("/hwall/vr/touch", String, queue_size=10, latch=True)
+    redirection_pub = rospy.Publisher("/hwall/vr/redirection", Float64, queue_size=10)
 
     def on_joy(msg):
         try:
@@ -162,6 +164,7 @@ def main() -> int:
             step = vr.step(user)
             doors = dict(vr.door_angles_rad)
             pose = vr.avatar.pose
+            injected = vr.injected_rad_total
         stamp = msg.header.stamp
         tgt = step.target
         changed = (tgt.kind, tgt.target_id) != (state["last_kind"], state["last_id"])
@@ -204,6 +207,7 @@ def main() -> int:
             js.name = list(doors)
             js.position = [float(v) for v in doors.values()]
             doors_pub.publish(js)
+            redirection_pub.publish(Float64(injected))
         key = step.verdict.split(":")[:2]  # what and which object; the details change every step
         if key != state["verdict"]:
             state["verdict"] = key

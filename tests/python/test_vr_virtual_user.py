@@ -1,0 +1,118 @@
+"""The virtual user (hwall_py/vr/virtual_user.py), its tour files (tour.py) and its per-touch
+figures (touch_log.py), without ROS."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+from hwall_py.vr.geometry import Pose2
+from hwall_py.vr.scene import load_scene, shipped_scene_path
+from hwall_py.vr.touch_log import TouchLog
+from hwall_py.vr.tour import TourError, load_tour, parse_tour
+from hwall_py.vr.virtual_user import REACH_INTO_M, VirtualUser
+
+STATION = Pose2(1.15, 0.0, math.pi)
+
+
+@pytest.fixture
+def scene():
+    return load_scene(shipped_scene_path("test"))
+
+
+def _tour(scene, **touch):
+    t = {"object": "front", "at_m": [2.0, 0.1, 1.25], "push_N": 20}
+    t.update(touch)
+    return parse_tour({"scene": "test", "reaction_s": 0.25, "touches": [t]}, scene, "t.yaml")
+
+
+def test_the_shipped_gym_tour_loads():
+    scene = load_scene(shipped_scene_path("gym"))
+    tour = load_tour(shipped_scene_path("gym").replace("scenes", "tours"), scene)
+    assert len(tour.touches) >= 4 and any(t.is_door for t in tour.touches)
+
+
+@pytest.mark.parametrize("change, words", [
+    ({"colour": 1}, "unknown key 'colour'"),
+    ({"object": "mirror"}, "'mirror' is no wall or door"),
+    ({"at_m": [1.5, 0.0, 1.25]}, "from front's face"),
+    ({"at_m": [2.0, 0.0, 0.2]}, "outside 0.8-1.7 m"),
+    ({"push_N": 500}, "outside [0, 60]"),
+    ({"sweep_deg": 20}, "sweep_deg/door_s are for doors"),
+    ({"object": "door", "at_m": [0.9, 1.5, 1.2]}, "missing for a door"),
+])
+def test_bad_tours_are_refused_with_the_key(scene, change, words):
+    with pytest.raises(TourError, match=re.escape(words)):
+        _tour(scene, **change)
+    with pytest.raises(TourError, match="the VR side runs 'test'"):
+        parse_tour({"scene": "gym", "touches": [{"object": "front", "at_m": [2, 0, 1.2], "push_N": 1}]}, scene)
+
+
+def _goal(command):
+    m = re.search(r"reach: \{to: \[([^\]]+)\]", command)
+    return None if m is None else np.array([float(v) for v in m.group(1).split(",")])
+
+
+def test_walks_stops_reaches_where_the_wall_is_displayed_and_reacts_late_to_a_turn(scene):
+    tour = _tour(scene)
+    user = VirtualUser(scene, tour, STATION)
+    X = scene.avatar_start.compose(STATION.inverse())
+    user.view.add(0.0, X)
+    out = user.step(0.0)
+    assert out.phase == "walk" and out.stick[0] == 1.0 and any(c.startswith("{look:") for c in out.commands)
+    # The avatar arrives 0.45 m before the wall (x 1.55) and stands: settle, then reach.
+    X = Pose2(1.55, 0.1, 0.0).compose(STATION.inverse())
+    reach = None
+    t = 0.02
+    while reach is None and t < 3.0:
+        user.view.add(t, X)
+        out = user.step(t)
+        reach = next((c for c in out.commands if c.startswith("{reach:")), None)
+        t += 0.02
+    assert out.phase == "reach" and out.stick == (0.0, 0.0, 0.0)
+    expected = X.inverse().apply([2.0 + REACH_INTO_M, 0.1, 1.25])  # in the room, 3 cm into the wall
+    np.testing.assert_allclose(_goal(reach), expected, atol=1e-4)
+    # The VR side turns the avatar by 3 deg about the head: the user sees it only 0.25 s later.
+    X_turned = X.turned_about([1.55, 0.1], math.radians(3.0))
+    t_turn = t
+    corrections = []
+    for k in range(20):
+        now = t_turn + 0.02 * k
+        user.view.add(now, X_turned)
+        for c in user.step(now).commands:
+            if c.startswith("{reach:"):
+                corrections.append((now, _goal(c)))
+    assert corrections and corrections[0][0] >= t_turn + 0.25 - 1e-9
+    np.testing.assert_allclose(corrections[0][1], X_turned.inverse().apply([2.0 + REACH_INTO_M, 0.1, 1.25]),
+                               atol=1e-4)
+
+
+def test_touch_figures_from_the_events():
+    log = TouchLog()
+    log.on_phase(0.0, 0, "front", "walk")
+    log.on_injected(0.0, 0.0)
+    log.on_verdict(1.0, "waiting: front: outside the map")
+    log.on_verdict(1.5, "serving front")
+    log.on_injected(1.9, math.radians(4.0))
+    log.on_phase(2.0, 0, "front", "reach")
+    log.on_status(2.5, 1, 1, False, math.radians(0.5))
+    log.on_truth(2.79, False)
+    log.on_truth(2.8, True)
+    log.on_status(2.85, 1, 2, True, math.radians(0.5))
+    log.on_phase(3.0, 0, "front", "push")
+    log.on_phase(4.0, 0, "front", "release")
+    log.on_phase(4.5, 0, "front", "lower")
+    log.on_phase(5.0, 1, "door", "walk")
+    log.on_verdict(5.5, "not served: door: no room shift within 0.3 m")
+    log.on_phase(6.0, 1, "door", "reach")
+    log.on_phase(7.0, 1, "door", "push")
+    log.on_phase(9.0, 1, "door", "release")
+    log.on_phase(9.5, 1, "door", "lower")
+    a, b = log.figures()
+    assert a.served and not a.announced and a.contact_s == 2.8
+    assert a.intent_lead_s == pytest.approx(1.3) and a.redirection_deg == pytest.approx(4.0)
+    assert a.residual_deg == pytest.approx(0.5)
+    assert not b.served and b.announced and math.isnan(b.contact_s) and b.intent_lead_s == 0.0
