@@ -23,9 +23,14 @@ Prints `name: value` lines:
   touches_servable_pct            touches whose redirected point is in the map
   touches_served_pct              of those, touches with the right target at contact (>= 95)
   unservable_announced_pct        of the unservable ones, said before contact
+  gym_walk_touches_served_pct     the demo's walk through the gym on the simulated rig (make demo:
+                                  the virtual user, the VR node, the controller, DART), read from its
+                                  touch log (--demo-log, default build/demo/vr_touches.json; skipped
+                                  when there is none): touches served, of those not announced
+                                  unservable, and of all
   episodes, seconds               (the machine is shared: seconds is indicative only)
 
-Usage: python bench/vr_intent.py [--episodes N] [--seed S]
+Usage: python bench/vr_intent.py [--episodes N] [--seed S] [--demo-log build/demo/vr_touches.json]
 """
 
 from __future__ import annotations
@@ -70,6 +75,8 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--seed", type=int, default=14)
+    parser.add_argument("--demo-log", default=os.path.join(ROOT, "build", "demo", "vr_touches.json"),
+                        help="the demo's touch log (make demo writes it)")
     args = parser.parse_args()
     t0 = time.perf_counter()
     reach_map = ReachabilityMap.load(MAP)
@@ -133,6 +140,17 @@ def main() -> int:
     print(f"no_redirection_touches_served_pct: {pct([o.served for o in fixed if not math.isnan(o.contact_t_s)]):.1f}")
     print(f"unservable_announced_pct: {pct([o.announced_unservable for o in unservable]):.1f}")
     print(f"touches_without_contact: {len(full) - len(contacts)}")
+    if os.path.isfile(args.demo_log):
+        import json
+
+        with open(args.demo_log, encoding="utf-8") as f:
+            walk = json.load(f)["touches"]
+        expected = [t for t in walk if not t["announced"]]
+        print(f"gym_walk_touches_served_pct: {pct([t['served'] for t in expected]):.1f}  "
+              f"(of {len(expected)} not announced unservable; all {len(walk)}: {pct([t['served'] for t in walk]):.1f}; "
+              f"{args.demo_log})")
+    else:
+        print(f"gym_walk_touches_served_pct: skipped (no {args.demo_log}: run make demo first)")
     print(f"episodes: {len(full)}")
     print(f"seconds: {time.perf_counter() - t0:.1f}")
     return 0

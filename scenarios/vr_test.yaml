@@ -1,7 +1,7 @@
 # The simulated user of the VR side's rostest (sessions/vr_test.yaml, tests/ros/vr_node.test):
 # it looks at the spot where the test scene's front wall (scenes/test.yaml) will stand in the
 # room and keeps looking while the test's scripted joystick walks the avatar up to it, then
-# reaches, pushes, lets go. The user does not follow the VR side yet (issue 14 part 6): the
+# reaches, pushes, lets go. This fixed user does not follow the VR side (the virtual user does, tests/ros/gym_walk.test): the
 # touch is placed where the walk puts the wall (the avatar blocked 0.3 m before it, the station
 # at x = 1.15 m: the wall at x = 0.85 m in the room, yaw 0, no redirection needed).
 name: vr_test
