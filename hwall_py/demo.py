@@ -136,6 +136,7 @@ SCRIPTED_SESSION = REPO / "sessions" / "demo.yaml"
 DEFAULT_SCENE = REPO / "scenes" / "gym.yaml"
 DEFAULT_TOUR = REPO / "tours" / "gym.yaml"
 STATION_IN_WORLD = "[1.3, 0.0, 180.0]"  # scenarios/gym_walk.yaml's start: the user stands there
+VR_END_S = 74.0  # the walk's cap (sim s), inside scenarios/gym_walk.yaml's 75 s stand
 VR_TOUCHES = "vr_touches.json"
 
 
@@ -191,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         args.report_dir.mkdir(parents=True, exist_ok=True)
         touch_log.unlink(missing_ok=True)  # an earlier run's must not pass for this one's
         launch_args = ["targets:=vr", f"scene:={args.scene.resolve()}", f"tour:={args.vr_tour.resolve()}",
-                       f"station_in_world:={STATION_IN_WORLD}", f"touch_log:={touch_log}"]
+                       f"station_in_world:={STATION_IN_WORLD}", f"touch_log:={touch_log}", f"vr_end_s:={VR_END_S:g}"]
         print(f"hwall demo: a walk through the virtual {args.scene.stem} ({_short(args.vr_tour)}) on the simulated rig")
     else:
         print("hwall demo: one scripted haptic session of the simulated rig")

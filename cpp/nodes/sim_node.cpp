@@ -47,7 +47,11 @@
 //                                            Kinect pose of hwall::sim::defaultKinectPose)
 // Subscribes /iiwa/command/joint_torque (std_msgs/Float64MultiArray, 7 values, N m; a wrong
 // length or a non-finite value is rejected with a throttled error and the arm gets zero
-// torque). Publishes /clock and /iiwa/joint_states (position, velocity, effort = torque
+// torque). With a user, also /hwall/sim/user_command (std_msgs/String): one scenario action in
+// the scenario file's YAML (e.g. "{reach: {to: [0.85, 0, 1.25], palm_normal: [-1, 0, 0],
+// duration_s: 0.8}}"), started at the next step, cutting the running one short
+// (SimulatedUser::command; the virtual user of hwall_py/vr drives the user so); a bad one is
+// refused with the parser's message. Publishes /clock and /iiwa/joint_states (position, velocity, effort = torque
 // sensor reading) after every physics step, stamped with sim time; with a user, also
 // /hwall/sim/truth (hwall/SimTruth, evaluation only) every step; with the camera,
 // /camera/depth/points (organised PointCloud2 in camera_depth_optical_frame) at its rate and
@@ -78,6 +82,7 @@
 #include <sensor_msgs/PointCloud2.h>
 #include <sensor_msgs/PointField.h>
 #include <std_msgs/Float64MultiArray.h>
+#include <std_msgs/String.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_msgs/TFMessage.h>
 
@@ -218,6 +223,8 @@ class SimNode {
       user_->addTo(*rig_.world());
       truth_pub_ = nh.advertise<hwall::SimTruth>("/hwall/sim/truth", 100);
       if (publish_user_truth) user_pub_ = nh.advertise<hwall::UserState>("/hwall/user", 10);
+      user_command_sub_ = nh.subscribe("/hwall/sim/user_command", 100, &SimNode::onUserCommand, this,
+                                       ros::TransportHints().tcpNoDelay());
     }
     release_service_ = ros::NodeHandle("~").advertiseService("release_safety_stop", &SimNode::onReleaseSafetyStop, this);
     if (camera.enabled) {
@@ -285,6 +292,18 @@ class SimNode {
     const std::uint64_t before = commands_received_;
     while (ros::ok() && commands_received_ == before && std::chrono::steady_clock::now() < deadline)
       ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(0.0002));
+  }
+
+  // One live action for the simulated user, at the next step's time.
+  void onUserCommand(const std_msgs::String::ConstPtr& msg) {
+    try {
+      hwall::sim::Scenario one =
+          hwall::sim::parseScenarioString("actions: [" + msg->data + "]", "/hwall/sim/user_command");
+      if (one.actions.size() != 1) throw std::invalid_argument("give exactly one action");
+      user_->command(one.actions.front(), rig_.time_s());
+    } catch (const std::exception& e) {
+      ROS_ERROR("hwall_sim_node: /hwall/sim/user_command '%s' refused: %s", msg->data.c_str(), e.what());
+    }
   }
 
   void onCommand(const std_msgs::Float64MultiArray::ConstPtr& msg) {
@@ -449,6 +468,7 @@ class SimNode {
   ros::Publisher truth_pub_, cloud_pub_, tf_static_pub_;
   ros::Publisher clock_pub_, joint_pub_;
   ros::Subscriber command_sub_;
+  ros::Subscriber user_command_sub_;
   sensor_msgs::JointState joint_msg_;
   Eigen::VectorXd command_Nm_;
   std::array<std::chrono::steady_clock::time_point, 3> last_error_{};  // per CommandResult

@@ -320,3 +320,44 @@ TEST(SimulatedUser, DoorPushFollowsTheSwingOfAHingedBoard) {
 }
 
 }  // namespace
+
+// ---- live commands (SimulatedUser::command: the virtual user of hwall_py/vr) ----------------
+
+hwall::sim::UserAction oneAction(const std::string& yaml) {
+  return hwall::sim::parseScenarioString("actions: [" + yaml + "]", "command").actions.front();
+}
+
+TEST(SimulatedUser, LiveReachRetargetedMidwayLandsOnTheNewGoalWithoutAJump) {
+  auto world = makeWorld(false);
+  SimulatedUser user(hwall::sim::parseScenarioString(
+      "start: {x_m: 1.35, y_m: 0.0, yaw_deg: 180}\nactions:\n  - stand: {duration_s: 4.0}\n", "live"));
+  user.addTo(*world);
+  const double end_s = user.scenario().duration_s();
+  stepTo(*world, user, 0.2);
+  user.command(oneAction("{reach: {to: [0.90, 0.10, 1.25], palm_normal: [-1, 0, 0], duration_s: 0.8}}"),
+               world->getTime());
+  stepTo(*world, user, 0.6);
+  const Eigen::Vector3d before = user.truth().X_WorldPalmTarget.translation();
+  // The displayed wall moved 6 cm to the left: a new reach from where the hand is.
+  user.command(oneAction("{reach: {to: [0.90, 0.16, 1.25], palm_normal: [-1, 0, 0], duration_s: 0.6}}"),
+               world->getTime());
+  double jump = 0.0;
+  Eigen::Vector3d last = before;
+  stepTo(*world, user, 1.6, [&](const hwall::sim::UserTruth& truth) {
+    jump = std::max(jump, (truth.X_WorldPalmTarget.translation() - last).norm());
+    last = truth.X_WorldPalmTarget.translation();
+  });
+  EXPECT_LT(jump, 0.01);  // the target moves on from the hand, not from the old goal's end
+  EXPECT_NEAR((user.truth().X_WorldPalm.translation() - Eigen::Vector3d(0.90, 0.16, 1.25)).norm(), 0.0, 0.01);
+  EXPECT_DOUBLE_EQ(user.scenario().duration_s(), end_s);  // a stand fills the time up to the end
+  // A look cut short keeps the head where it was: no jump to the look's goal.
+  user.command(oneAction("{look: {at: [0.9, 1.5, 1.6], duration_s: 1.0}}"), world->getTime());
+  stepTo(*world, user, 1.8);
+  const Eigen::Vector3d gaze = user.truth().X_WorldHead.linear().col(0);
+  user.command(oneAction("{stand: {duration_s: 0.5}}"), world->getTime());
+  stepTo(*world, user, 1.85);
+  EXPECT_LT((user.truth().X_WorldHead.linear().col(0) - gaze).norm(), 0.01);
+  // Refused: a walk (its duration is the file's timeline's) and a command past the end.
+  EXPECT_THROW(user.command(oneAction("{walk: {to: [1.0, 0.0]}}"), world->getTime()), std::invalid_argument);
+  EXPECT_THROW(user.command(oneAction("{stand: {duration_s: 0.5}}"), end_s + 0.1), std::invalid_argument);
+}

@@ -308,6 +308,7 @@ void SimulatedUser::updateBody(double t_s) {
   truth_.X_WorldPelvis = Iso::Identity();
   truth_.X_WorldPelvis.linear() = rotZ(yaw);
   truth_.X_WorldPelvis.translation() << xy, 0.0;
+  head_now_ = head;
   truth_.X_WorldHead = Iso::Identity();
   truth_.X_WorldHead.linear() =
       rotZ(yaw + head.x()) * Eigen::AngleAxisd(head.y(), Eigen::Vector3d::UnitY()).toRotationMatrix();
@@ -453,7 +454,7 @@ void SimulatedUser::poseBodyShapes() {
   }
 }
 
-void SimulatedUser::preStep(double t_s) {
+void SimulatedUser::catchUp(double t_s) {
   int index = -1;
   const int n = static_cast<int>(scenario_.actions.size());
   if (t_s >= scenario_.duration_s()) {
@@ -464,6 +465,74 @@ void SimulatedUser::preStep(double t_s) {
     }
   }
   while (current_ < index) beginAction(current_ + 1);
+}
+
+void SimulatedUser::command(UserAction action, double t_s) {
+  const double end_s = scenario_.duration_s();
+  if (action.kind == Kind::Walk) {
+    throw std::invalid_argument("SimulatedUser::command: a walk cannot be commanded live (its duration follows from "
+                                "where the pelvis starts in the file's timeline); turn, look, reach, push, hold, "
+                                "release, push_door, lower and stand can");
+  }
+  if (!(std::isfinite(t_s) && t_s < end_s)) {
+    throw std::invalid_argument("SimulatedUser::command: t = " + std::to_string(t_s) + " s is at or past the "
+                                "scenario's end (" + std::to_string(end_s) + " s); lengthen its last stand");
+  }
+  const int n = static_cast<int>(scenario_.actions.size());
+  if (current_ >= 0 && current_ < n && t_s < scenario_.actions[current_].start_s) {
+    throw std::invalid_argument("SimulatedUser::command: t = " + std::to_string(t_s) +
+                                " s is before the running action's start; commands go forward in time");
+  }
+  catchUp(t_s);
+  if (current_ >= 0 && current_ < static_cast<int>(scenario_.actions.size())) {
+    // Cut the running action at t_s: its end state (what beginAction carries over) becomes the
+    // state now. updateBody and palmCommand of the last step hold the values at about t_s.
+    UserAction& cur = scenario_.actions[current_];
+    const double tau = t_s - cur.start_s;
+    switch (cur.kind) {
+      case Kind::Walk: cur.to_m.head<2>() = truth_.X_WorldPelvis.translation().head<2>(); break;
+      case Kind::Turn: {
+        const Eigen::Vector3d x = truth_.X_WorldPelvis.linear().col(0);
+        cur.yaw_rad = std::atan2(x.y(), x.x());
+        break;
+      }
+      case Kind::Look: look_target_head_ = head_now_; break;
+      case Kind::Reach:
+      case Kind::Release: palm_goal_ = truth_.X_WorldPalmTarget; break;
+      case Kind::Push: cur.force_profile = {Eigen::Vector2d(0.0, profileAt(cur.force_profile, tau))}; break;
+      case Kind::PushDoor: cur.sweep_rad *= minimumJerk(tau, cur.duration_s).s; break;
+      case Kind::Lower:
+        // Half-way down: the hand stays where it is (a hold there), not at the hip.
+        palm_hold_ = truth_.X_WorldPalmTarget;
+        palm_at_rest_ = false;
+        cur.kind = Kind::Hold;
+        break;
+      case Kind::Stand:
+      case Kind::Hold: break;
+    }
+    cur.duration_s = tau;
+    scenario_.actions.resize(static_cast<std::size_t>(current_) + 1);
+  } else {
+    scenario_.actions.clear();  // before the first action: the file's timeline is replaced
+    current_ = -1;
+  }
+  action.start_s = t_s;
+  const double action_end_s = t_s + action.duration_s;
+  scenario_.actions.push_back(action);
+  if (action_end_s < end_s) {
+    UserAction stand;
+    stand.kind = Kind::Stand;
+    stand.start_s = action_end_s;
+    stand.duration_s = end_s - action_end_s;
+    stand.line = action.line;
+    scenario_.actions.push_back(stand);
+  }
+}
+
+void SimulatedUser::preStep(double t_s) {
+  const int n = static_cast<int>(scenario_.actions.size());
+  catchUp(t_s);
+  const int index = current_;
   updateBody(t_s);
   applyPalmDrive(palmCommand(t_s));
   poseBodyShapes();

@@ -77,6 +77,15 @@ class SimulatedUser {
   // After each world.step(): reads the palm's contacts for the truth.
   void postStep(const dart::simulation::World& world);
 
+  // Live goals (a virtual user that follows the VR side, hwall_py/vr/virtual_user.py): starts
+  // `action` at t_s, cutting the running action short where the body is at t_s (the pelvis,
+  // the head and the palm's target keep their values there; a push keeps its force) and
+  // dropping the actions scheduled after it. The timeline's end stays where it was (a stand
+  // fills the time up to it) unless the action runs past it. `action.start_s` is ignored.
+  // Throws std::invalid_argument for a walk (its timeline state, where the pelvis starts, is
+  // the file's) and for t_s before the running action's start or at or past the end.
+  void command(UserAction action, double t_s);
+
   bool finished(double t_s) const { return t_s >= scenario_.duration_s(); }
   const Scenario& scenario() const { return scenario_; }
   const UserTruth& truth() const { return truth_; }
@@ -101,6 +110,7 @@ class SimulatedUser {
   };
 
   void beginAction(int index);
+  void catchUp(double t_s);
   void updateBody(double t_s);
   PalmCommand palmCommand(double t_s) const;
   void applyPalmDrive(const PalmCommand& cmd);
@@ -122,6 +132,7 @@ class SimulatedUser {
   Eigen::Vector2d action_start_xy_ = Eigen::Vector2d::Zero();
   double action_start_yaw_ = 0.0;
   Eigen::Vector2d head_yaw_pitch_ = Eigen::Vector2d::Zero();  // relative to the torso
+  Eigen::Vector2d head_now_ = Eigen::Vector2d::Zero();        // this step's, mid-look too
   Eigen::Vector2d action_start_head_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d look_target_head_ = Eigen::Vector2d::Zero();
   bool palm_at_rest_ = true;                                      // target follows the pelvis
