@@ -79,7 +79,8 @@ class TouchLog:
     def figures(self) -> list[TouchFigures]:
         touches: dict[int, dict] = {}
         for t, index, obj, phase in self.phases:
-            touches.setdefault(index, {"object": obj})[phase] = t
+            if index >= 0:  # -1: the tour is done
+                touches.setdefault(index, {"object": obj})[phase] = t
         out = []
         end_of_log = max([p[0] for p in self.phases] + [s[0] for s in self.statuses] + [0.0])
         for index in sorted(touches):

@@ -130,7 +130,9 @@ class VirtualUser:
         p_World = X.inverse().apply(p_vr)
         n_World = X.inverse().rotate_vector(np.append(n_vr, 0.0))
         stick = (0.0, 0.0, 0.0)
-        if self.phase in ("walk", "settle", "reach") and t_s - self._last_look_t >= LOOK_PERIOD_S:
+        # The body runs one action at a time (a new one cuts the running one short): the eyes follow
+        # the goal while walking and settling; from the reach on they rest where they last looked.
+        if self.phase in ("walk", "settle") and t_s - self._last_look_t >= LOOK_PERIOD_S:
             self._last_look_t = t_s
             commands.append(f"{{look: {{at: {_yaml_vec(p_World)}, duration_s: {LOOK_S}}}}}")
 

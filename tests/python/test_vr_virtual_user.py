@@ -83,6 +83,7 @@ def test_walks_stops_reaches_where_the_wall_is_displayed_and_reacts_late_to_a_tu
         now = t_turn + 0.02 * k
         user.view.add(now, X_turned)
         for c in user.step(now).commands:
+            assert not c.startswith("{look:")  # a look would cut the reach short (one action at a time)
             if c.startswith("{reach:"):
                 corrections.append((now, _goal(c)))
     assert corrections and corrections[0][0] >= t_turn + 0.25 - 1e-9
@@ -111,6 +112,7 @@ def test_touch_figures_from_the_events():
     log.on_phase(7.0, 1, "door", "push")
     log.on_phase(9.0, 1, "door", "release")
     log.on_phase(9.5, 1, "door", "lower")
+    log.on_phase(10.0, -1, "-", "done")
     a, b = log.figures()
     assert a.served and not a.announced and a.contact_s == 2.8
     assert a.intent_lead_s == pytest.approx(1.3) and a.redirection_deg == pytest.approx(4.0)
