@@ -14,7 +14,9 @@
    for its shut leaf. NONE when there is no touch, when the touch cannot be served (the reason
    in `Step.verdict`), while the point is still outside the map (the shift under way) or while
    the wall's yaw is farther from its sample than half the widest sample gap (beyond the map's
-   yaw range: the controller would refuse it).
+   yaw range: the controller would refuse it); but once a target went out for the object, it
+   stays (the last one) until the intent leaves the object: the board does not leave from under
+   an arriving hand.
 Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
 door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
 """
@@ -94,6 +96,7 @@ class VrSide:
         self._gaze_yaw_World: float | None = None
         self._target_id = 0
         self._target_object: str | None = None
+        self._served: Target | None = None  # the last target sent for the current object
         self._door_by_target: dict[int, str] = {}
         self._door_status_t: dict[str, float] = {}
 
@@ -125,6 +128,7 @@ class VrSide:
 
         if not (user.confidence > 0.0):
             self._target_object = None
+            self._served = None
             return Step(Target(IntentKind.NONE, self._target_id), Intent(IntentKind.NONE), None, X, 0.0,
                         np.zeros(2), "user not tracked")
         head = self._to_vr(X, user.p_BaseHead_m)
@@ -154,13 +158,23 @@ class VrSide:
 
         if intent.kind == IntentKind.NONE:
             self._target_object = None
+            self._served = None
             return Step(Target(IntentKind.NONE, self._target_id), intent, plan, X, turn, shift, "")
         if intent.object_id != self._target_object:
             self._target_id += 1
             self._target_object = intent.object_id
+            self._served = None
             if intent.kind == IntentKind.DOOR:
                 self._door_by_target[self._target_id] = intent.object_id
         target, verdict = self._target(intent, X, plan)
+        if target.kind != IntentKind.NONE:
+            self._served = target
+        elif self._served is not None and verdict.startswith(("waiting", "not served")):
+            # Served once, the touch stays served until the intent leaves the object: the board
+            # holds where it was rather than leave as the hand arrives (the predicted point jumps
+            # between the gaze's and the palm's during a reach; a NONE between two targets made
+            # the board flee and return, in the gym walk up to a SAFE_STOP).
+            return Step(self._served, intent, plan, X, turn, shift, f"serving {intent.object_id}")
         return Step(target, intent, plan, X, turn, shift, verdict)
 
     def _target(self, intent: Intent, X: Pose2, plan: Plan | None) -> tuple[Target, str]:

@@ -150,3 +150,23 @@ def test_a_shift_a_standing_avatar_cannot_make_is_announced_not_served(ball_map)
     assert step.plan.servable and not step.plan.reachable_now  # a shift exists, yet none is possible now
     assert step.target.kind == IntentKind.NONE
     assert step.verdict.startswith("not served: front: the point needs a room shift"), step.verdict
+
+
+def test_a_served_touch_stays_served_while_its_point_jumps_out_of_the_map(ball_map):
+    # Served once, the target stays until the intent leaves the object: the board holds where it
+    # was instead of leaving as the hand arrives (in the gym walk the predicted point jumped in and
+    # out of the map during a reach: the NONEs in between drove the arm to a SAFE_STOP).
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, AvatarConfig(station_in_world=STATION))
+    vr.on_stick(StickCommand(1.0, 0.0, 0.0))
+    _walk(vr, 3.0)
+    vr.on_stick(StickCommand(0.0, 0.0, 0.0))
+    served = _walk(vr, 0.5, t0=3.0).target
+    assert served.kind == IntentKind.WALL
+    # The eyes drop to a point of the wall 0.8 m lower, outside the ball map.
+    step = _walk(vr, 0.3, gaze_World=(-1.0, 0.0, -2.6), t0=3.5)
+    assert step.intent.object_id == "front" and not step.plan.reachable_now
+    assert step.target == served and step.verdict == "serving front"
+    # Once the intent leaves the wall and comes back there, the new point rules.
+    _walk(vr, 0.6, gaze_World=(0.0, 1.0, 0.0), t0=3.8)
+    step = _walk(vr, 0.5, gaze_World=(-1.0, 0.0, -2.6), t0=4.4)
+    assert step.target.kind == IntentKind.NONE and step.verdict.startswith(("waiting", "not served"))
