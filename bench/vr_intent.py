@@ -23,6 +23,8 @@ Prints `name: value` lines:
   touches_servable_pct            touches whose redirected point is in the map
   touches_served_pct              of those, touches with the right target at contact (>= 95)
   unservable_announced_pct        of the unservable ones, said before contact
+  unserved_touches, unserved_announced   touches without the right target at contact (servable or
+                                  not), and how many of them the VR side said "not served" for first
   gym_walk_touches_served_pct     the demo's walk through the gym on the simulated rig (make demo:
                                   the virtual user, the VR node, the controller, DART), read from its
                                   touch log (--demo-log, default build/demo/vr_touches.json; skipped
@@ -139,6 +141,9 @@ def main() -> int:
     print(f"touches_served_pct: {pct([o.served for o in servable]):.1f}")
     print(f"no_redirection_touches_served_pct: {pct([o.served for o in fixed if not math.isnan(o.contact_t_s)]):.1f}")
     print(f"unservable_announced_pct: {pct([o.announced_unservable for o in unservable]):.1f}")
+    unserved = [o for o in contacts if not o.served]
+    print(f"unserved_touches: {len(unserved)}")
+    print(f"unserved_announced: {sum(o.announced_unservable for o in unserved)}")
     print(f"touches_without_contact: {len(full) - len(contacts)}")
     if os.path.isfile(args.demo_log):
         import json
