@@ -58,8 +58,14 @@ class DelayedView:
             self._X.pop(0)
 
     def at(self, t_s: float) -> Pose2 | None:
-        i = bisect.bisect_right(self._t, t_s) - 1
-        return self._X[i] if i >= 0 else (self._X[0] if self._X else None)
+        return self.stamped_at(t_s)[1]
+
+    def stamped_at(self, t_s: float) -> tuple[float, Pose2 | None]:
+        """(its stamp, the transform) of the latest one stamped <= t (the first one before that)."""
+        if not self._X:
+            return math.nan, None
+        i = max(0, bisect.bisect_right(self._t, t_s) - 1)
+        return self._t[i], self._X[i]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -111,15 +117,18 @@ class VirtualUser:
     # ---- the step -----------------------------------------------------------------------
 
     def step(self, t_s: float) -> Output:
-        X = self.seen(t_s)
+        stamp, X = self.view.stamped_at(t_s - self.tour.reaction_s)
         if X is None or self.index >= len(self.tour.touches):
             return Output((0.0, 0.0, 0.0), (), "done" if X is not None else "walk", -1 if X is not None else 0)
         avatar = X.compose(self.station)  # X_VrWorldAvatar = X_VrWorldWorld * X_WorldStation
-        if self._prev_avatar is not None and t_s > self._prev_avatar[0]:
-            dt = t_s - self._prev_avatar[0]
+        # The speed from the transforms' own stamps: a late batch of them (a busy VR node) is not a
+        # sudden sprint.
+        if self._prev_avatar is None:
+            self._prev_avatar = (stamp, avatar)
+        elif stamp > self._prev_avatar[0] + 0.05:
             p = self._prev_avatar[1]
-            self._speed_mps = math.hypot(avatar.x_m - p.x_m, avatar.y_m - p.y_m) / dt
-        self._prev_avatar = (t_s, avatar)
+            self._speed_mps = math.hypot(avatar.x_m - p.x_m, avatar.y_m - p.y_m) / (stamp - self._prev_avatar[0])
+            self._prev_avatar = (stamp, avatar)
         touch = self._touch()
         if self._phase_t is None:
             self._phase_t = t_s

@@ -118,3 +118,18 @@ def test_touch_figures_from_the_events():
     assert a.intent_lead_s == pytest.approx(1.3) and a.redirection_deg == pytest.approx(4.0)
     assert a.residual_deg == pytest.approx(0.5)
     assert not b.served and b.announced and math.isnan(b.contact_s) and b.intent_lead_s == 0.0
+
+
+def test_a_late_batch_of_transforms_is_not_a_sprint(scene):
+    # A busy VR node sends its transforms late and in a batch: the user must judge the avatar's
+    # speed by their stamps, not by when they arrive (a sudden "sprint" would make it brake at once).
+    user = VirtualUser(scene, _tour(scene), STATION)
+    X0 = scene.avatar_start.compose(STATION.inverse())
+    user.view.add(0.0, X0)
+    for k in range(5):
+        user.step(0.3 + 0.02 * k)
+    # 0.5 s of walking at 1 m/s arrives at once.
+    for k in range(1, 26):
+        user.view.add(0.02 * k, Pose2(X0.x_m + 0.02 * k, X0.y_m, X0.yaw_rad))
+    out = user.step(0.4)
+    assert out.phase == "walk" and user._speed_mps == pytest.approx(1.0, abs=0.05)
