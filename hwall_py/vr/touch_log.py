@@ -8,8 +8,8 @@
 
 Per touch (ROS-free, so that a test can feed it):
   contact_s       the first true contact from the reach's start to the release's end (nan: none)
-  served          the controller rendered it: a status in HOLD or DOOR with in_contact, from the
-                  reach's start to the release's end
+  served          the hand touched the board (a true contact) and the controller rendered it (a
+                  status in HOLD or DOOR with in_contact), from the reach's start to the release's end
   announced       the VR side's last word on the object before the reach ended was "not served:
                   <object>: ..." (it knew in advance that the touch would not be served)
   intent_lead_s   contact - the last "serving <object>" verdict not followed by another verdict
@@ -93,7 +93,8 @@ class TouchLog:
                 out.append(f)
                 continue
             f.contact_s = next((c for c in self.contacts if reach <= c <= end), math.nan)
-            f.served = any(reach <= s[0] <= end and s[3] and s[2] in (MODE_HOLD, MODE_DOOR) for s in self.statuses)
+            f.served = not math.isnan(f.contact_s) and any(
+                reach <= s[0] <= end and s[3] and s[2] in (MODE_HOLD, MODE_DOOR) for s in self.statuses)
             about = [v for t, v in self.verdicts if start <= t <= d.get("push", end) and
                      (v == f"serving {f.object_id}" or v.startswith((f"waiting: {f.object_id}:",
                                                                      f"not served: {f.object_id}:")))]

@@ -113,7 +113,12 @@ def test_touch_figures_from_the_events():
     log.on_phase(9.0, 1, "door", "release")
     log.on_phase(9.5, 1, "door", "lower")
     log.on_phase(10.0, -1, "-", "done")
-    a, b = log.figures()
+    log.on_phase(11.0, 2, "east", "walk")
+    log.on_phase(12.0, 2, "east", "reach")
+    log.on_status(12.5, 3, 2, True, 0.0)  # the controller's estimate says contact; the hand never came
+    log.on_phase(13.0, 2, "east", "lower")
+    a, b, c = log.figures()
+    assert not c.served and math.isnan(c.contact_s)
     assert a.served and not a.announced and a.contact_s == 2.8
     assert a.intent_lead_s == pytest.approx(1.3) and a.redirection_deg == pytest.approx(4.0)
     assert a.residual_deg == pytest.approx(0.5)
