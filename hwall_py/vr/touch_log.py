@@ -9,7 +9,8 @@
 Per touch (ROS-free, so that a test can feed it):
   contact_s       the first true contact from the reach's start to the release's end (nan: none)
   served          the hand touched the board (a true contact) and the controller rendered it (a
-                  status in HOLD or DOOR with in_contact), from the reach's start to the release's end
+                  status in HOLD with in_contact; a door's in DOOR), from the reach's start to the
+                  release's end
   announced       the VR side's last word on the object before the reach ended was "not served:
                   <object>: ..." (it knew in advance that the touch would not be served)
   intent_lead_s   contact - the last "serving <object>" verdict not followed by another verdict
@@ -47,14 +48,17 @@ class TouchFigures:
 class TouchLog:
     def __init__(self):
         self.phases: list[tuple[float, int, str, str]] = []  # t, touch index, object, phase
+        self.doors: set[int] = set()  # the touches of a door
         self.verdicts: list[tuple[float, str]] = []
         self.injected: list[tuple[float, float]] = []
         self.statuses: list[tuple[float, int, int, bool, float]] = []  # t, target, mode, contact, redirection
         self.contacts: list[float] = []  # onsets of true contact
         self._in_contact = False
 
-    def on_phase(self, t_s: float, index: int, object_id: str, phase: str) -> None:
+    def on_phase(self, t_s: float, index: int, object_id: str, phase: str, is_door: bool = False) -> None:
         self.phases.append((t_s, index, object_id, phase))
+        if is_door:
+            self.doors.add(index)
 
     def on_verdict(self, t_s: float, text: str) -> None:
         self.verdicts.append((t_s, text))
@@ -93,8 +97,9 @@ class TouchLog:
                 out.append(f)
                 continue
             f.contact_s = next((c for c in self.contacts if reach <= c <= end), math.nan)
+            modes = (MODE_DOOR,) if index in self.doors else (MODE_HOLD,)
             f.served = not math.isnan(f.contact_s) and any(
-                reach <= s[0] <= end and s[3] and s[2] in (MODE_HOLD, MODE_DOOR) for s in self.statuses)
+                reach <= s[0] <= end and s[3] and s[2] in modes for s in self.statuses)
             about = [v for t, v in self.verdicts if start <= t <= d.get("push", end) and
                      (v == f"serving {f.object_id}" or v.startswith((f"waiting: {f.object_id}:",
                                                                      f"not served: {f.object_id}:")))]

@@ -135,7 +135,8 @@ def main() -> int:
             obj = tour.touches[out.touch_index].object_id if out.touch_index >= 0 else "-"
             goal_pub.publish(String(f"{out.touch_index} {obj} {out.phase}"))
             with lock:
-                log.on_phase(t, out.touch_index, obj, out.phase)
+                log.on_phase(t, out.touch_index, obj, out.phase,
+                             out.touch_index >= 0 and tour.touches[out.touch_index].is_door)
             rospy.loginfo(f"{name}: t = {t:.2f} s: touch {out.touch_index + 1} {obj}: {out.phase}")
         if out.phase == "done" and state["done_t"] is None:
             state["done_t"] = t

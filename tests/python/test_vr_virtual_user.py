@@ -106,7 +106,7 @@ def test_touch_figures_from_the_events():
     log.on_phase(3.0, 0, "front", "push")
     log.on_phase(4.0, 0, "front", "release")
     log.on_phase(4.5, 0, "front", "lower")
-    log.on_phase(5.0, 1, "door", "walk")
+    log.on_phase(5.0, 1, "door", "walk", is_door=True)
     log.on_verdict(5.5, "not served: door: no room shift within 0.3 m")
     log.on_phase(6.0, 1, "door", "reach")
     log.on_phase(7.0, 1, "door", "push")
@@ -119,6 +119,14 @@ def test_touch_figures_from_the_events():
     log.on_phase(13.0, 2, "east", "lower")
     a, b, c = log.figures()
     assert not c.served and math.isnan(c.contact_s)
+    # A door held like a wall (HOLD, not DOOR) is not served.
+    log.on_phase(14.0, 3, "door", "walk", is_door=True)
+    log.on_phase(15.0, 3, "door", "reach")
+    log.on_truth(15.4, False)
+    log.on_truth(15.5, True)
+    log.on_status(15.6, 4, 2, True, 0.0)
+    log.on_phase(16.0, 3, "door", "lower")
+    assert not log.figures()[3].served
     assert a.served and not a.announced and a.contact_s == 2.8
     assert a.intent_lead_s == pytest.approx(1.3) and a.redirection_deg == pytest.approx(4.0)
     assert a.residual_deg == pytest.approx(0.5)
