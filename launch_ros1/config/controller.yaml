@@ -72,6 +72,7 @@ contact_onset_confirm_N: 2.0        # ... with the main estimate above this: in 
 contact_moving_speed_mps: 0.05      #   "moves": faster than this (a board that still slows to a halt counts as still)
 release_threshold_N: 1.5            # below it for release_time_s: released (back to APPROACH)
 release_time_s: 0.25
+release_filter_s: 0.02              # f_perp low-passed with it above the release threshold (a push) restarts the release time
 force_limit_N: 140.0                # ISO/TS 15066 quasi-static limit for the hand/palm: past it the board yields (at most 140)
 yield_rate_per_s: 50.0              # how fast the reference backs off along the normal past the limit
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -214,13 +215,42 @@ TEST(ControllerStages, ContactOnsetHoldsAndReleaseComesAfterTheReleaseTime) {
   const long ticks = std::lround(f.config.release_time_s / f.config.tick_s);
   for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
-  st::detectContact(f.m, 3.0, 2.0 * f.config.release_threshold_N, 0.0, f.d);  // a push again: the count restarts
+  // A push again (long enough for the low-passed force to pass the threshold): the count restarts.
+  for (long i = 0; i < std::lround(5.0 * f.config.release_filter_s / f.config.tick_s); ++i)
+    st::detectContact(f.m, 3.0, 2.0 * f.config.release_threshold_N, 0.0, f.d);
   for (long i = 0; i < ticks - 1; ++i) st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
   st::detectContact(f.m, 3.0, 0.5 * f.config.release_threshold_N, 0.0, f.d);
   EXPECT_FALSE(f.d.in_contact);
   EXPECT_EQ(f.d.mode, Mode::kApproach);
   EXPECT_TRUE(f.d.following);
+}
+
+// The gym walk (session 9): after the east wall the observer's f_perp at rest, about 0 N with
+// 0.7-0.8 N of white noise per tick, passed release_threshold_N every 30-60 ticks, so 0.25 s
+// below it in a row never came: the controller held HOLD for 35 s after the hand had gone and
+// the next three touches were not served. The release judges the force low-passed.
+TEST(ControllerStages, ANoisyForceAtRestIsReleased) {
+  Fixture f;
+  f.d.trajectory.reset(Eigen::Vector3d(0.8, 0.0, 0.5), 0.0);
+  f.d.mode = Mode::kApproach;
+  f.d.target_active = true;
+  f.d.status.reachable = true;
+  f.d.target.p_BaseContact_m = Eigen::Vector3d(0.8, 0.0, 0.5);
+  st::detectContact(f.m, 2.0, 20.0, 0.0, f.d);
+  ASSERT_TRUE(f.d.in_contact);
+  std::mt19937 rng(14);
+  std::normal_distribution<double> noise_N(0.0, 0.8);
+  const long ticks = std::lround(2.0 / f.config.tick_s);
+  long released_at = -1;
+  for (long i = 0; i < ticks && released_at < 0; ++i) {
+    st::detectContact(f.m, 3.0, noise_N(rng), 0.0, f.d);
+    if (!f.d.in_contact) released_at = i;
+  }
+  ASSERT_GE(released_at, 0) << "a noisy f_perp about 0 N held the contact for 2 s";
+  EXPECT_EQ(f.d.mode, Mode::kApproach);
+  // Not before release_time_s below the threshold.
+  EXPECT_GE(released_at + 1, std::lround(f.config.release_time_s / f.config.tick_s));
 }
 
 TEST(ControllerStages, AStaleTargetIsDroppedAndTheBoardHolds) {

@@ -232,6 +232,7 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
     d.in_contact = true;
     d.status.contact_time_s = t_s;
     d.below_release_s = 0.0;
+    d.release_force_N = f_perp_N;
     // A door engages only with the board at its leaf (door_engage_distance_m); a contact
     // short of it is met as a wall's, and the board goes on to the door after the release.
     const bool at_leaf = d.mode == Mode::kDoor && d.door &&
@@ -251,7 +252,15 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
       d.door_engaged = true;
     }
   } else if (d.in_contact) {
-    d.below_release_s = f_perp_N < c.release_threshold_N ? d.below_release_s + d.dt_s : 0.0;
+    // The time below the threshold counts the ticks below it; only a push (the force
+    // low-passed over release_filter_s above the threshold) restarts it. A tick's noise above
+    // it is not a push: restarting on it, the simulated rig's observer noise at rest (0.7-0.8 N
+    // a tick) passed 1.5 N every 30-60 ticks and a released hand was held for 35 s.
+    d.release_force_N += std::min(1.0, d.dt_s / c.release_filter_s) * (f_perp_N - d.release_force_N);
+    if (f_perp_N < c.release_threshold_N)
+      d.below_release_s += d.dt_s;
+    else if (d.release_force_N >= c.release_threshold_N)
+      d.below_release_s = 0.0;
     // 1e-9 s: a sum of measured periods (differences of float64 stamps) lands a rounding
     // error short of the release time it reaches in whole periods.
     if (d.below_release_s >= c.release_time_s - 1e-9) {

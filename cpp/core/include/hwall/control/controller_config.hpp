@@ -168,6 +168,9 @@ struct ControllerConfig {
   double contact_onset_confirm_N = 2.0;
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;
+  // The time below release_threshold_N restarts only when f_perp low-passed with this time
+  // constant is above it (a push), not on one tick's noise above it.
+  double release_filter_s = 0.02;
   double force_limit_N = 140.0;          // ISO/TS 15066 quasi-static limit, hand/palm
   double yield_rate_per_s = 50.0;        // how fast the reference backs off past the limit
   // status.board_arrived: the reference at its goal and the board within arrived_position_m,
@@ -370,6 +373,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"contact_onset_confirm_N", openClosed(0.0, 20.0), "... while the main estimate's f_perp is above this"}, c.contact_onset_confirm_N);
   visit(FieldSpec{"release_threshold_N", openClosed(0.0, 20.0), "below it for release_time_s: released"}, c.release_threshold_N);
   visit(FieldSpec{"release_time_s", openClosed(0.0, 2.0), "how long below the release threshold"}, c.release_time_s);
+  visit(FieldSpec{"release_filter_s", openClosed(0.0, 0.5), "f_perp low-passed with this time constant above the release threshold restarts the release time (a push; one tick's noise does not)"}, c.release_filter_s);
   visit(FieldSpec{"force_limit_N", openClosed(0.0, 140.0), "past it the board yields: at most ISO/TS 15066's quasi-static hand limit, 140 N"}, c.force_limit_N);
   visit(FieldSpec{"yield_rate_per_s", openClosed(0.0, 500.0), "how fast the reference backs off past the limit"}, c.yield_rate_per_s);
   visit(FieldSpec{"arrived_position_m", openClosed(0.0, 0.05), "board_arrived within this distance of the reference"}, c.arrived_position_m);

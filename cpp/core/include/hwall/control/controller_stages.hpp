@@ -99,6 +99,7 @@ struct ControllerData {
   bool following = false;
   bool door_engaged = false;
   double below_release_s = 0.0;
+  double release_force_N = 0.0;  // f_perp low-passed (release_filter_s) in contact: a push restarts the release
   double yield_m = 0.0;
   double time_scale = 1.0;  // reference time per real time (joint speed limit)
   double last_t_s = 0.0;
