@@ -251,10 +251,11 @@ BAG_NAME = "session.bag"
 
 def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, map_path: Path | None = None,
                 wall_timeout_override_s: float | None = None, launch_file: Path | None = None,
-                record_bag: bool = False, view: bool = False, view_port: int = 8080) -> int:
+                record_bag: bool = False, launch_args: list[str] | None = None,
+                view: bool = False, view_port: int = 8080) -> int:
     """Runs, records and reports one session; returns the exit status (see the module doc).
-    view: the launch also starts the web viewer (session.launch view:=true) on view_port,
-    whose URL is printed when it is up."""
+    launch_args: extra session.launch arguments (name:=value). view: the launch also starts the
+    web viewer (session.launch view:=true) on view_port, whose URL is printed when it is up."""
     session = session.resolve()
     content = check_session_file(session)
     if launch_file is not None and not launch_file.is_file():
@@ -297,6 +298,7 @@ def run_session(session: Path, report_dir: Path, real_time_factor: float = 1.0, 
         argv = ["roslaunch", *where, f"session:={session}", f"real_time_factor:={real_time_factor:g}"]
         if map_path is not None:
             argv.append(f"map:={map_path.resolve()}")
+        argv += list(launch_args or [])  # name:=value pairs of the launch's other arguments
         bag_path = report_dir / BAG_NAME
         if record_bag:
             for stale in (bag_path, bag_path.with_name(bag_path.name + ".active")):
@@ -431,7 +433,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return run_session(args.session, args.report_dir, args.real_time_factor, args.map, args.wall_timeout_s,
-                           args.launch_file, args.record, args.view, args.view_port)
+                           args.launch_file, args.record, view=args.view, view_port=args.view_port)
     except SessionError as error:
         print(error, file=sys.stderr)
         return error.exit_code
