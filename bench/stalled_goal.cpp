@@ -4,11 +4,14 @@
 // figures ideal_stalled_goal_*) in the same run. Cases:
 //   obstacle  seeded static-wall targets (reachable on the map, 0.2 to 0.45 m from the
 //             board's start) with an obstacle across the way: a padded plane (5 kN/m, 100 N s/m,
-//             on board_link at the panel centre) normal to the path, placed 30 to 70 % of
-//             the way; the board presses on it and stops;
+//             on board_link at the panel centre) placed 30 to 70 % of the way, its normal drawn
+//             within 60 deg of the path's direction (any side: the board meets it with its
+//             face, its back, its edge or obliquely; the direction is printed as its angle to
+//             the board's normal); the board meets it and must stop;
 //   hip_wall  issue 11's hip-height walls (base z 0.04 m) at a few places in front of the robot:
 //             whatever stops them short (the cart, a joint limit) is the case's obstacle.
-// Per case: the moment the board stops progressing, from the TRUTH (the first time DART's
+// Per case: the board's speed when it met the obstacle, the obstacle's peak force on it, the
+// moment the board stops progressing, from the TRUTH (the first time DART's
 // panel came within 1 mm of the distance to the goal it then stayed at, measured at the
 // report), and the controller's report (status.goal_stalled first true). A board blocked on
 // its face is a blocked goal too: the observer sees the obstacle's push as a hand (HOLD short
@@ -65,6 +68,8 @@ struct Outcome {
   bool contact_at_report = false;  // the obstacle pushed on the board's face: taken for a hand (HOLD)
   double short_m = 0.0;
   double detect_s = 0.0;
+  double impact_speed_mps = 0.0;   // the board's speed the tick it first entered the obstacle
+  double peak_obstacle_N = 0.0;    // the obstacle's largest force on the board
   bool push_detected = false;
   Mode mode_at_report = Mode::kIdle;
   Mode mode_at_end = Mode::kIdle;
@@ -75,6 +80,10 @@ struct Outcome {
 // velocity limit (SAFE_STOP) on the rebound, which is no stall.
 constexpr double kObstacleStiffness_N_per_m = 5000.0;
 constexpr double kObstacleDamping_Ns_per_m = 100.0;
+
+// A board this close to the case's goal with board_arrived has reached it (board_arrived alone
+// holds too where a HOLD short of the goal has stopped its reference).
+constexpr double kReached_m = 0.005;
 
 bool g_trace = false;  // --trace: every 20 ms of each case (investigations)
 
@@ -96,6 +105,8 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
     if (depth <= 0.0) return;
     const double into_mps = c.obstacle->n_Base.dot(loop.truth().v_BasePanel_mps);
     const double f_N = std::max(0.0, kObstacleStiffness_N_per_m * depth + kObstacleDamping_Ns_per_m * into_mps);
+    if (out.peak_obstacle_N == 0.0 && f_N > 0.0) out.impact_speed_mps = loop.truth().v_BasePanel_mps.norm();
+    out.peak_obstacle_N = std::max(out.peak_obstacle_N, f_N);
     loop.applyExternalForce("board_link", -f_N * c.obstacle->n_Base, Eigen::Vector3d(0.0, 0.0, 0.0025));
   };
   const int max_ticks = 6000;
@@ -121,7 +132,8 @@ Outcome run(const hwall::sim::ClosedLoopConfig& config, const Case& c) {
       out.fault_at_end = static_cast<int>(loop.status().fault);
       return out;
     }
-    if (loop.status().board_arrived && k > 100) {
+    // Reached: arrived (board_arrived) at the case's goal, not at the end of a stop short of it.
+    if (loop.status().board_arrived && k > 100 && distance_m.back() < kReached_m) {
       out.reached = true;
       out.short_m = distance_m.back();
       return out;
@@ -178,7 +190,12 @@ std::vector<Case> makeCases(const hwall::sim::ClosedLoopConfig& config, int case
       if (!r.reachable) continue;
       const double fraction = 0.3 + 0.4 * u(rng);
       const Eigen::Vector3d way = (goal - start).normalized();
-      Case c{"obstacle_" + std::to_string(made), goal, yaw, Obstacle{start + fraction * (goal - start), way}};
+      // The obstacle's normal: within 60 deg of the way, about a random axis across it.
+      const double tilt_rad = (60.0 * M_PI / 180.0) * u(rng);
+      const double spin_rad = 2.0 * M_PI * u(rng);
+      const Eigen::Vector3d across = Eigen::AngleAxisd(spin_rad, way) * way.unitOrthogonal();
+      const Eigen::Vector3d n = (std::cos(tilt_rad) * way + std::sin(tilt_rad) * across).normalized();
+      Case c{"obstacle_" + std::to_string(made), goal, yaw, Obstacle{start + fraction * (goal - start), n}};
       all.push_back(c);
       ++made;
     }
@@ -206,6 +223,14 @@ void runRig(const char* prefix, const char* label, const hwall::sim::ClosedLoopC
     const Outcome o = run(config, c);
     std::printf("# %s: case %-11s goal (%.3f, %.3f, %.3f) yaw %5.1f deg: ", label, c.name.c_str(), c.goal_m.x(),
                 c.goal_m.y(), c.goal_m.z(), c.yaw_rad * 180.0 / M_PI);
+    if (c.obstacle) {
+      // The obstacle's normal against the board's (the goal's yaw; the board turns on its way).
+      const Eigen::Vector3d n_board(std::cos(c.yaw_rad), std::sin(c.yaw_rad), 0.0);
+      // 0 deg: it pushes on the face (along -n), 90: in the board's plane, 180: on its back.
+      std::printf("obstacle pushing %3.0f deg off the face's -n, met at %.3f m/s, peak %.0f N; ",
+                  std::acos(std::clamp(c.obstacle->n_Base.dot(n_board), -1.0, 1.0)) * 180.0 / M_PI,
+                  o.impact_speed_mps, o.peak_obstacle_N);
+    }
     if (o.stalled) {
       ++stalled;
       in_hold += o.contact_at_report ? 1 : 0;
@@ -248,7 +273,7 @@ void runRig(const char* prefix, const char* label, const hwall::sim::ClosedLoopC
 }  // namespace
 
 int main(int argc, char** argv) {
-  int cases = 6;
+  int cases = 12;
   unsigned seed = 11;
   std::string rig_only;
   for (int i = 1; i < argc; ++i) {

@@ -41,7 +41,7 @@ void PrintTo(Fault fault, std::ostream* out) {
                                        "kJointPositionLimit", "kStateTimeGoesBack", "kTargetNotFinite",
                                        "kTargetBadKind", "kTargetOutOfRange", "kTargetBadDoor", "kTargetStale",
                                        "kTorqueClamped", "kStateTimeRejected", "kStateTimeJump", "kTargetBadYaw",
-                                       "kTargetSampleMismatch", "kTargetOutsideMap", "kGoalStalled"};
+                                       "kTargetSampleMismatch", "kTargetOutsideMap", "kGoalStalled", "kBoardCollision"};
   const auto index = static_cast<std::size_t>(fault);
   *out << (index < sizeof(kNames) / sizeof(kNames[0]) ? kNames[index] : "unknown fault ") << " ("
        << static_cast<int>(fault) << ")";

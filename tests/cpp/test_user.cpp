@@ -2,12 +2,15 @@
 // spring-damper in a small DART world of its own (a fixed box named board_link as the board):
 // a scripted push produces the scripted contact force on the board; a push where no board is
 // meets empty air and stops at the travel limit; a reach in air lands on its target with a
-// human-like bell-shaped speed; the example scenarios run.
+// human-like bell-shaped speed; the example scenarios run; the forearm's collision body stops a
+// board that slides toward a palm which went through the wall, and stays off a board the palm
+// touches.
 #include <gtest/gtest.h>
 
 #include <dart/collision/CollisionResult.hpp>
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/BoxShape.hpp>
+#include <dart/dynamics/PrismaticJoint.hpp>
 #include <dart/dynamics/RevoluteJoint.hpp>
 #include <dart/dynamics/ShapeNode.hpp>
 #include <dart/dynamics/Skeleton.hpp>
@@ -153,6 +156,75 @@ TEST(SimulatedUser, PushProducesTheScriptedContactForceOnTheBoard) {
   EXPECT_FALSE(user.truth().in_contact);
   EXPECT_NEAR(user.truth().v_WorldPalm.norm(), 0.0, 0.01);
   EXPECT_GT(user.truth().X_WorldPalm.translation().x(), 0.9 + 0.10);
+}
+
+TEST(SimulatedUser, TheForearmStaysOffABoardThePalmPushes) {
+  auto world = makeWorld(true);
+  SimulatedUser user(hwall::sim::parseScenarioString(kPushScenario, "push"));
+  user.addTo(*world);
+  int palm_steps = 0, forearm_steps = 0;
+  stepTo(*world, user, user.scenario().duration_s(), [&](const hwall::sim::UserTruth& truth) {
+    palm_steps += truth.in_contact;
+    forearm_steps += truth.forearm_on_board;
+  });
+  EXPECT_GT(palm_steps, 1000);
+  EXPECT_EQ(forearm_steps, 0);
+}
+
+// The palm reaches 1 cm past where a board's face will be and pushes on into empty air (5 cm
+// through); then a board (5 mm thick, on a sideways slide driven at 0.1 m/s with at most 15 N,
+// like an arm that stops at a collision threshold) comes in from the user's right toward the palm. The forearm
+// crosses the board's plane in its way: the board meets it and stops before it covers the
+// palm. Before the forearm had a collision body the board slid through it and in front of the
+// hand (the soak's palm behind the board).
+TEST(SimulatedUser, ABoardSlidingTowardAPalmThroughTheWallMeetsTheForearm) {
+  auto world = dart::simulation::World::create("forearm");
+  world->setTimeStep(1e-3);
+  auto skel = dart::dynamics::Skeleton::create("rig");
+  dart::dynamics::PrismaticJoint::Properties joint;
+  joint.mAxis = Eigen::Vector3d::UnitY();
+  joint.mT_ParentBodyToJoint.translation() << 0.90 - 0.0025, 0.1 + 0.45, 1.25;  // 0.45 m out to +y
+  auto pair = skel->createJointAndBodyNodePair<dart::dynamics::PrismaticJoint>(nullptr, joint);
+  pair.second->setName("board_link");
+  auto shape = std::make_shared<dart::dynamics::BoxShape>(Eigen::Vector3d(0.005, 0.40, 0.30));
+  pair.second->createShapeNodeWith<dart::dynamics::VisualAspect, dart::dynamics::CollisionAspect,
+                                   dart::dynamics::DynamicsAspect>(shape);
+  pair.second->setMass(1.0);
+  pair.second->setGravityMode(false);
+  pair.first->setActuatorType(dart::dynamics::Joint::SERVO);
+  pair.first->setForceLowerLimit(0, -15.0);
+  pair.first->setForceUpperLimit(0, 15.0);
+  world->addSkeleton(skel);
+  const char* yaml = R"(
+start: {x_m: 1.35, y_m: 0.0, yaw_deg: 180}
+palm: {stiffness_N_per_m: 600, damping_Ns_per_m: 40}
+actions:
+  - stand: {duration_s: 0.2}
+  - reach: {to: [0.89, 0.1, 1.25], palm_normal: [-1, 0, 0], duration_s: 0.7}
+  - push: {force_N: [[0.0, 0.0], [0.3, 10.0]], max_travel_m: 0.04}
+  - hold: {duration_s: 6.0}
+)";
+  SimulatedUser user(hwall::sim::parseScenarioString(yaml, "through the wall"));
+  user.addTo(*world);
+  pair.first->setCommand(0, 0.0);
+  stepTo(*world, user, 1.5);
+  ASSERT_FALSE(user.truth().in_contact);
+  ASSERT_LT(user.truth().X_WorldPalm.translation().x(), 0.90 - 0.04) << "the palm did not go through the wall";
+  bool forearm = false;
+  double edge_min_y = 1.0;  // the board's leading (-y) edge
+  while (world->getTime() < 6.0) {
+    pair.first->setCommand(0, -0.1);
+    user.preStep(world->getTime());
+    world->step();
+    user.postStep(*world);
+    forearm = forearm || user.truth().forearm_on_board;
+    edge_min_y = std::min(edge_min_y, 0.1 + 0.45 + pair.first->getPosition(0) - 0.2);
+  }
+  EXPECT_TRUE(forearm);
+  EXPECT_FALSE(user.truth().in_contact);
+  const double palm_y = user.truth().X_WorldPalm.translation().y();
+  EXPECT_GT(edge_min_y, palm_y) << "the board slid in front of the palm";
+  EXPECT_GT(user.truth().f_World_forearmOnBoard.y(), 5.0) << "the forearm does not hold the board back";
 }
 
 TEST(SimulatedUser, ContactWrenchAgreesWithThePalmsConstraintImpulse) {

@@ -329,6 +329,8 @@ void ClosedLoop::readTruth() {
     truth_.palm_on_board = u.in_contact;
     truth_.p_BasePalm_m = X_BaseWorld * u.X_WorldPalm.translation();
     truth_.v_BasePalm_mps = X_BaseWorld.linear() * u.v_WorldPalm;
+    truth_.forearm_on_board = u.forearm_on_board;
+    truth_.f_Base_forearmOnBoard_N = X_BaseWorld.linear() * u.f_World_forearmOnBoard;
   }
   truth_.f_perp_N = -truth_.X_BasePanel.linear().col(2).dot(truth_.f_Base_onBoard_N);
   truth_.f_Base_scripted_N = X_BaseWorld.linear() * f_World_scripted_N_;

@@ -30,12 +30,18 @@ void parseBody(const YAML::Node& node, const std::string& file, UserBodyParams& 
       {"forearm_length_m", &b.forearm_length_m}, {"arm_radius_m", &b.arm_radius_m},
       {"leg_radius_m", &b.leg_radius_m},   {"palm_length_m", &b.palm_length_m},
       {"palm_width_m", &b.palm_width_m},   {"palm_thickness_m", &b.palm_thickness_m},
-      {"palm_mass_kg", &b.palm_mass_kg}};
+      {"palm_mass_kg", &b.palm_mass_kg},   {"forearm_mass_kg", &b.forearm_mass_kg},
+      {"forearm_wrist_gap_m", &b.forearm_wrist_gap_m}};
   for (const auto& [key, dst] : entries) {
     *dst = f.number(key, *dst);
     f.checkPositive(key, *dst);
   }
   f.checkNoUnknown();
+  if (!(b.forearm_wrist_gap_m < 0.8 * b.forearm_length_m)) {
+    f.fail(node["forearm_wrist_gap_m"] ? node["forearm_wrist_gap_m"] : node,
+           "body: 'forearm_wrist_gap_m' must be below 0.8 of 'forearm_length_m' (the forearm's collision capsule "
+           "begins that far from the wrist)");
+  }
   if (b.height_m < 1.0 || b.height_m > 2.3) {
     f.fail(node["height_m"] ? node["height_m"] : node, "body: 'height_m' must be within 1.0-2.3 m");
   }

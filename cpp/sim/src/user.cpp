@@ -1,5 +1,6 @@
 #include "hwall/sim/user.hpp"
 
+#include <dart/collision/CollisionFilter.hpp>
 #include <dart/collision/CollisionObject.hpp>
 #include <dart/collision/CollisionResult.hpp>
 #include <dart/dynamics/BodyNode.hpp>
@@ -8,7 +9,9 @@
 #include <dart/dynamics/FreeJoint.hpp>
 #include <dart/dynamics/ShapeNode.hpp>
 #include <dart/dynamics/SphereShape.hpp>
+#include <dart/constraint/ConstraintSolver.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -144,6 +147,25 @@ SimulatedUser::SimulatedUser(Scenario scenario, std::string name_prefix)
   palm_body_->setInertia(inertia);
   palm_body_->setGravityMode(false);  // the arm carries the hand's weight
 
+  // The active forearm's collision body (the header): a capsule from forearm_wrist_gap_m past
+  // the wrist to the elbow; DART's capsule height is its cylinder's, between the caps.
+  forearm_ = dart::dynamics::Skeleton::create(prefix_ + "_forearm");
+  auto forearm_pair = forearm_->createJointAndBodyNodePair<FreeJoint>(nullptr);
+  forearm_pair.first->setName(prefix_ + "_forearm_r_joint");
+  forearm_body_ = forearm_pair.second;
+  forearm_body_->setName(prefix_ + "_forearm_r");
+  const double forearm_radius_m = 0.8 * b.arm_radius_m;
+  forearm_capsule_length_m_ = b.forearm_length_m - b.forearm_wrist_gap_m;
+  auto capsule = std::make_shared<dart::dynamics::CapsuleShape>(
+      forearm_radius_m, std::max(0.01, forearm_capsule_length_m_ - 2.0 * forearm_radius_m));
+  forearm_body_->createShapeNodeWith<dart::dynamics::CollisionAspect, dart::dynamics::DynamicsAspect>(
+      capsule, forearm_body_->getName() + "_shape");
+  dart::dynamics::Inertia forearm_inertia;
+  forearm_inertia.setMass(b.forearm_mass_kg);
+  forearm_inertia.setMoment(capsule->computeInertia(b.forearm_mass_kg));
+  forearm_body_->setInertia(forearm_inertia);
+  forearm_body_->setGravityMode(false);  // the upper arm carries it
+
   pelvis_xy_ = Eigen::Vector2d(scenario_.start.x_m, scenario_.start.y_m);
   pelvis_yaw_rad_ = scenario_.start.yaw_rad;
   truth_.X_WorldPelvis.linear() = rotZ(pelvis_yaw_rad_);
@@ -182,8 +204,21 @@ void SimulatedUser::addTo(dart::simulation::World& world) {
     throw std::invalid_argument("SimulatedUser::addTo: the world already has a skeleton named '" + body_->getName() +
                                 "' or '" + palm_->getName() + "' (give each user its own name prefix)");
   }
+  if (world.getSkeleton(forearm_->getName())) {
+    throw std::invalid_argument("SimulatedUser::addTo: the world already has a skeleton named '" + forearm_->getName() +
+                                "' (give each user its own name prefix)");
+  }
   world.addSkeleton(body_);
   world.addSkeleton(palm_);
+  world.addSkeleton(forearm_);
+  // The palm and its own forearm meet at the wrist: no contact between them.
+  auto& option = world.getConstraintSolver()->getCollisionOption();
+  auto filter = std::dynamic_pointer_cast<dart::collision::BodyNodeCollisionFilter>(option.collisionFilter);
+  if (!filter) {
+    filter = std::make_shared<dart::collision::BodyNodeCollisionFilter>();
+    option.collisionFilter = filter;
+  }
+  filter->addBodyNodePairToBlackList(palm_body_, forearm_body_);
   // Start with the palm at rest, still.
   const Iso X_WorldPalm0 = truth_.X_WorldPelvis * X_PelvisRestPalm(true);
   Iso X_body = X_WorldPalm0;
@@ -450,7 +485,52 @@ void SimulatedUser::poseBodyShapes() {
     const double length = std::max((W - E).norm(), 0.01);
     if (std::abs(capsule->getHeight() - length) > 1e-4) capsule->setHeight(length);
     set(side > 0 ? kForearmL : kForearmR, segmentPose(E, W));
+    if (side < 0) {
+      elbow_r_ = E;
+      wrist_r_ = W;
+    }
   }
+}
+
+Iso SimulatedUser::forearmPose(const Eigen::Vector3d& E, const Eigen::Vector3d& W) const {
+  const Eigen::Vector3d d = E - W;
+  const Eigen::Vector3d u = d.norm() > 1e-9 ? Eigen::Vector3d(d.normalized()) : Eigen::Vector3d(-Eigen::Vector3d::UnitZ());
+  Iso X = Iso::Identity();
+  X.translation() = W + u * (scenario_.body.forearm_wrist_gap_m + 0.5 * forearm_capsule_length_m_);
+  X.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), u).toRotationMatrix();
+  return X;
+}
+
+void SimulatedUser::applyForearmDrive(const Eigen::Vector3d& E, const Eigen::Vector3d& W) {
+  const Iso X_target = forearmPose(E, W);
+  if (!forearm_target_known_) {
+    // The first step: the forearm starts where the body is posed, at rest.
+    forearm_->getJoint(0)->setPositions(FreeJoint::convertToPositions(X_target));
+    forearm_->getJoint(0)->setVelocities(Eigen::Vector6d::Zero());
+    forearm_target_previous_ = X_target.translation();
+    forearm_target_known_ = true;
+  }
+  const Eigen::Vector3d v_target = (X_target.translation() - forearm_target_previous_) / time_step_s_;
+  forearm_target_previous_ = X_target.translation();
+  const PalmDriveParams& g = scenario_.palm;
+  const UserBodyParams& b = scenario_.body;
+  // The palm's stiffness, and its damping ratio for the forearm's mass; the rotation gives the
+  // capsule's ends the same stiffness (k (L / 2)^2).
+  const double damping_Ns_per_m = g.damping_Ns_per_m * std::sqrt(b.forearm_mass_kg / b.palm_mass_kg);
+  const double arm_m2 = 0.25 * forearm_capsule_length_m_ * forearm_capsule_length_m_;
+  const Iso X = forearm_body_->getWorldTransform();
+  Eigen::Vector3d f = g.stiffness_N_per_m * (X_target.translation() - X.translation()) +
+                      damping_Ns_per_m * (v_target - forearm_body_->getLinearVelocity());
+  if (f.norm() > g.max_force_N) f *= g.max_force_N / f.norm();
+  const Eigen::Vector3d axis = X.linear().col(2);
+  const Eigen::AngleAxisd err(Eigen::Quaterniond::FromTwoVectors(axis, X_target.linear().col(2)));
+  // About the capsule's own axis it is symmetric: only the axis is driven (and damped).
+  Eigen::Vector3d w = forearm_body_->getAngularVelocity();
+  w -= axis * axis.dot(w);
+  const Eigen::Vector3d tau =
+      g.stiffness_N_per_m * arm_m2 * err.angle() * err.axis() - damping_Ns_per_m * arm_m2 * w;
+  forearm_body_->setExtForce(f, Eigen::Vector3d::Zero(), false, true);
+  forearm_body_->setExtTorque(tau, false);
 }
 
 void SimulatedUser::preStep(double t_s) {
@@ -467,6 +547,7 @@ void SimulatedUser::preStep(double t_s) {
   updateBody(t_s);
   applyPalmDrive(palmCommand(t_s));
   poseBodyShapes();
+  applyForearmDrive(elbow_r_, wrist_r_);
   truth_.t_s = t_s;
   truth_.action_index = index < n ? index : -1;
   if (index >= 0 && index < n) truth_.action = scenario_.actions[index].kind;
@@ -480,6 +561,8 @@ void SimulatedUser::postStep(const dart::simulation::World& world) {
   truth_.tau_World_onBoard.setZero();
   truth_.p_World_contact.setZero();
   truth_.f_World_onPalm_all.setZero();
+  truth_.forearm_on_board = false;
+  truth_.f_World_forearmOnBoard.setZero();
   // DART fills Contact::force (on bodyNode1, world frame) when it applies the contact impulses.
   const auto& contacts = world.getLastCollisionResult().getContacts();
   double weight = 0.0;
@@ -491,6 +574,14 @@ void SimulatedUser::postStep(const dart::simulation::World& world) {
     if (!s1 || !s2) continue;
     const BodyNode* b1 = s1->getBodyNodePtr().get();
     const BodyNode* b2 = s2->getBodyNodePtr().get();
+    if (b1 == forearm_body_ || b2 == forearm_body_) {
+      const BodyNode* other = b1 == forearm_body_ ? b2 : b1;
+      if (board_names_.count(other->getName())) {
+        truth_.forearm_on_board = true;
+        truth_.f_World_forearmOnBoard -= b1 == forearm_body_ ? c.force : Eigen::Vector3d(-c.force);
+      }
+      continue;
+    }
     if (b1 != palm_body_ && b2 != palm_body_) continue;
     const Eigen::Vector3d f_onPalm = b1 == palm_body_ ? c.force : Eigen::Vector3d(-c.force);
     const BodyNode* other = b1 == palm_body_ ? b2 : b1;

@@ -130,6 +130,14 @@ void checkRelations(std::ostringstream& out, const ControllerConfig& c) {
   if (!(c.path_lead_stop_m > c.path_lead_slow_m))
     out << "path_lead_stop_m must be above path_lead_slow_m (got " << c.path_lead_stop_m << " <= " << c.path_lead_slow_m
         << ")\n";
+  if (!(c.collision_threshold_N > c.contact_threshold_N && c.collision_threshold_moving_N > c.contact_threshold_moving_N))
+    out << "collision_threshold_N and collision_threshold_moving_N must be above contact_threshold_N and "
+        << "contact_threshold_moving_N (got " << c.collision_threshold_N << " / " << c.collision_threshold_moving_N
+        << " for " << c.contact_threshold_N << " / " << c.contact_threshold_moving_N
+        << "): a push on the board's face must be a contact before it is a collision\n";
+  if (!(c.collision_release_N < c.collision_threshold_N && c.collision_yield_N >= c.collision_threshold_N))
+    out << "collision_release_N must be below collision_threshold_N and collision_yield_N at least it (got "
+        << c.collision_release_N << ", " << c.collision_threshold_N << ", " << c.collision_yield_N << ")\n";
   if (!(c.integral_limit_N < c.force_limit_N))
     out << "integral_limit_N must be below force_limit_N (got " << c.integral_limit_N << " >= " << c.force_limit_N
         << "): the co-location integral alone must not push past the hand limit\n";

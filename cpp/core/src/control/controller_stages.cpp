@@ -81,6 +81,7 @@ void noteUpdateWork(const ControllerConfig& c, double work_s, TickTiming& timing
 
 void enterSafeStop(ControllerData& d, Fault why) {
   if (d.mode != Mode::kSafeStop) d.q_hold = d.q_good;
+  endCollision(d);
   d.mode = Mode::kSafeStop;
   d.fault = why;
   d.in_contact = false;
@@ -238,10 +239,17 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
                          (d.kin.X_BasePanel.translation() - d.door->X_BasePanel().translation()).norm() <=
                              c.door_engage_distance_m;
     if (d.mode == Mode::kApproach || !at_leaf) {
-      // The wall stays where the hand met it; a board still moving stops as fast as its
-      // jerk limit allows (freezing the reference at once would jerk the wrist).
+      // The wall stays where the hand met it; a board still moving slowly stops as fast as its
+      // jerk limit allows (freezing the reference at once would jerk the wrist). One met while
+      // its reference moves fast (above contact_moving_speed_mps: no hand is met so, the
+      // separation monitoring sees to that; an obstacle across its way) stops where it is, as
+      // the collision reaction stops it (collision_reaction.hpp): a jerk-limited stop from
+      // 0.7 m/s ran on 6 cm into the obstacle under the hold's stiffness (bench_stalled_goal:
+      // clamped torques, a joint velocity SAFE_STOP).
       if (d.trajectory.arrived()) {
         holdHere(d);
+      } else if (reference_speed_mps * d.time_scale > c.contact_moving_speed_mps) {  // as it runs (time scale)
+        holdAtBoard(d);
       } else {
         d.trajectory.stop();
         d.following = false;
@@ -424,7 +432,8 @@ Vector6d impedanceWrench(const ControllerConfig& c, double stiff_blend, const Ei
     d.gains.K.topLeftCorner<3, 3>() = d.gains.K(0, 0) * P;
   }
   const Vector6d e = poseError(d.ref.X_BasePanel, X);
-  integrateColocation(c, d.dt_s, d.in_contact, d.gains.K, e, d.integral_F);
+  // Frozen in a collision too (it would push on what the board met).
+  integrateColocation(c, d.dt_s, d.in_contact || d.collision.active, d.gains.K, e, d.integral_F);
   // D (V_ref - V) is applied in joint space (jointTorques), where the loop delay bounds it:
   // there, not here, so that its V_ref part is bounded with its V part (a door's leaf too).
   (void)V;
@@ -529,7 +538,9 @@ void fillStatus(const ControllerConfig& c, const Eigen::Isometry3d& X_BasePanel,
   st.V_BasePanel = V;
   st.door_angle_rad = d.door ? d.door->state().angle_rad : 0.0;
   st.door_displacement_m = d.door ? d.door->state().displacement_m : 0.0;
-  st.board_arrived = boardArrived(c, st.board_arrived, d.trajectory.arrived(), d.mode, d.ref.X_BasePanel, X_BasePanel, V);
+  // A board a collision stopped (its reference at rest where it met something) is not at its goal.
+  st.board_arrived = !d.collision.active &&
+                     boardArrived(c, st.board_arrived, d.trajectory.arrived(), d.mode, d.ref.X_BasePanel, X_BasePanel, V);
 }
 
 }  // namespace hwall::control::stages

@@ -34,6 +34,14 @@ void monitorGoal(const ControllerConfig& c, double t_s, bool watching, const Eig
     g.best_error_rad = error_rad;
     g.last_progress_t_s = t_s;
   }
+  // The deepest a held board rang counts as reached all the same, so that pressing on again
+  // from rest (the path restarted after the hold) is progress only beyond it (the impact went
+  // deeper than a press from rest goes: bench_stalled_goal's ideal obstacle_9 was reported
+  // 0.602 s after it stopped, its restart 2 mm deeper than the point before the impact).
+  if (held) {
+    g.best_error_m = std::min(g.best_error_m, error_m);
+    g.best_error_rad = std::min(g.best_error_rad, error_rad);
+  }
   g.stalled = t_s - g.last_progress_t_s >= c.stall_window_s && (held || v_mps.norm() < c.stall_speed_mps);
 }
 
@@ -64,13 +72,19 @@ void watchGoal(const ControllerConfig& c, double t_s, ControllerData& d) noexcep
   // Held short of the goal by what it met on its way (HOLD since a contact there): the goal
   // stays the one it was going to (the HOLD's trajectory ends where it stopped).
   const bool held_short = d.in_contact && g.contact_short && d.mode == Mode::kHold;
+  // Held by the collision reaction (collision_reaction.hpp): its reference is at rest where the
+  // board met something, so, as held short, the goal is the one it was going to.
+  const bool held_collision = free_and_going && d.collision.active;
+  const bool held = held_short || held_collision;
   const bool watching = (free_and_going || held_short) && d.target_active && d.status.reachable;
-  const Eigen::Vector4d goal = held_short ? g.goal : d.trajectory.goal();
-  monitorGoal(c, t_s, watching, goal, d.kin.X_BasePanel, d.kin.V_BasePanel.head<3>(), g, held_short);
+  const Eigen::Vector4d goal = held ? g.goal : d.trajectory.goal();
+  monitorGoal(c, t_s, watching, goal, d.kin.X_BasePanel, d.kin.V_BasePanel.head<3>(), g, held);
   d.status.goal_error_m = d.goal.error_m;
   d.status.goal_stalled = d.goal.stalled;
   d.status.stalled_since_s = d.goal.stalled ? d.goal.last_progress_t_s : -1.0;
-  if (d.goal.stalled && (d.fault == Fault::kNone || d.fault == Fault::kTorqueClamped)) d.fault = Fault::kGoalStalled;
+  if (d.goal.stalled &&
+      (d.fault == Fault::kNone || d.fault == Fault::kTorqueClamped || d.fault == Fault::kBoardCollision))
+    d.fault = Fault::kGoalStalled;
   if (!d.goal.stalled && d.fault == Fault::kGoalStalled) d.fault = Fault::kNone;
 }
 

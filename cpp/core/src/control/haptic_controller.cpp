@@ -67,6 +67,9 @@ const char* toString(Fault fault) noexcept {
     case Fault::kGoalStalled:
       return "board stalled short of its goal (status.goal_error_m, since status.stalled_since_s): blocked, or the arm "
              "cannot get there; clear the way or send the wall elsewhere";
+    case Fault::kBoardCollision:
+      return "the board met something that is not a hand on its face (status.collision_force_N): it stopped there and "
+             "yields to it; it goes on once the force has gone for collision_resume_s";
   }
   return "unknown fault";
 }
@@ -199,6 +202,12 @@ struct HapticController::Impl {
     d.status.target_problem[0] = '\0';
 
     if (d.in_contact) return;  // the hand is on the board: it does not move away under it
+    // The board stopped where it met something (collision_reaction.hpp): it stays there for the
+    // same target; another target ends the collision and the board goes there.
+    if (d.collision.active) {
+      if (!new_target) return;
+      stages::endCollision(d);
+    }
     if (!prepared.reachable) {
       if (d.mode != Mode::kUnreachable) stages::holdHere(d);
       d.mode = Mode::kUnreachable;
@@ -260,6 +269,7 @@ struct HapticController::Impl {
 
     stages::watchTarget(config, s.t_s, d);
     stages::detectContact(m, s.t_s, d.f_perp_N, d.status.wrench.valid ? d.status.wrench.onset_normal_force_N : 0.0, d);
+    stages::reactToCollision(config, s.t_s, d);
     stages::monitorSeparation(config, s.t_s, d);
     stages::limitPathLead(config, d);
     stages::stepReference(m, d.f_perp_N, d);
@@ -270,7 +280,9 @@ struct HapticController::Impl {
     const stages::Vector6d F = stages::impedanceWrench(config, d.stiff_blend, X_law, V, d);
     // An impedance-rendered door (door_free_axis set) is not dragged by the joint damping
     // (its nullspace part stays, as in APPROACH).
-    const bool damp_all = (stiff || d.mode == Mode::kDoor) && d.door_free_axis.squaredNorm() == 0.0;
+    // A collision damps every joint too: the board is to stop where it is.
+    const bool damp_all =
+        (stiff || d.mode == Mode::kDoor || d.collision.active) && d.door_free_axis.squaredNorm() == 0.0;
     stages::jointTorques(m, s, F, damp_all, d);
     stages::addJointLimitTorques(config, model.limits(), s, d.tau);
     const bool clamped = stages::clampTorque(m.tau_limit_Nm, d.tau);
@@ -360,6 +372,7 @@ struct HapticController::Impl {
     d.last_state_good = true;
     d.state_time = StateTimeOutliers{};
     d.goal = GoalMonitor{};
+    d.collision = CollisionState{};
     d.separation_scale = 1.0;
     d.lead_scale = 1.0;
     d.status = ControllerStatus{};
@@ -374,6 +387,7 @@ struct HapticController::Impl {
     d.integral_F.setZero();
     d.mode = Mode::kIdle;
     d.fault = Fault::kNone;
+    stages::endCollision(d);
     d.target_active = false;
     d.following = false;
     d.door.reset();

@@ -266,6 +266,21 @@ struct ControllerConfig {
   double stall_progress_m = 0.001;
   double stall_progress_rad = 0.002;
   double stall_speed_mps = 0.02;
+  // Collision reaction (collision_reaction.hpp): out of contact, the observer's whole force on
+  // the board (any direction) above collision_threshold_N (collision_threshold_moving_N while
+  // the reference moves faster than contact_moving_speed_mps) stops the board where it is;
+  // while the collision lasts the reference follows a board pushed or pulled farther than
+  // collision_yield_N / _Nm of the approach springs; it is over once the force has been below
+  // collision_release_N for collision_resume_s (a board going to a goal goes on). The
+  // thresholds sit above the observer's error without a contact (docs/controller.md,
+  // "Collision reaction", measured on both rigs) and above the contact thresholds, so that a
+  // push on the face is a contact first.
+  double collision_threshold_N = 12.0;
+  double collision_threshold_moving_N = 20.0;
+  double collision_release_N = 5.0;
+  double collision_resume_s = 1.0;
+  double collision_yield_N = 50.0;
+  double collision_yield_Nm = 5.0;
   MomentumObserverConfig observer;
   StaticWrenchEstimatorConfig static_estimator;  // the baseline estimate, status.wrench_static
   // Round the robot on arcs (BoardPath::kCylindrical): a straight chord between two far
@@ -410,6 +425,12 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"stall_progress_m", openClosed(0.0, 0.05), "progress: the distance to the goal shrinks by this"}, c.stall_progress_m);
   visit(FieldSpec{"stall_progress_rad", openClosed(0.0, 0.1), "... or the angle to the goal by this"}, c.stall_progress_rad);
   visit(FieldSpec{"stall_speed_mps", openClosed(0.0, 0.1), "a stalled board is slower than this"}, c.stall_speed_mps);
+  visit(FieldSpec{"collision_threshold_N", openClosed(0.0, 100.0), "out of contact, the estimated force on the board (any direction) above this: a collision, the board stops"}, c.collision_threshold_N);
+  visit(FieldSpec{"collision_threshold_moving_N", openClosed(0.0, 100.0), "the collision threshold while the reference moves"}, c.collision_threshold_moving_N);
+  visit(FieldSpec{"collision_release_N", openClosed(0.0, 50.0), "a collision is over once the force stays below this ..."}, c.collision_release_N);
+  visit(FieldSpec{"collision_resume_s", openClosed(0.0, 10.0), "... for this long (then the board goes on to its goal)"}, c.collision_resume_s);
+  visit(FieldSpec{"collision_yield_N", openClosed(0.0, 140.0), "in a collision the board yields beyond this much of the approach spring"}, c.collision_yield_N);
+  visit(FieldSpec{"collision_yield_Nm", openClosed(0.0, 50.0), "... and beyond this much of the rotational one"}, c.collision_yield_Nm);
   visit(FieldSpec{"observer.sample_frequency_Hz", FieldRange{100.0, 1000.0}, "momentum observer rate: must be 1 / tick_s"}, c.observer.sample_frequency_Hz);
   visit(FieldSpec{"observer.gain_per_s", openClosed(0.0, 1000.0), "observer bandwidth (gain times tick_s < 1)"}, c.observer.gain_per_s);
   visit(FieldSpec{"observer.onset_gain_per_s", closedOpen(0.0, 1000.0), "the onset channel's gain (0: off; times max_period_s < 1)"}, c.observer.onset_gain_per_s);

@@ -9,6 +9,7 @@
 //   (SAFE_STOP: safeStopTorque)
 //   watchTarget           a target that stopped coming is not followed any more
 //   detectContact         contact onset and release, and the mode changes they cause
+//   reactToCollision      a force in any other direction stops the board (collision_reaction.hpp)
 //   monitorSeparation     the hand's speed and separation limit (separation_monitor.hpp)
 //   limitPathLead         the path pauses while the board cannot follow (goal_monitor.hpp)
 //   stepReference         the board's reference: the path (slowed for the joints and the hand) or the door
@@ -32,6 +33,7 @@
 #include <optional>
 
 #include "hwall/control/board_trajectory.hpp"
+#include "hwall/control/collision_reaction.hpp"
 #include "hwall/control/controller_config.hpp"
 #include "hwall/control/haptic_controller.hpp"
 #include "hwall/control/door.hpp"
@@ -115,6 +117,7 @@ struct ControllerData {
   double separation_scale = 1.0;
   double lead_scale = 1.0;  // the path's pause while the board cannot follow (goal_monitor.hpp)
   GoalMonitor goal;
+  CollisionState collision;  // the collision reaction (collision_reaction.hpp)
   ControllerStatus status;
   BoardTrajectory trajectory;
   std::optional<DoorModel> door;

@@ -97,6 +97,7 @@ enum class Fault : std::uint8_t {
   kTargetSampleMismatch,  // the VR side's sample_index is not within the redirection bound of wall_yaw_rad
   kTargetOutsideMap,    // contact point outside the map's grid: the map knows nothing there
   kGoalStalled,         // the board stopped short of its goal (status.goal_error_m): informational
+  kBoardCollision,      // a force on the board that is no push on its face: it stopped, compliant (collision_reaction.hpp)
 };
 const char* toString(Fault fault) noexcept;
 
@@ -176,6 +177,10 @@ struct ControllerStatus {
   double goal_error_m = 0.0;
   bool goal_stalled = false;
   double stalled_since_s = -1.0;
+  // Collision reaction (collision_reaction.hpp): the board stopped where a force that is no
+  // push on its face met it and is held there, compliant; the force's size at the onset.
+  bool collision = false;
+  double collision_force_N = 0.0;
   // The last rejected target's problem in words (validateTarget), naming the field and its value.
   std::array<char, 192> target_problem{};
 };

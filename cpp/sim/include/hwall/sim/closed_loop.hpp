@@ -109,6 +109,9 @@ struct LoopTruth {
   bool palm_on_board = false; // any palm-board contact in the last step
   Eigen::Vector3d p_BasePalm_m = Eigen::Vector3d::Zero();         // the palm (zero without a user)
   Eigen::Vector3d v_BasePalm_mps = Eigen::Vector3d::Zero();       // its velocity
+  // The user's forearm (its collision body, user.hpp) on the board in the last step, and its force.
+  bool forearm_on_board = false;
+  Eigen::Vector3d f_Base_forearmOnBoard_N = Eigen::Vector3d::Zero();
   // The fault layer's scripted force on the board during the last step (board_push, _pull,
   // _side_hit; zero without one), and its part along -n (into the board, as f_perp_N).
   Eigen::Vector3d f_Base_scripted_N = Eigen::Vector3d::Zero();

@@ -30,6 +30,11 @@ struct UserBodyParams {
   double palm_width_m = 0.085;
   double palm_thickness_m = 0.025;
   double palm_mass_kg = 0.45;       // hand mass that the spring-damper moves
+  // The active forearm's collision body (user.hpp): its mass (a forearm is about 1.6 % of the
+  // body's mass, 1.1 kg at 70 kg) and how far from the wrist its capsule begins (a palm flat
+  // on a board bends the wrist back, so the forearm's first centimetres stay off the board).
+  double forearm_mass_kg = 1.1;
+  double forearm_wrist_gap_m = 0.05;
 };
 
 // Spring-damper that drives the palm toward its scripted target (translation and rotation).

@@ -1,10 +1,18 @@
 // The simulated user: a body of primitives moved by a scenario (hwall/sim/scenario.hpp), with
 // one palm that is a real dynamic body in the DART world.
 //
-// Two skeletons are added to the world:
+// Three skeletons are added to the world:
 // - "<prefix>_body": torso, head, legs, upper arms, forearms and the idle (left) palm. Not
 //   mobile, visual shapes only (no collision, no dynamics): the camera sees them; the arm
 //   passes through them (a human gets out of the way; the evaluation reads the truth instead).
+// - "<prefix>_forearm": the active (right) forearm's collision body, a free-floating capsule
+//   with collision and dynamics, no visual shape (the body's forearm is the one seen), gravity
+//   off, from forearm_wrist_gap_m past the wrist to the elbow. Each step a spring-damper with
+//   the palm's drive stiffness (and its damping ratio for the forearm's mass) pulls it toward
+//   the posed forearm, so a board that comes late and slides toward a palm that went through
+//   the wall meets the arm in its way (before, it slid through the forearm and in front of
+//   the hand, and the release pulled it from behind: the soak's SAFE_STOPs). It does not
+//   collide with the palm (a filter pair); the truth reports its contacts with the board apart.
 // - "<prefix>_palm": the active (right) palm, a free-floating box with collision and
 //   dynamics, gravity off (the arm carries the hand's weight). Each step a spring-damper
 //   pulls it toward its scripted target (and, while pushing, a commanded force pushes it
@@ -52,6 +60,9 @@ struct UserTruth {
   Eigen::Vector3d tau_World_onBoard = Eigen::Vector3d::Zero();  // Nm, about p_World_contact
   // Total force of any contact on the palm (board, arm links, floor...), world frame.
   Eigen::Vector3d f_World_onPalm_all = Eigen::Vector3d::Zero();
+  // Contact between the forearm's collision body and the board bodies, from the last step.
+  bool forearm_on_board = false;
+  Eigen::Vector3d f_World_forearmOnBoard = Eigen::Vector3d::Zero();  // N, force the forearm exerts on the board
 };
 
 class SimulatedUser {
@@ -83,6 +94,8 @@ class SimulatedUser {
   const dart::dynamics::SkeletonPtr& bodySkeleton() const { return body_; }
   const dart::dynamics::SkeletonPtr& palmSkeleton() const { return palm_; }
   dart::dynamics::BodyNode* palmBody() const { return palm_body_; }
+  const dart::dynamics::SkeletonPtr& forearmSkeleton() const { return forearm_; }
+  dart::dynamics::BodyNode* forearmBody() const { return forearm_body_; }
 
   // Rest pose of the active palm beside the right hip, in the pelvis frame.
   Eigen::Isometry3d X_PelvisRestPalm(bool right = true) const;
@@ -105,6 +118,11 @@ class SimulatedUser {
   PalmCommand palmCommand(double t_s) const;
   void applyPalmDrive(const PalmCommand& cmd);
   void poseBodyShapes();
+  // The forearm's collision body toward the posed forearm (poseBodyShapes' right elbow and
+  // wrist): its drive force and torque for the coming step.
+  void applyForearmDrive(const Eigen::Vector3d& p_WorldElbow, const Eigen::Vector3d& p_WorldWrist);
+  // The pose of the forearm's collision capsule (z along the forearm) for that elbow and wrist.
+  Eigen::Isometry3d forearmPose(const Eigen::Vector3d& p_WorldElbow, const Eigen::Vector3d& p_WorldWrist) const;
   Eigen::Isometry3d X_WorldPalm() const;
 
   Scenario scenario_;
@@ -113,6 +131,13 @@ class SimulatedUser {
   dart::dynamics::SkeletonPtr body_;
   dart::dynamics::SkeletonPtr palm_;
   dart::dynamics::BodyNode* palm_body_ = nullptr;
+  dart::dynamics::SkeletonPtr forearm_;
+  dart::dynamics::BodyNode* forearm_body_ = nullptr;
+  double forearm_capsule_length_m_ = 0.0;
+  Eigen::Vector3d forearm_target_previous_ = Eigen::Vector3d::Zero();
+  bool forearm_target_known_ = false;
+  Eigen::Vector3d elbow_r_ = Eigen::Vector3d::Zero();  // the posed right elbow and wrist (poseBodyShapes)
+  Eigen::Vector3d wrist_r_ = Eigen::Vector3d::Zero();
   double time_step_s_ = 1e-3;
 
   // Timeline state, captured at the start of each action.
