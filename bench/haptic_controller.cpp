@@ -278,6 +278,7 @@ struct SessionResult {
   int unexpected_modes = 0;   // ticks in UNREACHABLE (all targets are reachable)
   double board_speed_max_mps = 0.0;  // true board (panel origin) speed, whole session
   int false_onsets = 0;       // controller onsets before the reach of their touch started
+  int collisions = 0;         // collision reactions (collision_reaction.hpp): none expected, nothing is in the way
   double sim_s = 0.0;
   double wall_s = 0.0;
 };
@@ -392,6 +393,7 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
   Mode last_mode = loop.status().mode;
   hwall::control::Fault last_fault = loop.status().fault;
   double still_since_s = kNaN;
+  bool last_collision = false;
   while (!loop.finished()) {
     // The VR side: the current touch's target from its walk on.
     while (current + 1 < touches.size() && loop.time_s() >= touches[current + 1].target_s - 1e-9) {
@@ -412,6 +414,8 @@ SessionResult runTouchSession(const ClosedLoopConfig& config, std::vector<Touch>
     const hwall::control::ControllerStatus& st = loop.status();
     const hwall::sim::LoopTruth& truth = loop.truth();
     if (st.mode == Mode::kSafeStop && last_mode != Mode::kSafeStop) ++out.safe_stops;
+    if (st.collision && !last_collision) ++out.collisions;
+    last_collision = st.collision;
     traceStatus("touches", loop, last_mode, last_fault);
     last_mode = st.mode;
     if (st.mode == Mode::kSafeStop) ++out.safe_stop_ticks;
@@ -1198,9 +1202,9 @@ int main(int argc, char** argv) {
     const auto printSession = [](const char* label, const SessionResult& run) {
       std::printf("# session (%s rig): %.1f s sim in %.1f s wall; %d SAFE_STOPs (%d ticks, %d operator resets, %d times the "
                   "arm moved back inside its limits first), torque-clamped ticks %d, UNREACHABLE ticks %d, controller "
-                  "onsets before their touch's reach %d\n",
+                  "onsets before their touch's reach %d, collision reactions %d\n",
                   label, run.sim_s, run.wall_s, run.safe_stops, run.safe_stop_ticks, run.resets, run.arm_moves,
-                  run.clamped_ticks, run.unexpected_modes, run.false_onsets);
+                  run.clamped_ticks, run.unexpected_modes, run.false_onsets, run.collisions);
     };
     // 1. Touch session, realistic rig, then the same touches on the ideal rig.
     const SessionResult main_run = runTouchSession(config, touches, script);

@@ -216,10 +216,19 @@ int main(int argc, char** argv) {
     long faulted_ticks = 0, major_fault_ticks = 0;
     long wall_over_blocked = 0, wall_over_preempted = 0, wall_over_unswitched = 0;
     long safe_stops = 0, resets = 0, arm_moves = 0, onsets = 0;
+    // The collision reaction (collision_reaction.hpp): its onsets, those with no true contact
+    // (palm or forearm on the board) in the last kTrueContactTicks, and the observer's largest
+    // force out of contact with none (what the collision thresholds must stay above), with the
+    // reference's speed below / above contact_moving_speed_mps (the thresholds' two cases).
+    constexpr long kTrueContactTicks = 50;
+    long collisions = 0, false_collisions = 0, ticks_since_true_contact = kTrueContactTicks;
+    double free_force_max_rest_N = 0.0, free_force_max_moving_N = 0.0;
+    bool last_collision = false;
     double max_wall_us = 0.0, max_cpu_us = 0.0, still_since_s = std::numeric_limits<double>::quiet_NaN();
     double last_state_s = loop.state().t_s, last_onset_s = loop.status().contact_time_s;
     Mode last_mode = loop.status().mode;
     const double dt = config.rig.time_step_s;
+    Eigen::Vector3d last_ref_m = loop.status().X_BasePanelRef.translation();
     while (!loop.finished()) {
       while (current + 1 < episodes.size() && loop.time_s() >= episodes[current + 1].start_s - 1e-9) {
         ++current;
@@ -269,6 +278,27 @@ int main(int argc, char** argv) {
       if (st.contact_time_s != last_onset_s) {
         last_onset_s = st.contact_time_s;
         ++onsets;
+      }
+      {
+        const hwall::sim::LoopTruth& tr = loop.truth();
+        ticks_since_true_contact = tr.palm_on_board || tr.forearm_on_board ? 0 : ticks_since_true_contact + 1;
+        const bool none = ticks_since_true_contact >= kTrueContactTicks;
+        if (st.collision && !last_collision) {
+          ++collisions;
+          if (none) ++false_collisions;
+          std::printf("# collision at t %.3f s: %.1f N (%s), mode %s, episode %zu\n", t, st.collision_force_N,
+                      none ? "no true contact: a false one" : tr.forearm_on_board ? "the forearm on the board" : "the palm on the board",
+                      hwall::control::toString(st.mode), current);
+        }
+        last_collision = st.collision;
+        if (none && !st.in_contact && st.mode != Mode::kSafeStop && st.wrench.valid) {
+          const double f_N = st.wrench.F_Base.head<3>().norm();
+          const bool moving = (st.X_BasePanelRef.translation() - last_ref_m).norm() / dt >
+                              loop.controller().config().contact_moving_speed_mps;
+          double& f_max = moving ? free_force_max_moving_N : free_force_max_rest_N;
+          f_max = std::max(f_max, f_N);
+        }
+        last_ref_m = st.X_BasePanelRef.translation();
       }
       if (st.mode == Mode::kSafeStop && last_mode != Mode::kSafeStop) {
         ++safe_stops;
@@ -336,6 +366,14 @@ int main(int argc, char** argv) {
     std::printf("soak_ticks_over_200us_cpu: %ld\n", over_200us_cpu);
     std::printf("soak_bad_state_periods: %ld   (state stamp periods off the %.0f us step by > 1 us)\n", bad_periods, 1e6 * dt);
     std::printf("soak_unplanned_safe_stops: %ld\n", safe_stops);
+    std::printf("soak_collisions: %ld   (collision reactions; %ld with no palm or forearm on the board in the last %ld "
+                "ticks: false ones)\n",
+                collisions, false_collisions, kTrueContactTicks);
+    std::printf("soak_free_force_est_max_n: %.1f at rest, %.1f moving   (the observer's |f| out of contact with no true "
+                "contact for %ld ticks; the reference slower / faster than contact_moving_speed_mps; collision thresholds "
+                "%.0f / %.0f N)\n",
+                free_force_max_rest_N, free_force_max_moving_N, kTrueContactTicks,
+                loop.controller().config().collision_threshold_N, loop.controller().config().collision_threshold_moving_N);
     std::printf("soak_vmrss_start_kb: %ld\n", rss_start_kB);
     std::printf("soak_vmrss_10pct_kb: %ld\n", rss_10pct_kB);
     std::printf("soak_vmrss_end_kb: %ld\n", rss_end_kB);

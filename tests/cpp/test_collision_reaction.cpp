@@ -85,21 +85,25 @@ TEST(CollisionReactionClosedLoop, ABoardBlockedSidewaysStopsThereAndDoesNotPress
   const Eigen::Vector3d p0 = loop.truth().X_BasePanel.translation();
   const Pad pad{p0 + Eigen::Vector3d(0.0, 0.10, 0.0), Eigen::Vector3d::UnitY()};
   loop.streamTarget(wallAt(p0 + Eigen::Vector3d(0.0, 0.25, 0.0), 4));
-  double t_collision = -1.0, t_stalled = -1.0;
+  double t_collision = -1.0, t_stalled = -1.0, onset_force_N = 0.0;
   for (int i = 0; i < 1500; ++i) {
     pad.apply(loop);
     loop.tick();
     ASSERT_NE(loop.status().mode, Mode::kSafeStop);
     ASSERT_FALSE(loop.status().in_contact) << "the sideways pad was taken for a hand at " << loop.time_s();
-    if (t_collision < 0.0 && loop.status().collision) t_collision = loop.time_s();
+    if (t_collision < 0.0 && loop.status().collision) {
+      t_collision = loop.time_s();
+      onset_force_N = loop.status().collision_force_N;
+    }
     if (t_stalled < 0.0 && loop.status().goal_stalled) t_stalled = loop.time_s();
   }
   ASSERT_GT(t_collision, 0.0) << "no collision: the pad's push is not on the board's face";
-  EXPECT_TRUE(loop.status().collision);
-  EXPECT_GT(loop.status().collision_force_N, c.collision_threshold_N);
+  EXPECT_GT(onset_force_N, c.collision_threshold_N);
   EXPECT_FALSE(loop.status().board_arrived);
   ASSERT_GT(t_stalled, 0.0);
   EXPECT_LE(t_stalled - t_collision, 0.5);
+  // Still reported: the retries after collision_resume_s press on the pad again and stop.
+  EXPECT_TRUE(loop.status().goal_stalled);
   EXPECT_EQ(loop.status().fault, Fault::kGoalStalled);
   EXPECT_EQ(loop.status().mode, Mode::kApproach);
   // Settled: the board rests on the pad with little force (old: ~120 N), its reference by it.
@@ -208,14 +212,14 @@ TEST(CollisionReactionClosedLoop, APullFromBehindIsYieldedToAndTheBoardSpringsBa
   const double spring_N = c.approach_stiffness_N_per_m *
                           (loop.status().X_BasePanelRef.translation() - loop.truth().X_BasePanel.translation()).norm();
   EXPECT_LT(spring_N, c.collision_yield_N + 10.0);
-  // Let go: the board springs back toward its reference, no faster than a spring of
-  // collision_yield_N lets it (a 13 mm release, the old one, reached about 0.2 m/s).
+  // Let go: the board springs back toward its reference, no faster than the undamped bound of
+  // a spring let go at collision_yield_N, F / sqrt(K m) (the old 80 N: 0.52 m/s).
   double v_max = 0.0;
   for (int i = 0; i < 300; ++i) {
     loop.tick();
     v_max = std::max(v_max, loop.truth().v_BasePanel_mps.norm());
   }
-  EXPECT_LT(v_max, 0.15);
+  EXPECT_LT(v_max, c.collision_yield_N / std::sqrt(c.approach_stiffness_N_per_m * c.effective_mass_kg));
   arrived = false;
   for (int i = 0; i < 4000 && !arrived; ++i) {
     loop.tick();

@@ -173,11 +173,12 @@ TEST(SimulatedUser, TheForearmStaysOffABoardThePalmPushes) {
 
 // The palm reaches 1 cm past where a board's face will be and pushes on into empty air (5 cm
 // through); then a board (5 mm thick, on a sideways slide driven at 0.1 m/s with at most 15 N,
-// like an arm that stops at a collision threshold) comes in from the user's right toward the palm. The forearm
-// crosses the board's plane in its way: the board meets it and stops before it covers the
-// palm. Before the forearm had a collision body the board slid through it and in front of the
+// like an arm that stops at a collision threshold) comes in from the user's right toward the
+// palm. The forearm crosses the board's plane in its way: the board meets it and stops there.
+// Before the forearm had a collision body the board slid through it and in front of the whole
 // hand (the soak's palm behind the board).
 TEST(SimulatedUser, ABoardSlidingTowardAPalmThroughTheWallMeetsTheForearm) {
+  constexpr double kNoContact = 1e9;
   auto world = dart::simulation::World::create("forearm");
   world->setTimeStep(1e-3);
   auto skel = dart::dynamics::Skeleton::create("rig");
@@ -210,21 +211,32 @@ actions:
   stepTo(*world, user, 1.5);
   ASSERT_FALSE(user.truth().in_contact);
   ASSERT_LT(user.truth().X_WorldPalm.translation().x(), 0.90 - 0.04) << "the palm did not go through the wall";
-  bool forearm = false;
-  double edge_min_y = 1.0;  // the board's leading (-y) edge
+  double edge_at_forearm_y = kNoContact;  // the board's leading (-y) edge when the forearm first met it
+  double edge_y = 0.0, f_forearm_sum_N = 0.0;
+  int f_forearm_n = 0;
   while (world->getTime() < 6.0) {
     pair.first->setCommand(0, -0.1);
     user.preStep(world->getTime());
     world->step();
     user.postStep(*world);
-    forearm = forearm || user.truth().forearm_on_board;
-    edge_min_y = std::min(edge_min_y, 0.1 + 0.45 + pair.first->getPosition(0) - 0.2);
+    edge_y = 0.1 + 0.45 + pair.first->getPosition(0) - 0.2;
+    if (user.truth().forearm_on_board && edge_at_forearm_y == kNoContact) edge_at_forearm_y = edge_y;
+    if (world->getTime() > 5.0) {
+      f_forearm_sum_N += user.truth().f_World_forearmOnBoard.y();
+      ++f_forearm_n;
+    }
   }
-  EXPECT_TRUE(forearm);
+  ASSERT_NE(edge_at_forearm_y, kNoContact) << "the board never met the forearm";
   EXPECT_FALSE(user.truth().in_contact);
-  const double palm_y = user.truth().X_WorldPalm.translation().y();
-  EXPECT_GT(edge_min_y, palm_y) << "the board slid in front of the palm";
-  EXPECT_GT(user.truth().f_World_forearmOnBoard.y(), 5.0) << "the forearm does not hold the board back";
+  // Held there: on by no more than the forearm's give (15 N on the palm's 600 N/m spring, 25 mm)
+  // and the round of its outline (the first touch is on its curved side; the wrist's radius,
+  // 22 mm), with the drive's 15 N on the forearm (the old forearm let it slide on to the end
+  // of its run, 0.17 m past the palm).
+  EXPECT_LT(edge_at_forearm_y - edge_y, 0.025 + 0.5 * 0.045);
+  EXPECT_GT(f_forearm_sum_N / f_forearm_n, 10.0) << "the forearm does not hold the board back";
+  // The wrist is narrower than the palm: the board stops at the wrist, over part of the palm
+  // at most (a release then pulls it from behind: the controller's collision reaction yields).
+  EXPECT_GT(edge_y, user.truth().X_WorldPalm.translation().y() - 0.5 * 0.085);
 }
 
 TEST(SimulatedUser, ContactWrenchAgreesWithThePalmsConstraintImpulse) {

@@ -27,6 +27,9 @@ using Iso = Eigen::Isometry3d;
 using Kind = UserAction::Kind;
 
 constexpr double kPi = 3.14159265358979323846;
+// The forearm's drive pushes with at most this (a relaxed arm that meets something gives way
+// rather than push it harder; the palm's own drive goes to PalmDriveParams::max_force_N).
+constexpr double kForearmMaxForce_N = 40.0;
 
 double wrapAngle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
@@ -147,22 +150,45 @@ SimulatedUser::SimulatedUser(Scenario scenario, std::string name_prefix)
   palm_body_->setInertia(inertia);
   palm_body_->setGravityMode(false);  // the arm carries the hand's weight
 
-  // The active forearm's collision body (the header): a capsule from forearm_wrist_gap_m past
-  // the wrist to the elbow; DART's capsule height is its cylinder's, between the caps.
+  // The active forearm's collision body (the header): from forearm_wrist_gap_m past the wrist
+  // to the elbow, a row of overlapping spheres along the body's z (DART's FCL detector has no
+  // capsule: it put a 0.1 m sphere in its place), their radius growing from the wrist's (half
+  // the arm's radius: a 4 to 5 cm thick wrist) to the elbow's (the forearm's 0.8 of it), each
+  // at most 0.8 of its radius from the last (the outline dips by under 0.1 radius between two).
   forearm_ = dart::dynamics::Skeleton::create(prefix_ + "_forearm");
   auto forearm_pair = forearm_->createJointAndBodyNodePair<FreeJoint>(nullptr);
   forearm_pair.first->setName(prefix_ + "_forearm_r_joint");
   forearm_body_ = forearm_pair.second;
   forearm_body_->setName(prefix_ + "_forearm_r");
-  const double forearm_radius_m = 0.8 * b.arm_radius_m;
+  const double wrist_radius_m = 0.5 * b.arm_radius_m;
+  const double elbow_radius_m = 0.8 * b.arm_radius_m;
   forearm_capsule_length_m_ = b.forearm_length_m - b.forearm_wrist_gap_m;
-  auto capsule = std::make_shared<dart::dynamics::CapsuleShape>(
-      forearm_radius_m, std::max(0.01, forearm_capsule_length_m_ - 2.0 * forearm_radius_m));
-  forearm_body_->createShapeNodeWith<dart::dynamics::CollisionAspect, dart::dynamics::DynamicsAspect>(
-      capsule, forearm_body_->getName() + "_shape");
+  // s: from the capsule's wrist end along the forearm; the body's origin is the capsule's middle.
+  const double s_first = wrist_radius_m;
+  const double s_last = std::max(s_first, forearm_capsule_length_m_ - elbow_radius_m);
+  const auto radiusAt = [&](double s) {
+    return s_last > s_first ? wrist_radius_m + (elbow_radius_m - wrist_radius_m) * (s - s_first) / (s_last - s_first)
+                            : elbow_radius_m;
+  };
+  int sphere_count = 0;
+  for (double s_m = s_first;; s_m += 0.8 * radiusAt(s_m)) {
+    const bool last = s_m >= s_last;
+    const double at_m = last ? s_last : s_m;
+    auto sphere = std::make_shared<dart::dynamics::SphereShape>(radiusAt(at_m));
+    auto* node = forearm_body_->createShapeNodeWith<dart::dynamics::CollisionAspect, dart::dynamics::DynamicsAspect>(
+        sphere, forearm_body_->getName() + "_shape_" + std::to_string(sphere_count++));
+    Iso X = Iso::Identity();
+    X.translation().z() = at_m - 0.5 * forearm_capsule_length_m_;
+    node->setRelativeTransform(X);
+    if (last) break;
+  }
   dart::dynamics::Inertia forearm_inertia;
   forearm_inertia.setMass(b.forearm_mass_kg);
-  forearm_inertia.setMoment(capsule->computeInertia(b.forearm_mass_kg));
+  // A rod of the capsule's length about its middle (and a solid cylinder about its axis).
+  const double r2 = elbow_radius_m * elbow_radius_m;
+  const double l2 = forearm_capsule_length_m_ * forearm_capsule_length_m_;
+  forearm_inertia.setMoment(b.forearm_mass_kg * (3.0 * r2 + l2) / 12.0, b.forearm_mass_kg * (3.0 * r2 + l2) / 12.0,
+                            0.5 * b.forearm_mass_kg * r2, 0.0, 0.0, 0.0);
   forearm_body_->setInertia(forearm_inertia);
   forearm_body_->setGravityMode(false);  // the upper arm carries it
 
@@ -503,6 +529,19 @@ Iso SimulatedUser::forearmPose(const Eigen::Vector3d& E, const Eigen::Vector3d& 
 
 void SimulatedUser::applyForearmDrive(const Eigen::Vector3d& E, const Eigen::Vector3d& W) {
   const Iso X_target = forearmPose(E, W);
+  // Collidable while the arm is up (reach, push, hold, release, a door's push) and the palm is
+  // not on the board: the arm that went through the wall is then in the way of a board that
+  // comes late. Hanging, walking or lowering, it is like the rest of the body (which passes
+  // through the arm: a human gets out of the way), and with the palm on the board the board is
+  // where the hand is (the body's straight wrist would put the forearm into it).
+  bool raised = false;
+  if (current_ >= 0 && current_ < static_cast<int>(scenario_.actions.size())) {
+    const Kind k = scenario_.actions[current_].kind;
+    raised = k == Kind::Reach || k == Kind::Push || k == Kind::Hold || k == Kind::Release || k == Kind::PushDoor;
+  }
+  const bool collidable = raised && !truth_.in_contact;
+  for (std::size_t i = 0; i < forearm_body_->getNumShapeNodes(); ++i)
+    forearm_body_->getShapeNode(i)->getCollisionAspect()->setCollidable(collidable);
   if (!forearm_target_known_) {
     // The first step: the forearm starts where the body is posed, at rest.
     forearm_->getJoint(0)->setPositions(FreeJoint::convertToPositions(X_target));
@@ -521,7 +560,7 @@ void SimulatedUser::applyForearmDrive(const Eigen::Vector3d& E, const Eigen::Vec
   const Iso X = forearm_body_->getWorldTransform();
   Eigen::Vector3d f = g.stiffness_N_per_m * (X_target.translation() - X.translation()) +
                       damping_Ns_per_m * (v_target - forearm_body_->getLinearVelocity());
-  if (f.norm() > g.max_force_N) f *= g.max_force_N / f.norm();
+  if (f.norm() > kForearmMaxForce_N) f *= kForearmMaxForce_N / f.norm();
   const Eigen::Vector3d axis = X.linear().col(2);
   const Eigen::AngleAxisd err(Eigen::Quaterniond::FromTwoVectors(axis, X_target.linear().col(2)));
   // About the capsule's own axis it is symmetric: only the axis is driven (and damped).

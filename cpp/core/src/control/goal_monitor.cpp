@@ -42,7 +42,10 @@ void monitorGoal(const ControllerConfig& c, double t_s, bool watching, const Eig
     g.best_error_m = std::min(g.best_error_m, error_m);
     g.best_error_rad = std::min(g.best_error_rad, error_rad);
   }
-  g.stalled = t_s - g.last_progress_t_s >= c.stall_window_s && (held || v_mps.norm() < c.stall_speed_mps);
+  // Once stalled, only progress (or a new goal, the goal reached, the watch's end) clears it, not
+  // speed: a board that presses on again from rest (the path restarted after a collision or a
+  // hold) is not going anywhere until it gets closer (the report flickered off for every retry).
+  g.stalled = t_s - g.last_progress_t_s >= c.stall_window_s && (held || g.stalled || v_mps.norm() < c.stall_speed_mps);
 }
 
 double pathLeadTimeScale(const ControllerConfig& c, const Eigen::Vector3d& p_ref, const Eigen::Vector3d& p) noexcept {

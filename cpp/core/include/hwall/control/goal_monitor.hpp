@@ -5,7 +5,8 @@
 // speed and separation monitoring): the board is stalled when it is farther from its goal
 // than the arrived_*_leave bounds, slower than stall_speed_mps, and neither its distance
 // (stall_progress_m) nor its angle (stall_progress_rad) to the goal has shrunk for
-// stall_window_s. The goal is the reference path's end (the contact point and the sample's
+// stall_window_s; once stalled it stays so until it progresses (speed alone does not clear
+// it). The goal is the reference path's end (the contact point and the sample's
 // yaw), not the moving reference: a board that follows its path is progressing.
 // A contact that begins while the board is watched and short of its goal (the observer
 // sees the obstacle's push on the board's face as a hand: HOLD) does not end the watch: the

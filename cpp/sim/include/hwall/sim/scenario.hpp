@@ -31,10 +31,10 @@ struct UserBodyParams {
   double palm_thickness_m = 0.025;
   double palm_mass_kg = 0.45;       // hand mass that the spring-damper moves
   // The active forearm's collision body (user.hpp): its mass (a forearm is about 1.6 % of the
-  // body's mass, 1.1 kg at 70 kg) and how far from the wrist its capsule begins (a palm flat
-  // on a board bends the wrist back, so the forearm's first centimetres stay off the board).
+  // body's mass, 1.1 kg at 70 kg) and how far from the wrist it begins (the heel of the hand:
+  // the wrist sits behind the palm box's mid-plane, which the body's wrist point does not).
   double forearm_mass_kg = 1.1;
-  double forearm_wrist_gap_m = 0.05;
+  double forearm_wrist_gap_m = 0.01;
 };
 
 // Spring-damper that drives the palm toward its scripted target (translation and rotation).

@@ -5,14 +5,19 @@
 // - "<prefix>_body": torso, head, legs, upper arms, forearms and the idle (left) palm. Not
 //   mobile, visual shapes only (no collision, no dynamics): the camera sees them; the arm
 //   passes through them (a human gets out of the way; the evaluation reads the truth instead).
-// - "<prefix>_forearm": the active (right) forearm's collision body, a free-floating capsule
-//   with collision and dynamics, no visual shape (the body's forearm is the one seen), gravity
+// - "<prefix>_forearm": the active (right) forearm's collision body, a free-floating tapered
+//   capsule (a row of overlapping spheres, half the arm's radius at the wrist, 0.8 of it at the
+//   elbow: DART's FCL detector has no capsule) with collision and dynamics, no visual shape (the body's forearm is the one seen), gravity
 //   off, from forearm_wrist_gap_m past the wrist to the elbow. Each step a spring-damper with
 //   the palm's drive stiffness (and its damping ratio for the forearm's mass) pulls it toward
 //   the posed forearm, so a board that comes late and slides toward a palm that went through
 //   the wall meets the arm in its way (before, it slid through the forearm and in front of
-//   the hand, and the release pulled it from behind: the soak's SAFE_STOPs). It does not
-//   collide with the palm (a filter pair); the truth reports its contacts with the board apart.
+//   the hand, and the release pulled it from behind: the soak's SAFE_STOPs). Its drive pushes
+//   with at most 40 N (a relaxed arm gives way). It collides only while the arm is up (reach,
+//   push, hold, release, a door's push) and the palm is not on the board: hanging, walking or
+//   lowering it passes through things as the rest of the body does, and with the palm on the
+//   board the body's straight wrist would put it into the board. It does not collide with the
+//   palm (a filter pair); the truth reports its contacts with the board apart.
 // - "<prefix>_palm": the active (right) palm, a free-floating box with collision and
 //   dynamics, gravity off (the arm carries the hand's weight). Each step a spring-damper
 //   pulls it toward its scripted target (and, while pushing, a commanded force pushes it
