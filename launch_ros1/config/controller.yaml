@@ -134,6 +134,16 @@ stall_progress_m: 0.001
 stall_progress_rad: 0.002
 stall_speed_mps: 0.02
 
+# Collision reaction (docs/controller.md, "Collision reaction"): out of contact, the observer's
+# whole force on the board (any direction) above these stops the board where it is, compliant;
+# it goes on once the force has been below collision_release_N for collision_resume_s.
+collision_threshold_N: 12.0         # the reference at rest (above contact_threshold_N: a push on the face is a contact first)
+collision_threshold_moving_N: 20.0  # the reference moving (above contact_threshold_moving_N)
+collision_release_N: 5.0
+collision_resume_s: 1.0
+collision_yield_N: 50.0             # held, the board yields beyond this much of the approach spring (springs back <= 8 mm)
+collision_yield_Nm: 5.0             # ... and beyond this much of the rotational one
+
 # Momentum observer (our own, KDL::ChainExternalWrenchEstimator's discretisation): the main force estimate.
 observer:
   sample_frequency_Hz: 1000.0       # must be 1 / tick_s

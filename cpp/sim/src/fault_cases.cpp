@@ -146,8 +146,9 @@ std::vector<FaultCase> faultCatalogue() {
   cases.push_back(make("board_side_hit", FaultKind::kBoardSideHit, FaultPhase::kBeforeReach, 1.2, 0.02, 100.0,
                        "100 N for 20 ms on the board's edge, in its plane: no SAFE_STOP, the board returns to the target"));
   cases.push_back(make("board_pull", FaultKind::kBoardPull, FaultPhase::kBeforeReach, 1.0, 0.5, 40.0,
-                       "40 N pulling the board toward the user for 0.5 s: impedance holds it, no false contact, no "
-                       "SAFE_STOP; back at the target after"));
+                       "40 N pulling the board toward the user for 0.5 s: a collision (the board stops, compliant, and "
+                       "holds: the pull is under collision_yield_N); a HOLD as it springs back is allowed; no SAFE_STOP; "
+                       "back at the target after"));
   cases.push_back(make("time_jump_0_3s", FaultKind::kTimeJump, FaultPhase::kBeforeReach, 1.0, 0.0, 0.3,
                        "the clock jumps 0.3 s forward (within max_state_gap_s): a gap, a bounded step and the "
                        "observer restarts; no SAFE_STOP, the board stays at the target"));

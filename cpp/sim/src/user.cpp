@@ -27,9 +27,12 @@ using Iso = Eigen::Isometry3d;
 using Kind = UserAction::Kind;
 
 constexpr double kPi = 3.14159265358979323846;
-// The forearm's drive pushes with at most this (a relaxed arm that meets something gives way
-// rather than push it harder; the palm's own drive goes to PalmDriveParams::max_force_N).
-constexpr double kForearmMaxForce_N = 40.0;
+// The forearm's drive pushes with at most this, and so does the palm's while it releases or
+// lowers (a relaxed arm that meets something gives way rather than push or pull it harder; a
+// palm behind a board that came late pulled it from behind with up to 200 N on its release:
+// bench_soak seed 4 at 67.9 s). Reaching and pushing, the palm's drive goes to
+// PalmDriveParams::max_force_N.
+constexpr double kRelaxedArmMaxForce_N = 40.0;
 
 double wrapAngle(double a) { return std::atan2(std::sin(a), std::cos(a)); }
 
@@ -462,7 +465,10 @@ void SimulatedUser::applyPalmDrive(const PalmCommand& cmd) {
     f += d * f_d;
   }
   f += cmd.extra_force_N;
-  if (f.norm() > g.max_force_N) f *= g.max_force_N / f.norm();
+  const bool relaxed = current_ >= 0 && current_ < static_cast<int>(scenario_.actions.size()) &&
+                       (scenario_.actions[current_].kind == Kind::Release || scenario_.actions[current_].kind == Kind::Lower);
+  const double max_force_N = relaxed ? std::min(g.max_force_N, kRelaxedArmMaxForce_N) : g.max_force_N;
+  if (f.norm() > max_force_N) f *= max_force_N / f.norm();
 
   const Eigen::AngleAxisd err(cmd.X_target.linear() * X_body.linear().transpose());
   const Eigen::Vector3d tau =
@@ -560,7 +566,7 @@ void SimulatedUser::applyForearmDrive(const Eigen::Vector3d& E, const Eigen::Vec
   const Iso X = forearm_body_->getWorldTransform();
   Eigen::Vector3d f = g.stiffness_N_per_m * (X_target.translation() - X.translation()) +
                       damping_Ns_per_m * (v_target - forearm_body_->getLinearVelocity());
-  if (f.norm() > kForearmMaxForce_N) f *= kForearmMaxForce_N / f.norm();
+  if (f.norm() > kRelaxedArmMaxForce_N) f *= kRelaxedArmMaxForce_N / f.norm();
   const Eigen::Vector3d axis = X.linear().col(2);
   const Eigen::AngleAxisd err(Eigen::Quaterniond::FromTwoVectors(axis, X_target.linear().col(2)));
   // About the capsule's own axis it is symmetric: only the axis is driven (and damped).
