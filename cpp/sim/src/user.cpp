@@ -546,8 +546,11 @@ void SimulatedUser::applyForearmDrive(const Eigen::Vector3d& E, const Eigen::Vec
     raised = k == Kind::Reach || k == Kind::Push || k == Kind::Hold || k == Kind::Release || k == Kind::PushDoor;
   }
   const bool collidable = raised && !truth_.in_contact;
-  for (std::size_t i = 0; i < forearm_body_->getNumShapeNodes(); ++i)
-    forearm_body_->getShapeNode(i)->getCollisionAspect()->setCollidable(collidable);
+  // The body node's flag, not its shapes' CollisionAspect: DART 6.12's constraint solver drops a
+  // contact only for a body node that is not collidable (BodyNodeCollisionFilter); with the
+  // shapes' flag alone the forearm collided all the time, and the arm sweeping past a hanging
+  // arm at 0.7 m/s struck it (bench_haptic_controller's touch 22: a false contact at speed).
+  forearm_body_->setCollidable(collidable);
   if (!forearm_target_known_) {
     // The first step: the forearm starts where the body is posed, at rest.
     forearm_->getJoint(0)->setPositions(FreeJoint::convertToPositions(X_target));
