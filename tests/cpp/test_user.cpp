@@ -171,6 +171,43 @@ TEST(SimulatedUser, TheForearmStaysOffABoardThePalmPushes) {
   EXPECT_EQ(forearm_steps, 0);
 }
 
+// A hanging arm is like the rest of the body: a board where the forearm hangs passes through
+// it. (The forearm's collision was once switched on its shapes' CollisionAspect, which DART's
+// constraint solver ignores: it collided while hanging too, and the arm sweeping past a user
+// struck it, bench_haptic_controller's false contact at 0.73 m/s.)
+TEST(SimulatedUser, AHangingForearmDoesNotCollide) {
+  auto world = dart::simulation::World::create("hanging forearm");
+  world->setTimeStep(1e-3);
+  SimulatedUser user(hwall::sim::parseScenarioString(R"(
+start: {x_m: 1.35, y_m: 0.0, yaw_deg: 180}
+actions:
+  - stand: {duration_s: 2.0}
+)", "hanging"));
+  user.addTo(*world);
+  stepTo(*world, user, 0.01);
+  // A fixed 5 mm board across the hanging forearm's collision body at its middle (normal along
+  // the forearm; a thin plate, as DART's FCL meshes a box: a sphere wholly inside one meets no face).
+  const Eigen::Isometry3d X_WorldForearm = user.forearmBody()->getWorldTransform();
+  auto skel = dart::dynamics::Skeleton::create("rig");
+  dart::dynamics::WeldJoint::Properties joint;
+  joint.mT_ParentBodyToJoint = X_WorldForearm;
+  auto pair = skel->createJointAndBodyNodePair<dart::dynamics::WeldJoint>(nullptr, joint);
+  pair.second->setName("board_link");
+  pair.second->createShapeNodeWith<dart::dynamics::VisualAspect, dart::dynamics::CollisionAspect,
+                                   dart::dynamics::DynamicsAspect>(
+      std::make_shared<dart::dynamics::BoxShape>(Eigen::Vector3d(0.3, 0.3, 0.005)));
+  world->addSkeleton(skel);
+  int forearm_steps = 0, steps = 0;
+  stepTo(*world, user, 2.0, [&](const hwall::sim::UserTruth& truth) {
+    forearm_steps += truth.forearm_on_board;
+    ++steps;
+  });
+  EXPECT_GT(steps, 1000);
+  EXPECT_EQ(forearm_steps, 0) << "the hanging forearm collided with the board";
+  // Not pushed out of the box either: it stays where the body is posed.
+  EXPECT_LT((user.forearmBody()->getWorldTransform().translation() - X_WorldForearm.translation()).norm(), 0.01);
+}
+
 // The palm reaches 1 cm past where a board's face will be and pushes on into empty air (5 cm
 // through); then a board (5 mm thick, on a sideways slide driven at 0.1 m/s with at most 15 N,
 // like an arm that stops at a collision threshold) comes in from the user's right toward the
