@@ -173,7 +173,7 @@ TEST(SimulatedUser, TheForearmStaysOffABoardThePalmPushes) {
 
 // A hanging arm is like the rest of the body: a board where the forearm hangs passes through
 // it. (The forearm's collision was once switched on its shapes' CollisionAspect, which DART's
-// constraint solver ignores: it collided while hanging too, and the arm sweeping past a user
+// constraint solver ignores: it collided while hanging too, and the robot sweeping past a user
 // struck it, bench_haptic_controller's false contact at 0.73 m/s.)
 TEST(SimulatedUser, AHangingForearmDoesNotCollide) {
   auto world = dart::simulation::World::create("hanging forearm");

@@ -548,8 +548,9 @@ void SimulatedUser::applyForearmDrive(const Eigen::Vector3d& E, const Eigen::Vec
   const bool collidable = raised && !truth_.in_contact;
   // The body node's flag, not its shapes' CollisionAspect: DART 6.12's constraint solver drops a
   // contact only for a body node that is not collidable (BodyNodeCollisionFilter); with the
-  // shapes' flag alone the forearm collided all the time, and the arm sweeping past a hanging
-  // arm at 0.7 m/s struck it (bench_haptic_controller's touch 22: a false contact at speed).
+  // shapes' flag alone the forearm collided all the time, and the robot sweeping past an arm
+  // that was not raised at 0.7 m/s struck it (bench_haptic_controller's touch 22: a false
+  // contact at speed).
   forearm_body_->setCollidable(collidable);
   if (!forearm_target_known_) {
     // The first step: the forearm starts where the body is posed, at rest.
