@@ -2,12 +2,15 @@
 // spring-damper in a small DART world of its own (a fixed box named board_link as the board):
 // a scripted push produces the scripted contact force on the board; a push where no board is
 // meets empty air and stops at the travel limit; a reach in air lands on its target with a
-// human-like bell-shaped speed; the example scenarios run.
+// human-like bell-shaped speed; the example scenarios run; the forearm's collision body stops a
+// board that slides toward a palm which went through the wall, and stays off a board the palm
+// touches.
 #include <gtest/gtest.h>
 
 #include <dart/collision/CollisionResult.hpp>
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/BoxShape.hpp>
+#include <dart/dynamics/PrismaticJoint.hpp>
 #include <dart/dynamics/RevoluteJoint.hpp>
 #include <dart/dynamics/ShapeNode.hpp>
 #include <dart/dynamics/Skeleton.hpp>
@@ -153,6 +156,124 @@ TEST(SimulatedUser, PushProducesTheScriptedContactForceOnTheBoard) {
   EXPECT_FALSE(user.truth().in_contact);
   EXPECT_NEAR(user.truth().v_WorldPalm.norm(), 0.0, 0.01);
   EXPECT_GT(user.truth().X_WorldPalm.translation().x(), 0.9 + 0.10);
+}
+
+TEST(SimulatedUser, TheForearmStaysOffABoardThePalmPushes) {
+  auto world = makeWorld(true);
+  SimulatedUser user(hwall::sim::parseScenarioString(kPushScenario, "push"));
+  user.addTo(*world);
+  int palm_steps = 0, forearm_steps = 0;
+  stepTo(*world, user, user.scenario().duration_s(), [&](const hwall::sim::UserTruth& truth) {
+    palm_steps += truth.in_contact;
+    forearm_steps += truth.forearm_on_board;
+  });
+  EXPECT_GT(palm_steps, 1000);
+  EXPECT_EQ(forearm_steps, 0);
+}
+
+// A hanging arm is like the rest of the body: a board where the forearm hangs passes through
+// it. (The forearm's collision was once switched on its shapes' CollisionAspect, which DART's
+// constraint solver ignores: it collided while hanging too, and the robot sweeping past a user
+// struck it, bench_haptic_controller's false contact at 0.73 m/s.)
+TEST(SimulatedUser, AHangingForearmDoesNotCollide) {
+  auto world = dart::simulation::World::create("hanging forearm");
+  world->setTimeStep(1e-3);
+  SimulatedUser user(hwall::sim::parseScenarioString(R"(
+start: {x_m: 1.35, y_m: 0.0, yaw_deg: 180}
+actions:
+  - stand: {duration_s: 2.0}
+)", "hanging"));
+  user.addTo(*world);
+  stepTo(*world, user, 0.01);
+  // A fixed 5 mm board across the hanging forearm's collision body at its middle (normal along
+  // the forearm; a thin plate, as DART's FCL meshes a box: a sphere wholly inside one meets no face).
+  const Eigen::Isometry3d X_WorldForearm = user.forearmBody()->getWorldTransform();
+  auto skel = dart::dynamics::Skeleton::create("rig");
+  dart::dynamics::WeldJoint::Properties joint;
+  joint.mT_ParentBodyToJoint = X_WorldForearm;
+  auto pair = skel->createJointAndBodyNodePair<dart::dynamics::WeldJoint>(nullptr, joint);
+  pair.second->setName("board_link");
+  pair.second->createShapeNodeWith<dart::dynamics::VisualAspect, dart::dynamics::CollisionAspect,
+                                   dart::dynamics::DynamicsAspect>(
+      std::make_shared<dart::dynamics::BoxShape>(Eigen::Vector3d(0.3, 0.3, 0.005)));
+  world->addSkeleton(skel);
+  int forearm_steps = 0, steps = 0;
+  stepTo(*world, user, 2.0, [&](const hwall::sim::UserTruth& truth) {
+    forearm_steps += truth.forearm_on_board;
+    ++steps;
+  });
+  EXPECT_GT(steps, 1000);
+  EXPECT_EQ(forearm_steps, 0) << "the hanging forearm collided with the board";
+  // Not pushed out of the box either: it stays where the body is posed.
+  EXPECT_LT((user.forearmBody()->getWorldTransform().translation() - X_WorldForearm.translation()).norm(), 0.01);
+}
+
+// The palm reaches 1 cm past where a board's face will be and pushes on into empty air (5 cm
+// through); then a board (5 mm thick, on a sideways slide driven at 0.1 m/s with at most 15 N,
+// like an arm that stops at a collision threshold) comes in from the user's right toward the
+// palm. The forearm crosses the board's plane in its way: the board meets it and stops there.
+// Before the forearm had a collision body the board slid through it and in front of the whole
+// hand (the soak's palm behind the board).
+TEST(SimulatedUser, ABoardSlidingTowardAPalmThroughTheWallMeetsTheForearm) {
+  constexpr double kNoContact = 1e9;
+  auto world = dart::simulation::World::create("forearm");
+  world->setTimeStep(1e-3);
+  auto skel = dart::dynamics::Skeleton::create("rig");
+  dart::dynamics::PrismaticJoint::Properties joint;
+  joint.mAxis = Eigen::Vector3d::UnitY();
+  joint.mT_ParentBodyToJoint.translation() << 0.90 - 0.0025, 0.1 + 0.45, 1.25;  // 0.45 m out to +y
+  auto pair = skel->createJointAndBodyNodePair<dart::dynamics::PrismaticJoint>(nullptr, joint);
+  pair.second->setName("board_link");
+  auto shape = std::make_shared<dart::dynamics::BoxShape>(Eigen::Vector3d(0.005, 0.40, 0.30));
+  pair.second->createShapeNodeWith<dart::dynamics::VisualAspect, dart::dynamics::CollisionAspect,
+                                   dart::dynamics::DynamicsAspect>(shape);
+  pair.second->setMass(1.0);
+  pair.second->setGravityMode(false);
+  pair.first->setActuatorType(dart::dynamics::Joint::SERVO);
+  pair.first->setForceLowerLimit(0, -15.0);
+  pair.first->setForceUpperLimit(0, 15.0);
+  world->addSkeleton(skel);
+  const char* yaml = R"(
+start: {x_m: 1.35, y_m: 0.0, yaw_deg: 180}
+palm: {stiffness_N_per_m: 600, damping_Ns_per_m: 40}
+actions:
+  - stand: {duration_s: 0.2}
+  - reach: {to: [0.89, 0.1, 1.25], palm_normal: [-1, 0, 0], duration_s: 0.7}
+  - push: {force_N: [[0.0, 0.0], [0.3, 10.0]], max_travel_m: 0.04}
+  - hold: {duration_s: 6.0}
+)";
+  SimulatedUser user(hwall::sim::parseScenarioString(yaml, "through the wall"));
+  user.addTo(*world);
+  pair.first->setCommand(0, 0.0);
+  stepTo(*world, user, 1.5);
+  ASSERT_FALSE(user.truth().in_contact);
+  ASSERT_LT(user.truth().X_WorldPalm.translation().x(), 0.90 - 0.04) << "the palm did not go through the wall";
+  double edge_at_forearm_y = kNoContact;  // the board's leading (-y) edge when the forearm first met it
+  double edge_y = 0.0, f_forearm_sum_N = 0.0;
+  int f_forearm_n = 0;
+  while (world->getTime() < 6.0) {
+    pair.first->setCommand(0, -0.1);
+    user.preStep(world->getTime());
+    world->step();
+    user.postStep(*world);
+    edge_y = 0.1 + 0.45 + pair.first->getPosition(0) - 0.2;
+    if (user.truth().forearm_on_board && edge_at_forearm_y == kNoContact) edge_at_forearm_y = edge_y;
+    if (world->getTime() > 5.0) {
+      f_forearm_sum_N += user.truth().f_World_forearmOnBoard.y();
+      ++f_forearm_n;
+    }
+  }
+  ASSERT_NE(edge_at_forearm_y, kNoContact) << "the board never met the forearm";
+  EXPECT_FALSE(user.truth().in_contact);
+  // Held there: on by no more than the forearm's give (15 N on the palm's 600 N/m spring, 25 mm)
+  // and the round of its outline (the first touch is on its curved side; the wrist's radius,
+  // 22 mm), with the drive's 15 N on the forearm (the old forearm let it slide on to the end
+  // of its run, 0.17 m past the palm).
+  EXPECT_LT(edge_at_forearm_y - edge_y, 0.025 + 0.5 * 0.045);
+  EXPECT_GT(f_forearm_sum_N / f_forearm_n, 10.0) << "the forearm does not hold the board back";
+  // The wrist is narrower than the palm: the board stops at the wrist, over part of the palm
+  // at most (a release then pulls it from behind: the controller's collision reaction yields).
+  EXPECT_GT(edge_y, user.truth().X_WorldPalm.translation().y() - 0.5 * 0.085);
 }
 
 TEST(SimulatedUser, ContactWrenchAgreesWithThePalmsConstraintImpulse) {
