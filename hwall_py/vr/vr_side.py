@@ -16,7 +16,8 @@
    the wall's yaw is farther from its sample than half the widest sample gap (beyond the map's
    yaw range: the controller would refuse it); but once a target went out for the object, it
    stays (the last one) until the intent leaves the object: the board does not leave from under
-   an arriving hand.
+   an arriving hand. Once a door's target went out, the redirection injects nothing until the
+   intent leaves the door (`_door_held`): the door does not move in the base frame under the hand.
 Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
 door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
 """
@@ -151,7 +152,7 @@ class VrSide:
             face_yaw = _face_yaw_for_target(self.scene, face)
             pivot = pivot_for(self.avatar, head[:2], point)
             plan = self.redirector.plan(face_yaw, point, X, pivot, object_id=face.object_id)
-            if self.redirect:
+            if self.redirect and not self._door_held(intent):
                 turn, shift = self.redirector.step(self.avatar, plan, pivot, dt, head_rate, head_VrWorld_xy=head[:2])
                 self.injected_rad_total += turn
             X = self.avatar.X_VrWorldWorld
@@ -176,6 +177,15 @@ class VrSide:
             # the board flee and return, in the gym walk up to a SAFE_STOP).
             return Step(self._served, intent, plan, X, turn, shift, f"serving {intent.object_id}")
         return Step(target, intent, plan, X, turn, shift, verdict)
+
+    def _door_held(self, intent: Intent) -> bool:
+        """A door target went out for the door the intent is on: the room holds still (no turn, no
+        shift) until the intent leaves it. The controller renders the door about the hinge it was
+        sent and the user pushes the leaf about the hinge they see; a redirection under way moves
+        the one and not the other (in the gym walk the hinge moved 0.4 m in the base frame during
+        the push, the hand pushed 31 N for the tour's 12 N and the release SAFE_STOPped)."""
+        return (intent.kind == IntentKind.DOOR and self._served is not None
+                and self._served.kind == IntentKind.DOOR and intent.object_id == self._target_object)
 
     def _target(self, intent: Intent, X: Pose2, plan: Plan | None) -> tuple[Target, str]:
         none = Target(IntentKind.NONE, self._target_id, object_id=intent.object_id)

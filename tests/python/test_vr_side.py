@@ -170,3 +170,28 @@ def test_a_served_touch_stays_served_while_its_point_jumps_out_of_the_map(ball_m
     _walk(vr, 0.6, gaze_World=(0.0, 1.0, 0.0), t0=3.8)
     step = _walk(vr, 0.5, gaze_World=(-1.0, 0.0, -2.6), t0=4.4)
     assert step.target.kind == IntentKind.NONE and step.verdict.startswith(("waiting", "not served"))
+
+
+def test_a_served_door_does_not_move_in_the_base_frame(ball_map):
+    # The controller renders the door about the hinge it was sent, and the user pushes the leaf
+    # about the hinge they see: once a door target went out, the room must not turn or shift
+    # under it (redirection) until the intent leaves the door. In the gym walk the room turned
+    # while the hand was on the door, the hinge moved 0.4 m in the base frame, the hand pushed
+    # 31 N instead of 12 N and the release SAFE_STOPped.
+    scene = load_scene(shipped_scene_path("test"))
+    vr = VrSide(scene, ball_map, AvatarConfig(station_in_world=STATION))
+    # Facing the door 7 deg off its normal: the redirection has a turn to make, hidden in the
+    # head's own turning (the gaze sweeps +-10 deg over the door).
+    vr.avatar.pose = Pose2(0.95, 1.5 - 0.55, math.pi / 2 + math.radians(7.0))
+    served = []
+    for k in range(150):
+        t = 0.02 * k
+        a = math.radians(10.0 * math.sin(2.0 * math.pi * 0.7 * t))
+        step = vr.step(_user(t, (-math.cos(a), math.sin(a), -0.3)))
+        if step.target.kind == IntentKind.DOOR:
+            served.append(step)
+    assert len(served) > 100, "the door was not served"
+    assert all(s.target.target_id == served[0].target.target_id for s in served)
+    hinge_xy = np.array([s.target.hinge_point_m[:2] for s in served])
+    np.testing.assert_allclose(hinge_xy, np.broadcast_to(hinge_xy[0], hinge_xy.shape), atol=1e-9)
+    assert all(s.turn_rad == 0.0 and not np.any(s.shift_VrWorld_m) for s in served[1:])
