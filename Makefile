@@ -47,8 +47,9 @@ build: $(VENV_STAMP)
 	    || { grep -E "error|Error" -A3 $(BUILD)/build.log | head -n 80; echo "build failed: full log in $(BUILD)/build.log"; exit 1; }
 
 # make demo VIEW=1: the web viewer too (docs/viewer.md); it prints its URL.
+# make demo WALK=1: the walk through the virtual gym instead (the VR side and the virtual user, docs/vr.md).
 demo: build
-	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view)
+	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) $(if $(filter 1 true yes,$(WALK)),--targets vr)
 
 test: build
 	@scripts/run-tests $(BUILD) $(PY)

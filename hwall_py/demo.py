@@ -163,9 +163,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="reachability map (.hwmap)")
     parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where the report goes")
     parser.add_argument("--session", type=Path, help="the session to run (sessions/*.yaml; default "
-                        "sessions/gym.yaml, with --targets script sessions/demo.yaml)")
-    parser.add_argument("--targets", choices=("vr", "script"), default="vr",
-                        help="vr: the VR side and the virtual user (default); script: the session's scripted targets")
+                        "sessions/demo.yaml, with --targets vr sessions/gym.yaml)")
+    # The scripted session stays the default until the gym walk is reliable: in 2 of 3 runs of
+    # tests/ros/experimental/gym_walk.test the door is met as a wall (false DOOR onsets from
+    # the observer's noise) or the arm SAFE_STOPs on the door's release (docs/vr.md).
+    parser.add_argument("--targets", choices=("vr", "script"), default="script",
+                        help="script: the session's scripted targets (default); vr: the gym walk, the VR side "
+                        "and the virtual user (make demo WALK=1; not yet reliable, docs/vr.md)")
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="--targets vr: the scene (scenes/*.yaml)")
     parser.add_argument("--vr-tour", type=Path, default=DEFAULT_TOUR,
                         help="--targets vr: the virtual user's tour (tours/*.yaml)")

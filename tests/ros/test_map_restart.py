@@ -18,7 +18,6 @@ Here with the real nodes:
 - with the map back (the same service name, the stale registration replaced) the answers are
   the same as before the crash and the controller approaches the wall again.
 """
-import os
 import signal
 import subprocess
 import sys

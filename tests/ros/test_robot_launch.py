@@ -18,7 +18,6 @@ go to the controller's own /iiwa/command/joint_torque; the status reports the sc
 and the map server run (robot.launch's other nodes); the rig's frames (from the states) and the
 camera's pose are on tf.
 """
-import math
 import threading
 import time
 import unittest
@@ -27,39 +26,17 @@ import numpy as np
 import rosgraph
 import rospy
 import rostest
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from tf2_msgs.msg import TFMessage
 
 from hwall.msg import HapticStatus
+from scripted_robot import HOME_RAD as SCRIPTED_HOME_RAD, ScriptedRobot
 from status_wait import first_status
 
-JOINTS = [f"iiwa_joint_{i}" for i in range(1, 8)]
-HOME_RAD = np.array([0.0, 30.0, 0.0, -90.0, 0.0, -30.0, 0.0]) * math.pi / 180.0
-STATE_RATE_HZ = 500.0
+HOME_RAD = np.array(SCRIPTED_HOME_RAD)
 WAIT_S = 60.0           # wall time any expected message may take on a busy machine
 COMMANDS_CHECKED = 200  # commands checked after the status reports the script's target
-
-
-class ScriptedIiwa(threading.Thread):
-    """The home pose at rest at STATE_RATE_HZ; effort = the constant torque it was given."""
-
-    def __init__(self, effort):
-        super().__init__(daemon=True)
-        self.pub = rospy.Publisher("/iiwa/joint_states", JointState, queue_size=10, tcp_nodelay=True)
-        self.effort = list(effort)
-
-    def run(self):
-        rate = rospy.Rate(STATE_RATE_HZ)
-        while not rospy.is_shutdown():
-            msg = JointState(name=JOINTS, position=list(HOME_RAD), velocity=[0.0] * 7, effort=self.effort)
-            msg.header.stamp = rospy.Time.now()
-            try:
-                self.pub.publish(msg)
-                rate.sleep()
-            except rospy.ROSException:
-                return
 
 
 class RobotLaunchTest(unittest.TestCase):
@@ -88,7 +65,8 @@ class RobotLaunchTest(unittest.TestCase):
         cls.frames = set()  # (parent, child) of every transform on /tf and /tf_static
         rospy.Subscriber("/tf", TFMessage, cls.on_tf, queue_size=100)
         rospy.Subscriber("/tf_static", TFMessage, cls.on_tf, queue_size=100)
-        cls.robot = ScriptedIiwa(cls.effort)
+        cls.robot = ScriptedRobot()  # its torque sensors read a constant gravity load
+        cls.robot.effort = list(cls.effort)
         cls.robot.start()
 
     @classmethod
