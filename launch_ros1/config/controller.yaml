@@ -77,7 +77,7 @@ contact_threshold_N: 3.0            # above: in contact (HOLD for a wall)
 contact_threshold_moving_N: 8.0     # the threshold while the board's reference moves: dynamic model error
 contact_onset_threshold_N: 3.0      # the observer's onset channel (observer/onset_gain_per_s) above this ...
 contact_onset_confirm_N: 2.0        # ... with the main estimate above this: in contact (APPROACH, reference at rest)
-contact_onset_board_speed_mps: 0.01  # ... and the board itself slower than this (an elastic board settling onto a stopped reference: false contacts)
+contact_onset_board_speed_mps: 0.02  # ... and the board itself slower than this (an elastic board settling onto a stopped reference at 27-59 mm/s: false contacts)
 contact_onset_board_speed_filter_s: 0.02  # ... its speed low-passed over this: a palm's impact moves the board within a tick, the settling lasts 0.1 to 0.4 s
 contact_moving_speed_mps: 0.05      #   "moves": faster than this (a board that still slows to a halt counts as still)
 release_threshold_N: 1.5            # below it for release_time_s: released (back to APPROACH)

@@ -184,7 +184,9 @@ struct ControllerConfig {
   // has stopped (at 5 to 60 mm/s for up to 0.4 s) showed the onset channel 4.4 to 5.8 N
   // with the main estimate at 2.0 to 2.3 N and no hand (bench_haptic_controller, realistic
   // rig: 4 false contacts in 27 touches). The main estimate's thresholds are unchanged.
-  double contact_onset_board_speed_mps = 0.01;  // 0: off
+  // 0.02, not 0.01: at 0.01 a board arriving 6 ms before the palm at 9 mm/s was found only by
+  // the main estimate, 6 ms late (docs/controller.md); the false contacts were at 27-59 mm/s.
+  double contact_onset_board_speed_mps = 0.02;  // 0: off
   double contact_onset_board_speed_filter_s = 0.02;
   double release_threshold_N = 1.5;
   double release_time_s = 0.25;
