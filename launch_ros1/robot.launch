@@ -11,6 +11,7 @@
          roslaunch hwall robot.launch camera:=kinect2                # or kinect1 (default), realsense, none
          roslaunch hwall robot.launch camera_pose:="1.2 0.9 1.1 -2.3 0.35 0"   # the camera in iiwa_link_0
          roslaunch hwall robot.launch rviz:=true                     # and RViz; `hwall view` for the browser
+         roslaunch hwall robot.launch record:=true bag:=$HOME/runs/s1.bag  # and a rosbag, which hwall report reads
 
        The torque command: the controller publishes std_msgs/Float64MultiArray, one torque per
        joint in the order of the driver's joint_states, remapped to command_topic (iiwa_ros's
@@ -64,6 +65,18 @@
   <arg name="map_server" default="true" doc="serve the map: /map/query and its lines on /hwall/markers"/>
   <arg name="publish_tf" default="true" doc="robot_state_publisher on the rig's URDF (board and tool included) from state_topic; false if the driver's own publishes the arm (iiwa_ros does: docs/real_robot.md)"/>
   <arg name="rviz" default="false" doc="RViz (launch_ros1/rviz/hwall.rviz)"/>
+
+  <!-- Recording: the report's streams (hwall_py/session/bag.py REPORT_TOPICS: status, target;
+       a real robot has no /hwall/sim/truth, so the report is the controller's own view), the
+       tracked user, the driver's states and the commands sent to it, and tf. The report of the
+       bag (hwall report with the bag option) is written beside it (docs/session_report.md). The folder
+       must exist (rosbag does not create it). -->
+  <arg name="record" default="false" doc="record the session's topics to a rosbag (hwall report --bag reports it)"/>
+  <arg name="bag" default="$(optenv ROS_HOME /tmp)/hwall_robot.bag" doc="the bag record:=true writes; the report goes to its folder"/>
+  <arg name="record_topics" default="/hwall/status /hwall/target /hwall/user $(arg state_topic) $(arg command_topic) /tf /tf_static"/>
+
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
+        args="--tcpnodelay --buffsize=1024 --output-name=$(arg bag) $(arg record_topics)"/>
 
   <!-- The robot's clock, not a simulator's. -->
   <param name="/use_sim_time" value="false"/>
