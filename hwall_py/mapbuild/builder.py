@@ -183,10 +183,36 @@ def _single_threaded_blas() -> None:
                 break
 
 
+# glibc's malloc: the builder's numpy temporaries (a few hundred kB to a few MB each, made and
+# freed thousands of times a second) are above its mmap threshold, so each one was a fresh
+# mmap whose pages the kernel zeroes on first touch and unmaps on free: about a fifth of the
+# build's CPU went to page faults (system time). Served from the heap and kept there, they
+# cost nothing of the sort. Only allocation changes, never arithmetic: the map is the same.
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+_MALLOC_SETTINGS = ((_M_MMAP_THRESHOLD, 32 << 20), (_M_TRIM_THRESHOLD, 128 << 20), (_M_TOP_PAD, 16 << 20))
+
+
+def _heap_for_temporaries() -> bool:
+    """Sets glibc malloc's mmap threshold to 32 MB, its trim threshold to 128 MB and its top pad
+    to 16 MB in this process (and the workers it forks). Best effort: False where the C
+    library is not glibc (nothing changes there)."""
+    try:
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+    return all(mallopt(param, value) == 1 for param, value in _MALLOC_SETTINGS)
+
+
 def _worker_init(settings: BuildSettings, queue) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     _single_threaded_blas()
+    # The context the parent built before forking (_run_in_pool) is kept: the workers share it
+    # instead of each importing adam and building the NLP and the collision model again.
+    context = {key: _WORKER[key] for key in ("context", "context_key") if key in _WORKER}
     _WORKER.clear()
+    _WORKER.update(context)
     _WORKER["queue"] = queue
 
 
@@ -342,6 +368,10 @@ def _run_in_process(settings: BuildSettings, chains: list[list[int]], bar: _Prog
 def _run_in_pool(settings: BuildSettings, chains: list[list[int]], jobs: int, bar: _ProgressBar, on_progress):
     import queue as queue_module
 
+    # Built once here, before the fork, and inherited by every worker (copy-on-write): the set-up
+    # (adam's import, the expanded NLP, the collision model: seconds of CPU) is paid once, not
+    # once per worker. Nothing in it has run a solve or started a thread yet.
+    _worker_context(settings)
     context = multiprocessing.get_context("fork")
     queue = context.Queue()
     pool = context.Pool(jobs, initializer=_worker_init, initargs=(settings, queue))
@@ -447,6 +477,7 @@ def build_map(
     stream for the progress bar (e.g. sys.stderr), None for quiet; on_progress(index, stage,
     fraction) is called in this process as orientations advance (tests use it)."""
     t_start = time.perf_counter()
+    _heap_for_temporaries()
     if output_path is not None:
         directory = os.path.dirname(os.path.abspath(os.fspath(output_path)))
         if not os.path.isdir(directory):
