@@ -25,6 +25,13 @@ import numpy as np
 from hwall_py.mapbuild.kinematics import ArmModel
 
 FEASIBLE_TOL = 1e-9  # max |constraint| of a feasible point (m, or unitless for directions)
+# np.einsum without optimize= is exactly numpy's C einsum behind a Python wrapper and its
+# __array_function__ dispatch, which cost more than the sums themselves on the projection's
+# small stacks (about a twentieth of a build's CPU): called directly, with the same results.
+try:
+    from numpy._core.multiarray import c_einsum as _einsum
+except ImportError:  # another numpy layout: the public function (the same sums, slower)
+    _einsum = np.einsum
 _CHUNK = 4096  # rows per numpy pass (cache-sized: larger stacks run slower)
 _MAX_STEP_RAD = 0.8
 
@@ -54,14 +61,11 @@ def directions(yaw_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b along the last axis, broadcasting (faster than np.cross on small stacks)."""
-    return np.stack(
-        [
-            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
-        ],
-        -1,
-    )
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def _rows(spec: LineSpec, Q, n, t, d, z, s_target, want_jacobian: bool, orientation_only: bool = False):
@@ -72,16 +76,16 @@ def _rows(spec: LineSpec, Q, n, t, d, z, s_target, want_jacobian: bool, orientat
     out = spec.arm.fk_batch(Q, with_axes=want_jacobian, with_spheres=need_spheres)
     R, p = out[0], out[1]
     x_p, y_p, z_p = R[:, :, 0], R[:, :, 1], R[:, :, 2]
-    s = np.einsum("ni,ni->n", t, p)
-    rows = [] if orientation_only else [np.einsum("ni,ni->n", n, p) - d, p[:, 2] - z]
-    rows += [np.einsum("ni,ni->n", t, z_p), z_p[:, 2]]
+    s = _einsum("ni,ni->n", t, p)
+    rows = [] if orientation_only else [_einsum("ni,ni->n", n, p) - d, p[:, 2] - z]
+    rows += [_einsum("ni,ni->n", t, z_p), z_p[:, 2]]
     if not spec.roll_free:
         rows.append(x_p[:, 2])
     has_s = s_target is not None
     if has_s:
         rows.append(s - s_target)
     r = np.stack(rows, 1)
-    ineq = [np.einsum("ni,ni->n", n, z_p)]
+    ineq = [_einsum("ni,ni->n", n, z_p)]
     if not spec.roll_free:
         ineq.append(y_p[:, 2])
     sphere_value = sphere_jac = None
@@ -91,24 +95,24 @@ def _rows(spec: LineSpec, Q, n, t, d, z, s_target, want_jacobian: bool, orientat
         # Geometric Jacobian: dp/dq_i = a_i x (p - o_i); a direction u of the panel turns as
         # du/dq_i = a_i x u, so d(u . v)/dq_i = a_i . (u x v) for a fixed v.
         Jp = _cross(axes, p[:, None, :] - points)  # (N, dof, 3)
-        cols = [] if orientation_only else [np.einsum("nki,ni->nk", Jp, n), Jp[:, :, 2]]
+        cols = [] if orientation_only else [_einsum("nki,ni->nk", Jp, n), Jp[:, :, 2]]
         up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), z_p.shape)
-        cols += [np.einsum("nki,ni->nk", axes, _cross(z_p, t)), np.einsum("nki,ni->nk", axes, _cross(z_p, up))]
+        cols += [_einsum("nki,ni->nk", axes, _cross(z_p, t)), _einsum("nki,ni->nk", axes, _cross(z_p, up))]
         if not spec.roll_free:
-            cols.append(np.einsum("nki,ni->nk", axes, _cross(x_p, up)))
+            cols.append(_einsum("nki,ni->nk", axes, _cross(x_p, up)))
         if has_s:
-            cols.append(np.einsum("nki,ni->nk", Jp, t))
+            cols.append(_einsum("nki,ni->nk", Jp, t))
         J = np.stack(cols, 1)
     if need_spheres:
         centers = out[-1]  # (N, S, 3)
-        sphere_value = np.einsum("nsi,ni->ns", centers, n) + spec.sphere_radii[None, :] - (d - spec.behind_wall_margin_m)[:, None]
+        sphere_value = _einsum("nsi,ni->ns", centers, n) + spec.sphere_radii[None, :] - (d - spec.behind_wall_margin_m)[:, None]
         if want_jacobian:
             # d c_m / d q_i = a_i x (c_m - o_i) for joints before the sphere's link, else 0.
             link_index = np.array(spec.arm._link_of_sphere)
             joint_link = np.array(spec.arm._link_of_joint)
             moves = joint_link[None, :] <= link_index[:, None]  # (S, dof): joint i moves sphere m
             dc = _cross(axes[:, None, :, :], centers[:, :, None, :] - points[:, None, :, :])  # (N, S, dof, 3)
-            sphere_jac = np.einsum("nsji,ni->nsj", dc, n) * moves[None, :, :]
+            sphere_jac = _einsum("nsji,ni->nsj", dc, n) * moves[None, :, :]
         ineq.append(-np.max(sphere_value, axis=1))
     return r, J, s, np.stack(ineq, 1), sphere_value, sphere_jac
 
@@ -214,7 +218,7 @@ def _project_chunk(spec, Q, n, t, d, z, st, iterations, orientation_only, local)
     missing = np.flatnonzero(np.isnan(s_out))
     if missing.size:
         R, p = spec.arm.fk_batch(Q[missing])
-        s_out[missing] = np.einsum("ni,ni->n", t[missing], p)
+        s_out[missing] = _einsum("ni,ni->n", t[missing], p)
     return Q, s_out, ok
 
 
@@ -233,7 +237,7 @@ def _min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray:
     L = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i + 1):
-            a = np.einsum("kn,kn->n", Jt[i], Jt[j])
+            a = _einsum("kn,kn->n", Jt[i], Jt[j])
             for p in range(j):
                 a -= L[i][p] * L[j][p]
             if i == j:
@@ -252,7 +256,7 @@ def _min_norm_step(J: np.ndarray, r: np.ndarray) -> np.ndarray:
         for p in range(i + 1, m):
             v = v - L[p][i] * x[p]
         x[i] = v / L[i][i]
-    return -np.einsum("mkn,mn->nk", Jt, np.stack(x))
+    return -_einsum("mkn,mn->nk", Jt, np.stack(x))
 
 
 def push(
