@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import platform
 
 import numpy as np
 import pytest
@@ -216,6 +217,36 @@ def test_same_seed_same_bytes_whatever_the_process_count():
     two, _ = build_map(BuildSettings(**{**settings.__dict__, "jobs": 2}))
     assert encode_map(one) == encode_map(again)
     assert encode_map(one) == encode_map(two)
+
+
+def test_workers_inherit_the_context_built_before_the_fork(tmp_path, monkeypatch):
+    # The set-up (adam, the NLP, the collision model) is built once in the parent and the
+    # forked workers use it: a worker that built its own would write a second line here.
+    from hwall_py.mapbuild import builder as builder_module
+    from hwall_py.mapbuild.problem import LineSolver
+
+    log = tmp_path / "solvers.txt"
+    original = LineSolver.__init__
+
+    def counting_init(self, *args, **kwargs):
+        with open(log, "a") as f:
+            f.write(f"{os.getpid()}\n")
+        original(self, *args, **kwargs)
+
+    monkeypatch.setattr(LineSolver, "__init__", counting_init)
+    monkeypatch.setattr(builder_module, "_WORKER", {})
+    settings = small_settings(yaw_samples_deg=(-40.0, -20.0, 0.0, 20.0, 40.0), d_grid=Grid1D(0.2, 0.25, 2),
+                              z_grid=Grid1D(0.1, 0.3, 2), jobs=2)
+    assert len(builder_module.orientation_chains(5)) == 2  # two chains: both workers get one
+    build_map(settings)
+    assert log.read_text().split() == [str(os.getpid())]
+
+
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="mallopt is glibc's")
+def test_temporaries_come_from_the_heap_on_glibc():
+    from hwall_py.mapbuild.builder import _heap_for_temporaries
+
+    assert _heap_for_temporaries()
 
 
 def test_timing_is_recorded_unless_reproducible():
