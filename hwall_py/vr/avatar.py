@@ -195,6 +195,12 @@ class Avatar:
                 p = p + slide
         self.pose = Pose2(float(p[0]), float(p[1]), yaw)
 
+    @property
+    def velocity_VrWorld_mps(self) -> np.ndarray:
+        """The commanded velocity (after the rate limit) in vr_world, (2,) m/s."""
+        c, s = math.cos(self.pose.yaw_rad), math.sin(self.pose.yaw_rad)
+        return np.array([c * self.v_forward_mps - s * self.v_strafe_mps, s * self.v_forward_mps + c * self.v_strafe_mps])
+
     # ---- redirection (hwall_py.vr.redirection decides how much) --------------------------
 
     def turn_about(self, pivot_VrWorld_xy, delta_rad: float) -> None:

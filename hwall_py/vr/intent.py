@@ -24,6 +24,17 @@ through it), so the board does not chase a pushing hand.
 
 The gaze also names an `approach` face further out (`approach_m`): the wall the user walks
 toward, which the redirection starts turning long before the hand can reach it.
+
+Walking toward a wall (the tour's approach): when the avatar walks (faster than
+`walk_min_speed_mps`) toward a touchable face (its walking direction, cast from the head, meets
+the face within `approach_m`, at most `walk_max_angle_deg` off its normal) and the eyes rest on
+the same face (the gaze's dwell), that face is the touch intent too, with cue `approach` and the
+gaze's point: a person walks up to a wall they look at to touch it. The avatar is predicted to
+stop `stand_off_m` before the face facing the point (`Intent.walk_VrWorld_m`, the walk still to
+go, along the line to the point: the user steers toward it; set whenever the walk heads to the intent's face, whichever cue named it), so that the VR side can send the board where the face will stand then, seconds
+before the hand can reach (a target of the face where it stands now would be far outside the
+map). The agreement survives a glance elsewhere for `walk_hold_s` while the walk still heads to
+the face. Gaze and palm cues, when they name a face, come first.
 """
 
 from __future__ import annotations
@@ -61,6 +72,14 @@ class IntentConfig:
     hold_s: float = 0.3
     leaf_margin_m: float = 0.10
     reach_speed_mps: float = 0.8  # for the time-to-contact estimate of a hand that is not moving yet
+    # The walking cue (see the module docstring). stand_off_m is our assumption of where a person
+    # stops to touch a wall at a comfortable arm's reach (head to face, horizontally); the avatar's
+    # real stop corrects the board's goal by the difference once it stands.
+    use_walk: bool = True
+    walk_min_speed_mps: float = 0.3
+    walk_max_angle_deg: float = 50.0
+    walk_hold_s: float = 1.0
+    stand_off_m: float = 0.45
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,6 +110,10 @@ class Intent:
     time_to_contact_s: float = math.nan
     approach: Face | None = None  # the face the gaze names within approach_m (may be the touch's)
     approach_point_m: np.ndarray | None = None
+    # While the avatar walks toward the face (the walking cue on it, whatever named it): its walk
+    # still to go, along the line from the head to the point, until the head is stand_off_m from
+    # the face's plane (vr_world, (2,)). None otherwise.
+    walk_VrWorld_m: np.ndarray | None = None
 
 
 def _faces(scene: Scene, door_angles_rad: Mapping[str, float], viewer_xy: np.ndarray) -> list[Face]:
@@ -175,13 +198,18 @@ class TouchIntent:
         self._current: Intent = Intent(IntentKind.NONE)
         self._last_named_s = -math.inf
         self._latched = False
+        self._walk_id: str | None = None  # the face walked toward and looked at
+        self._walk_agreed_s = -math.inf  # when gaze and walk last agreed on it
+        self._walk_point: np.ndarray | None = None  # the gaze's point then
 
     @property
     def current(self) -> Intent:
         return self._current
 
-    def update(self, t_s: float, p_head, gaze, p_palm, v_palm, door_angles_rad: Mapping[str, float] = {}) -> Intent:
-        """One estimate; every vector in vr_world (3,). gaze None or zero: no gaze (palm only)."""
+    def update(self, t_s: float, p_head, gaze, p_palm, v_palm, door_angles_rad: Mapping[str, float] = {},
+               v_avatar_xy=None) -> Intent:
+        """One estimate; every vector in vr_world (3,). gaze None or zero: no gaze (palm only).
+        v_avatar_xy: the avatar's velocity in vr_world ((2,), m/s; None: no walking cue)."""
         cfg = self.config
         p_head = np.asarray(p_head, dtype=np.float64)
         p_palm = np.asarray(p_palm, dtype=np.float64)
@@ -203,6 +231,9 @@ class TouchIntent:
                     gaze_face, gaze_point = hit, point
             else:
                 self._gaze_id = None
+
+        # Walking toward a face the eyes rest on.
+        walk_face, walk_into, walk_dist = self._walk_cue(t_s, faces, p_head, v_avatar_xy, approach, approach_point)
 
         # Palm.
         palm_face = palm_point = None
@@ -229,6 +260,8 @@ class TouchIntent:
             face = gaze_face
         elif palm_face is not None:
             face = palm_face
+        elif walk_face is not None:
+            face = walk_face
         cur = self._current
         if face is None and cur.kind != IntentKind.NONE and cur.object_id in by_id:
             if self._latched or t_s - self._last_named_s <= cfg.hold_s:
@@ -237,7 +270,7 @@ class TouchIntent:
             self._latched = False
             self._current = Intent(IntentKind.NONE, approach=approach, approach_point_m=approach_point)
             return self._current
-        if face is gaze_face or face is palm_face:
+        if face is gaze_face or face is palm_face or face is walk_face:
             self._last_named_s = t_s
         same = cur.kind != IntentKind.NONE and cur.object_id == face.object_id
 
@@ -252,6 +285,8 @@ class TouchIntent:
                 point, cue = gaze_point, "gaze"
             elif face is palm_face:
                 point, cue = palm_point, "palm"
+            elif face is walk_face:
+                point, cue = self._walk_point, "approach"
             elif same and cur.p_VrWorldContact_m is not None:
                 point, cue = cur.p_VrWorldContact_m, "held"
             else:
@@ -261,6 +296,51 @@ class TouchIntent:
                 self._latched = True
                 cue = "latched"
         ttc = palm_ttc if face is palm_face else max(0.0, dist) / cfg.reach_speed_mps
+        walk = None
+        if walk_face is not None and face.object_id == walk_face.object_id:
+            # Still walking toward the face, whichever cue named it: it will stand nearer.
+            # The user steers toward the point: the rest of the walk is along the line to it, until
+            # the head is stand_off_m from the face's plane.
+            speed = float(np.hypot(*v_avatar_xy))
+            to = np.asarray(point, dtype=np.float64)[:2] - p_head[:2]
+            u = to / max(1e-9, float(np.hypot(*to)))
+            into = max(-float(face.normal @ u), math.cos(math.radians(cfg.walk_max_angle_deg)))
+            remaining = max(0.0, walk_dist - cfg.stand_off_m) / into
+            walk = remaining * u
+            if cue == "approach":
+                ttc = remaining / speed + cfg.stand_off_m / cfg.reach_speed_mps
         self._current = Intent(face.kind, face.object_id, face, point, cue, ttc, approach or face,
-                               approach_point if approach is not None else point)
+                               approach_point if approach is not None else point, walk)
         return self._current
+
+    def _walk_cue(self, t_s, faces, p_head, v_avatar_xy, approach, approach_point):
+        """The face walked toward while the eyes rest on it (see the module docstring): (face,
+        cos of the walk's angle to its normal, the head's distance to its plane), or (None, 0, 0)."""
+        cfg = self.config
+        none = (None, 0.0, 0.0)
+        if not cfg.use_walk or v_avatar_xy is None:
+            self._walk_id = None
+            return none
+        v = np.asarray(v_avatar_xy, dtype=np.float64)[:2]
+        speed = float(np.hypot(*v))
+        if speed < cfg.walk_min_speed_mps:
+            self._walk_id = None
+            return none
+        u = v / speed
+        hit, point, _ = cast_gaze(self.scene, faces, p_head, [u[0], u[1], 0.0])
+        if hit is None or hit.kind == IntentKind.NONE or float(np.hypot(*(point[:2] - p_head[:2]))) > cfg.approach_m:
+            self._walk_id = None
+            return none
+        into = -float(hit.normal @ u)
+        if into < math.cos(math.radians(cfg.walk_max_angle_deg)):
+            self._walk_id = None
+            return none
+        looked = (approach is not None and approach.object_id == hit.object_id and self._gaze_id == hit.object_id
+                  and t_s - self._gaze_since_s >= cfg.gaze_dwell_s)
+        if looked:
+            self._walk_id, self._walk_agreed_s = hit.object_id, t_s
+            self._walk_point = clamp_to_face(hit, approach_point, cfg.leaf_margin_m)
+        elif self._walk_id != hit.object_id or t_s - self._walk_agreed_s > cfg.walk_hold_s:
+            self._walk_id = None
+            return none
+        return hit, into, _distance_to_plane(hit, p_head)

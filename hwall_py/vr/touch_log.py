@@ -18,6 +18,13 @@ Per touch (ROS-free, so that a test can feed it):
   redirection_deg the VR side's injected avatar turn from the touch's walk start to contact (or
                   to the release's end without contact)
   residual_deg    |the controller's redirection_rad| at contact (the wall's yaw left off its sample)
+  board_first     the board was in place before the hand: the controller's last status before
+                  contact reported board_arrived (at rest within 2 mm of its goal) for the target
+                  it held at contact
+  board_lead_s    how long before contact the board had been in place (arrived, same target,
+                  uninterrupted); 0 when it was not
+  hand_mps        the palm's true speed at contact (the simulator's truth, over the last 20 ms)
+  board_mps       the board's measured speed at contact (the controller's panel_speed_mps)
 """
 
 from __future__ import annotations
@@ -39,6 +46,10 @@ class TouchFigures:
     intent_lead_s: float = 0.0
     redirection_deg: float = math.nan
     residual_deg: float = math.nan
+    board_first: bool = False
+    board_lead_s: float = 0.0
+    hand_mps: float = math.nan
+    board_mps: float = math.nan
 
     def to_json(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
@@ -51,9 +62,12 @@ class TouchLog:
         self.doors: set[int] = set()  # the touches of a door
         self.verdicts: list[tuple[float, str]] = []
         self.injected: list[tuple[float, float]] = []
-        self.statuses: list[tuple[float, int, int, bool, float]] = []  # t, target, mode, contact, redirection
+        # t, target, mode, contact, redirection, board arrived, board speed
+        self.statuses: list[tuple[float, int, int, bool, float, bool, float]] = []
         self.contacts: list[float] = []  # onsets of true contact
+        self.contact_speeds: list[float] = []  # the palm's speed at each onset (nan: unknown)
         self._in_contact = False
+        self._palm: list[tuple[float, tuple]] = []  # the last true palm positions (t, xyz)
 
     def on_phase(self, t_s: float, index: int, object_id: str, phase: str, is_door: bool = False) -> None:
         self.phases.append((t_s, index, object_id, phase))
@@ -66,12 +80,23 @@ class TouchLog:
     def on_injected(self, t_s: float, total_rad: float) -> None:
         self.injected.append((t_s, total_rad))
 
-    def on_status(self, t_s: float, target_id: int, mode: int, in_contact: bool, redirection_rad: float) -> None:
-        self.statuses.append((t_s, int(target_id), int(mode), bool(in_contact), float(redirection_rad)))
+    def on_status(self, t_s: float, target_id: int, mode: int, in_contact: bool, redirection_rad: float,
+                  board_arrived: bool = False, panel_speed_mps: float = math.nan) -> None:
+        self.statuses.append((t_s, int(target_id), int(mode), bool(in_contact), float(redirection_rad),
+                              bool(board_arrived), float(panel_speed_mps)))
 
-    def on_truth(self, t_s: float, in_contact: bool) -> None:
+    def on_truth(self, t_s: float, in_contact: bool, p_palm_m=None) -> None:
+        if p_palm_m is not None:
+            self._palm.append((t_s, tuple(float(v) for v in p_palm_m)))
+            while self._palm[0][0] < t_s - 0.02 - 1e-9:  # the last 20 ms only
+                self._palm.pop(0)
         if in_contact and not self._in_contact:
             self.contacts.append(t_s)
+            speed = math.nan
+            if len(self._palm) >= 2 and self._palm[-1][0] > self._palm[0][0]:
+                (t0, a), (t1, b) = self._palm[0], self._palm[-1]
+                speed = math.dist(a, b) / (t1 - t0)
+            self.contact_speeds.append(speed)
         self._in_contact = bool(in_contact)
 
     @staticmethod
@@ -108,9 +133,18 @@ class TouchLog:
                 last = self._at(self.verdicts, f.contact_s)
                 if last is not None and last[1] == f"serving {f.object_id}":
                     f.intent_lead_s = f.contact_s - last[0]
+                f.hand_mps = self.contact_speeds[self.contacts.index(f.contact_s)] \
+                    if len(self.contact_speeds) == len(self.contacts) else math.nan
                 status = self._at(self.statuses, f.contact_s)
                 if status is not None:
                     f.residual_deg = abs(math.degrees(status[4]))
+                    f.board_mps = status[6]
+                    f.board_first = status[5]
+                    if f.board_first:
+                        i = bisect.bisect_right([s[0] for s in self.statuses], f.contact_s) - 1
+                        while i > 0 and self.statuses[i - 1][5] and self.statuses[i - 1][1] == status[1]:
+                            i -= 1
+                        f.board_lead_s = f.contact_s - self.statuses[i][0]
             until = f.contact_s if not math.isnan(f.contact_s) else end
             a, b = self._at(self.injected, start), self._at(self.injected, until)
             if b is not None:
@@ -120,11 +154,14 @@ class TouchLog:
 
 
 def format_table(figures: list[TouchFigures]) -> str:
-    lines = [f"{'#':>3} {'object':<14}{'served':>7}{'announced':>10}{'lead s':>8}{'redir deg':>10}{'resid deg':>10}"]
+    lines = [f"{'#':>3} {'object':<14}{'served':>7}{'announced':>10}{'lead s':>8}{'redir deg':>10}{'resid deg':>10}"
+             f"{'board first':>12}{'board lead s':>13}{'hand m/s':>9}{'board m/s':>10}"]
     for f in figures:
         def num(v, fmt):
             return format(v, fmt) if isinstance(v, float) and math.isfinite(v) else "-"
         lines.append(f"{f.index + 1:>3} {f.object_id:<14}{'yes' if f.served else 'no':>7}"
                      f"{'yes' if f.announced else 'no':>10}{num(f.intent_lead_s, '.2f'):>8}"
-                     f"{num(f.redirection_deg, '+.1f'):>10}{num(f.residual_deg, '.1f'):>10}")
+                     f"{num(f.redirection_deg, '+.1f'):>10}{num(f.residual_deg, '.1f'):>10}"
+                     f"{'yes' if f.board_first else 'no':>12}{num(f.board_lead_s, '.2f'):>13}"
+                     f"{num(f.hand_mps, '.2f'):>9}{num(f.board_mps, '.3f'):>10}")
     return "\n".join(lines)

@@ -93,10 +93,12 @@ def main() -> int:
 
     def on_status(msg):
         with lock:
-            log.on_status(msg.header.stamp.to_sec(), msg.target_id, msg.mode, msg.in_contact, msg.redirection_rad)
+            log.on_status(msg.header.stamp.to_sec(), msg.target_id, msg.mode, msg.in_contact, msg.redirection_rad,
+                          msg.board_arrived, msg.panel_speed_mps)
 
     def on_truth(msg):
-        log.on_truth(msg.header.stamp.to_sec(), msg.in_contact)  # this callback's thread only
+        p = msg.palm.position
+        log.on_truth(msg.header.stamp.to_sec(), msg.in_contact, (p.x, p.y, p.z))  # this callback's thread only
 
     state = {"phase": None, "done_t": None, "finished": False}
 

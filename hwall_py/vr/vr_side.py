@@ -18,6 +18,11 @@
    stays (the last one) until the intent leaves the object: the board does not leave from under
    an arriving hand. Once a door's target went out, the redirection injects nothing until the
    intent leaves the door (`_door_held`): the door does not move in the base frame under the hand.
+Walking toward a face the eyes rest on is a touch intent too (intent.py, cue "approach"): its
+plan and target are made under the room transform at the avatar's predicted stop (`_at_stop`),
+so the board goes to where the face will stand, and the room shift the point needs is planned
+while there is still walk to hide it in. A door's approach does not hold the room (the hand is
+not on it yet).
 Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
 door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
 """
@@ -142,7 +147,8 @@ class VrSide:
             if self._gaze_yaw_World is not None and dt > 0.0:
                 head_rate = wrap_angle(yaw - self._gaze_yaw_World) / dt
             self._gaze_yaw_World = yaw
-        intent = self.intent.update(user.t_s, head, gaze, palm, v_palm, self.door_angles_rad)
+        intent = self.intent.update(user.t_s, head, gaze, palm, v_palm, self.door_angles_rad,
+                                    v_avatar_xy=self.avatar.velocity_VrWorld_mps)
 
         face = intent.face if intent.kind != IntentKind.NONE else intent.approach
         point = intent.p_VrWorldContact_m if intent.kind != IntentKind.NONE else intent.approach_point_m
@@ -151,7 +157,7 @@ class VrSide:
         if face is not None and point is not None:
             face_yaw = _face_yaw_for_target(self.scene, face)
             pivot = pivot_for(self.avatar, head[:2], point)
-            plan = self.redirector.plan(face_yaw, point, X, pivot, object_id=face.object_id)
+            plan = self.redirector.plan(face_yaw, point, self._at_stop(X, intent), pivot, object_id=face.object_id)
             if self.redirect and not self._door_held(intent):
                 turn, shift = self.redirector.step(self.avatar, plan, pivot, dt, head_rate, head_VrWorld_xy=head[:2])
                 self.injected_rad_total += turn
@@ -167,7 +173,9 @@ class VrSide:
             self._served = None
             if intent.kind == IntentKind.DOOR:
                 self._door_by_target[self._target_id] = intent.object_id
-        target, verdict = self._target(intent, X, plan)
+        # Walking toward the face (cue "approach"): the target is the face where it will stand once
+        # the avatar stops (the board is there, at the sample's yaw, before the hand can reach).
+        target, verdict = self._target(intent, self._at_stop(X, intent), plan)
         if target.kind != IntentKind.NONE:
             self._served = target
         elif self._served is not None and verdict.startswith(("waiting", "not served")):
@@ -178,13 +186,34 @@ class VrSide:
             return Step(self._served, intent, plan, X, turn, shift, f"serving {intent.object_id}")
         return Step(target, intent, plan, X, turn, shift, verdict)
 
+    def _at_stop(self, X: Pose2, intent: Intent) -> Pose2:
+        """The room transform once the avatar has walked the rest of its way to the intent's face,
+        X itself when it is not walking toward it. The user steers toward the point and stops
+        stand_off_m before the face (Intent.walk_VrWorld_m), facing the point: the avatar there,
+        turned toward the point, and the room with it (X_VrWorldWorld = X_VrWorldAvatar *
+        inv(X_WorldStation)). Braking to a stop (the stick's forward released while the avatar
+        still moves), the avatar's own rate limit says how far it goes: v^2 / (2 a_max)."""
+        walk = intent.walk_VrWorld_m
+        if walk is None:
+            return X
+        av = self.avatar
+        length = float(np.hypot(*walk))
+        speed = math.hypot(av.v_forward_mps, av.v_strafe_mps)
+        commanded = math.hypot(self.command.forward, self.command.strafe) * av.config.max_speed_mps
+        if speed > 1e-6 and commanded < 0.05 * av.config.max_speed_mps and length > 1e-9:
+            walk = walk * (0.5 * speed * speed / av.config.max_accel_mps2) / length
+        to = np.asarray(intent.p_VrWorldContact_m, dtype=np.float64)[:2] - np.array([av.pose.x_m, av.pose.y_m])
+        yaw = math.atan2(float(to[1]), float(to[0])) if float(np.hypot(*to)) > 0.2 else av.pose.yaw_rad
+        stop = Pose2(av.pose.x_m + float(walk[0]), av.pose.y_m + float(walk[1]), yaw)
+        return stop.compose(av.config.station_in_world.inverse())
+
     def _door_held(self, intent: Intent) -> bool:
         """A door target went out for the door the intent is on: the room holds still (no turn, no
         shift) until the intent leaves it. The controller renders the door about the hinge it was
         sent and the user pushes the leaf about the hinge they see; a redirection under way moves
         the one and not the other (in the gym walk the hinge moved 0.4 m in the base frame during
         the push, the hand pushed 31 N for the tour's 12 N and the release SAFE_STOPped)."""
-        return (intent.kind == IntentKind.DOOR and self._served is not None
+        return (intent.kind == IntentKind.DOOR and intent.cue != "approach" and self._served is not None
                 and self._served.kind == IntentKind.DOOR and intent.object_id == self._target_object)
 
     def _target(self, intent: Intent, X: Pose2, plan: Plan | None) -> tuple[Target, str]:

@@ -195,3 +195,41 @@ def test_a_served_door_does_not_move_in_the_base_frame(ball_map):
     hinge_xy = np.array([s.target.hinge_point_m[:2] for s in served])
     np.testing.assert_allclose(hinge_xy, np.broadcast_to(hinge_xy[0], hinge_xy.shape), atol=1e-9)
     assert all(s.turn_rad == 0.0 and not np.any(s.shift_VrWorld_m) for s in served[1:])
+
+
+def test_walking_toward_a_looked_at_wall_sends_the_board_where_it_will_stand(ball_map):
+    # The avatar walks at the front wall (x = 2 m) looking at it: the target goes out while the head
+    # is still more than reach_m (1 m) from the wall, at the point where the wall will stand once
+    # the avatar stops stand_off_m (0.45 m) before it: room x = 1.15 - 0.45 = 0.70 m, not where it
+    # stands now (beyond the robot). Without the walking cue, nothing yet.
+    from hwall_py.vr.intent import IntentConfig
+
+    scene = load_scene(shipped_scene_path("test"))
+    for use_walk in (True, False):
+        vr = VrSide(scene, ball_map, AvatarConfig(station_in_world=STATION),
+                    intent_config=IntentConfig(use_walk=use_walk, stand_off_m=0.45))
+        vr.on_stick(StickCommand(1.0, 0.0, 0.0))
+        first = None
+        for k in range(100):
+            step = vr.step(_user(k * 0.02, (-1.0, 0.0, -0.3)))
+            if step.target.kind != IntentKind.NONE:
+                first = (vr.avatar.pose.x_m, step)
+                break
+        k += 1
+        if not use_walk:
+            assert first is None or first[0] > 1.0 - 1e-9  # the gaze alone: within reach_m only
+            continue
+        assert first is not None and first[0] < 0.9, first
+        x, step = first
+        assert step.target.object_id == "front" and step.intent.cue == "approach"
+        assert step.target.contact_point_m[0] == pytest.approx(1.15 - 0.45, abs=0.01)
+        # Braking (the stick released), the avatar's own stop: v^2 / (2 a) ahead, whatever stand_off_m says.
+        while vr.avatar.pose.x_m < 0.8:
+            step = vr.step(_user(k * 0.02, (-1.0, 0.0, -0.3)))
+            k += 1
+        vr.on_stick(StickCommand(0.0, 0.0, 0.0))
+        step = vr.step(_user(k * 0.02, (-1.0, 0.0, -0.3)))
+        v = vr.avatar.v_forward_mps
+        x_stop = vr.avatar.pose.x_m + 0.5 * v * v / vr.avatar.config.max_accel_mps2
+        assert v > 0.3 and step.target.object_id == "front"
+        assert step.target.contact_point_m[0] == pytest.approx(1.15 - (2.0 - x_stop), abs=0.01)

@@ -11,7 +11,7 @@ import pytest
 
 from hwall_py.vr.geometry import Pose2
 from hwall_py.vr.scene import load_scene, shipped_scene_path
-from hwall_py.vr.touch_log import TouchLog
+from hwall_py.vr.touch_log import TouchLog, format_table
 from hwall_py.vr.tour import TourError, load_tour, parse_tour
 from hwall_py.vr.virtual_user import REACH_INTO_M, VirtualUser
 
@@ -146,3 +146,35 @@ def test_a_late_batch_of_transforms_is_not_a_sprint(scene):
         user.view.add(0.02 * k, Pose2(X0.x_m + 0.02 * k, X0.y_m, X0.yaw_rad))
     out = user.step(0.4)
     assert out.phase == "walk" and user._speed_mps == pytest.approx(1.0, abs=0.05)
+
+
+def test_board_in_place_first_and_the_contact_speeds():
+    log = TouchLog()
+    log.on_phase(0.0, 0, "front", "walk")
+    log.on_verdict(0.5, "serving front")
+    log.on_status(0.6, 1, 1, False, 0.0, False, 0.30)  # the board on its way
+    log.on_status(1.2, 1, 1, False, 0.0, True, 0.001)  # in place from 1.2 s
+    log.on_phase(1.5, 0, "front", "reach")
+    log.on_status(1.8, 1, 1, False, 0.0, True, 0.002)
+    for k in range(11):  # the palm at 0.4 m/s along x up to the contact at 2.0 s
+        t = 1.9 + 0.01 * k
+        log.on_truth(t, k == 10, (0.4 * t, 0.0, 1.0))
+    log.on_status(2.05, 1, 2, True, 0.0, True, 0.0)
+    log.on_phase(3.0, 0, "front", "release")
+    log.on_truth(3.2, False, (0.7, 0.0, 1.0))
+    log.on_phase(3.5, 0, "front", "lower")
+    # The second touch: the board still moving when the hand lands.
+    log.on_phase(4.0, 1, "east", "walk")
+    log.on_verdict(4.5, "serving east")
+    log.on_phase(5.0, 1, "east", "reach")
+    log.on_status(5.4, 2, 1, False, 0.0, True, 0.0)  # arrived, then its goal moved on
+    log.on_status(5.7, 2, 1, False, 0.0, False, 0.12)
+    log.on_truth(5.8, True, (0.0, 0.0, 1.0))
+    log.on_status(5.85, 2, 2, True, 0.0, False, 0.05)
+    log.on_phase(6.5, 1, "east", "lower")
+    a, b = log.figures()
+    assert a.served and a.board_first and a.board_lead_s == pytest.approx(0.8)
+    assert a.hand_mps == pytest.approx(0.4, rel=1e-6) and a.board_mps == pytest.approx(0.002)
+    assert b.served and not b.board_first and b.board_lead_s == 0.0 and b.board_mps == pytest.approx(0.12)
+    assert math.isnan(b.hand_mps)  # one truth sample: no speed
+    assert "board first" in format_table([a, b])
