@@ -73,7 +73,8 @@ class IntentConfig:
     leaf_margin_m: float = 0.10
     reach_speed_mps: float = 0.8  # for the time-to-contact estimate of a hand that is not moving yet
     # The walking cue (see the module docstring). stand_off_m is our assumption of where a person
-    # stops to touch a wall at a comfortable arm's reach (head to face, horizontally); the avatar's
+    # stops to touch a wall at a comfortable arm's reach (the avatar, where the user stands, to the
+    # face, horizontally); the avatar's
     # real stop corrects the board's goal by the difference once it stands.
     use_walk: bool = True
     walk_min_speed_mps: float = 0.3
@@ -111,8 +112,8 @@ class Intent:
     approach: Face | None = None  # the face the gaze names within approach_m (may be the touch's)
     approach_point_m: np.ndarray | None = None
     # While the avatar walks toward the face (the walking cue on it, whatever named it): its walk
-    # still to go, along the line from the head to the point, until the head is stand_off_m from
-    # the face's plane (vr_world, (2,)). None otherwise.
+    # still to go, along the line from the avatar to the point, until the avatar is stand_off_m
+    # from the face's plane (vr_world, (2,)). None otherwise.
     walk_VrWorld_m: np.ndarray | None = None
 
 
@@ -207,9 +208,10 @@ class TouchIntent:
         return self._current
 
     def update(self, t_s: float, p_head, gaze, p_palm, v_palm, door_angles_rad: Mapping[str, float] = {},
-               v_avatar_xy=None) -> Intent:
+               v_avatar_xy=None, p_avatar_xy=None) -> Intent:
         """One estimate; every vector in vr_world (3,). gaze None or zero: no gaze (palm only).
-        v_avatar_xy: the avatar's velocity in vr_world ((2,), m/s; None: no walking cue)."""
+        v_avatar_xy, p_avatar_xy: the avatar's velocity and position in vr_world ((2,); None: no
+        walking cue; the position defaults to the head's)."""
         cfg = self.config
         p_head = np.asarray(p_head, dtype=np.float64)
         p_palm = np.asarray(p_palm, dtype=np.float64)
@@ -233,7 +235,8 @@ class TouchIntent:
                 self._gaze_id = None
 
         # Walking toward a face the eyes rest on.
-        walk_face, walk_into, walk_dist = self._walk_cue(t_s, faces, p_head, v_avatar_xy, approach, approach_point)
+        walk_face, walk_into, walk_dist = self._walk_cue(t_s, faces, p_head, v_avatar_xy, approach, approach_point,
+                                                         p_head[:2] if p_avatar_xy is None else p_avatar_xy)
 
         # Palm.
         palm_face = palm_point = None
@@ -302,7 +305,8 @@ class TouchIntent:
             # The user steers toward the point: the rest of the walk is along the line to it, until
             # the head is stand_off_m from the face's plane.
             speed = float(np.hypot(*v_avatar_xy))
-            to = np.asarray(point, dtype=np.float64)[:2] - p_head[:2]
+            to = np.asarray(point, dtype=np.float64)[:2] - (p_head[:2] if p_avatar_xy is None else
+                                                             np.asarray(p_avatar_xy, dtype=np.float64)[:2])
             u = to / max(1e-9, float(np.hypot(*to)))
             into = max(-float(face.normal @ u), math.cos(math.radians(cfg.walk_max_angle_deg)))
             remaining = max(0.0, walk_dist - cfg.stand_off_m) / into
@@ -313,9 +317,9 @@ class TouchIntent:
                                approach_point if approach is not None else point, walk)
         return self._current
 
-    def _walk_cue(self, t_s, faces, p_head, v_avatar_xy, approach, approach_point):
+    def _walk_cue(self, t_s, faces, p_head, v_avatar_xy, approach, approach_point, p_avatar_xy):
         """The face walked toward while the eyes rest on it (see the module docstring): (face,
-        cos of the walk's angle to its normal, the head's distance to its plane), or (None, 0, 0)."""
+        cos of the walk's angle to its normal, the avatar's distance to its plane), or (None, 0, 0)."""
         cfg = self.config
         none = (None, 0.0, 0.0)
         if not cfg.use_walk or v_avatar_xy is None:
@@ -343,4 +347,4 @@ class TouchIntent:
         elif self._walk_id != hit.object_id or t_s - self._walk_agreed_s > cfg.walk_hold_s:
             self._walk_id = None
             return none
-        return hit, into, _distance_to_plane(hit, p_head)
+        return hit, into, float(hit.normal @ (np.asarray(p_avatar_xy, dtype=np.float64)[:2] - hit.a_m))

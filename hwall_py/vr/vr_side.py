@@ -148,7 +148,8 @@ class VrSide:
                 head_rate = wrap_angle(yaw - self._gaze_yaw_World) / dt
             self._gaze_yaw_World = yaw
         intent = self.intent.update(user.t_s, head, gaze, palm, v_palm, self.door_angles_rad,
-                                    v_avatar_xy=self.avatar.velocity_VrWorld_mps)
+                                    v_avatar_xy=self.avatar.velocity_VrWorld_mps,
+                                    p_avatar_xy=np.array([self.avatar.pose.x_m, self.avatar.pose.y_m]))
 
         face = intent.face if intent.kind != IntentKind.NONE else intent.approach
         point = intent.p_VrWorldContact_m if intent.kind != IntentKind.NONE else intent.approach_point_m
@@ -188,20 +189,22 @@ class VrSide:
 
     def _at_stop(self, X: Pose2, intent: Intent) -> Pose2:
         """The room transform once the avatar has walked the rest of its way to the intent's face,
-        X itself when it is not walking toward it. The user steers toward the point and stops
-        stand_off_m before the face (Intent.walk_VrWorld_m), facing the point: the avatar there,
-        turned toward the point, and the room with it (X_VrWorldWorld = X_VrWorldAvatar *
-        inv(X_WorldStation)). Braking to a stop (the stick's forward released while the avatar
-        still moves), the avatar's own rate limit says how far it goes: v^2 / (2 a_max)."""
-        walk = intent.walk_VrWorld_m
-        if walk is None:
-            return X
+        X itself when it is not walking toward it (or is blocked). Braking to a stop (the stick's
+        forward released while the avatar still moves), the avatar's own rate limit says where it
+        stops: v^2 / (2 a_max) along its motion. Else, walking toward the face: the user steers
+        toward the point and stops stand_off_m before the face (Intent.walk_VrWorld_m). Either way
+        it stops facing the point (the user steered toward it). The room rides with the avatar (X_VrWorldWorld = X_VrWorldAvatar * inv(X_WorldStation))."""
         av = self.avatar
-        length = float(np.hypot(*walk))
+        if av.blocked or intent.kind == IntentKind.NONE:  # blocked: it stands where it is
+            return X
         speed = math.hypot(av.v_forward_mps, av.v_strafe_mps)
         commanded = math.hypot(self.command.forward, self.command.strafe) * av.config.max_speed_mps
-        if speed > 1e-6 and commanded < 0.05 * av.config.max_speed_mps and length > 1e-9:
-            walk = walk * (0.5 * speed * speed / av.config.max_accel_mps2) / length
+        if speed > 1e-3 and commanded < 0.05 * av.config.max_speed_mps:
+            walk = (0.5 * speed / av.config.max_accel_mps2) * av.velocity_VrWorld_mps
+        elif intent.walk_VrWorld_m is not None:
+            walk = intent.walk_VrWorld_m
+        else:
+            return X
         to = np.asarray(intent.p_VrWorldContact_m, dtype=np.float64)[:2] - np.array([av.pose.x_m, av.pose.y_m])
         yaw = math.atan2(float(to[1]), float(to[0])) if float(np.hypot(*to)) > 0.2 else av.pose.yaw_rad
         stop = Pose2(av.pose.x_m + float(walk[0]), av.pose.y_m + float(walk[1]), yaw)
