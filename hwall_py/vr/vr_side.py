@@ -84,7 +84,7 @@ class VrSide:
     def __init__(self, scene: Scene, reachability, avatar_config: AvatarConfig = AvatarConfig(),
                  intent_config: IntentConfig = IntentConfig(), redirection_config: RedirectionConfig = RedirectionConfig(),
                  thresholds: GainThresholds = GainThresholds(), door_close_rate_rad_s: float = 0.5,
-                 redirect: bool = True):
+                 redirect: bool = True, target_deadband_m: float = 0.02):
         self.scene = scene
         self.map = reachability
         self.avatar = Avatar(scene, avatar_config)
@@ -94,6 +94,12 @@ class VrSide:
         self.door_angles_rad = {d.id: 0.0 for d in scene.doors}
         self.door_close_rate_rad_s = door_close_rate_rad_s
         self.redirect = redirect
+        # A target's point that moved less than this from the one sent for the same object and
+        # sample is not sent again (the one sent stays): the gaze's hit wanders by a centimetre
+        # every few tenths of a second and small injected turns move the point by millimetres, so
+        # the board followed a goal that never stood still and was never at rest before the hand
+        # (board_arrived). Our choice: well under the board's size and the hand's own scatter.
+        self.target_deadband_m = float(target_deadband_m)
         samples = np.sort(np.asarray(reachability.yaw_samples_rad, dtype=np.float64))
         self._half_gap_rad = 0.5 * float(np.max(np.diff(samples))) if len(samples) > 1 else math.pi
         self.command = StickCommand(0.0, 0.0, 0.0)
@@ -178,6 +184,7 @@ class VrSide:
         # the avatar stops (the board is there, at the sample's yaw, before the hand can reach).
         target, verdict = self._target(intent, self._at_stop(X, intent), plan)
         if target.kind != IntentKind.NONE:
+            target = self._settled(target)
             self._served = target
         elif self._served is not None and verdict.startswith(("waiting", "not served")):
             # Served once, the touch stays served until the intent leaves the object: the board
@@ -209,6 +216,21 @@ class VrSide:
         yaw = math.atan2(float(to[1]), float(to[0])) if float(np.hypot(*to)) > 0.2 else av.pose.yaw_rad
         stop = Pose2(av.pose.x_m + float(walk[0]), av.pose.y_m + float(walk[1]), yaw)
         return stop.compose(av.config.station_in_world.inverse())
+
+    def _settled(self, target: Target) -> Target:
+        """The target sent before for the same object, kind and sample when the new one's contact
+        point (and a door's hinge) moved less than target_deadband_m from it (with the new wall
+        yaw: the controller renders the sample either way); the new one otherwise."""
+        old = self._served
+        if (old is None or old.kind != target.kind or old.object_id != target.object_id
+                or old.sample_index != target.sample_index):
+            return target
+        moved = float(np.linalg.norm(target.contact_point_m - old.contact_point_m))
+        if target.kind == IntentKind.DOOR:
+            moved = max(moved, float(np.linalg.norm(target.hinge_point_m - old.hinge_point_m)))
+        if moved >= self.target_deadband_m:
+            return target
+        return dataclasses.replace(old, wall_yaw_rad=target.wall_yaw_rad)
 
     def _door_held(self, intent: Intent) -> bool:
         """A door target went out for the door the intent is on: the room holds still (no turn, no

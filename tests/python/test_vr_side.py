@@ -46,7 +46,9 @@ def _walk(vr, seconds, gaze_World=(-1.0, 0.0, -0.3), t0=0.0, dt=0.02):
 
 
 def test_walk_to_the_front_wall_gives_its_target(ball_map):
-    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, AvatarConfig(station_in_world=STATION))
+    # The geometry exactly: no deadband (that is the next test's).
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, AvatarConfig(station_in_world=STATION),
+                target_deadband_m=0.0)
     vr.on_stick(StickCommand(1.0, 0.0, 0.0))
     step = _walk(vr, 3.0)
     assert vr.avatar.pose.x_m == pytest.approx(1.7, abs=0.01)  # blocked 0.3 m before the wall
@@ -233,3 +235,18 @@ def test_walking_toward_a_looked_at_wall_sends_the_board_where_it_will_stand(bal
         x_stop = vr.avatar.pose.x_m + 0.5 * v * v / vr.avatar.config.max_accel_mps2
         assert v > 0.3 and step.target.object_id == "front"
         assert step.target.contact_point_m[0] == pytest.approx(1.15 - (2.0 - x_stop), abs=0.01)
+
+
+def test_a_target_that_moved_less_than_the_deadband_is_not_sent_again(ball_map):
+    # Standing before the front wall, the eyes wander by a few millimetres: the target sent stays,
+    # so the board can come to rest; a look 5 cm away moves it.
+    vr = VrSide(load_scene(shipped_scene_path("test")), ball_map, AvatarConfig(station_in_world=STATION),
+                target_deadband_m=0.02)
+    vr.avatar.pose = Pose2(1.7, 0.0, 0.0)
+    first = _walk(vr, 0.5).target
+    assert first.kind == IntentKind.WALL
+    wander = _walk(vr, 0.3, gaze_World=(-1.0, 0.01, -0.3), t0=0.5).target  # the hit ~4 mm aside
+    np.testing.assert_array_equal(wander.contact_point_m, first.contact_point_m)
+    moved = _walk(vr, 0.3, gaze_World=(-1.0, 0.15, -0.3), t0=0.8).target  # ~5 cm aside
+    assert moved.target_id == first.target_id
+    assert float(np.linalg.norm(moved.contact_point_m - first.contact_point_m)) > 0.04
