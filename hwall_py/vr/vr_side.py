@@ -22,7 +22,8 @@ Walking toward a face the eyes rest on is a touch intent too (intent.py, cue "ap
 plan and target are made under the room transform at the avatar's predicted stop (`_at_stop`),
 so the board goes to where the face will stand, and the room shift the point needs is planned
 while there is still walk to hide it in. A door's approach does not hold the room (the hand is
-not on it yet).
+not on it yet). A target that moved less than `target_deadband_m` from the one sent for the same
+object and sample is not sent again (`_settled`): the board comes to rest before the hand.
 Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
 door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
 """
