@@ -14,8 +14,8 @@ rosbag (session.bag) and checks that the bag's report equals the live one
 (`bag_report_matches`). Needs the build's ROS environment (source build/devel/setup.bash, as
 `make demo` does).
 
---targets script runs a scripted session instead (the test tool: --session sessions/demo.yaml,
-its walls and door listed in the session file, no VR side).
+--targets script (make demo SCRIPTED=1) runs a scripted session instead (the test tool:
+sessions/demo.yaml, its walls and door listed in the session file, no VR side).
 --tour prints the older tour instead (no ROS): the rig's frames, limits and home pose, and
 answers from the reachability map (named touches and a batch of random points), with a
 copy in REPORT_DIR/summary.txt.
@@ -163,13 +163,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="reachability map (.hwmap)")
     parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where the report goes")
     parser.add_argument("--session", type=Path, help="the session to run (sessions/*.yaml; default "
-                        "sessions/demo.yaml, with --targets vr sessions/gym.yaml)")
-    # The scripted session stays the default until the gym walk is reliable: in 2 of 3 runs of
-    # tests/ros/experimental/gym_walk.test the door is met as a wall (false DOOR onsets from
-    # the observer's noise) or the arm SAFE_STOPs on the door's release (docs/vr.md).
-    parser.add_argument("--targets", choices=("vr", "script"), default="script",
-                        help="script: the session's scripted targets (default); vr: the gym walk, the VR side "
-                        "and the virtual user (make demo WALK=1; not yet reliable, docs/vr.md)")
+                        "sessions/gym.yaml, with --targets script sessions/demo.yaml)")
+    parser.add_argument("--targets", choices=("vr", "script"), default="vr",
+                        help="vr: the gym walk, the VR side and the virtual user (default, make demo); script: the "
+                        "session's scripted targets (the test tool, make demo SCRIPTED=1: sessions/demo.yaml)")
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="--targets vr: the scene (scenes/*.yaml)")
     parser.add_argument("--vr-tour", type=Path, default=DEFAULT_TOUR,
                         help="--targets vr: the virtual user's tour (tours/*.yaml)")
@@ -228,12 +225,18 @@ def _vr_touches(path: Path) -> int:
         return 1
     touches = [TouchFigures(**{k: (math.nan if v is None else v) for k, v in t.items()})
                for t in json.loads(path.read_text())["touches"]]
-    print("VR side, per touch (lead: intent lead time; redir: the avatar turn injected for it; resid: the wall's "
-          "yaw left off its sample at contact):")
+    print("VR side, per touch (lead: intent lead time, from the first target of the touch's object to contact; redir: "
+          "the avatar turn injected for it; resid: the wall's yaw left off its sample at contact; board first: the "
+          "board at rest at its goal when the hand arrived, board lead: since when; hand, board: their speeds at "
+          "contact):")
     print(format_table(touches))
     served = [t.served for t in touches]
     print(f"touches_served_pct: {100.0 * sum(served) / len(served):.1f}  ({sum(served)} of {len(served)} touches of "
           f"the walk; unserved and announced in advance: {sum(t.announced and not t.served for t in touches)})")
+    first = [t.board_first for t in touches if t.served]
+    if first:
+        print(f"board_first_pct: {100.0 * sum(first) / len(first):.1f}  (of the served touches, the board in place "
+              f"before the hand)")
     return 0
 
 
