@@ -11,7 +11,8 @@ Redirection therefore reaches the body as it would a person: the turned or shift
 late, and a reach under way is corrected to where the wall is now displayed.
 
 Per touch: walk (steer the stick toward the point, full forward within 30 deg of it, stop so
-that the avatar halts `stop_m` before the face), settle (stick released; `square_up` turns the
+that the avatar halts `stop_m` before the face, making up for the reaction delay: it brakes for
+where the avatar is by now, the seen distance less its speed times `reaction_s`), settle (stick released; `square_up` turns the
 avatar to face the face) for at least the reaction time and until the avatar stands, reach
 (`reach_s`, minimum jerk, 3 cm into the face: the hand aims at the wall, not at its skin), push
 (a wall: ramp to `push_N` in 0.4 s, hold `hold_s`; a door: push_door about its hinge, as seen in
@@ -148,7 +149,11 @@ class VirtualUser:
         if self.phase == "walk":
             to = p_vr[:2] - np.array([avatar.x_m, avatar.y_m])
             heading_error = wrap_angle(math.atan2(to[1], to[0]) - avatar.yaw_rad)
-            plane_distance = float(n_vr @ (np.array([avatar.x_m, avatar.y_m]) - p_vr[:2]))
+            # The person makes up for their own reaction delay (the view is reaction_s old; they
+            # brake for where the avatar is by now, as people do), so they stop near stop_m rather
+            # than a reaction's worth of walk further (into the face, blocked by the body's radius).
+            plane_distance = float(n_vr @ (np.array([avatar.x_m, avatar.y_m]) - p_vr[:2])) \
+                - self._speed_mps * self.tour.reaction_s
             forward = 1.0 if abs(heading_error) < math.radians(30) else 0.3
             braking = 0.5 * self._speed_mps ** 2 / MAX_ACCEL_MPS2
             blocked = self._stuck(t_s, plane_distance)

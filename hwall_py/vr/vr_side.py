@@ -201,7 +201,8 @@ class VrSide:
         forward released while the avatar still moves), the avatar's own rate limit says where it
         stops: v^2 / (2 a_max) along its motion. Else, walking toward the face: the user steers
         toward the point and stops stand_off_m before the face (Intent.walk_VrWorld_m). Either way
-        it stops facing the point (the user steered toward it). The room rides with the avatar (X_VrWorldWorld = X_VrWorldAvatar * inv(X_WorldStation))."""
+        it stops facing the point (the user steered toward it), and not nearer the face than the
+        avatar's body radius (the face blocks it there). The room rides with the avatar (X_VrWorldWorld = X_VrWorldAvatar * inv(X_WorldStation))."""
         av = self.avatar
         if av.blocked or intent.kind == IntentKind.NONE:  # blocked: it stands where it is
             return X
@@ -213,7 +214,15 @@ class VrSide:
             walk = intent.walk_VrWorld_m
         else:
             return X
-        to = np.asarray(intent.p_VrWorldContact_m, dtype=np.float64)[:2] - np.array([av.pose.x_m, av.pose.y_m])
+        # The avatar's body stops it at its radius from the face (avatar.py): never predicted past that.
+        here = np.array([av.pose.x_m, av.pose.y_m])
+        face = intent.face
+        d_now = float(face.normal @ (here - face.a_m))
+        d_end = float(face.normal @ (here + walk - face.a_m))
+        r = av.config.body_radius_m
+        if d_end < r and d_now - d_end > 1e-9:
+            walk = walk * max(0.0, d_now - r) / (d_now - d_end)
+        to = np.asarray(intent.p_VrWorldContact_m, dtype=np.float64)[:2] - here
         yaw = math.atan2(float(to[1]), float(to[0])) if float(np.hypot(*to)) > 0.2 else av.pose.yaw_rad
         stop = Pose2(av.pose.x_m + float(walk[0]), av.pose.y_m + float(walk[1]), yaw)
         return stop.compose(av.config.station_in_world.inverse())

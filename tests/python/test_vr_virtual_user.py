@@ -178,3 +178,22 @@ def test_board_in_place_first_and_the_contact_speeds():
     assert b.served and not b.board_first and b.board_lead_s == 0.0 and b.board_mps == pytest.approx(0.12)
     assert math.isnan(b.hand_mps)  # one truth sample: no speed
     assert "board first" in format_table([a, b])
+
+
+def test_the_user_brakes_for_where_the_avatar_is_by_now(scene):
+    # The avatar walks at 1.2 m/s toward the front wall (x = 2 m); the user sees it 0.25 s late and
+    # brakes when the avatar, as it is by now (0.3 m further than seen), is stop_m plus the braking
+    # distance before the face: seen 0.45 + 0.36 + 0.3 m.
+    user = VirtualUser(scene, _tour(scene), STATION)
+    v, dt = 1.2, 0.02
+    seen_x = None
+    for k in range(200):
+        t = k * dt
+        avatar = Pose2(-1.0 + v * t, 0.1, 0.0)  # at the point's y, facing it
+        user.view.add(t, avatar.compose(STATION.inverse()))
+        out = user.step(t)
+        if out.phase == "settle":
+            seen_x = -1.0 + v * (t - 0.25)
+            break
+    assert seen_x is not None
+    assert 2.0 - seen_x == pytest.approx(0.45 + v * v / (2 * 2.0) + v * 0.25, abs=v * dt + 1e-6)
