@@ -18,6 +18,12 @@
    stays (the last one) until the intent leaves the object: the board does not leave from under
    an arriving hand. Once a door's target went out, the redirection injects nothing until the
    intent leaves the door (`_door_held`): the door does not move in the base frame under the hand.
+Walking toward a face the eyes rest on is a touch intent too (intent.py, cue "approach"): its
+plan and target are made under the room transform at the avatar's predicted stop (`_at_stop`),
+so the board goes to where the face will stand, and the room shift the point needs is planned
+while there is still walk to hide it in. A door's approach does not hold the room (the hand is
+not on it yet). A target that moved less than `target_deadband_m` from the one sent for the same
+object and sample is not sent again (`_settled`): the board comes to rest before the hand.
 Door leaves: a door's angle is the controller's (`on_status`, while the status is about that
 door's target); otherwise the virtual door swings shut at `door_close_rate_rad_s`.
 """
@@ -79,7 +85,7 @@ class VrSide:
     def __init__(self, scene: Scene, reachability, avatar_config: AvatarConfig = AvatarConfig(),
                  intent_config: IntentConfig = IntentConfig(), redirection_config: RedirectionConfig = RedirectionConfig(),
                  thresholds: GainThresholds = GainThresholds(), door_close_rate_rad_s: float = 0.5,
-                 redirect: bool = True):
+                 redirect: bool = True, target_deadband_m: float = 0.02):
         self.scene = scene
         self.map = reachability
         self.avatar = Avatar(scene, avatar_config)
@@ -89,6 +95,12 @@ class VrSide:
         self.door_angles_rad = {d.id: 0.0 for d in scene.doors}
         self.door_close_rate_rad_s = door_close_rate_rad_s
         self.redirect = redirect
+        # A target's point that moved less than this from the one sent for the same object and
+        # sample is not sent again (the one sent stays): the gaze's hit wanders by a centimetre
+        # every few tenths of a second and small injected turns move the point by millimetres, so
+        # the board followed a goal that never stood still and was never at rest before the hand
+        # (board_arrived). Our choice: well under the board's size and the hand's own scatter.
+        self.target_deadband_m = float(target_deadband_m)
         samples = np.sort(np.asarray(reachability.yaw_samples_rad, dtype=np.float64))
         self._half_gap_rad = 0.5 * float(np.max(np.diff(samples))) if len(samples) > 1 else math.pi
         self.command = StickCommand(0.0, 0.0, 0.0)
@@ -142,7 +154,9 @@ class VrSide:
             if self._gaze_yaw_World is not None and dt > 0.0:
                 head_rate = wrap_angle(yaw - self._gaze_yaw_World) / dt
             self._gaze_yaw_World = yaw
-        intent = self.intent.update(user.t_s, head, gaze, palm, v_palm, self.door_angles_rad)
+        intent = self.intent.update(user.t_s, head, gaze, palm, v_palm, self.door_angles_rad,
+                                    v_avatar_xy=self.avatar.velocity_VrWorld_mps,
+                                    p_avatar_xy=np.array([self.avatar.pose.x_m, self.avatar.pose.y_m]))
 
         face = intent.face if intent.kind != IntentKind.NONE else intent.approach
         point = intent.p_VrWorldContact_m if intent.kind != IntentKind.NONE else intent.approach_point_m
@@ -151,7 +165,7 @@ class VrSide:
         if face is not None and point is not None:
             face_yaw = _face_yaw_for_target(self.scene, face)
             pivot = pivot_for(self.avatar, head[:2], point)
-            plan = self.redirector.plan(face_yaw, point, X, pivot, object_id=face.object_id)
+            plan = self.redirector.plan(face_yaw, point, self._at_stop(X, intent), pivot, object_id=face.object_id)
             if self.redirect and not self._door_held(intent):
                 turn, shift = self.redirector.step(self.avatar, plan, pivot, dt, head_rate, head_VrWorld_xy=head[:2])
                 self.injected_rad_total += turn
@@ -167,8 +181,11 @@ class VrSide:
             self._served = None
             if intent.kind == IntentKind.DOOR:
                 self._door_by_target[self._target_id] = intent.object_id
-        target, verdict = self._target(intent, X, plan)
+        # Walking toward the face (cue "approach"): the target is the face where it will stand once
+        # the avatar stops (the board is there, at the sample's yaw, before the hand can reach).
+        target, verdict = self._target(intent, self._at_stop(X, intent), plan)
         if target.kind != IntentKind.NONE:
+            target = self._settled(target)
             self._served = target
         elif self._served is not None and verdict.startswith(("waiting", "not served")):
             # Served once, the touch stays served until the intent leaves the object: the board
@@ -178,13 +195,60 @@ class VrSide:
             return Step(self._served, intent, plan, X, turn, shift, f"serving {intent.object_id}")
         return Step(target, intent, plan, X, turn, shift, verdict)
 
+    def _at_stop(self, X: Pose2, intent: Intent) -> Pose2:
+        """The room transform once the avatar has walked the rest of its way to the intent's face,
+        X itself when it is not walking toward it (or is blocked). Braking to a stop (the stick's
+        forward released while the avatar still moves), the avatar's own rate limit says where it
+        stops: v^2 / (2 a_max) along its motion. Else, walking toward the face: the user steers
+        toward the point and stops stand_off_m before the face (Intent.walk_VrWorld_m). Either way
+        it stops facing the point (the user steered toward it), and not nearer the face than the
+        avatar's body radius (the face blocks it there). The room rides with the avatar (X_VrWorldWorld = X_VrWorldAvatar * inv(X_WorldStation))."""
+        av = self.avatar
+        if av.blocked or intent.kind == IntentKind.NONE:  # blocked: it stands where it is
+            return X
+        speed = math.hypot(av.v_forward_mps, av.v_strafe_mps)
+        commanded = math.hypot(self.command.forward, self.command.strafe) * av.config.max_speed_mps
+        if speed > 1e-3 and commanded < 0.05 * av.config.max_speed_mps:
+            walk = (0.5 * speed / av.config.max_accel_mps2) * av.velocity_VrWorld_mps
+        elif intent.walk_VrWorld_m is not None:
+            walk = intent.walk_VrWorld_m
+        else:
+            return X
+        # The avatar's body stops it at its radius from the face (avatar.py): never predicted past that.
+        here = np.array([av.pose.x_m, av.pose.y_m])
+        face = intent.face
+        d_now = float(face.normal @ (here - face.a_m))
+        d_end = float(face.normal @ (here + walk - face.a_m))
+        r = av.config.body_radius_m
+        if d_end < r and d_now - d_end > 1e-9:
+            walk = walk * max(0.0, d_now - r) / (d_now - d_end)
+        to = np.asarray(intent.p_VrWorldContact_m, dtype=np.float64)[:2] - here
+        yaw = math.atan2(float(to[1]), float(to[0])) if float(np.hypot(*to)) > 0.2 else av.pose.yaw_rad
+        stop = Pose2(av.pose.x_m + float(walk[0]), av.pose.y_m + float(walk[1]), yaw)
+        return stop.compose(av.config.station_in_world.inverse())
+
+    def _settled(self, target: Target) -> Target:
+        """The target sent before for the same object, kind and sample when the new one's contact
+        point (and a door's hinge) moved less than target_deadband_m from it (with the new wall
+        yaw: the controller renders the sample either way); the new one otherwise."""
+        old = self._served
+        if (old is None or old.kind != target.kind or old.object_id != target.object_id
+                or old.sample_index != target.sample_index):
+            return target
+        moved = float(np.linalg.norm(target.contact_point_m - old.contact_point_m))
+        if target.kind == IntentKind.DOOR:
+            moved = max(moved, float(np.linalg.norm(target.hinge_point_m - old.hinge_point_m)))
+        if moved >= self.target_deadband_m:
+            return target
+        return dataclasses.replace(old, wall_yaw_rad=target.wall_yaw_rad)
+
     def _door_held(self, intent: Intent) -> bool:
         """A door target went out for the door the intent is on: the room holds still (no turn, no
         shift) until the intent leaves it. The controller renders the door about the hinge it was
         sent and the user pushes the leaf about the hinge they see; a redirection under way moves
         the one and not the other (in the gym walk the hinge moved 0.4 m in the base frame during
         the push, the hand pushed 31 N for the tour's 12 N and the release SAFE_STOPped)."""
-        return (intent.kind == IntentKind.DOOR and self._served is not None
+        return (intent.kind == IntentKind.DOOR and intent.cue != "approach" and self._served is not None
                 and self._served.kind == IntentKind.DOOR and intent.object_id == self._target_object)
 
     def _target(self, intent: Intent, X: Pose2, plan: Plan | None) -> tuple[Target, str]:
