@@ -756,6 +756,45 @@ TEST(ControllerStages, UpdateWorkAboveTheBudgetIsADeadlineMiss) {
   EXPECT_EQ(timing.update_work_max_s, 2.0 * c.update_work_budget_s);
 }
 
+// bench_quick_users seed 14, user 3: the separation monitoring held a late board's path at a few
+// percent of its speed under the palm (time scale about 0.05) when a contact began; the stop was
+// braked from the path's own 0.5 m/s, its end 90 mm on, and with the hand's hold lifted in
+// contact the reference ran there at full speed in HOLD. A contact stops the reference as it
+// runs: from its slowed speed, within a few millimetres, never faster.
+TEST(ControllerStages, AContactStopsAPathHeldBackForTheHandFromItsSlowedSpeed) {
+  Fixture f;
+  hwall::model::TickDynamicsSolver solver(rigModel());
+  ASSERT_TRUE(st::computeKinematics(f.m, solver, restingAt(home()), f.d.kin));
+  const Eigen::Vector3d start(0.6, -0.3, 0.5), goal(0.6, 0.4, 0.5);
+  f.d.trajectory.reset(start, 0.0);
+  f.d.trajectory.setGoal(goal, 0.0);
+  f.d.mode = Mode::kApproach;
+  f.d.target_active = true;
+  f.d.status.reachable = true;
+  f.d.target.p_BaseContact_m = goal;
+  for (int i = 0; i < 300; ++i) f.d.trajectory.step(f.config.tick_s);
+  const double path_speed_mps = f.d.trajectory.state().vel.head<3>().norm();
+  ASSERT_GT(path_speed_mps, 0.3);
+  f.d.time_scale = 0.05;  // held back for the hand
+  const double running_mps = path_speed_mps * f.d.time_scale;
+  ASSERT_LT(running_mps, f.config.contact_moving_speed_mps) << "the jerk-limited stop's case, not the stop at the board";
+  const Eigen::Vector3d p_contact = f.d.trajectory.state().pos.head<3>();
+  st::detectContact(f.m, 2.0, 2.0 * f.config.contact_threshold_moving_N, 0.0, f.d);
+  ASSERT_TRUE(f.d.in_contact);
+  EXPECT_EQ(f.d.mode, Mode::kHold);
+  double speed_max_mps = 0.0;
+  for (int i = 0; i < 1000; ++i) {
+    f.d.separation_scale = 1.0;  // in contact the separation monitoring does not hold the path
+    f.d.lead_scale = 1.0;
+    st::stepReference(f.m, 0.0, f.d);
+    speed_max_mps = std::max(speed_max_mps, f.d.ref.V.head<3>().norm());
+  }
+  EXPECT_TRUE(f.d.trajectory.arrived()) << "stopped";
+  EXPECT_LE(speed_max_mps, running_mps * 1.01) << "never faster than it ran at the contact";
+  // From 0.015 m/s the jerk-limited brake runs on a few millimetres (from 0.5 m/s: 90 mm).
+  EXPECT_LT((f.d.trajectory.state().pos.head<3>() - p_contact).norm(), 0.005);
+}
+
 // The release time counts the measured periods, not ticks: at 2 ms periods half the ticks.
 TEST(ControllerStages, TheReleaseTimeIsStateTimeNotTicks) {
   Fixture f;

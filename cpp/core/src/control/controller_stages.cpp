@@ -261,6 +261,15 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
       } else if (reference_speed_mps * d.time_scale > c.contact_moving_speed_mps) {  // as it runs (time scale)
         holdAtBoard(d);
       } else {
+        // The stop brakes from the reference as it runs: a path held back by the time scale
+        // (the separation monitoring near the hand) is first re-planned from its slowed state.
+        // Braked from the path's own speed, the stop's end lay up to 90 mm on, and once the
+        // contact lifted the hand's hold the reference ran there at full speed (bench_quick_users
+        // seed 14, user 3: 0.5 m/s in HOLD, and the board met the retracting palm at 0.22 m/s).
+        if (d.time_scale < 1.0) {
+          d.trajectory.retime(d.time_scale);
+          d.time_scale = 1.0;
+        }
         d.trajectory.stop();
         d.following = false;
       }
