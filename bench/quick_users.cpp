@@ -71,6 +71,22 @@ struct UserResult {
   double p_PanelPalm_x_mm = kNaN, p_PanelPalm_y_mm = kNaN, p_PanelPalm_z_mm = kNaN;  // where the palm met the board
   double worst_excess_mps = kNaN;      // max over the last 0.3 s of (true toward - limit)
   double min_scale_s = kNaN;           // time before the touch the limit first fell below the board's speed
+  // Why a palm never touched: the controller's stall report, its collision reaction, how far the
+  // board ended from its goal, and the palm's nearest approach to the board's face (its
+  // height over the face's plane where it was within the outline; mm, nan: never over it).
+  bool ever_stalled = false;
+  bool ever_collision = false;
+  double end_goal_error_mm = kNaN;
+  double palm_min_height_mm = kNaN;
+  // The observer's whole force on the board (|F_Base|, what the collision reaction judges)
+  // while nothing touches the board (no palm, no forearm, for 0.1 s: the estimate's decay),
+  // with the reference at rest and moving (faster than contact_moving_speed_mps).
+  double free_force_rest_max_N = 0.0;
+  double free_force_moving_max_N = 0.0;
+  // At the moving maximum: when (after the target), the board's and the reference's speeds (m/s),
+  // the fastest joint (rad/s) and the mode.
+  double free_moving_t_s = kNaN, free_moving_board_mps = kNaN, free_moving_ref_mps = kNaN, free_moving_qdot_rad_s = kNaN;
+  Mode free_moving_mode = Mode::kIdle;
 };
 
 int g_trace_user = -1;  // --trace ID: a 10 ms trace of that user's approach
@@ -98,6 +114,7 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
   double worst_excess = -std::numeric_limits<double>::infinity();
   double first_binding_s = kNaN;
   double touch_s = kNaN;
+  double last_touch_s = -1.0;
   while (!loop.finished()) {
     if (!sent && loop.time_s() >= script.target_s - 1e-9) {
       loop.streamTarget(target);
@@ -171,17 +188,42 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
       r.in_place = prev_arrived;
       r.col_mm = 1e3 * (prev.X_BasePanel.translation() - u.p_BaseContact_m).norm();
     }
+    r.ever_stalled = r.ever_stalled || st.goal_stalled;
+    r.ever_collision = r.ever_collision || st.collision;
+    {
+      const Eigen::Vector3d p_PanelPalm = truth.X_BasePanel.inverse() * truth.p_BasePalm_m;
+      if (truth.t_s >= script.reach_s && std::abs(p_PanelPalm.x()) <= 0.2 && std::abs(p_PanelPalm.y()) <= 0.15)
+        r.palm_min_height_mm = std::isfinite(r.palm_min_height_mm) ? std::min(r.palm_min_height_mm, 1e3 * p_PanelPalm.z())
+                                                                   : 1e3 * p_PanelPalm.z();
+      if (truth.palm_on_board || truth.forearm_on_board) last_touch_s = truth.t_s;
+      const double ref_speed_mps = (st.X_BasePanelRef.translation() - prev_st.X_BasePanelRef.translation()).norm() / dt;
+      if (st.wrench.valid && truth.t_s - last_touch_s > 0.1 && truth.t_s > 0.5) {
+        const double f_N = st.wrench.F_Base.head<3>().norm();
+        double& slot = ref_speed_mps > loop.config().controller.contact_moving_speed_mps ? r.free_force_moving_max_N
+                                                                                         : r.free_force_rest_max_N;
+        if (&slot == &r.free_force_moving_max_N && f_N > slot) {
+          r.free_moving_t_s = truth.t_s - script.target_s;
+          r.free_moving_board_mps = truth.v_BasePanel_mps.norm();
+          r.free_moving_ref_mps = ref_speed_mps;
+          r.free_moving_qdot_rad_s = loop.state().qdot_rad_s.cwiseAbs().maxCoeff();
+          r.free_moving_mode = st.mode;
+        }
+        slot = std::max(slot, f_N);
+      }
+    }
     prev = truth;
     prev_arrived = st.board_arrived;
     prev_st = st;
     prev_ref_toward = ref_toward;
   }
   r.end_mode = loop.status().mode;
+  r.end_goal_error_mm = 1e3 * loop.status().goal_error_m;
   return r;
 }
 
 struct PopulationResult {
   std::vector<UserResult> users;
+  double collision_threshold_N = kNaN, collision_threshold_moving_N = kNaN;
   double wall_s = 0.0;
   double sim_s = 0.0;
 };
@@ -190,6 +232,8 @@ PopulationResult runPopulation(const std::vector<hwall::sim::QuickUser>& users, 
   const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(config.rig.urdf_path);
   auto map = std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(config.map_path));
   PopulationResult out;
+  out.collision_threshold_N = config.controller.collision_threshold_N;
+  out.collision_threshold_moving_N = config.controller.collision_threshold_moving_N;
   const auto begin = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < users.size(); ++i) {
     const hwall::sim::QuickUser& previous = users[(i + users.size() - 1) % users.size()];
@@ -224,6 +268,15 @@ void printFigures(const char* prefix, const char* label, const PopulationResult&
   std::printf("%squick_never_touched: %d   (users whose palm never touched the board)\n", prefix, n - touched);
   std::printf("%squick_contact_detected: %d   (users whose touch the controller reported)\n", prefix, onsets);
   std::printf("%squick_safe_stops: %d\n", prefix, safe_stops);
+  double rest_max = 0.0, moving_max = 0.0;
+  for (const UserResult& r : res.users) {
+    rest_max = std::max(rest_max, r.free_force_rest_max_N);
+    moving_max = std::max(moving_max, r.free_force_moving_max_N);
+  }
+  std::printf("%squick_observer_free_force_rest_max_N: %.2f   (|F_Base| with nothing on the board, reference at rest; "
+              "collision_threshold_N %.1f)\n", prefix, rest_max, res.collision_threshold_N);
+  std::printf("%squick_observer_free_force_moving_max_N: %.2f   (the same, reference moving; collision_threshold_moving_N "
+              "%.1f)\n", prefix, moving_max, res.collision_threshold_moving_N);
   std::printf("# %s rig: %.1f s sim in %.1f s wall\n", label, res.sim_s, res.wall_s);
 }
 
@@ -273,6 +326,26 @@ void printUsers(const std::vector<hwall::sim::QuickUser>& users, const Populatio
   };
   stops("real ", real_res.users);
   stops("ideal", ideal_res.users);
+  const auto untouched = [](const char* rig, const std::vector<UserResult>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (!v[i].touched)
+        std::printf("# %s %3zu never touched: end %s, goal_err %.1f mm, stalled %s, collision %s, palm's lowest over the face "
+                    "%.0f mm (nan: never over it), onset %s\n",
+                    rig, i, hwall::control::toString(v[i].end_mode), v[i].end_goal_error_mm, v[i].ever_stalled ? "y" : "n",
+                    v[i].ever_collision ? "y" : "n", v[i].palm_min_height_mm, v[i].onset ? "y" : "n");
+  };
+  untouched("real ", real_res.users);
+  untouched("ideal", ideal_res.users);
+  const auto forces = [](const char* rig, const std::vector<UserResult>& v) {
+    for (std::size_t i = 0; i < v.size(); ++i)
+      std::printf("# %s %3zu observer |F| free: rest %.2f N, moving %.2f N (at %.3f s after the target, board %.3f m/s, "
+                  "reference %.3f m/s, fastest joint %.2f rad/s, %s)\n",
+                  rig, i, v[i].free_force_rest_max_N, v[i].free_force_moving_max_N, v[i].free_moving_t_s,
+                  v[i].free_moving_board_mps, v[i].free_moving_ref_mps, v[i].free_moving_qdot_rad_s,
+                  hwall::control::toString(v[i].free_moving_mode));
+  };
+  forces("real ", real_res.users);
+  forces("ideal", ideal_res.users);
   diag("real ", real_res.users);
   diag("ideal", ideal_res.users);
 }
@@ -355,6 +428,10 @@ int main(int argc, char** argv) {
       if (rig_only != "real") printFigures((std::string(prefix) + "ideal_").c_str(), "ideal", ideal_res);
       const auto append = [](PopulationResult& all, const PopulationResult& one) {
         all.users.insert(all.users.end(), one.users.begin(), one.users.end());
+        if (!one.users.empty()) {
+          all.collision_threshold_N = one.collision_threshold_N;
+          all.collision_threshold_moving_N = one.collision_threshold_moving_N;
+        }
         all.wall_s += one.wall_s;
         all.sim_s += one.sim_s;
       };
