@@ -190,16 +190,17 @@ void translateMapFileError(const map::MapFileError& error) {
   throw map::MapFileError(code, "", "map data: " + problem + "; fix the code that built the MapData / MapContents");
 }
 
-std::vector<std::uint32_t> nodeBeginFrom(py::handle value) {
+// An array of 32-bit unsigned indices (node_begin, and the refinement's cells and line_begin).
+std::vector<std::uint32_t> nodeBeginFrom(py::handle value, const std::string& name = "node_begin",
+                                         map::MapFileErrorCode code = map::MapFileErrorCode::kBadNodeBegin) {
   py::object array = numpy().attr("asarray")(value);
   const std::string kind = array.attr("dtype").attr("kind").cast<std::string>();
   const auto size = array.attr("size").cast<py::ssize_t>();
   if (size > 0 && kind != "i" && kind != "u") {
-    failData(map::MapFileErrorCode::kBadNodeBegin,
-             "node_begin must hold integers, not dtype " + py::str(array.attr("dtype")).cast<std::string>());
+    failData(code, name + " must hold integers, not dtype " + py::str(array.attr("dtype")).cast<std::string>());
   }
   if (kind == "u" && size > 0 && array.attr("max")().cast<std::uint64_t>() > 0xFFFFFFFFull) {
-    failData(map::MapFileErrorCode::kBadNodeBegin, "node_begin holds values above 2^32 - 1");
+    failData(code, name + " holds values above 2^32 - 1");
   }
   py::object as_int64 = numpy().attr("ascontiguousarray")(array.attr("reshape")(-1), py::arg("dtype") = "int64");
   const py::buffer_info info = py::reinterpret_borrow<py::buffer>(as_int64).request();
@@ -207,8 +208,8 @@ std::vector<std::uint32_t> nodeBeginFrom(py::handle value) {
   std::vector<std::uint32_t> node_begin(static_cast<std::size_t>(size));
   for (py::ssize_t n = 0; n < size; ++n) {
     if (data[n] < 0 || data[n] > 0xFFFFFFFFll) {
-      failData(map::MapFileErrorCode::kBadNodeBegin, "node_begin[" + std::to_string(n) + "] = " +
-                                                         std::to_string(data[n]) + " is outside 0 .. 2^32 - 1");
+      failData(code, name + "[" + std::to_string(n) + "] = " + std::to_string(data[n]) +
+                         " is outside 0 .. 2^32 - 1");
     }
     node_begin[static_cast<std::size_t>(n)] = static_cast<std::uint32_t>(data[n]);
   }
@@ -314,6 +315,52 @@ void bindMap(py::module_& m) {
             }
             d.intervals_m.assign(input.data, input.data + input.size());
           })
+      // The refinement section (format version 2, docs/map_format.md "Refinement"), flat.
+      .def_property(
+          "refinement_subdivisions", [](const MapData& d) { return d.refinement.subdivisions; },
+          [](MapData& d, std::int32_t r) { d.refinement.subdivisions = r; })
+      .def_property(
+          "refined_cells",
+          [](const MapData& d) {
+            const auto& v = d.refinement.cells;
+            auto [array, data] = emptyArray<std::uint32_t>(static_cast<py::ssize_t>(v.size()), "uint32");
+            std::copy(v.begin(), v.end(), data);
+            return array;
+          },
+          [](MapData& d, py::handle value) {
+            d.refinement.cells = nodeBeginFrom(value, "refined_cells", map::MapFileErrorCode::kBadRefinement);
+          })
+      .def_property(
+          "refinement_line_begin",
+          [](const MapData& d) {
+            const auto& v = d.refinement.line_begin;
+            auto [array, data] = emptyArray<std::uint32_t>(static_cast<py::ssize_t>(v.size()), "uint32");
+            std::copy(v.begin(), v.end(), data);
+            return array;
+          },
+          [](MapData& d, py::handle value) {
+            d.refinement.line_begin =
+                nodeBeginFrom(value, "refinement_line_begin", map::MapFileErrorCode::kBadRefinement);
+          })
+      .def_property(
+          "refinement_intervals_m",
+          [](const MapData& d) {
+            const auto& v = d.refinement.intervals_m;
+            return vectorToArray(v).attr("reshape")(static_cast<py::ssize_t>(v.size() / 2), 2);
+          },
+          [](MapData& d, py::handle value) {
+            const Float64Input input = asFloat64(value, "refinement_intervals_m");
+            if (input.size() != 0 && (input.shape.size() != 2 || input.shape[1] != 2)) {
+              failData(map::MapFileErrorCode::kBadRefinement, "refinement_intervals_m has shape " +
+                                                                  shapeText(input.shape) +
+                                                                  "; it must be (interval_count, 2)");
+            }
+            d.refinement.intervals_m.assign(input.data, input.data + input.size());
+          })
+      .def("cell_count", &MapData::cell_count)
+      .def("cell_index", &MapData::cell_index, py::arg("i"), py::arg("j"), py::arg("k"))
+      .def_static("sub_line_slot", &map::MapRefinement::subLineSlot, py::arg("a"), py::arg("b"), py::arg("r"),
+                  "Slot of refined sub-node (a, b) among a refined cell's stored sub-lines; -1 for a corner.")
       .def("orientation_count", &MapData::orientation_count)
       .def("node_count", &MapData::node_count)
       .def("node_index", &MapData::node_index, py::arg("i"), py::arg("j"), py::arg("k"))
@@ -326,6 +373,7 @@ void bindMap(py::module_& m) {
       });
 
   m.attr("MAP_FORMAT_VERSION") = map::kMapFormatVersion;
+  m.attr("MAP_FORMAT_VERSION_REFINED") = map::kMapFormatVersionRefined;
   m.def(
       "map_file_error_codes",
       [] {

@@ -27,6 +27,7 @@ import numpy as np
 from hwall_py import _core
 
 FORMAT_VERSION: int = _core.MAP_FORMAT_VERSION
+FORMAT_VERSION_REFINED: int = _core.MAP_FORMAT_VERSION_REFINED  # a map with a refinement section
 ERROR_CODES: tuple[str, ...] = tuple(_core.map_file_error_codes())  # hwall::map::toString(code), in enum order
 NO_URDF_SHA256 = "0" * 64  # urdf_sha256 of a map not built from a URDF (synthetic)
 _I32_MIN, _I32_MAX = -(2**31), 2**31 - 1
@@ -86,6 +87,43 @@ def _node_begin_array(values: Any) -> np.ndarray:
     return scratch.node_begin
 
 
+def sub_line_slot(a: int, b: int, r: int) -> int:
+    """MapRefinement::subLineSlot: the slot of sub-node (a, b), a, b = 0 .. r, among a refined
+    cell's stored sub-lines (order a (r + 1) + b, the four corners skipped); -1 for a corner."""
+    return int(_core.MapData.sub_line_slot(int(a), int(b), int(r)))
+
+
+@dataclasses.dataclass(eq=False)
+class Refinement:
+    """The refinement section of a version 2 map (hwall::map::MapRefinement,
+    docs/map_format.md "Refinement"): refined cell cells[c] = cell_index(i, j, k) is cut
+    into r x r sub-cells, r = subdivisions; sub-line slot q of that cell (sub_line_slot)
+    owns intervals_m[line_begin[c L + q] : line_begin[c L + q + 1]], L = lines_per_cell."""
+
+    subdivisions: int
+    cells: np.ndarray  # uint32 (C,), strictly increasing cell indices
+    line_begin: np.ndarray  # uint32 (C L + 1,)
+    intervals_m: np.ndarray  # float64 (M, 2)
+
+    @property
+    def lines_per_cell(self) -> int:
+        return (int(self.subdivisions) + 1) ** 2 - 4
+
+    def line_intervals(self, c: int, slot: int) -> np.ndarray:
+        line = int(c) * self.lines_per_cell + int(slot)
+        return np.asarray(self.intervals_m[self.line_begin[line] : self.line_begin[line + 1]]).copy()
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Refinement):
+            return NotImplemented
+        return (
+            int(self.subdivisions) == int(other.subdivisions)
+            and np.array_equal(self.cells, other.cells)
+            and np.array_equal(self.line_begin, other.line_begin)
+            and np.array_equal(np.asarray(self.intervals_m).reshape(-1, 2), np.asarray(other.intervals_m).reshape(-1, 2))
+        )
+
+
 @dataclasses.dataclass(eq=False)
 class MapContents:
     """Contents of a .hwmap file; hwall::map::MapData (see map_data.hpp) with numpy arrays.
@@ -107,6 +145,7 @@ class MapContents:
     node_begin: np.ndarray | None = None  # uint32 (node_count + 1,); None: every node empty
     intervals_m: np.ndarray | None = None  # float64 (interval_count, 2); None: no intervals
     format_version: int = FORMAT_VERSION
+    refinement: Refinement | None = None  # version 2 only
 
     def __post_init__(self) -> None:
         self.yaw_samples_rad = np.array(self.yaw_samples_rad, dtype=np.float64, copy=True).reshape(-1)
@@ -199,6 +238,53 @@ class MapContents:
         self.node_begin = _node_begin_from_counts(np.array([len(a) for a in arrays], dtype=np.int64))
         self.intervals_m = np.concatenate(arrays) if arrays else np.zeros((0, 2))
 
+    @property
+    def cell_count(self) -> int:
+        return self.orientation_count * (int(self.d_grid.count) - 1) * (int(self.z_grid.count) - 1)
+
+    def cell_index(self, i: int, j: int, k: int) -> int:
+        """MapData::cell_index of the cell between d nodes j, j + 1 and z nodes k, k + 1."""
+        for name, value, size in (
+            ("i (yaw sample)", i, self.orientation_count),
+            ("j (d cell)", j, self.d_grid.count - 1),
+            ("k (z cell)", k, self.z_grid.count - 1),
+        ):
+            if not 0 <= value < size:
+                raise IndexError(f"{name} = {value} is outside 0 .. {size - 1}")
+        return (int(i) * (int(self.d_grid.count) - 1) + int(j)) * (int(self.z_grid.count) - 1) + int(k)
+
+    def set_refinement(self, subdivisions: int, cells: dict[int, Sequence[Any]]) -> None:
+        """Give the map a refinement section (format version 2): cells maps a cell index
+        (cell_index) to its lines_per_cell sub-lines' (n, 2) intervals in slot order
+        (sub_line_slot), each sorted and strictly separated (merge_intervals). An empty dict
+        with subdivisions 0 removes the section (back to version 1)."""
+        if not cells and int(subdivisions) == 0:
+            self.refinement = None
+            self.format_version = FORMAT_VERSION
+            return
+        per_cell = (int(subdivisions) + 1) ** 2 - 4
+        order = sorted(int(c) for c in cells)
+        counts, rows = [], []
+        for c in order:
+            lines = cells[c]
+            if len(lines) != per_cell:
+                raise _data_error(
+                    "bad_refinement", f"refined cell {c} has {len(lines)} sub-lines; r = {subdivisions} needs {per_cell}"
+                )
+            for q, line in enumerate(lines):
+                arr = _node_rows(line, f"refined cell {c} sub-line slot {q}")
+                counts.append(len(arr))
+                rows.append(arr)
+        line_begin = np.zeros(len(counts) + 1, dtype=np.int64)
+        np.cumsum(np.asarray(counts, dtype=np.int64), out=line_begin[1:])
+        self.refinement = Refinement(
+            subdivisions=int(subdivisions),
+            cells=np.asarray(order, dtype=np.uint32),
+            line_begin=line_begin.astype(np.uint32),
+            intervals_m=np.concatenate(rows) if rows else np.zeros((0, 2)),
+        )
+        self.format_version = FORMAT_VERSION_REFINED
+
     def validate(self) -> None:
         validate_map_contents(self)
 
@@ -221,6 +307,14 @@ class MapContents:
             f"{int(np.count_nonzero(counts == 0))} empty nodes, at most {int(counts.max(initial=0))} per node",
             f"build: {self.build_settings_json}",
         ]
+        if self.refinement is not None:
+            ref = self.refinement
+            lines.insert(
+                -1,
+                f"refinement: {len(ref.cells)} of {self.cell_count} cells cut {ref.subdivisions} x "
+                f"{ref.subdivisions}, {len(ref.cells) * ref.lines_per_cell} sub-lines, "
+                f"{len(np.asarray(ref.intervals_m).reshape(-1, 2))} intervals",
+            )
         return "\n".join(lines)
 
     def __eq__(self, other: object) -> bool:
@@ -238,6 +332,8 @@ class MapContents:
             and self.build_settings_json == other.build_settings_json
             and np.array_equal(self.node_begin, other.node_begin)
             and np.array_equal(self.intervals_m, other.intervals_m)
+            and (self.refinement is None) == (other.refinement is None)
+            and (self.refinement is None or self.refinement == other.refinement)
         )
 
 
@@ -346,6 +442,16 @@ def contents_to_core(contents: MapContents) -> Any:
     data.build_settings_json = _string(c.build_settings_json, "build_settings_json")
     data.node_begin = c.node_begin
     data.intervals_m = c.intervals_m
+    if c.refinement is not None:
+        ref = c.refinement
+        if not isinstance(ref.subdivisions, (int, np.integer)) or isinstance(ref.subdivisions, (bool, np.bool_)):
+            raise _data_error("bad_refinement", f"refinement.subdivisions must be an int, not {ref.subdivisions!r}")
+        if not -(2**31) <= int(ref.subdivisions) < 2**31:
+            raise _data_error("bad_refinement", f"refinement.subdivisions {ref.subdivisions} is out of range")
+        data.refinement_subdivisions = int(ref.subdivisions)
+        data.refined_cells = ref.cells
+        data.refinement_line_begin = ref.line_begin
+        data.refinement_intervals_m = np.asarray(ref.intervals_m, dtype=np.float64).reshape(-1, 2)
     return data
 
 
@@ -353,6 +459,14 @@ def contents_from_core(data: Any) -> MapContents:
     """A MapContents copy of a _core.MapData."""
     r = data.robot
     grid = lambda g: Grid1D(float(g.origin_m), float(g.spacing_m), int(g.count))  # noqa: E731
+    refinement = None
+    if int(data.refinement_subdivisions) != 0 or len(data.refinement_line_begin) > 0:
+        refinement = Refinement(
+            subdivisions=int(data.refinement_subdivisions),
+            cells=data.refined_cells,
+            line_begin=data.refinement_line_begin,
+            intervals_m=data.refinement_intervals_m,
+        )
     return MapContents(
         robot=RobotIdentity(r.robot_name, r.tool_name, r.urdf_sha256, r.base_frame, r.panel_frame),
         yaw_samples_rad=data.yaw_samples_rad,
@@ -365,6 +479,7 @@ def contents_from_core(data: Any) -> MapContents:
         node_begin=data.node_begin,
         intervals_m=data.intervals_m,
         format_version=int(data.format_version),
+        refinement=refinement,
     )
 
 
@@ -402,10 +517,12 @@ def write_map(path: str | os.PathLike, contents: MapContents) -> None:
 __all__ = [
     "ERROR_CODES",
     "FORMAT_VERSION",
+    "FORMAT_VERSION_REFINED",
     "NO_URDF_SHA256",
     "Grid1D",
     "MapContents",
     "MapFileError",
+    "Refinement",
     "RobotIdentity",
     "canonical_json",
     "contents_from_core",
@@ -414,6 +531,7 @@ __all__ = [
     "encode_map",
     "merge_intervals",
     "read_map",
+    "sub_line_slot",
     "validate_map_contents",
     "write_map",
 ]

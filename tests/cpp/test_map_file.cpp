@@ -148,6 +148,10 @@ void expectSameMap(const MapData& a, const MapData& b) {
   EXPECT_EQ(a.build_settings_json, b.build_settings_json);
   EXPECT_EQ(a.node_begin, b.node_begin);
   EXPECT_EQ(bits(a.intervals_m), bits(b.intervals_m));
+  EXPECT_EQ(a.refinement.subdivisions, b.refinement.subdivisions);
+  EXPECT_EQ(a.refinement.cells, b.refinement.cells);
+  EXPECT_EQ(a.refinement.line_begin, b.refinement.line_begin);
+  EXPECT_EQ(bits(a.refinement.intervals_m), bits(b.refinement.intervals_m));
 }
 
 // The code of the MapFileError `action` throws; fails the test if it throws nothing.
@@ -491,10 +495,14 @@ TEST(MapFile, PrefixRules) {
   EXPECT_EQ(decodeCode(Bytes(100, 0)), Code::kBadMagic);
   EXPECT_EQ(decodeCode(Bytes{}), Code::kTruncated);
   Parts parts = goldenParts();
-  parts.version = 2;
+  parts.version = 3;
   std::string message;
   EXPECT_EQ(decodeCode(assemble(parts), &message), Code::kUnknownVersion);
   EXPECT_NE(message.find("update hwall"), std::string::npos) << message;
+  // Version 2 is known: a version 1 header under it lacks the refinement key.
+  parts.version = 2;
+  EXPECT_EQ(decodeCode(assemble(parts), &message), Code::kHeaderMissingKey);
+  EXPECT_NE(message.find("\"refinement\" is missing"), std::string::npos) << message;
   parts.version = 0;
   EXPECT_EQ(decodeCode(assemble(parts)), Code::kUnknownVersion);
   parts = goldenParts();
@@ -688,7 +696,7 @@ TEST(MapFile, ErrorCodeNamesAreDistinctSnakeCase) {
     EXPECT_TRUE(names.insert(name).second) << name;
     EXPECT_EQ(name.find_first_not_of("abcdefghijklmnopqrstuvwxyz_"), std::string::npos) << name;
   }
-  EXPECT_EQ(names.size(), 22u);
+  EXPECT_EQ(names.size(), 23u);
   EXPECT_STREQ(hwall::map::toString(Code::kChecksumMismatch), "checksum_mismatch");
 }
 
@@ -744,3 +752,97 @@ TEST(MapFile, ReplacedFileKeepsItsModeAndNewFileFollowsTheUmask) {
 }
 
 }  // namespace
+
+// ---- format version 2: the refinement section ----------------------------------------------
+
+// The golden map with cells 1 and 5 (of 3 yaws x 1 x 2 = 6) refined 2 x 2: 5 sub-lines each.
+MapData refinedGoldenMap() {
+  MapData map = goldenMap();
+  map.build_settings_json = hwall::map::canonicalMapJson(map.build_settings_json);  // as read back
+  map.format_version = hwall::map::kMapFormatVersionRefined;
+  map.refinement.subdivisions = 2;
+  map.refinement.cells = {1, 5};
+  const std::vector<std::vector<std::pair<double, double>>> lines = {
+      {{-0.4, 0.4}}, {}, {{-1.0, -0.5}, {0.25, 0.75}}, {{0.0, 0.0}}, {},
+      {}, {{-2.0, 2.5}}, {}, {{1e-3, 2e-3}}, {{-0.1, 0.1}}};
+  map.refinement.line_begin.push_back(0);
+  for (const auto& line : lines) {
+    for (const auto& [lo, hi] : line) {
+      map.refinement.intervals_m.push_back(lo);
+      map.refinement.intervals_m.push_back(hi);
+    }
+    map.refinement.line_begin.push_back(static_cast<std::uint32_t>(map.refinement.intervals_m.size() / 2));
+  }
+  return map;
+}
+
+TEST(MapFile, SubLineSlotsSkipTheFourCorners) {
+  using hwall::map::MapRefinement;
+  for (std::int32_t r = 2; r <= 6; ++r) {
+    std::int32_t expected = 0;
+    for (std::int32_t a = 0; a <= r; ++a) {
+      for (std::int32_t b = 0; b <= r; ++b) {
+        const bool corner = (a == 0 || a == r) && (b == 0 || b == r);
+        EXPECT_EQ(MapRefinement::subLineSlot(a, b, r), corner ? -1 : expected) << r << " " << a << " " << b;
+        if (!corner) ++expected;
+      }
+    }
+    MapRefinement ref;
+    ref.subdivisions = r;
+    EXPECT_EQ(static_cast<std::int32_t>(ref.linesPerCell()), expected);
+  }
+}
+
+TEST(MapFile, RefinedMapRoundTripsAsVersion2AndAMapWithoutStaysVersion1) {
+  const MapData map = refinedGoldenMap();
+  const Bytes bytes = encodeMapFile(map);
+  EXPECT_EQ(bytes[8], 2);
+  const MapData back = decodeMapFile(bytes, "refined");
+  expectSameMap(back, map);
+  EXPECT_EQ(encodeMapFile(back), bytes);
+  // The base part is the golden map's; without the section the bytes are the golden file's.
+  MapData base = back;
+  base.refinement = hwall::map::MapRefinement{};
+  base.format_version = hwall::map::kMapFormatVersion;
+  EXPECT_EQ(encodeMapFile(base), golden());
+  // Every truncation and every single byte flip of a version 2 file is refused.
+  for (std::size_t n = 0; n < bytes.size(); ++n) {
+    const Bytes cut(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(n));
+    EXPECT_NE(errorCode([&] { decodeMapFile(cut, "cut"); }), Code::kWriteFailed) << n;
+    Bytes flipped = bytes;
+    flipped[n] ^= 0x10;
+    EXPECT_NE(errorCode([&] { decodeMapFile(flipped, "flip"); }), Code::kWriteFailed) << n;
+  }
+}
+
+TEST(MapFile, RefinementRules) {
+  const std::vector<DataCase> cases = {
+      {"v1_with_refinement", [](MapData& m) { m.format_version = 1; }, Code::kUnknownVersion},
+      {"v2_without", [](MapData& m) { m.refinement = hwall::map::MapRefinement{}; }, Code::kUnknownVersion},
+      {"subdivisions_1", [](MapData& m) { m.refinement.subdivisions = 1; }, Code::kBadRefinement},
+      {"subdivisions_17", [](MapData& m) { m.refinement.subdivisions = 17; }, Code::kBadRefinement},
+      {"cells_unsorted", [](MapData& m) { m.refinement.cells = {5, 1}; }, Code::kBadRefinement},
+      {"cells_repeated", [](MapData& m) { m.refinement.cells = {1, 1}; }, Code::kBadRefinement},
+      {"cell_beyond", [](MapData& m) { m.refinement.cells = {1, 6}; }, Code::kBadRefinement},
+      {"line_begin_short", [](MapData& m) { m.refinement.line_begin.pop_back(); }, Code::kBadRefinement},
+      {"line_begin_decreasing", [](MapData& m) { m.refinement.line_begin[2] = 0; }, Code::kBadRefinement},
+      {"line_begin_end", [](MapData& m) { m.refinement.line_begin.back() += 1; }, Code::kBadRefinement},
+      {"odd_intervals", [](MapData& m) { m.refinement.intervals_m.push_back(1.0); }, Code::kBadRefinement},
+      {"inverted", [](MapData& m) { m.refinement.intervals_m[0] = 0.5; }, Code::kInvertedInterval},
+      {"nan", [](MapData& m) { m.refinement.intervals_m[1] = kNaN; }, Code::kNonFinite},
+      {"touching", [](MapData& m) { m.refinement.intervals_m[3] = 0.25; }, Code::kUnsortedIntervals},
+  };
+  for (const DataCase& c : cases) {
+    MapData map = refinedGoldenMap();
+    c.mutate(map);
+    std::string message;
+    EXPECT_EQ(errorCode([&] { validateMapData(map); }, &message), c.code) << c.name << ": " << message;
+    EXPECT_EQ(errorCode([&] { encodeMapFile(map); }), c.code) << c.name;
+  }
+  // A sub-line's error names the refined cell and the sub-node.
+  MapData map = refinedGoldenMap();
+  map.refinement.intervals_m[0] = 0.5;
+  std::string message;
+  errorCode([&] { validateMapData(map); }, &message);
+  EXPECT_NE(message.find("refined cell (i, j, k) = (0, 0, 1) sub-line (a, b) = (0, 1)"), std::string::npos) << message;
+}

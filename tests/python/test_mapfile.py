@@ -340,7 +340,8 @@ def corrupt_cases() -> list[tuple[str, bytes, str]]:
 
     # Prefix rules, with a correct checksum.
     header, nb, iv = _split(GOLDEN)
-    add("version_2", assemble(header, nb, iv, version=2), "unknown_version")
+    add("version_3", assemble(header, nb, iv, version=3), "unknown_version")
+    add("version_2_without_refinement_key", assemble(header, nb, iv, version=2), "header_missing_key")
     add("version_0", assemble(header, nb, iv, version=0), "unknown_version")
     add("wrong_magic_good_crc", assemble(header, nb, iv, magic=b"HWALLMAQ"), "bad_magic")
     add("header_past_end", assemble(header, nb, iv, header_length=2**31), "size_mismatch")

@@ -47,6 +47,7 @@ const char* toString(MapFileErrorCode code) {
     case MapFileErrorCode::kBadNodeBegin: return "bad_node_begin";
     case MapFileErrorCode::kInvertedInterval: return "inverted_interval";
     case MapFileErrorCode::kUnsortedIntervals: return "unsorted_intervals";
+    case MapFileErrorCode::kBadRefinement: return "bad_refinement";
     case MapFileErrorCode::kWriteFailed: return "write_failed";
   }
   return "unknown_error_code";
@@ -378,7 +379,7 @@ struct Field {
   std::vector<Field> children;  // for kObject
 };
 
-const std::vector<Field>& headerSchema() {
+const std::vector<Field>& headerSchema(std::uint32_t version) {
   static const std::vector<Field> grid = {
       {"origin_m", Kind::kNumber, {}}, {"spacing_m", Kind::kNumber, {}}, {"count", Kind::kInteger, {}}};
   static const std::vector<Field> schema = {
@@ -399,7 +400,18 @@ const std::vector<Field>& headerSchema() {
       {"interval_count", Kind::kInteger, {}},
       {"build", Kind::kAnyObject, {}},
   };
-  return schema;
+  // Version 2: the same keys plus "refinement" (after interval_count, as in the table).
+  static const std::vector<Field> schema_refined = [] {
+    std::vector<Field> fields = schema;
+    const Field refinement = {"refinement",
+                              Kind::kObject,
+                              {{"subdivisions", Kind::kInteger, {}},
+                               {"cell_count", Kind::kInteger, {}},
+                               {"interval_count", Kind::kInteger, {}}}};
+    fields.insert(fields.end() - 1, refinement);
+    return fields;
+  }();
+  return version == kMapFormatVersionRefined ? schema_refined : schema;
 }
 
 const char* kindName(Kind kind) {
@@ -440,7 +452,7 @@ bool hasKind(const Json& value, Kind kind) {
 
 // Keys in schema order: missing, then wrong type (recursing), then unknown keys.
 void checkSchema(const Json& object, const std::vector<Field>& fields, const std::string& prefix,
-                 const Context& context) {
+                 const Context& context, std::uint32_t version) {
   for (const Field& field : fields) {
     const std::string name = prefix + field.key;
     const auto it = object.find(field.key);
@@ -461,7 +473,7 @@ void checkSchema(const Json& object, const std::vector<Field>& fields, const std
         }
       }
     }
-    if (field.kind == Kind::kObject) checkSchema(*it, field.children, name + ".", context);
+    if (field.kind == Kind::kObject) checkSchema(*it, field.children, name + ".", context, version);
   }
   for (const auto& item : object.items()) {
     const bool known = std::any_of(fields.begin(), fields.end(),
@@ -469,7 +481,8 @@ void checkSchema(const Json& object, const std::vector<Field>& fields, const std
     if (!known) {
       fail(Code::kHeaderUnknownKey, context,
            "header key \"" + prefix + item.key() +
-               "\" is not part of format version 1 (a typo, or a file from another writer); " +
+               "\" is not part of format version " + std::to_string(version) +
+               " (a typo, or a file from another writer); " +
                context.fix);
     }
   }
@@ -528,12 +541,28 @@ void checkGrid(const Grid1D& grid, const std::string& name, const Context& conte
 
 // The parts of a MapData that live in the file's header.
 void validateHeaderFields(const MapData& data, const Context& context) {
-  if (data.format_version != kMapFormatVersion) {
+  if (data.format_version != kMapFormatVersion && data.format_version != kMapFormatVersionRefined) {
     fail(Code::kUnknownVersion, context,
-         "format_version is " + std::to_string(data.format_version) + "; this code knows version " +
-             std::to_string(kMapFormatVersion) +
-             " only (set format_version to hwall::map::kMapFormatVersion; in Python "
-             "hwall_py.maps.FORMAT_VERSION)");
+         "format_version is " + std::to_string(data.format_version) + "; this code knows versions " +
+             std::to_string(kMapFormatVersion) + " and " + std::to_string(kMapFormatVersionRefined) +
+             " only (set format_version to hwall::map::kMapFormatVersion, or "
+             "kMapFormatVersionRefined for a map with refinement; in Python "
+             "hwall_py.maps.FORMAT_VERSION / FORMAT_VERSION_REFINED)");
+  }
+  const bool refined_version = data.format_version == kMapFormatVersionRefined;
+  if (refined_version == data.refinement.empty()) {
+    fail(Code::kUnknownVersion, context,
+         refined_version
+             ? std::string("format_version is 2 but the map has no refinement; a map without "
+                           "refinement is version 1 (set format_version to kMapFormatVersion)")
+             : std::string("format_version is 1 but the map has a refinement section; a refined map "
+                           "is version 2 (set format_version to kMapFormatVersionRefined)"));
+  }
+  if (refined_version && (data.refinement.subdivisions < 2 ||
+                          data.refinement.subdivisions > MapRefinement::kMaxSubdivisions)) {
+    fail(Code::kBadRefinement, context,
+         "refinement subdivisions is " + std::to_string(data.refinement.subdivisions) +
+             "; it must be 2 .. " + std::to_string(MapRefinement::kMaxSubdivisions) + "; " + context.fix);
   }
   checkName(data.robot.robot_name, "robot.name", context);
   checkName(data.robot.tool_name, "robot.tool", context);
@@ -695,9 +724,108 @@ void validateArrays(const MapData& data, const Context& context) {
   }
 }
 
+std::string describeSubLine(const MapData& data, std::size_t cell_slot, std::size_t line) {
+  const MapRefinement& ref = data.refinement;
+  const std::size_t per_cell = ref.linesPerCell();
+  const std::size_t cell = ref.cells[cell_slot];
+  const std::size_t cz = static_cast<std::size_t>(data.z_grid.count - 1);
+  const std::size_t cd = static_cast<std::size_t>(data.d_grid.count - 1);
+  const std::size_t i = cell / (cd * cz);
+  const auto j = static_cast<std::int32_t>((cell / cz) % cd);
+  const auto k = static_cast<std::int32_t>(cell % cz);
+  const std::int32_t r = ref.subdivisions;
+  std::int32_t a = 0;
+  std::int32_t b = 0;
+  for (std::int32_t q = 0; q < (r + 1) * (r + 1); ++q) {
+    if (MapRefinement::subLineSlot(q / (r + 1), q % (r + 1), r) ==
+        static_cast<std::int32_t>(line % per_cell)) {
+      a = q / (r + 1);
+      b = q % (r + 1);
+    }
+  }
+  return "refined cell (i, j, k) = (" + std::to_string(i) + ", " + std::to_string(j) + ", " +
+         std::to_string(k) + ") sub-line (a, b) = (" + std::to_string(a) + ", " + std::to_string(b) +
+         ") (d " + num(data.d_grid.node(j) + data.d_grid.spacing_m * a / r) + " m, z " +
+         num(data.z_grid.node(k) + data.z_grid.spacing_m * b / r) + " m)";
+}
+
+// The refinement section; needs validateArrays to have passed.
+void validateRefinement(const MapData& data, const Context& context) {
+  const MapRefinement& ref = data.refinement;
+  if (ref.empty()) return;
+  const std::size_t cell_count = data.cell_count();
+  for (std::size_t c = 0; c < ref.cells.size(); ++c) {
+    if (ref.cells[c] >= cell_count) {
+      fail(Code::kBadRefinement, context,
+           "refinement cell " + std::to_string(c) + " has index " + std::to_string(ref.cells[c]) +
+               ", beyond the map's " + std::to_string(cell_count) + " cells; " + context.fix);
+    }
+    if (c > 0 && !(ref.cells[c] > ref.cells[c - 1])) {
+      fail(Code::kBadRefinement, context,
+           "refinement cells are not strictly increasing at entry " + std::to_string(c) + " (" +
+               std::to_string(ref.cells[c - 1]) + " then " + std::to_string(ref.cells[c]) +
+               "); list each refined cell once, in increasing order; " + context.fix);
+    }
+  }
+  const std::size_t lines = ref.cells.size() * ref.linesPerCell();
+  if (ref.line_begin.size() != lines + 1) {
+    fail(Code::kBadRefinement, context,
+         "refinement line_begin has " + std::to_string(ref.line_begin.size()) + " entries; " +
+             std::to_string(ref.cells.size()) + " cells x " + std::to_string(ref.linesPerCell()) +
+             " sub-lines need " + std::to_string(lines + 1) + "; " + context.fix);
+  }
+  if (ref.intervals_m.size() % 2 != 0) {
+    fail(Code::kBadRefinement, context,
+         "refinement intervals_m has an odd count of numbers; it holds (lo, hi) pairs; " + context.fix);
+  }
+  const std::size_t interval_count = ref.intervals_m.size() / 2;
+  if (interval_count > std::numeric_limits<std::uint32_t>::max()) {
+    fail(Code::kBadRefinement, context,
+         "refinement holds more intervals than 32-bit indices address; " + context.fix);
+  }
+  if (ref.line_begin[0] != 0 || ref.line_begin.back() != interval_count) {
+    fail(Code::kBadRefinement, context,
+         "refinement line_begin runs " + std::to_string(ref.line_begin[0]) + " .. " +
+             std::to_string(ref.line_begin.back()) + "; it must run 0 .. the interval count " +
+             std::to_string(interval_count) + "; " + context.fix);
+  }
+  for (std::size_t n = 0; n < lines; ++n) {
+    if (ref.line_begin[n + 1] < ref.line_begin[n]) {
+      fail(Code::kBadRefinement, context,
+           "refinement line_begin decreases at entry " + std::to_string(n + 1) +
+               "; it must be non-decreasing; " + context.fix);
+    }
+  }
+  const std::size_t per_cell = ref.linesPerCell();
+  for (std::size_t n = 0; n < lines; ++n) {
+    for (std::size_t m = ref.line_begin[n]; m < ref.line_begin[n + 1]; ++m) {
+      const double lo = ref.intervals_m[2 * m];
+      const double hi = ref.intervals_m[2 * m + 1];
+      const auto which = [&] {
+        return describeSubLine(data, n / per_cell, n) + ", interval " +
+               std::to_string(m - ref.line_begin[n]) + " [" + num(lo) + ", " + num(hi) + "] m";
+      };
+      if (!std::isfinite(lo) || !std::isfinite(hi)) {
+        fail(Code::kNonFinite, context, which() + " is not finite; " + context.fix);
+      }
+      if (lo > hi) {
+        fail(Code::kInvertedInterval, context,
+             which() + " has lo > hi; an interval is stored as [lo, hi] with lo <= hi; " + context.fix);
+      }
+      if (m > ref.line_begin[n] && !(lo > ref.intervals_m[2 * m - 1])) {
+        fail(Code::kUnsortedIntervals, context,
+             which() + " does not start after the previous one ends; a line's intervals must be "
+                       "sorted and strictly separated (hwall_py.maps.merge_intervals); " +
+                 context.fix);
+      }
+    }
+  }
+}
+
 void validateImpl(const MapData& data, const Context& context) {
   validateHeaderFields(data, context);
   validateArrays(data, context);
+  validateRefinement(data, context);
 }
 
 // ---- encode / decode -----------------------------------------------------------------------
@@ -705,17 +833,43 @@ void validateImpl(const MapData& data, const Context& context) {
 struct Layout {
   std::uint64_t node_begin_offset = 0;
   std::uint64_t intervals_offset = 0;
+  // Version 2 only (else all equal to the end of the intervals): the refined cells, the
+  // sub-lines' CSR offsets, padding, the sub-lines' intervals.
+  std::uint64_t refined_cells_offset = 0;
+  std::uint64_t line_begin_offset = 0;
+  std::uint64_t refined_intervals_offset = 0;
   std::uint64_t file_length = 0;
   bool fits = false;  // false if a size overflowed 64 bits
 };
 
-Layout layoutFor(std::uint64_t header_length, std::uint64_t node_count, std::uint64_t interval_count) {
+// Refinement counts of a version 2 file: cells, sub-lines (cells x lines per cell), intervals.
+struct RefinementCounts {
+  bool present = false;
+  std::uint64_t cells = 0;
+  std::uint64_t lines = 0;
+  std::uint64_t intervals = 0;
+};
+
+Layout layoutFor(std::uint64_t header_length, std::uint64_t node_count, std::uint64_t interval_count,
+                 const RefinementCounts& refinement = {}) {
   Layout layout;
   constexpr std::uint64_t kLimit = std::uint64_t{1} << 60;  // far beyond any real map
   if (header_length > kLimit || node_count > kLimit / 8 || interval_count > kLimit / 32) return layout;
+  if (refinement.cells > kLimit / 8 || refinement.lines > kLimit / 8 || refinement.intervals > kLimit / 32) {
+    return layout;
+  }
   layout.node_begin_offset = align8(kPrefixBytes + header_length);
   layout.intervals_offset = align8(layout.node_begin_offset + 4 * (node_count + 1));
-  layout.file_length = layout.intervals_offset + 16 * interval_count + kTrailerBytes;
+  const std::uint64_t intervals_end = layout.intervals_offset + 16 * interval_count;
+  if (refinement.present) {
+    layout.refined_cells_offset = intervals_end;  // 8-aligned
+    layout.line_begin_offset = intervals_end + 4 * refinement.cells;
+    layout.refined_intervals_offset = align8(layout.line_begin_offset + 4 * (refinement.lines + 1));
+    layout.file_length = layout.refined_intervals_offset + 16 * refinement.intervals + kTrailerBytes;
+  } else {
+    layout.refined_cells_offset = layout.line_begin_offset = layout.refined_intervals_offset = intervals_end;
+    layout.file_length = intervals_end + kTrailerBytes;
+  }
   layout.fits = true;
   return layout;
 }
@@ -743,16 +897,26 @@ std::vector<std::uint8_t> encodeImpl(const MapData& data, const Context& context
   header["node_count"] = node_count;
   header["interval_count"] = interval_count;
   header["build"] = parseJsonStrict(data.build_settings_json, context, "build_settings_json", context.fix);
+  RefinementCounts refinement;
+  if (data.format_version == kMapFormatVersionRefined) {
+    refinement.present = true;
+    refinement.cells = data.refinement.cells.size();
+    refinement.lines = data.refinement.line_begin.size() - 1;
+    refinement.intervals = data.refinement.intervals_m.size() / 2;
+    header["refinement"] = {{"subdivisions", data.refinement.subdivisions},
+                            {"cell_count", refinement.cells},
+                            {"interval_count", refinement.intervals}};
+  }
   const std::string text = canonicalJson(header);
 
-  const Layout layout = layoutFor(text.size(), node_count, interval_count);
+  const Layout layout = layoutFor(text.size(), node_count, interval_count, refinement);
   if (!layout.fits || text.size() > std::numeric_limits<std::uint32_t>::max()) {
     fail(Code::kCountMismatch, context, "the map is too large for the format; " + context.fix);
   }
   std::vector<std::uint8_t> out;
   out.reserve(static_cast<std::size_t>(layout.file_length));
   for (const char c : kMagic) out.push_back(static_cast<std::uint8_t>(c));
-  putU32(out, kMapFormatVersion);
+  putU32(out, data.format_version);
   putU32(out, static_cast<std::uint32_t>(text.size()));
   putU64(out, layout.file_length);
   out.insert(out.end(), text.begin(), text.end());
@@ -760,6 +924,12 @@ std::vector<std::uint8_t> encodeImpl(const MapData& data, const Context& context
   for (const std::uint32_t begin : data.node_begin) putU32(out, begin);
   out.resize(static_cast<std::size_t>(layout.intervals_offset), 0);
   for (const double value : data.intervals_m) putF64(out, value);
+  if (refinement.present) {
+    for (const std::uint32_t cell : data.refinement.cells) putU32(out, cell);
+    for (const std::uint32_t begin : data.refinement.line_begin) putU32(out, begin);
+    out.resize(static_cast<std::size_t>(layout.refined_intervals_offset), 0);
+    for (const double value : data.refinement.intervals_m) putF64(out, value);
+  }
   putU32(out, crc32Of(out.data(), out.size()));
   return out;
 }
@@ -787,11 +957,11 @@ MapData decodeImpl(const std::uint8_t* bytes, std::size_t size, const Context& c
                          std::to_string(kPrefixBytes) + "-byte prefix; copy it again or rebuild the map");
   }
   const std::uint32_t version = getU32(bytes + 8);
-  if (version != kMapFormatVersion) {
+  if (version != kMapFormatVersion && version != kMapFormatVersionRefined) {
     fail(Code::kUnknownVersion, context,
-         "format version " + std::to_string(version) + " is not known to this reader (it reads version " +
-             std::to_string(kMapFormatVersion) + "); " +
-             (version > kMapFormatVersion
+         "format version " + std::to_string(version) + " is not known to this reader (it reads versions " +
+             std::to_string(kMapFormatVersion) + " and " + std::to_string(kMapFormatVersionRefined) + "); " +
+             (version > kMapFormatVersionRefined
                   ? "the map was written by a newer hwall: update hwall or rebuild the map with this one"
                   : "version 0 does not exist: the file is corrupt; copy it again or rebuild the map"));
   }
@@ -836,7 +1006,7 @@ MapData decodeImpl(const std::uint8_t* bytes, std::size_t size, const Context& c
     fail(Code::kHeaderWrongType, context,
          std::string("the header must be a JSON object, not ") + jsonTypeName(header) + "; " + kRebuildFix);
   }
-  checkSchema(header, headerSchema(), "", context);
+  checkSchema(header, headerSchema(version), "", context, version);
   std::string where;
   if (findNonFinite(header, where, "header")) {
     fail(Code::kNonFinite, context, where + " is not a finite number; " + std::string(kRebuildFix));
@@ -872,6 +1042,31 @@ MapData decodeImpl(const std::uint8_t* bytes, std::size_t size, const Context& c
   data.lookup_margin_m = header["margins"]["lookup_margin_m"].get<double>();
   data.joint_limit_margin_rad = header["margins"]["joint_limit_margin_rad"].get<double>();
   data.build_settings_json = canonicalJson(header["build"]);
+  RefinementCounts refinement;
+  if (version == kMapFormatVersionRefined) {
+    const Json& ref = header["refinement"];
+    const Json& subdivisions = ref["subdivisions"];
+    if (!subdivisions.is_number_unsigned() || subdivisions.get<std::uint64_t>() < 2 ||
+        subdivisions.get<std::uint64_t>() > static_cast<std::uint64_t>(MapRefinement::kMaxSubdivisions)) {
+      fail(Code::kBadRefinement, context,
+           "header refinement.subdivisions " + subdivisions.dump() + " is not in 2 .. " +
+               std::to_string(MapRefinement::kMaxSubdivisions) + "; " + kRebuildFix);
+    }
+    data.refinement.subdivisions = static_cast<std::int32_t>(subdivisions.get<std::uint64_t>());
+    const Json& cells = ref["cell_count"];
+    const Json& intervals = ref["interval_count"];
+    if (!cells.is_number_unsigned() || cells.get<std::uint64_t>() > std::numeric_limits<std::uint32_t>::max() ||
+        !intervals.is_number_unsigned() ||
+        intervals.get<std::uint64_t>() > std::numeric_limits<std::uint32_t>::max()) {
+      fail(Code::kBadRefinement, context,
+           "header refinement.cell_count " + cells.dump() + " or interval_count " + intervals.dump() +
+               " is not in 0 .. 2^32 - 1; " + kRebuildFix);
+    }
+    refinement.present = true;
+    refinement.cells = cells.get<std::uint64_t>();
+    refinement.lines = refinement.cells * data.refinement.linesPerCell();
+    refinement.intervals = intervals.get<std::uint64_t>();
+  }
   validateHeaderFields(data, context);
 
   // 4. Counts and layout.
@@ -896,17 +1091,23 @@ MapData decodeImpl(const std::uint8_t* bytes, std::size_t size, const Context& c
              " is not in 0 .. 2^32 - 1 (node_begin holds 32-bit indices); " + kRebuildFix);
   }
   const std::uint64_t interval_count = header_intervals.get<std::uint64_t>();
-  const Layout layout = layoutFor(header_length, node_count, interval_count);
+  const Layout layout = layoutFor(header_length, node_count, interval_count, refinement);
   if (!layout.fits || layout.file_length != size) {
     fail(Code::kSizeMismatch, context,
          "the file has " + std::to_string(size) + " bytes but its header (" + std::to_string(node_count) +
-             " nodes, " + std::to_string(interval_count) + " intervals) implies " +
+             " nodes, " + std::to_string(interval_count) + " intervals" +
+             (refinement.present ? ", " + std::to_string(refinement.cells) + " refined cells with " +
+                                       std::to_string(refinement.intervals) + " intervals"
+                                 : std::string()) +
+             ") implies " +
              (layout.fits ? std::to_string(layout.file_length) : std::string("more than 2^60")) + "; " +
              kRebuildFix);
   }
   const std::pair<std::uint64_t, std::uint64_t> paddings[] = {
       {kPrefixBytes + header_length, layout.node_begin_offset},
-      {layout.node_begin_offset + 4 * (node_count + 1), layout.intervals_offset}};
+      {layout.node_begin_offset + 4 * (node_count + 1), layout.intervals_offset},
+      {layout.line_begin_offset + 4 * (refinement.lines + 1) * (refinement.present ? 1 : 0),
+       layout.refined_intervals_offset}};
   for (const auto& [begin, end] : paddings) {
     for (std::uint64_t q = begin; q < end; ++q) {
       if (bytes[q] != 0) {
@@ -927,6 +1128,22 @@ MapData decodeImpl(const std::uint8_t* bytes, std::size_t size, const Context& c
     data.intervals_m[m] = getF64(bytes + layout.intervals_offset + 8 * m);
   }
   validateArrays(data, context);
+  if (refinement.present) {
+    MapRefinement& ref = data.refinement;
+    ref.cells.resize(static_cast<std::size_t>(refinement.cells));
+    for (std::size_t c = 0; c < ref.cells.size(); ++c) {
+      ref.cells[c] = getU32(bytes + layout.refined_cells_offset + 4 * c);
+    }
+    ref.line_begin.resize(static_cast<std::size_t>(refinement.lines + 1));
+    for (std::size_t n = 0; n < ref.line_begin.size(); ++n) {
+      ref.line_begin[n] = getU32(bytes + layout.line_begin_offset + 4 * n);
+    }
+    ref.intervals_m.resize(static_cast<std::size_t>(2 * refinement.intervals));
+    for (std::size_t m = 0; m < ref.intervals_m.size(); ++m) {
+      ref.intervals_m[m] = getF64(bytes + layout.refined_intervals_offset + 8 * m);
+    }
+    validateRefinement(data, context);
+  }
   return data;
 }
 

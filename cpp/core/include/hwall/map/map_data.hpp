@@ -35,6 +35,40 @@ struct RobotIdentity {
   std::string panel_frame;  // frame whose origin the intervals locate, e.g. "panel"
 };
 
+// Optional finer lines inside some cells (format version 2, docs/map_format.md
+// "Refinement"). Cell (i, j, k), j < d_grid.count - 1, k < z_grid.count - 1, has index
+// MapData::cell_index(i, j, k). A refined cell is cut into r x r sub-cells, r = subdivisions;
+// its sub-node (a, b), a, b = 0 .. r, is the line d = d_grid.node(j) + a h_d / r,
+// z = z_grid.node(k) + b h_z / r. The four corners (a, b in {0, r}) are the map's own nodes
+// and are not stored again; the other (r + 1)^2 - 4 sub-lines are, in order of
+// a (r + 1) + b with the corners skipped (subLineSlot). Their intervals follow the same
+// rules as a node's (sorted, strictly separated, in CSR form).
+struct MapRefinement {
+  std::int32_t subdivisions = 0;           // r, 2 .. kMaxSubdivisions; 0: no refinement
+  std::vector<std::uint32_t> cells;        // refined cells' indices, strictly increasing
+  std::vector<std::uint32_t> line_begin;   // size cells.size() * linesPerCell() + 1 (or empty)
+  std::vector<double> intervals_m;         // pairs, size 2 * line_begin.back()
+
+  static constexpr std::int32_t kMaxSubdivisions = 16;
+
+  bool empty() const {
+    return subdivisions == 0 && cells.empty() && line_begin.empty() && intervals_m.empty();
+  }
+  std::size_t linesPerCell() const {
+    const auto n = static_cast<std::size_t>(subdivisions + 1);
+    return subdivisions >= 1 ? n * n - 4 : 0;
+  }
+  // Slot of sub-node (a, b) among a refined cell's stored lines, -1 for a corner.
+  static std::int32_t subLineSlot(std::int32_t a, std::int32_t b, std::int32_t r) {
+    const bool a_edge = a == 0 || a == r;
+    const bool b_edge = b == 0 || b == r;
+    if (a_edge && b_edge) return -1;
+    const std::int32_t q = a * (r + 1) + b;
+    // corners before q: (0, 0) always, (0, r) when q > r, (r, 0) when q > r (r + 1)
+    return q - 1 - (q > r ? 1 : 0) - (q > r * (r + 1) ? 1 : 0);
+  }
+};
+
 struct MapData {
   std::uint32_t format_version = 0;
   RobotIdentity robot;
@@ -51,6 +85,8 @@ struct MapData {
   std::vector<std::uint32_t> node_begin;  // size node_count() + 1, node_begin[0] == 0
   std::vector<double> intervals_m;        // size 2 * node_begin.back()
 
+  MapRefinement refinement;  // empty in format version 1
+
   std::size_t orientation_count() const { return yaw_samples_rad.size(); }
   std::size_t node_count() const {
     return orientation_count() * static_cast<std::size_t>(d_grid.count) *
@@ -59,6 +95,16 @@ struct MapData {
   std::size_t node_index(std::size_t i, std::int32_t j, std::int32_t k) const {
     return (i * static_cast<std::size_t>(d_grid.count) + static_cast<std::size_t>(j)) *
                static_cast<std::size_t>(z_grid.count) +
+           static_cast<std::size_t>(k);
+  }
+  // Cells (the squares between four nodes) per orientation: (d count - 1) x (z count - 1).
+  std::size_t cell_count() const {
+    return orientation_count() * static_cast<std::size_t>(d_grid.count - 1) *
+           static_cast<std::size_t>(z_grid.count - 1);
+  }
+  std::size_t cell_index(std::size_t i, std::int32_t j, std::int32_t k) const {
+    return (i * static_cast<std::size_t>(d_grid.count - 1) + static_cast<std::size_t>(j)) *
+               static_cast<std::size_t>(z_grid.count - 1) +
            static_cast<std::size_t>(k);
   }
 };

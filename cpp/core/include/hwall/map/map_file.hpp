@@ -20,8 +20,12 @@
 
 namespace hwall::map {
 
-// The only format version this code reads and writes.
+// The format versions this code reads and writes: 1, the base format, and 2, the base
+// format plus a refinement section (MapData::refinement, docs/map_format.md "Refinement").
+// A MapData without refinement is version 1 (so every map written before stays
+// byte-identical), one with refinement version 2.
 inline constexpr std::uint32_t kMapFormatVersion = 1;
+inline constexpr std::uint32_t kMapFormatVersionRefined = 2;
 
 // Why a map file or a MapData was refused. toString() gives the stable snake_case name,
 // the string Python's hwall_py.maps.MapFileError carries as .code. The values are
@@ -48,6 +52,7 @@ enum class MapFileErrorCode {
   kBadNodeBegin,       // "bad_node_begin": node_begin not 0-based, non-decreasing, ending at M
   kInvertedInterval,   // "inverted_interval": an interval with lo > hi
   kUnsortedIntervals,  // "unsorted_intervals": a node's intervals unsorted, overlapping or touching
+  kBadRefinement,      // "bad_refinement": refinement section inconsistent (cells, sub-line CSR)
   kWriteFailed,        // "write_failed": the writer could not create, write or rename the file
 };
 
