@@ -1087,3 +1087,55 @@ TEST(ReachabilityLookup, RuleNames) {
 
 }  // namespace
 
+
+// ---- refinement (format version 2) ---------------------------------------------------------
+
+// A rim between two z nodes: the interval exists for z <= 0.23 only. The base cell k = 2
+// (z 0.2 .. 0.3) has it at two corners and claims nothing; refined 5 x 5 (sub-nodes every
+// 20 mm), its sub-cells up to z 0.22 claim it, from the sub-lines.
+TEST(ReachabilityLookup, RefinedCellAnswersFromItsSubLines) {
+  const Grid1D g = grid(0.0, 0.1, 5);
+  const auto truth = [](double z) {
+    return z <= 0.23 ? std::vector<Interval>{{-0.2, 0.2}} : std::vector<Interval>{};
+  };
+  MapData map = buildMap({0.0}, g, g, [&](std::size_t, std::int32_t, std::int32_t k) { return truth(g.node(k)); });
+  const ReachabilityLookup base(map);
+  EXPECT_FALSE(reachableAt(base, 0.15, 0.0, 0.21));
+
+  const std::int32_t r = 5;
+  map.format_version = hwall::map::kMapFormatVersionRefined;
+  map.refinement.subdivisions = r;
+  map.refinement.line_begin.push_back(0);
+  for (std::int32_t j = 0; j < 4; ++j) {
+    map.refinement.cells.push_back(static_cast<std::uint32_t>(map.cell_index(0, j, 2)));
+    std::vector<std::vector<Interval>> lines(map.refinement.linesPerCell());
+    for (std::int32_t a = 0; a <= r; ++a) {
+      for (std::int32_t b = 0; b <= r; ++b) {
+        const std::int32_t slot = hwall::map::MapRefinement::subLineSlot(a, b, r);
+        if (slot >= 0) lines[static_cast<std::size_t>(slot)] = truth(g.node(2) + 0.1 * b / r);
+      }
+    }
+    for (const auto& line : lines) {
+      for (const auto& [lo, hi] : line) {
+        map.refinement.intervals_m.push_back(lo);
+        map.refinement.intervals_m.push_back(hi);
+      }
+      map.refinement.line_begin.push_back(static_cast<std::uint32_t>(map.refinement.intervals_m.size() / 2));
+    }
+  }
+  for (const LookupRule rule : {LookupRule::kInterpolated, LookupRule::kFourCorner}) {
+    const ReachabilityLookup refined(map, rule);
+    EXPECT_TRUE(reachableAt(refined, 0.15, 0.0, 0.21)) << toString(rule);
+    EXPECT_TRUE(reachableAt(refined, 0.37, 0.19, 0.219)) << toString(rule);
+    EXPECT_FALSE(reachableAt(refined, 0.15, 0.0, 0.221)) << toString(rule);  // sub-cell 0.22 .. 0.24
+    EXPECT_FALSE(reachableAt(refined, 0.15, 0.0, 0.25)) << toString(rule);
+    EXPECT_FALSE(reachableAt(refined, 0.15, 0.21, 0.21)) << toString(rule);
+    EXPECT_TRUE(reachableAt(refined, 0.15, 0.0, 0.15)) << toString(rule);  // an unrefined cell
+    // The sub-cells' pieces follow the base cells in the table.
+    EXPECT_EQ(refined.cellBegin().size(), 4u * 4u + 4u * r * r + 1u);
+    const std::size_t sub = refined.refinedSubCellIndex(1, 2, 0);
+    EXPECT_GT(refined.cellBegin()[sub + 1], refined.cellBegin()[sub]);
+    const std::size_t empty_sub = refined.refinedSubCellIndex(1, 2, 2);
+    EXPECT_EQ(refined.cellBegin()[empty_sub + 1], refined.cellBegin()[empty_sub]);
+  }
+}

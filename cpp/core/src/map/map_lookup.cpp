@@ -167,6 +167,59 @@ ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
       }
     }
   }
+  // Refined cells (format version 2): each becomes an r x r patch of sub-cells whose nodes
+  // are the cell's corners and its stored sub-lines; the same rule answers in each sub-cell,
+  // from the patch's nodes only (its stencil does not reach beyond the patch). The sub-cells
+  // follow the base cells in the cell table.
+  refined_slot_.assign(cell_count, -1);
+  base_cell_count_ = cell_count;
+  const MapRefinement& refinement = map_.refinement;
+  refine_r_ = refinement.subdivisions;
+  if (!refinement.cells.empty() && dg.count >= 2 && zg.count >= 2) {
+    const std::int32_t r = refinement.subdivisions;
+    const std::size_t per_cell = refinement.linesPerCell();
+    MapData patch;
+    patch.yaw_samples_rad = {0.0};
+    patch.d_grid = Grid1D{0.0, dg.spacing_m / r, r + 1};
+    patch.z_grid = Grid1D{0.0, zg.spacing_m / r, r + 1};
+    for (std::size_t c = 0; c < refinement.cells.size(); ++c) {
+      const std::size_t cell = refinement.cells[c];
+      refined_slot_[cell] = static_cast<std::int32_t>(c);
+      const std::size_t i = cell / (static_cast<std::size_t>(cells_d_) * cells_z_);
+      const auto j = static_cast<std::int32_t>((cell / cells_z_) % cells_d_);
+      const auto k = static_cast<std::int32_t>(cell % cells_z_);
+      patch.node_begin.assign(1, 0);
+      patch.intervals_m.clear();
+      for (std::int32_t a = 0; a <= r; ++a) {
+        for (std::int32_t b = 0; b <= r; ++b) {
+          const std::int32_t slot = MapRefinement::subLineSlot(a, b, r);
+          const double* begin;
+          const double* end;
+          if (slot < 0) {
+            const std::size_t node = map_.node_index(i, j + (a == r ? 1 : 0), k + (b == r ? 1 : 0));
+            begin = map_.intervals_m.data() + 2 * map_.node_begin[node];
+            end = map_.intervals_m.data() + 2 * map_.node_begin[node + 1];
+          } else {
+            const std::size_t line = c * per_cell + static_cast<std::size_t>(slot);
+            begin = refinement.intervals_m.data() + 2 * refinement.line_begin[line];
+            end = refinement.intervals_m.data() + 2 * refinement.line_begin[line + 1];
+          }
+          patch.intervals_m.insert(patch.intervals_m.end(), begin, end);
+          patch.node_begin.push_back(static_cast<std::uint32_t>(patch.intervals_m.size() / 2));
+        }
+      }
+      for (std::int32_t a = 0; a < r; ++a) {
+        for (std::int32_t b = 0; b < r; ++b) {
+          detail::appendCellPieces(patch, 0, a, a + 1, b, b + 1, rule_, cell_pieces_);
+          if (cell_pieces_.size() > std::numeric_limits<std::uint32_t>::max()) {
+            throw std::length_error("ReachabilityLookup: more than 2^32 cell pieces");
+          }
+          cell_begin_.push_back(static_cast<std::uint32_t>(cell_pieces_.size()));
+        }
+      }
+    }
+  }
+  const std::size_t table_cells = cell_begin_.size() - 1;
   cell_intervals_m_.reserve(2 * cell_pieces_.size());
   cell_pieces_flat_m_.reserve(kSlotDoubles * cell_pieces_.size());
   for (const CellPiece& piece : cell_pieces_) {
@@ -176,7 +229,7 @@ ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
   }
 
   std::uint32_t most_pieces = 0;
-  for (std::size_t c = 0; c < cell_count; ++c) {
+  for (std::size_t c = 0; c < table_cells; ++c) {
     most_pieces = std::max(most_pieces, cell_begin_[c + 1] - cell_begin_[c]);
   }
   padded_slots_ = most_pieces <= static_cast<std::uint32_t>(kMaxPaddedSlots)
@@ -185,8 +238,8 @@ ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
   cell_slots_m_.clear();
   if (padded_slots_ > 0) {
     const std::size_t slots = static_cast<std::size_t>(padded_slots_);
-    cell_slots_m_.reserve(kSlotDoubles * slots * cell_count);
-    for (std::size_t c = 0; c < cell_count; ++c) {
+    cell_slots_m_.reserve(kSlotDoubles * slots * table_cells);
+    for (std::size_t c = 0; c < table_cells; ++c) {
       const std::uint32_t begin = cell_begin_[c];
       const std::uint32_t count = cell_begin_[c + 1] - begin;
       for (std::size_t m = 0; m < slots; ++m) {
@@ -353,10 +406,26 @@ HWALL_LOOKUP_INLINE LookupResult ReachabilityLookup::lookupImpl(double wall_yaw_
   std::int32_t k = static_cast<std::int32_t>(z_cells);
   j = j < cells_d_ ? j : cells_d_ - 1;
   k = k < cells_z_ ? k : cells_z_ - 1;
-  const std::size_t cell = cellIndex(i, j, k);
+  std::size_t cell = cellIndex(i, j, k);
   // Cell coordinates in [0, 1] (clamped against rounding at the cell's far edge).
-  const double u = std::min(std::max(d_cells - static_cast<double>(j), 0.0), 1.0);
-  const double v = std::min(std::max(z_cells - static_cast<double>(k), 0.0), 1.0);
+  double u = std::min(std::max(d_cells - static_cast<double>(j), 0.0), 1.0);
+  double v = std::min(std::max(z_cells - static_cast<double>(k), 0.0), 1.0);
+  const std::int32_t refined = refined_slot_[cell];
+  if (refined >= 0) {
+    // A refined cell: the sub-cell (a, b) of its r x r patch, with its own coordinates.
+    const std::int32_t r = refine_r_;
+    const double ur = u * r;
+    const double vr = v * r;
+    std::int32_t a = static_cast<std::int32_t>(ur);
+    std::int32_t b = static_cast<std::int32_t>(vr);
+    a = a < r ? a : r - 1;
+    b = b < r ? b : r - 1;
+    u = std::min(std::max(ur - static_cast<double>(a), 0.0), 1.0);
+    v = std::min(std::max(vr - static_cast<double>(b), 0.0), 1.0);
+    cell = base_cell_count_ + (static_cast<std::size_t>(refined) * static_cast<std::size_t>(r) +
+                               static_cast<std::size_t>(a)) * static_cast<std::size_t>(r) +
+           static_cast<std::size_t>(b);
+  }
 
   // For one piece [lo, hi] at (u, v), shrunk by the margin, min(s - lo, hi - s) is the
   // signed distance of step 6: >= 0 inside (to the nearer end), minus the distance to the

@@ -64,6 +64,10 @@
 //    kStepSecondDifferenceFraction x the spacing, or only one exists and bends inward by
 //    more (a step, e.g. where a collision cut begins between nodes). A component missing
 //    at some corner claims nothing.
+//    Refined cells (MapData::refinement, format version 2): the cell is cut into r x r
+//    sub-cells whose nodes are the corners and the stored sub-lines, and the same rule
+//    answers in the sub-cell holding the query, at its own coordinates, from the patch's
+//    nodes (the stencil of step 5 stays inside the patch).
 //    What this guarantees (the argument: docs/map_format.md, "The lookup between nodes"):
 //    an interpolated end is safe when its curvature inside the cell is at most
 //    kCurvatureSafetyFactor times its stencil estimate and holes between nodes are no wider
@@ -223,6 +227,14 @@ class ReachabilityLookup {
   const std::vector<std::uint32_t>& cellBegin() const noexcept { return cell_begin_; }
   const std::vector<double>& cellIntervals() const noexcept { return cell_intervals_m_; }
   const std::vector<CellPiece>& cellPieces() const noexcept { return cell_pieces_; }
+  // With a refinement (MapData::refinement), cellBegin() continues after the base cells with
+  // the refined cells' sub-cells: refined cell c (its position in refinement.cells) has
+  // sub-cell (a, b) at refinedSubCellIndex(c, a, b); the base cell's own entry is then unused.
+  std::size_t refinedSubCellIndex(std::size_t c, std::int32_t a, std::int32_t b) const noexcept {
+    return base_cell_count_ + (c * static_cast<std::size_t>(refine_r_) + static_cast<std::size_t>(a)) *
+                                  static_cast<std::size_t>(refine_r_) +
+           static_cast<std::size_t>(b);
+  }
   // Pieces per cell in the padded hot-path table (every cell padded to the map's largest
   // piece count, at most kMaxPaddedSlots); 0 when some cell has more and the lookups read
   // the CSR arrays above instead.
@@ -260,6 +272,12 @@ class ReachabilityLookup {
   static constexpr std::size_t kSlotDoubles = 10;
   std::int32_t padded_slots_ = 0;
   std::vector<double> cell_slots_m_;
+  // Refinement (format version 2): per base cell, its index among the map's refined cells
+  // (-1: not refined); refined cell c's sub-cell (a, b) is table cell
+  // base_cell_count_ + (c r + a) r + b.
+  std::vector<std::int32_t> refined_slot_;
+  std::int32_t refine_r_ = 0;
+  std::size_t base_cell_count_ = 0;
 };
 
 }  // namespace hwall::map
