@@ -3,6 +3,7 @@
     hwall map info MAP                      what a map file holds
     hwall map query MAP --yaw-deg Y X Y Z   one lookup, printed
     hwall map build -o MAP [options]        build a map from the URDF (docs/map_builder.md)
+    hwall map refine MAP -o OUT             finer lines where the boundary bends (docs/map_builder.md)
     hwall map check MAP                     verify a map with independent IK (docs/map_check.md)
     hwall map compare MAP                   against the H-Wall authors' maps
     hwall map plot MAP [MAP ...] --out-dir DIR   PNG figures (docs/map_plots.md)
@@ -142,6 +143,11 @@ def build_parser() -> argparse.ArgumentParser:
     build = map_commands.add_parser("build", help="build a reachability map (CasADi + IPOPT)")
     build_cli.add_arguments(build)
     build.set_defaults(run=build_cli.run)
+    from hwall_py.mapbuild import refine as refine_cli
+
+    refine = map_commands.add_parser("refine", help="add finer lines where the lookup between nodes loses workspace")
+    refine_cli.add_arguments(refine)
+    refine.set_defaults(run=refine_cli.run)
     check = map_commands.add_parser("check", help="verify a map with independent IK (exit 1 if a target is missed)")
     check_cli.add_check_arguments(check)
     check.set_defaults(run=check_cli.run_check)
