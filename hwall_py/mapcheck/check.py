@@ -351,6 +351,11 @@ class OrientationReport:
     claimed_reached_map_four_corner: int = 0  # the same through the four-corner rule (the baseline)
     claimed_four_corner: int = 0
     claimed_reached_four_corner: int = 0
+    # A refined map (format version 2): the same points through the map without its refinement
+    # section (the before of `hwall map refine`, on the same points); -1 if not refined.
+    claimed_unrefined: int = -1
+    claimed_reached_unrefined: int = -1
+    claimed_reached_map_unrefined: int = -1
     claims_checked: int = 0  # claimed points checked for a collision-free configuration
     claims_free: int = 0
     blocked: list = dataclasses.field(default_factory=list)  # every blocked claim: where, and what touched
@@ -393,6 +398,11 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
     pts = node_line_points(yaw, d, s, z)
     claimed = lookup.reachable(yaw, pts)
     claimed_four = four_corner.reachable(yaw, pts)
+    claimed_base = None
+    if contents.refinement is not None:
+        base = dataclasses.replace(contents)
+        base.set_refinement(0, {})
+        claimed_base = ReachabilityMap.from_contents(base, margin_m=settings.lookup_margin_m).reachable(yaw, pts)
     # precision against IK on the joint limits; recall_lookup against the map's own notion
     # (collision-free at its margin, if it was built so)
     kinematic = getattr(oracle, "query_kinematic", oracle.query)
@@ -487,7 +497,11 @@ def check_orientation(contents: MapContents, i: int, oracle, settings: CheckSett
         seconds=time.perf_counter() - start, claims_checked=claims_checked, claims_free=claims_free, blocked=blocked,
         claimed_reached_map=int((claimed & reached_map).sum()),
         claimed_reached_map_four_corner=int((claimed_four & reached_map).sum()),
-        claimed_four_corner=int(claimed_four.sum()), claimed_reached_four_corner=int((claimed_four & reached).sum()))
+        claimed_four_corner=int(claimed_four.sum()), claimed_reached_four_corner=int((claimed_four & reached).sum()),
+        **({} if claimed_base is None else {
+            "claimed_unrefined": int(claimed_base.sum()),
+            "claimed_reached_unrefined": int((claimed_base & reached).sum()),
+            "claimed_reached_map_unrefined": int((claimed_base & reached_map).sum())}))
 
 
 def _spike_record(contents, i, c, oracle_s, error, status) -> dict:
@@ -533,7 +547,16 @@ class CheckReport:
         errors = np.array([e for r in o for e in r.boundary_errors_m], dtype=np.float64)
         queries = sum(r.oracle_queries for r in o)
         seconds = sum(r.oracle_seconds for r in o)
+        refined = {}
+        if o and all(r.claimed_unrefined >= 0 for r in o):
+            base = sum(r.claimed_unrefined for r in o)
+            refined = {
+                "map_recall_lookup_unrefined": (sum(r.claimed_reached_map_unrefined for r in o) / reached
+                                                if reached else math.nan),
+                "map_precision_unrefined": sum(r.claimed_reached_unrefined for r in o) / base if base else math.nan,
+            }
         return {
+            **refined,
             "map_precision": claimed_reached / claimed if claimed else math.nan,
             "map_recall": node_hit / node_reached if node_reached else math.nan,
             "map_recall_lookup": claimed_reached_map / reached if reached else math.nan,
@@ -621,6 +644,9 @@ class CheckReport:
             f"{_num(f['map_boundary_p50_mm']):>8} {_num(f['map_boundary_p99_mm']):>8} {f['spikes']:6d}")
         lines.append(f"four-corner lookup on the same points (the baseline): recall {_pc(f['map_recall_lookup_four_corner'])}, "
                      f"precision {_pc(f['map_precision_four_corner'])}")
+        if "map_recall_lookup_unrefined" in f:
+            lines.append(f"the map without its refinement section, same points: recall {_pc(f['map_recall_lookup_unrefined'])}, "
+                         f"precision {_pc(f['map_precision_unrefined'])}")
         lines.append("(claimed/refuted: lookup points the map claims / the oracle refutes; reached/missed: node-line points "
                      "the oracle reaches / the map does not store; recall_lk: through the interpolated lookup; boundary "
                      "errors in mm)")
