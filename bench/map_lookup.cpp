@@ -17,7 +17,10 @@
 // Prints (ns per query: the minimum over repeats of the mean over all queries):
 //   lookup_single_ns (interpolated), lookup_single_four_corner_ns, lookup_single_naive_ns,
 //   lookup_batch_reachable_ns (interpolated), speedup_vs_naive, and on the shipped map
-//   lookup_single_shipped_ns, lookup_single_shipped_four_corner_ns
+//   lookup_single_shipped_ns, lookup_single_shipped_four_corner_ns; lookup_single_refined_ns on
+//   the two-ball map refined 5 x 5 where its topology changes (format version 2); with a map
+//   file as argument (hwall map refine's output), lookup_single_refined_map_ns beside
+//   lookup_single_refined_map_base_ns (the same map without its refinement section)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -47,6 +50,76 @@ struct Ball {
 
 std::vector<Ball> benchBalls() { return {{{0.1, 0.0, 0.34}, 0.8}, {{0.6, 0.9, 0.3}, 0.35}}; }
 
+// The union of the balls' chords on line (d, z) of the plane with normal n, horizontal t.
+std::vector<std::pair<double, double>> ballSlices(const std::vector<Ball>& balls, const Eigen::Vector3d& n,
+                                                  const Eigen::Vector3d& t, double d_m, double z_m) {
+  std::vector<std::pair<double, double>> slices;
+  for (const Ball& ball : balls) {
+    const double dd = d_m - n.dot(ball.center_m);
+    const double dz = z_m - ball.center_m.z();
+    const double h2 = ball.radius_m * ball.radius_m - dd * dd - dz * dz;
+    if (h2 >= 0.0) {
+      const double sc = t.dot(ball.center_m), h = std::sqrt(h2);
+      slices.emplace_back(sc - h, sc + h);
+    }
+  }
+  std::sort(slices.begin(), slices.end());
+  std::vector<std::pair<double, double>> merged;
+  for (const auto& slice : slices) {
+    if (!merged.empty() && slice.first <= merged.back().second) {
+      merged.back().second = std::max(merged.back().second, slice.second);
+    } else {
+      merged.push_back(slice);
+    }
+  }
+  return merged;
+}
+
+MapData benchMap(const std::vector<Ball>& balls);
+
+// The bench map with a refinement section (format version 2): every cell whose corners hold
+// different numbers of intervals (the rim, the two balls meeting) cut r x r, exact sub-lines.
+MapData refinedBenchMap(const std::vector<Ball>& balls, std::int32_t r) {
+  MapData map = benchMap(balls);
+  map.format_version = hwall::map::kMapFormatVersionRefined;
+  map.refinement.subdivisions = r;
+  map.refinement.line_begin.push_back(0);
+  const auto count = [&](std::size_t i, std::int32_t j, std::int32_t k) {
+    const std::size_t node = map.node_index(i, j, k);
+    return map.node_begin[node + 1] - map.node_begin[node];
+  };
+  for (std::size_t i = 0; i < map.orientation_count(); ++i) {
+    const double g = map.yaw_samples_rad[i];
+    const Eigen::Vector3d n(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
+    for (std::int32_t j = 0; j + 1 < map.d_grid.count; ++j) {
+      for (std::int32_t k = 0; k + 1 < map.z_grid.count; ++k) {
+        const auto c = count(i, j, k);
+        if (c == count(i, j + 1, k) && c == count(i, j, k + 1) && c == count(i, j + 1, k + 1)) continue;
+        map.refinement.cells.push_back(static_cast<std::uint32_t>(map.cell_index(i, j, k)));
+        std::vector<std::vector<std::pair<double, double>>> lines(map.refinement.linesPerCell());
+        for (std::int32_t a = 0; a <= r; ++a) {
+          for (std::int32_t b = 0; b <= r; ++b) {
+            const std::int32_t slot = hwall::map::MapRefinement::subLineSlot(a, b, r);
+            if (slot < 0) continue;
+            lines[static_cast<std::size_t>(slot)] =
+                ballSlices(balls, n, t, map.d_grid.node(j) + map.d_grid.spacing_m * a / r,
+                           map.z_grid.node(k) + map.z_grid.spacing_m * b / r);
+          }
+        }
+        for (const auto& line : lines) {
+          for (const auto& [lo, hi] : line) {
+            map.refinement.intervals_m.push_back(lo);
+            map.refinement.intervals_m.push_back(hi);
+          }
+          map.refinement.line_begin.push_back(static_cast<std::uint32_t>(map.refinement.intervals_m.size() / 2));
+        }
+      }
+    }
+  }
+  hwall::map::validateMapData(map);
+  return map;
+}
+
 MapData benchMap(const std::vector<Ball>& balls) {
   MapData map;
   map.format_version = hwall::map::kMapFormatVersion;
@@ -61,26 +134,7 @@ MapData benchMap(const std::vector<Ball>& balls) {
     const Eigen::Vector3d n(std::cos(g), std::sin(g), 0.0), t(-std::sin(g), std::cos(g), 0.0);
     for (std::int32_t j = 0; j < map.d_grid.count; ++j) {
       for (std::int32_t k = 0; k < map.z_grid.count; ++k) {
-        std::vector<std::pair<double, double>> slices;
-        for (const Ball& ball : balls) {
-          const double dd = map.d_grid.node(j) - n.dot(ball.center_m);
-          const double dz = map.z_grid.node(k) - ball.center_m.z();
-          const double h2 = ball.radius_m * ball.radius_m - dd * dd - dz * dz;
-          if (h2 >= 0.0) {
-            const double sc = t.dot(ball.center_m), h = std::sqrt(h2);
-            slices.emplace_back(sc - h, sc + h);
-          }
-        }
-        std::sort(slices.begin(), slices.end());
-        std::vector<std::pair<double, double>> merged;
-        for (const auto& slice : slices) {
-          if (!merged.empty() && slice.first <= merged.back().second) {
-            merged.back().second = std::max(merged.back().second, slice.second);
-          } else {
-            merged.push_back(slice);
-          }
-        }
-        for (const auto& interval : merged) {
+        for (const auto& interval : ballSlices(balls, n, t, map.d_grid.node(j), map.z_grid.node(k))) {
           map.intervals_m.push_back(interval.first);
           map.intervals_m.push_back(interval.second);
         }
@@ -210,7 +264,7 @@ double singleNs(const ReachabilityLookup& lookup, const Queries& q, double margi
 
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
   using hwall::map::LookupRule;
   const std::vector<Ball> balls = benchBalls();
   const MapData map = benchMap(balls);
@@ -289,6 +343,27 @@ int main() {
   std::printf("lookup_batch_reachable_ns: %.2f\n", batch_ns);
   std::printf("speedup_vs_naive: %.2f\n", naive_ns / single_ns);
 
+  // The same map refined 5 x 5 where its cells' topology changes (format version 2), the same
+  // queries: the refined cells' sub-cell step on the hot path.
+  {
+    const MapData refined_map = refinedBenchMap(balls, 5);
+    const ReachabilityLookup refined(refined_map);
+    std::size_t refined_count = 0;
+    for (std::size_t n = 0; n < count; ++n) {
+      const LookupResult r = refined.lookup(q.yaws[n], q.points[n], margin_m);
+      bool in_a_ball = false;
+      for (const Ball& ball : balls) in_a_ball = in_a_ball || (q.points[n] - ball.center_m).norm() <= ball.radius_m;
+      if (r.reachable && !in_a_ball && !four_corner.lookup(q.yaws[n], q.points[n], margin_m).reachable) {
+        std::fprintf(stderr, "map_lookup: the refined map claims query %zu outside both balls: not timing it\n", n);
+        return 1;
+      }
+      refined_count += r.reachable ? 1 : 0;
+    }
+    std::printf("# refined two-ball map: %zu of %zu cells refined 5 x 5, %zu reachable (unrefined %zu)\n",
+                refined_map.refinement.cells.size(), refined_map.cell_count(), refined_count, reachable_count);
+    std::printf("lookup_single_refined_ns: %.2f\n", singleNs(refined, q, margin_m, repeats));
+  }
+
   // The shipped roll-fixed map, if present: real cells (collision cuts, holes, more pieces).
   const std::string shipped = std::string(HWALL_SOURCE_DIR) + "/maps/iiwa7_board_roll_fixed.hwmap";
   if (std::FILE* f = std::fopen(shipped.c_str(), "rb")) {
@@ -315,6 +390,22 @@ int main() {
                 singleNs(real_four_corner, rq, real_margin, repeats));
   } else {
     std::printf("# shipped map %s not found: no shipped-map figures\n", shipped.c_str());
+  }
+
+  // A refined map given on the command line (hwall map refine's output): its lookup beside
+  // the same map without its refinement section, on the same queries.
+  if (argc > 1) {
+    const MapData refined_real = hwall::map::readMapFile(argv[1]);
+    MapData base_real = refined_real;
+    base_real.refinement = hwall::map::MapRefinement{};
+    base_real.format_version = hwall::map::kMapFormatVersion;
+    const ReachabilityLookup refined_lookup(refined_real);
+    const ReachabilityLookup base_lookup(base_real);
+    const Queries rq = randomQueries(base_lookup, count, -0.9, 0.9, 44);
+    std::printf("# refined map %s: %zu refined cells of %zu\n", argv[1], refined_real.refinement.cells.size(),
+                refined_real.cell_count());
+    std::printf("lookup_single_refined_map_ns: %.2f\n", singleNs(refined_lookup, rq, refined_real.lookup_margin_m, repeats));
+    std::printf("lookup_single_refined_map_base_ns: %.2f\n", singleNs(base_lookup, rq, base_real.lookup_margin_m, repeats));
   }
   return 0;
 }

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from hwall_py.maps import FORMAT_VERSION, FORMAT_VERSION_REFINED, Grid1D, MapFileError, decode_map, encode_map
+from hwall_py.maps import FORMAT_VERSION, FORMAT_VERSION_REFINED, Grid1D, MapFileError, decode_map, encode_map, sub_line_slot
 from hwall_py.maps.reachability import LookupRule, ReachabilityMap
 from hwall_py.maps.synthetic import Solid, solid_map
 from hwall_py.mapbuild import refine
@@ -165,13 +165,16 @@ def test_refinement_errors_name_the_problem():
 
 def test_builder_patch_lines_are_reached_by_ik_at_their_ends():
     """One cell of a small real map (kinematic stages only, as in test_mapbuild.py's small
-    grid) refined 2 x 2 by the builder: every sub-line interval's ends are reached by the
-    builder's own verified configurations, and the lines lie between what their neighbours
-    say (a sub-line on the cell's edge is at most a few mm outside the hull of the two corners
-    it lies between, where the set is convex along that edge)."""
+    grid; the line crosses the shoulder's hole, so every line holds two intervals) refined
+    2 x 2 by the builder's stages: the sub-lines have the corners' topology, every interval
+    end lies within 2 cm of the hull of the corners' ends, and the checker's independent IK
+    (Pinocchio, hwall_py.mapcheck) reaches every sub-line interval 1 mm inside both its ends
+    and its middle. The refined lookup claims at least what the base one does there."""
     pytest.importorskip("casadi")
+    pytest.importorskip("pinocchio")
     from hwall_py.description import DEFAULT_URDF_PATH
     from hwall_py.mapbuild.builder import BuildSettings, build_map
+    from hwall_py.mapcheck.check import node_line_points, oracle_for_map
 
     settings = BuildSettings(urdf_path=str(DEFAULT_URDF_PATH), yaw_samples_deg=(0.0,), d_grid=Grid1D(0.46, 0.05, 2),
                              z_grid=Grid1D(0.34, 0.05, 2), jobs=1, reproducible=True, collision=None)
@@ -182,20 +185,32 @@ def test_builder_patch_lines_are_reached_by_ik_at_their_ends():
     ref = refined.refinement
     assert ref.subdivisions == 2 and len(ref.cells) == 1
     corners = [base.intervals(0, j, k) for j in (0, 1) for k in (0, 1)]
-    assert all(c.shape[0] == 1 for c in corners), corners  # the cell is inside the workspace
-    lo = min(c[0, 0] for c in corners)
-    hi = max(c[-1, 1] for c in corners)
-    for slot in range(ref.lines_per_cell):
-        line = ref.line_intervals(0, slot)
-        assert line.shape[0] >= 1, f"sub-line {slot} empty inside the workspace"
-        assert line[0, 0] > lo - 0.02 and line[-1, 1] < hi + 0.02, (slot, line, lo, hi)
-    # The refined lookup claims the cell's centre line; the base lookup's claim there is kept.
+    count = corners[0].shape[0]
+    assert count >= 1 and all(c.shape[0] == count for c in corners), corners
+    oracle = oracle_for_map(base, collision_check=False).build()
+    _, d_nodes, z_nodes = refine.patch_nodes(base, 0, 2)
+    for a in range(3):
+        for b in range(3):
+            slot = sub_line_slot(a, b, 2)
+            if slot < 0:
+                continue
+            line = ref.line_intervals(0, slot)
+            assert line.shape[0] == count, (a, b, line)
+            for m in range(count):
+                lo = min(c[m, 0] for c in corners)
+                hi = max(c[m, 1] for c in corners)
+                assert lo - 0.02 < line[m, 0] < line[m, 1] < hi + 0.02, (a, b, m, line, lo, hi)
+            s = np.concatenate([line[:, 0] + 0.001, line.mean(axis=1), line[:, 1] - 0.001])
+            pts = node_line_points(0.0, np.full(s.size, d_nodes[a]), s, np.full(s.size, z_nodes[b]))
+            reached, _ = oracle.query(0.0, pts)
+            assert reached.all(), (a, b, line, s[~reached])
     before = ReachabilityMap.from_contents(base)
     after = ReachabilityMap.from_contents(refined)
-    s = np.linspace(lo, hi, 201)
-    pts = np.column_stack([np.full_like(s, 0.485), s, np.full_like(s, 0.365)])
-    assert np.count_nonzero(after.reachable(0.0, pts)) > 0
-    assert np.count_nonzero(after.reachable(0.0, pts)) >= np.count_nonzero(before.reachable(0.0, pts)) - 5
+    s = np.linspace(-0.8, 0.8, 801)
+    for d in (0.47, 0.485, 0.5):
+        for z in (0.35, 0.365, 0.38):
+            pts = np.column_stack([np.full_like(s, d), s, np.full_like(s, z)])
+            assert np.count_nonzero(after.reachable(0.0, pts)) >= np.count_nonzero(before.reachable(0.0, pts)) - 4
 
 
 def test_check_reports_the_unrefined_lookup_on_the_same_points():
