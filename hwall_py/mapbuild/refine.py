@@ -261,13 +261,23 @@ def refine_with_builder(contents: MapContents, cells: Sequence[int], subdivision
 
         context = multiprocessing.get_context("spawn")
         with context.Pool(jobs, initializer=_worker_init, initargs=(settings, None)) as pool:
-            for n, (cell, lines) in enumerate(pool.imap(_pool_task, tasks, chunksize=1)):
-                solved[cell] = lines
-                if progress is not None:
-                    progress(n + 1, len(tasks))
+            # At most two patches per worker in flight, the worst first; past the budget no new
+            # one starts and those in flight finish (no worker is killed mid-write).
+            pending: list = []
+            queue = list(reversed(tasks))
+            done = 0
+            while queue or pending:
+                while queue and len(pending) < 2 * jobs and not over_budget():
+                    pending.append(pool.apply_async(_pool_task, (queue.pop(),)))
                 if over_budget():
-                    pool.terminate()
+                    queue.clear()
+                if not pending:
                     break
+                cell, lines = pending.pop(0).get()
+                solved[cell] = lines
+                done += 1
+                if progress is not None:
+                    progress(done, len(tasks))
 
     def from_solved(i, yaw, d, z):
         return solved[_cell_of(contents, i, float(d[0]), float(z[0]))]

@@ -204,6 +204,9 @@ def test_builder_patch_lines_are_reached_by_ik_at_their_ends():
             pts = node_line_points(0.0, np.full(s.size, d_nodes[a]), s, np.full(s.size, z_nodes[b]))
             reached, _ = oracle.query(0.0, pts)
             assert reached.all(), (a, b, line, s[~reached])
+    # Two worker processes give the same sub-lines (seeds from the patch's place, not the order).
+    pooled = refine.refine_with_builder(base, [0], 2, settings, jobs=2)
+    assert pooled.refinement == refined.refinement
     before = ReachabilityMap.from_contents(base)
     after = ReachabilityMap.from_contents(refined)
     s = np.linspace(-0.8, 0.8, 801)
