@@ -26,6 +26,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <random>
 #include <string>
@@ -200,10 +201,32 @@ struct NaiveLookup {
   }
 };
 
+bool threadCpuTime() {
+  static const bool on = [] {
+    const char* value = std::getenv("HWALL_BENCH_CPU_TIME");
+    return value != nullptr && std::string(value) == "1";
+  }();
+  return on;
+}
+
+double threadCpuNs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e9 + static_cast<double>(t.tv_nsec);
+}
+
 template <typename F>
 double minMeanNs(int repeats, std::size_t count, F&& pass) {
   double best = std::numeric_limits<double>::infinity();
   for (int r = 0; r < repeats; ++r) {
+    if (threadCpuTime()) {
+      // HWALL_BENCH_CPU_TIME=1: the thread's CPU time, not the wall clock: on a machine
+      // shared with other jobs the time the thread waits for a core is left out.
+      const double start = threadCpuNs();
+      pass();
+      best = std::min(best, (threadCpuNs() - start) / static_cast<double>(count));
+      continue;
+    }
     const auto start = std::chrono::steady_clock::now();
     pass();
     const auto stop = std::chrono::steady_clock::now();
@@ -314,6 +337,7 @@ int main(int argc, char** argv) {
   }
 
   const int repeats = 15;
+  std::printf("# clock: %s\n", threadCpuTime() ? "thread CPU time (HWALL_BENCH_CPU_TIME=1)" : "wall (steady_clock)");
   volatile double sink = 0.0;
   const double single_ns = singleNs(lookup, q, margin_m, repeats);
   const double four_corner_ns = singleNs(four_corner, q, margin_m, repeats);
