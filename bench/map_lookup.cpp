@@ -21,6 +21,8 @@
 //   the two-ball map refined 5 x 5 where its topology changes (format version 2); with a map
 //   file as argument (hwall map refine's output), lookup_single_refined_map_ns beside
 //   lookup_single_refined_map_base_ns (the same map without its refinement section)
+// HWALL_BENCH_CPU_TIME=1 times with the thread's CPU clock instead of the wall clock (for a
+// machine shared with other jobs; the clock used is printed).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
