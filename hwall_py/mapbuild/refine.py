@@ -352,7 +352,6 @@ def run_refine(input_path: str, output_path: str, subdivisions: int = DEFAULT_SU
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
-    import sys
 
     parser = argparse.ArgumentParser(prog="hwall map refine", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
