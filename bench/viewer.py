@@ -1,34 +1,33 @@
 #!/usr/bin/python3
-"""The web viewer's speed in Debian's headless Chromium (selenium): how long until the first
-frame, and how often the board's pose is shown per second (issue 15).
+"""The web viewer's speed in Debian's headless Chromium (selenium), live from ROS, as a person
+sees it (issue 15): how long from launching `hwall view` until the rig is drawn, and how often
+the board's pose drawn in the page changes per second while the rig moves.
 
-    .venv/bin/python bench/viewer.py [--seconds 5] [--rate-hz 100] [--out-dir DIR]
+    .venv/bin/python bench/viewer.py [--seconds 5] [--rate-hz 1000] [--baseline-rev main | none]
 
-No ROS: the scene (hwall_py.view.scene) is fed directly, as hwall_py.view.ros_source feeds it.
-Where the first frame's time goes is printed piece by piece (all in seconds):
+Set-up, the same for the viewer of this tree and for the baseline (the viewer of the git
+revision --baseline-rev, its hwall_py and description taken with `git archive`, run in the
+same venv, in the same run): a private roscore; a publisher process plays a session's
+traffic (/iiwa/joint_states at --rate-hz with the board sweeping sideways, /hwall/status,
+/hwall/user and /hwall/sim/truth at 100 Hz, a target); a fresh headless Chromium (software
+WebGL) is started and waits; then `hwall view` is launched (the clock starts), and the page
+is opened as soon as it prints its URL.
 
-  viewer_server_start_s        SessionScene(): the URDF read (yourdfpy) and the viser server up
-  chromium_start_s             webdriver.Chrome(): chromedriver and the headless browser started
-  *_html_s                     page requested -> its HTML received (the browser's navigation timing)
-  *_dom_s                      -> the document parsed (DOMContentLoaded)
-  *_ws_s                       -> the viewer's websocket connected (the server's on_client_connect)
-  *_canvas_s                   -> the 3-D canvas in the page
-  *_first_frame_s              -> the panel shows the scene's first status AND two animation frames
-                                  have been drawn after it (the initial scene, the rig included, comes
-                                  before the panel's values in the same message stream)
-  (cold_: the browser's first page, a fresh profile; warm_: the same browser, a new page load)
+A script in the page (registered before the page's own, through the DevTools protocol)
+wraps three.js's Object3D.onAfterRender, which three.js calls each time it draws an object:
+for the board's mesh (the rig's board_link geometry, found through viser's node table
+window.__viserMutable) it records the first draw and, at every draw, whether the drawn pose
+(its world matrix) changed. Figures (times in s, wall clock of this run):
 
-  viewer_first_frame_s         = warm_first_frame_s: a running browser opens the viewer (the
-                                 browser's own start, chromium_start_s, is not in it; the cold
-                                 figure is printed beside it)
-  viewer_update_hz             the board pose as displayed: while the scene's joints move at
-                               --rate-hz, a script in the page counts, at every animation frame,
-                               whether the panel's board position (1 mm digits, updated with each
-                               joint state) changed; changes per second over --seconds
-  viewer_frame_hz              animation frames per second in that time (the display's own rate)
-  viewer_idle_frame_hz         the same before the joints move (the page's own load)
+  <who>_url_s              launch -> the URL line printed (Python start, imports, URDF, server)
+  <who>_first_frame_s      launch -> the board first drawn (page opened at the URL line)
+  <who>_update_hz          board draws at a new pose per second, over --seconds while moving
+  <who>_draw_hz            board draws per second (frames the page rendered)
+  <who>_browser_cpu_ms_per_draw   CPU time of all the browser's processes per board draw
+  <who>_viewer_cpu_pct     CPU time of the `hwall view` process, % of one core
+  viewer_first_frame_s, viewer_update_hz   = this tree's (the issue's figures)
 
-The machine may be loaded by other work: the figures are wall-clock times of this run.
+The machine may be loaded by other work: the load average is printed beside each figure.
 """
 from __future__ import annotations
 
@@ -36,51 +35,117 @@ import argparse
 import math
 import os
 import shutil
+import signal
 import socket
+import subprocess
 import sys
+import tarfile
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-URDF = ROOT / "description" / "hwall_rig.urdf"
-HOME_RAD = [0.0, math.radians(30), 0.0, math.radians(-90), 0.0, math.radians(-30), 0.0]
-
-STATE_JS = """
-const inputs = Array.from(document.querySelectorAll('input')).map(e => e.value || '');
-const nav = performance.getEntriesByType('navigation')[0];
-return [performance.now(), document.readyState, !!document.querySelector('canvas'), inputs,
-        nav ? nav.responseEnd : -1, nav ? nav.domContentLoadedEventEnd : -1];
-"""
-
-TWO_FRAMES_JS = """
-const done = arguments[arguments.length - 1];
-requestAnimationFrame(() => requestAnimationFrame(() => done(performance.now())));
-"""
-
-# Counts, per animation frame, whether the panel input labelled `board` changed.
-COUNT_JS = """
-const [label, seconds, done] = [arguments[0], arguments[1], arguments[arguments.length - 1]];
-function boardValue() {
-  for (const e of document.querySelectorAll('input')) {
-    if ((e.value || '').startsWith(label)) return e.value;
+# The board's drawn pose, per draw, in the page (module docstring).
+PROBE_JS = r"""
+(() => {
+  if (window.__hwallProbe) return;
+  const probe = window.__hwallProbe = {firstDrawMs: null, draws: 0, changes: 0, last: null, patched: false};
+  const isBoardOf = new WeakMap();
+  function viserName(obj) {
+    const table = window.__viserMutable.nodeRefFromName;
+    for (let o = obj; o; o = o.parent)
+      for (const name in table) if (table[name] === o) return name;
+    return null;
   }
-  return null;
-}
-let last = boardValue(), changes = 0, frames = 0;
-const start = performance.now();
-function tick(now) {
-  frames += 1;
-  const v = boardValue();
-  if (v !== null && v !== last) { changes += 1; last = v; }
-  if (now - start < seconds * 1000) requestAnimationFrame(tick);
-  else done([changes, frames, (now - start) / 1000]);
-}
-requestAnimationFrame(tick);
+  function isBoard(mesh) {
+    let v = isBoardOf.get(mesh);
+    if (v === undefined) {
+      const name = viserName(mesh);
+      if (name === null) return false;
+      v = /\/board_link\/[^/]+$/.test(name);
+      isBoardOf.set(mesh, v);
+    }
+    return v;
+  }
+  function patch() {
+    const m = window.__viserMutable;
+    if (!(m && m.scene)) return requestAnimationFrame(patch);
+    let proto = m.scene;
+    while (proto && !Object.prototype.hasOwnProperty.call(proto, 'onAfterRender')) proto = Object.getPrototypeOf(proto);
+    const original = proto.onAfterRender;
+    proto.onAfterRender = function (...args) {
+      if (this.isMesh && isBoard(this)) {
+        const e = this.matrixWorld.elements;
+        const key = [0, 1, 2, 12, 13, 14].map(i => e[i].toFixed(5)).join(',');
+        probe.draws += 1;
+        if (probe.firstDrawMs === null) probe.firstDrawMs = performance.timeOrigin + performance.now();
+        if (key !== probe.last) { probe.changes += 1; probe.last = key; }
+      }
+      return original.apply(this, args);
+    };
+    probe.patched = true;
+  }
+  requestAnimationFrame(patch);
+})();
 """
+
+PROBE_STATE_JS = ("const p = window.__hwallProbe; "
+                  "return p ? [p.firstDrawMs, p.draws, p.changes, performance.now()] : null;")
+
+PUBLISHER = r'''
+import math, sys, time
+import rospy
+from sensor_msgs.msg import JointState
+from hwall.msg import HapticStatus, HapticTarget, SimTruth, UserState
+rate_hz = float(sys.argv[1])
+rospy.init_node("bench_viewer_session")
+joints = rospy.Publisher("/iiwa/joint_states", JointState, queue_size=10)
+status = rospy.Publisher("/hwall/status", HapticStatus, queue_size=10)
+target = rospy.Publisher("/hwall/target", HapticTarget, queue_size=10, latch=True)
+user = rospy.Publisher("/hwall/user", UserState, queue_size=10)
+truth = rospy.Publisher("/hwall/sim/truth", SimTruth, queue_size=10)
+tg = HapticTarget(kind=1, target_id=5, wall_yaw_rad=0.0)
+tg.header.frame_id = "iiwa_link_0"
+tg.contact_point_m.x, tg.contact_point_m.z = 0.8047, 0.4867
+target.publish(tg)
+names = [f"iiwa_joint_{i}" for i in range(1, 8)]
+home = [0.0, 0.5236, 0.0, -1.5708, 0.0, -0.5236, 0.0]
+start = time.monotonic()
+k = 0
+while not rospy.is_shutdown():
+    t = k / rate_hz
+    q = list(home)
+    q[0] = 0.4 * math.sin(2 * math.pi * 0.25 * t)  # the board sweeps sideways, 0.4 rad at 0.25 Hz
+    js = JointState(name=names, position=q)
+    js.header.stamp = rospy.Time.now()
+    joints.publish(js)
+    if k % max(1, int(rate_hz / 100)) == 0:
+        st = HapticStatus(mode=2, target_id=5, reachable=True, normal_force_n=5.0 + math.sin(t))
+        st.panel_reference.position.x, st.panel_reference.position.z = 0.8, 0.49
+        st.panel_reference.orientation.y, st.panel_reference.orientation.w = math.sqrt(0.5), math.sqrt(0.5)
+        status.publish(st)
+        us = UserState(confidence=1.0)
+        us.head_m.x, us.head_m.z, us.palm_m.x, us.palm_m.z = 1.3, 0.9, 0.85 + 0.05 * math.sin(t), 0.5
+        user.publish(us)
+        tr = SimTruth()
+        tr.head.position.x, tr.head.position.z, tr.palm.position.x, tr.palm.position.z = 1.32, 0.92, 0.86, 0.5
+        truth.publish(tr)
+    k += 1
+    delay = start + k / rate_hz - time.monotonic()
+    if delay > 0:
+        time.sleep(delay)
+'''
+
+
+# `hwall view` of the tree argv[1]: that tree's hwall_py, not the one the venv's editable install
+# points to (its import hook comes before PYTHONPATH).
+LAUNCH = (
+    "import runpy, sys\n"
+    "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in type(f).__module__]\n"
+    "sys.path.insert(0, sys.argv[1])\n"
+    "sys.argv = ['hwall'] + sys.argv[2:]\n"
+    "runpy.run_module('hwall_py.cli', run_name='__main__')\n")
 
 
 def free_port() -> int:
@@ -89,133 +154,214 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_browser(profile: str, window: str = "800,600", page_load_strategy: str = "none"):
-    """Debian's headless Chromium with software WebGL (the flags of tests/python/test_view_browser.py)."""
-    from selenium import webdriver
-    from selenium.webdriver.chrome.service import Service
-
-    options = webdriver.ChromeOptions()
-    options.binary_location = shutil.which("chromium")
-    options.page_load_strategy = page_load_strategy
-    for flag in browser_flags(profile, window):
-        options.add_argument(flag)
-    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
-    driver.set_script_timeout(120)
-    return driver
+def load() -> str:
+    return f"load {os.getloadavg()[0]:.1f} (2 cores)"
 
 
 def browser_flags(profile: str, window: str = "800,600") -> list[str]:
+    """Debian's headless Chromium with software WebGL (the flags of tests/python/test_view_browser.py)."""
     return ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
             "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
             f"--window-size={window}", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
 
 
-def load_page(driver, url: str, connected: list, marker: str, timeout_s: float = 120.0) -> dict:
-    """Opens the viewer; the times (s after the request) of its HTML, DOM, websocket, canvas and
-    first frame (module docstring)."""
-    connected.clear()
-    requested = time.monotonic()
-    driver.get(url)
-    out = {"html_s": math.nan, "dom_s": math.nan, "canvas_s": math.nan}
-    deadline = requested + timeout_s
-    while time.monotonic() < deadline:
-        try:
-            now_ms, state, canvas, inputs, response_ms, dom_ms = driver.execute_script(STATE_JS)
-        except Exception:  # the page is being replaced or too busy to answer
-            time.sleep(0.05)
-            continue
-        if response_ms > 0:
-            out["html_s"] = response_ms / 1000
-        if dom_ms > 0:
-            out["dom_s"] = dom_ms / 1000
-        if canvas and math.isnan(out["canvas_s"]):
-            out["canvas_s"] = now_ms / 1000
-        if canvas and any(marker in v for v in inputs):
-            out["first_frame_s"] = driver.execute_async_script(TWO_FRAMES_JS) / 1000
-            break
-        time.sleep(0.02)
-    else:
-        raise RuntimeError(f"the viewer's first frame did not come within {timeout_s} s")
-    out["ws_s"] = (connected[0] - requested) if connected else math.nan
+def start_browser(profile: str, window: str = "800,600"):
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = shutil.which("chromium")
+    options.page_load_strategy = "none"
+    for flag in browser_flags(profile, window):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
+    driver.set_script_timeout(120)
+    driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": PROBE_JS})
+    return driver
+
+
+def _children() -> dict[int, list[int]]:
+    out: dict[int, list[int]] = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                ppid = int(Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            out.setdefault(ppid, []).append(int(entry))
     return out
+
+
+def cpu_s(pid: int, tree: bool) -> float:
+    """CPU time (user + system, s) of pid, and of all its descendants if tree."""
+    pids, children = [pid], _children() if tree else {}
+    total, tick = 0.0, os.sysconf("SC_CLK_TCK")
+    while pids:
+        p = pids.pop()
+        pids.extend(children.get(p, []))
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+        except (OSError, IndexError, ValueError):
+            pass
+    return total
+
+
+def probe_state(driver):
+    try:
+        return driver.execute_script(PROBE_STATE_JS)
+    except Exception:  # the page is being replaced, or too busy to answer in time
+        return None
+
+
+def measure(who: str, pythonpath: str, env: dict, args, out_dir: Path) -> dict:
+    """Launches that tree's `hwall view` against the running session; the figures (docstring)."""
+    profile = tempfile.mkdtemp(prefix="hwall-bench-chromium-")
+    driver, view = None, None
+    log_path = out_dir / f"{who}_view.log"
+    try:
+        started = time.monotonic()
+        driver = start_browser(profile, args.window)
+        browser_s = time.monotonic() - started
+        port = free_port()
+        view_env = dict(env)
+        log = open(log_path, "w")
+        t0 = time.time()
+        view = subprocess.Popen([sys.executable, "-c", LAUNCH, pythonpath, "view", "--port", str(port)],
+                                env=view_env, cwd=pythonpath, stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)
+        deadline = time.monotonic() + 180
+        url = None
+        while url is None:
+            if time.monotonic() > deadline or view.poll() is not None:
+                raise RuntimeError(f"{who}: hwall view printed no URL: {log_path.read_text()}")
+            url = next((line.split("open ", 1)[1].split()[0] for line in log_path.read_text().splitlines()
+                        if "hwall view: open" in line), None)
+            time.sleep(0.01)
+        url_s = time.time() - t0
+        driver.get(url)
+        while True:
+            state = probe_state(driver)
+            if state and state[0]:
+                first_s = state[0] / 1000 - t0
+                break
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{who}: the board was not drawn within 180 s of the launch")
+            time.sleep(0.05)
+        first_load = load()
+        time.sleep(1.0)  # the page settles: the first frames' shader compiles are not the rate
+        a = probe_state(driver)
+        cpu_a = cpu_s(driver.service.process.pid, tree=True), cpu_s(view.pid, tree=False)
+        time.sleep(args.seconds)
+        b = probe_state(driver)
+        cpu_b = cpu_s(driver.service.process.pid, tree=True), cpu_s(view.pid, tree=False)
+        span_s = (b[3] - a[3]) / 1000
+        draws, changes = b[1] - a[1], b[2] - a[2]
+        driver.save_screenshot(str(out_dir / f"{who}.png"))
+        return {"browser_start_s": browser_s, "url_s": url_s, "first_frame_s": first_s, "first_load": first_load,
+                "update_hz": changes / span_s, "draw_hz": draws / span_s, "changes": changes, "span_s": span_s,
+                "browser_cpu_ms_per_draw": 1000 * (cpu_b[0] - cpu_a[0]) / max(draws, 1),
+                "viewer_cpu_pct": 100 * (cpu_b[1] - cpu_a[1]) / span_s, "rate_load": load()}
+    finally:
+        if view is not None:
+            os.killpg(view.pid, signal.SIGINT)
+            try:
+                view.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(view.pid, signal.SIGKILL)
+                view.wait()
+        if driver is not None:
+            driver.quit()
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def baseline_tree(rev: str, into: Path) -> Path | None:
+    """The hwall_py and description of git revision rev (None if there is no such revision)."""
+    done = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "hwall_py", "description"], capture_output=True)
+    if done.returncode != 0:
+        print(f"baseline: no git revision {rev!r} here ({done.stderr.decode().strip()}); no baseline", file=sys.stderr)
+        return None
+    with tarfile.open(fileobj=__import__("io").BytesIO(done.stdout)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+def devel_python_path() -> str | None:
+    found = sorted((ROOT / "build" / "devel" / "lib").glob("python3*/dist-packages"))
+    return str(found[0]) if found and (found[0] / "hwall" / "msg").is_dir() else None
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seconds", type=float, default=5.0, help="how long the update rate is counted")
-    parser.add_argument("--rate-hz", type=float, default=100.0, help="joint states fed to the scene per second")
+    parser.add_argument("--rate-hz", type=float, default=1000.0, help="joint states published per second")
     parser.add_argument("--window", default="800,600", help="the browser's window, pixels W,H")
-    parser.add_argument("--query", default="", help="the viewer URL's query, e.g. fixedDpr=0.5 (viser's client)")
-    parser.add_argument("--full-rendering", action="store_true",
-                        help="viser's default environment map and shadows (the viewer's light_rendering off)")
-    parser.add_argument("--out-dir", type=Path, default=ROOT / "build" / "bench_viewer", help="the screenshot")
+    parser.add_argument("--baseline-rev", default="main", help="git revision whose viewer is the baseline ('none')")
+    parser.add_argument("--out-dir", type=Path, default=ROOT / "build" / "bench_viewer", help="screenshots, logs")
     args = parser.parse_args(argv)
-    if not (shutil.which("chromium") and shutil.which("chromedriver")):
-        print("bench/viewer.py: Debian's chromium and chromium-driver are not installed "
-              "(deps/apt-packages.txt; `make setup`)", file=sys.stderr)
+    missing = [what for what, ok in (("Debian's chromium and chromium-driver (deps/apt-packages.txt; make setup)",
+                                      shutil.which("chromium") and shutil.which("chromedriver")),
+                                     ("roscore (ROS Noetic)", shutil.which("roscore")),
+                                     ("the built hwall messages (make build)", devel_python_path())) if not ok]
+    if missing:
+        print(f"bench/viewer.py: needs {', '.join(missing)}", file=sys.stderr)
         return 2
-    from hwall_py.view.scene import BOARD_PREFIX, SessionScene
-
-    started = time.monotonic()
-    scene = SessionScene(str(URDF), port=free_port(), light_rendering=not args.full_rendering)
-    url = scene.url + (f"/?{args.query}" if args.query else "")
-    server_s = time.monotonic() - started
-    connected: list[float] = []
-    scene.server.on_client_connect(lambda client: connected.append(time.monotonic()))
-    scene.set_joints(HOME_RAD)
-    scene.set_target(1, 0.0, (0.8047, 0.0, 0.4867), True)
-    scene.set_status(1, 5, True, 0.4, 0.0, (0.8047, 0.0, 0.4867))
-    profile = tempfile.mkdtemp(prefix="hwall-bench-chromium-")
-    driver = None
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix="hwall-bench-viewer-"))
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{free_port()}", ROS_HOSTNAME="localhost",
+               ROS_HOME=str(scratch / "ros_home"), ROS_LOG_DIR=str(scratch / "ros_home" / "log"),
+               PYTHONPATH=os.pathsep.join(p for p in (devel_python_path(), os.environ.get("PYTHONPATH")) if p))
+    master = subprocess.Popen(["roscore", "-p", env["ROS_MASTER_URI"].rsplit(":", 1)[1]], env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    publisher = None
     try:
-        started = time.monotonic()
-        driver = start_browser(profile, args.window)
-        chromium_s = time.monotonic() - started
-        cold = load_page(driver, url, connected, "APPROACH")
-        warm = load_page(driver, url, connected, "APPROACH")
-        print(f"setup: window {args.window}, query '{args.query}', "
-              f"{'full' if args.full_rendering else 'light'} rendering; load average "
-              f"{' '.join(f'{v:.1f}' for v in os.getloadavg())} (2 cores)")
-        print(f"viewer_server_start_s: {server_s:.2f}")
-        print(f"chromium_start_s: {chromium_s:.2f}")
-        for name, figures in (("cold", cold), ("warm", warm)):
-            for key in ("html_s", "dom_s", "ws_s", "canvas_s", "first_frame_s"):
-                print(f"{name}_{key}: {figures[key]:.2f}")
-        print(f"viewer_first_frame_s: {warm['first_frame_s']:.2f}  (goal <= 3; a running browser opens the page -> "
-              f"first status shown and two frames drawn; cold browser incl. its start: "
-              f"{chromium_s + cold['first_frame_s']:.2f}; SwiftShader WebGL, 2 cores shared with other work)")
-        _, idle_frames, idle_s = driver.execute_async_script(COUNT_JS, BOARD_PREFIX, min(args.seconds, 3.0))
-        print(f"viewer_idle_frame_hz: {idle_frames / idle_s:.1f}  (animation frames per second, nothing changing)")
-        stop = threading.Event()
+        import rosgraph
 
-        def feed():
-            period_s, k = 1.0 / args.rate_hz, 0
-            next_s = time.monotonic()
-            while not stop.is_set():
-                q = list(HOME_RAD)
-                q[0] = 0.4 * math.sin(2 * math.pi * 0.25 * k * period_s)  # the board sweeps sideways
-                scene.set_joints(q)
-                k += 1
-                next_s += period_s
-                stop.wait(max(0.0, next_s - time.monotonic()))
-
-        feeder = threading.Thread(target=feed, daemon=True)
-        feeder.start()
-        time.sleep(0.5)
-        changes, frames, span_s = driver.execute_async_script(COUNT_JS, BOARD_PREFIX, args.seconds)
-        stop.set()
-        feeder.join()
-        args.out_dir.mkdir(parents=True, exist_ok=True)
-        driver.save_screenshot(str(args.out_dir / "viewer.png"))
-        print(f"viewer_update_hz: {changes / span_s:.1f}  (goal >= 30; board pose changes seen at animation frames "
-              f"in the page, {changes} in {span_s:.1f} s, joints fed at {args.rate_hz:g} Hz)")
-        print(f"viewer_frame_hz: {frames / span_s:.1f}")
-        print(f"screenshot: {args.out_dir / 'viewer.png'}")
+        os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
+        deadline = time.monotonic() + 60
+        while not rosgraph.is_master_online(env["ROS_MASTER_URI"]):
+            if time.monotonic() > deadline:
+                raise RuntimeError("the private roscore did not come up within 60 s")
+            time.sleep(0.2)
+        publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(args.rate_hz)], env=env,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        runs = []
+        if args.baseline_rev != "none":
+            tree = baseline_tree(args.baseline_rev, scratch / "baseline")
+            if tree is not None:
+                runs.append((f"baseline ({args.baseline_rev})", "baseline", str(tree)))
+        runs.append(("this tree", "viewer", str(ROOT)))
+        # Both launches find the libraries in the page cache (the first would pay the disk).
+        subprocess.run([sys.executable, "-c", "import viser, yourdfpy, rospy"], env=env, check=True)
+        results = {}
+        for title, who, path in runs:
+            r = results[who] = measure(who, path, env, args, args.out_dir)
+            print(f"== {title}: {path}")
+            print(f"{who}_browser_start_s: {r['browser_start_s']:.2f}  (not in the figures)")
+            print(f"{who}_url_s: {r['url_s']:.2f}")
+            print(f"{who}_first_frame_s: {r['first_frame_s']:.2f}  ({r['first_load']})")
+            print(f"{who}_update_hz: {r['update_hz']:.1f}  ({r['changes']} new board poses drawn in "
+                  f"{r['span_s']:.1f} s; joints at {args.rate_hz:g} Hz; {r['rate_load']})")
+            print(f"{who}_draw_hz: {r['draw_hz']:.1f}")
+            print(f"{who}_browser_cpu_ms_per_draw: {r['browser_cpu_ms_per_draw']:.1f}")
+            print(f"{who}_viewer_cpu_pct: {r['viewer_cpu_pct']:.0f}")
+        r, base = results["viewer"], results.get("baseline")
+        beside = (lambda key: f"; baseline {base[key]:.2f}") if base else (lambda key: "")
+        print(f"viewer_first_frame_s: {r['first_frame_s']:.2f}  (goal <= 3; launch of hwall view -> the board drawn "
+              f"in the page; {r['first_load']}{beside('first_frame_s')})")
+        print(f"viewer_update_hz: {r['update_hz']:.1f}  (goal >= 30; new board poses drawn per second; "
+              f"{r['rate_load']}{beside('update_hz')})")
+        print(f"screenshots and logs: {args.out_dir}")
     finally:
-        if driver is not None:
-            driver.quit()
-        shutil.rmtree(profile, ignore_errors=True)
-        scene.close()
+        for process in (publisher, master):
+            if process is not None:
+                os.killpg(process.pid, signal.SIGINT)
+                try:
+                    process.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    os.killpg(process.pid, signal.SIGKILL)
+                    process.wait()
+        shutil.rmtree(scratch, ignore_errors=True)
     return 0
 
 

@@ -49,28 +49,33 @@ def _urdf(argv: list[str]) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from hwall_py.view.scene import SessionScene
-
     if args.bag is not None:
         return _view_replay(args)
     import rosgraph
-    import rospy
-
-    from hwall_py.view import ros_source
 
     if not rosgraph.is_master_online():
         raise OSError(f"no ROS master at {rosgraph.get_master_uri()}: start the session first "
                       f"(roslaunch hwall session.launch, make demo), or replay a recording with --bag FILE")
+    from hwall_py.view.scene import SessionScene
+
+    # The page can be opened (and the rig drawn) while rospy starts and the map loads.
+    scene = SessionScene(args.urdf, host=args.host, port=args.port)
+    print(f"hwall view: open {scene.url} (live from the ROS master {rosgraph.get_master_uri()}; "
+          f"rig {'from the cache' if scene.rig_from_cache else 'read from the URDF, now cached'})", flush=True)
+    import rospy
+
+    from hwall_py.view import ros_source
+
     rospy.init_node("hwall_view", anonymous=True)
     map_path = args.map or rospy.get_param("/controller/map_path", "") or None
     scene_path = args.scene or rospy.get_param("/vr/scene", "") or None
-    scene = SessionScene(args.urdf, host=args.host, port=args.port)
     _load_building(scene, scene_path)
     ros_source.connect(scene, _slicer(map_path))
-    print(f"hwall view: open {scene.url} (live from the ROS master {rosgraph.get_master_uri()}; "
-          f"map slice: {map_path or 'none (no map)'}; scene: {scene_path or 'none'})", flush=True)
-    rospy.spin()
-    scene.close()
+    print(f"hwall view: live (map slice: {map_path or 'none (no map)'}; scene: {scene_path or 'none'})", flush=True)
+    try:
+        rospy.spin()
+    finally:
+        scene.close()
     return 0
 
 

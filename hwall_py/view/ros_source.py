@@ -3,28 +3,13 @@
 /hwall/target (the wall or door, and the map slice of its plane when a map is given),
 /hwall/user (the tracked head and palm), /hwall/sim/truth and /hwall/sim/user_truth (the true
 ones, in simulation), /tf's vr_world -> world (where the scene's building stands in the room)
-and /hwall/vr/doors (the scene's door leaves). The 1 kHz joint states and truths and the 100 Hz
-statuses and users are drawn at most `max_rate_hz` (60) times a second each: every update is a
-websocket message per client, and a browser shows no more. The targets are not thinned (a
-new one must show at once); an unchanged one sends nothing."""
+and /hwall/vr/doors (the scene's door leaves). A callback only hands the message's values to
+the scene, which keeps the latest of each and draws them at its own fixed rate (scene.py): the
+1 kHz joint states cost a conversion each, not a websocket message."""
 
 from __future__ import annotations
 
 import math
-import time
-
-
-class _Throttle:
-    def __init__(self, rate_hz: float):
-        self.period_s = 1.0 / rate_hz
-        self.next_s = 0.0
-
-    def due(self) -> bool:
-        now = time.monotonic()
-        if now < self.next_s:
-            return False
-        self.next_s = now + self.period_s
-        return True
 
 
 def yaw_of_panel_normal(o) -> float:
@@ -39,7 +24,7 @@ def yaw_of_quaternion(o) -> float:
     return 2.0 * math.atan2(o.z, o.w)
 
 
-def connect(scene, slicer=None, max_rate_hz: float = 60.0) -> list:
+def connect(scene, slicer=None) -> list:
     """Subscribes (rospy.init_node must have run); returns the subscribers. slicer: a
     hwall_py.view.target_slice.TargetSlicer, or None for no map slice."""
     import rospy
@@ -48,12 +33,11 @@ def connect(scene, slicer=None, max_rate_hz: float = 60.0) -> list:
 
     from hwall.msg import HapticStatus, HapticTarget, SimTruth, UserState
 
-    joints, statuses, truths, users, placements = (_Throttle(max_rate_hz) for _ in range(5))
     index = {name: i for i, name in enumerate(scene.joint_names)}
     last = {"reachable": False, "placement": None}
 
     def on_joints(msg):
-        if not joints.due() or len(msg.position) != len(msg.name):
+        if len(msg.position) != len(msg.name):
             return
         q = [0.0] * len(index)
         for name, value in zip(msg.name, msg.position):
@@ -64,8 +48,6 @@ def connect(scene, slicer=None, max_rate_hz: float = 60.0) -> list:
 
     def on_status(msg):
         last["reachable"] = msg.reachable
-        if not statuses.due():
-            return
         p = msg.panel_reference.position
         scene.set_status(msg.mode, msg.target_id, msg.reachable, msg.normal_force_n, msg.door_angle_rad,
                          (p.x, p.y, p.z), yaw_of_panel_normal(msg.panel_reference.orientation))
@@ -80,26 +62,22 @@ def connect(scene, slicer=None, max_rate_hz: float = 60.0) -> list:
                 scene.set_slice(points)
 
     def on_user(msg):
-        if not users.due():
-            return
         scene.set_user((msg.head_m.x, msg.head_m.y, msg.head_m.z), (msg.palm_m.x, msg.palm_m.y, msg.palm_m.z),
                        msg.confidence > 0)
 
     def on_truth(msg):
-        if truths.due():
-            h, p = msg.head.position, msg.palm.position
-            scene.set_truth((h.x, h.y, h.z), (p.x, p.y, p.z))
+        h, p = msg.head.position, msg.palm.position
+        scene.set_truth((h.x, h.y, h.z), (p.x, p.y, p.z))
 
     def on_user_truth(msg):
-        if truths.due():
-            scene.set_truth((msg.head_m.x, msg.head_m.y, msg.head_m.z), (msg.palm_m.x, msg.palm_m.y, msg.palm_m.z))
+        scene.set_truth((msg.head_m.x, msg.head_m.y, msg.head_m.z), (msg.palm_m.x, msg.palm_m.y, msg.palm_m.z))
 
     def on_tf(msg):
         for tf in msg.transforms:
             if tf.header.frame_id.lstrip("/") == "vr_world" and tf.child_frame_id.lstrip("/") == "world":
                 t = tf.transform.translation
                 placement = (round(t.x, 4), round(t.y, 4), round(yaw_of_quaternion(tf.transform.rotation), 5))
-                if placement != last["placement"] and placements.due():
+                if placement != last["placement"]:
                     last["placement"] = placement
                     scene.place_building(*placement)
 
