@@ -32,7 +32,7 @@ The machine may be loaded by other work: the load average is printed beside each
 from __future__ import annotations
 
 import argparse
-import math
+import io
 import os
 import shutil
 import signal
@@ -148,6 +148,14 @@ LAUNCH = (
     "runpy.run_module('hwall_py.cli', run_name='__main__')\n")
 
 
+LAUNCH_CACHE = (
+    "import sys\n"
+    "sys.meta_path[:] = [f for f in sys.meta_path if 'editable' not in type(f).__module__]\n"
+    "sys.path.insert(0, sys.argv[1])\n"
+    "from hwall_py.view.rig_model import load_model\n"
+    "assert not load_model(sys.argv[1] + '/description/hwall_rig.urdf')[1]\n")
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -239,6 +247,7 @@ def measure(who: str, pythonpath: str, env: dict, args, out_dir: Path) -> dict:
                         if "hwall view: open" in line), None)
             time.sleep(0.01)
         url_s = time.time() - t0
+        url_line = next(line for line in log_path.read_text().splitlines() if "hwall view: open" in line)
         driver.get(url)
         while True:
             state = probe_state(driver)
@@ -258,12 +267,12 @@ def measure(who: str, pythonpath: str, env: dict, args, out_dir: Path) -> dict:
         span_s = (b[3] - a[3]) / 1000
         draws, changes = b[1] - a[1], b[2] - a[2]
         driver.save_screenshot(str(out_dir / f"{who}.png"))
-        return {"browser_start_s": browser_s, "url_s": url_s, "first_frame_s": first_s, "first_load": first_load,
+        return {"browser_start_s": browser_s, "url_s": url_s, "url_line": url_line, "first_frame_s": first_s, "first_load": first_load,
                 "update_hz": changes / span_s, "draw_hz": draws / span_s, "changes": changes, "span_s": span_s,
                 "browser_cpu_ms_per_draw": 1000 * (cpu_b[0] - cpu_a[0]) / max(draws, 1),
                 "viewer_cpu_pct": 100 * (cpu_b[1] - cpu_a[1]) / span_s, "rate_load": load()}
     finally:
-        if view is not None:
+        if view is not None and view.poll() is None:
             os.killpg(view.pid, signal.SIGINT)
             try:
                 view.wait(timeout=20)
@@ -281,8 +290,10 @@ def baseline_tree(rev: str, into: Path) -> Path | None:
     if done.returncode != 0:
         print(f"baseline: no git revision {rev!r} here ({done.stderr.decode().strip()}); no baseline", file=sys.stderr)
         return None
-    with tarfile.open(fileobj=__import__("io").BytesIO(done.stdout)) as tar:
-        tar.extractall(into, filter="data")
+    with tarfile.open(fileobj=io.BytesIO(done.stdout)) as tar:
+        tar.extractall(into)  # our own repository's files
+    for core in (ROOT / "hwall_py").glob("_core*.so"):  # the CLI imports the compiled core (not in git)
+        shutil.copy2(core, into / "hwall_py" / core.name)
     return into
 
 
@@ -333,18 +344,25 @@ def main(argv: list[str] | None = None) -> int:
         runs.append(("this tree", "viewer", str(ROOT)))
         # Both launches find the libraries in the page cache (the first would pay the disk).
         subprocess.run([sys.executable, "-c", "import viser, yourdfpy, rospy"], env=env, check=True)
+        # This tree's rig cache, built once as a first `hwall view` would (timed), then read.
+        env["HWALL_CACHE_DIR"] = str(scratch / "rig_cache")
+        started = time.monotonic()
+        subprocess.run([sys.executable, "-c", LAUNCH_CACHE, str(ROOT)], env=env, check=True)
+        cache_build_s = time.monotonic() - started
         results = {}
         for title, who, path in runs:
             r = results[who] = measure(who, path, env, args, args.out_dir)
             print(f"== {title}: {path}")
             print(f"{who}_browser_start_s: {r['browser_start_s']:.2f}  (not in the figures)")
-            print(f"{who}_url_s: {r['url_s']:.2f}")
+            print(f"{who}_url_s: {r['url_s']:.2f}  ({r['url_line']})")
             print(f"{who}_first_frame_s: {r['first_frame_s']:.2f}  ({r['first_load']})")
             print(f"{who}_update_hz: {r['update_hz']:.1f}  ({r['changes']} new board poses drawn in "
                   f"{r['span_s']:.1f} s; joints at {args.rate_hz:g} Hz; {r['rate_load']})")
             print(f"{who}_draw_hz: {r['draw_hz']:.1f}")
             print(f"{who}_browser_cpu_ms_per_draw: {r['browser_cpu_ms_per_draw']:.1f}")
             print(f"{who}_viewer_cpu_pct: {r['viewer_cpu_pct']:.0f}")
+        print(f"viewer_rig_cache_build_s: {cache_build_s:.2f}  (a first start's URDF read and tessellation, "
+              f"then cached; {load()})")
         r, base = results["viewer"], results.get("baseline")
         beside = (lambda key: f"; baseline {base[key]:.2f}") if base else (lambda key: "")
         print(f"viewer_first_frame_s: {r['first_frame_s']:.2f}  (goal <= 3; launch of hwall view -> the board drawn "
