@@ -62,17 +62,18 @@ def _view(args: argparse.Namespace) -> int:
     scene = SessionScene(args.urdf, host=args.host, port=args.port)
     print(f"hwall view: open {scene.url} (live from the ROS master {rosgraph.get_master_uri()}; "
           f"rig {'from the cache' if scene.rig_from_cache else 'read from the URDF, now cached'})", flush=True)
-    import rospy
-
-    from hwall_py.view import ros_source
-
-    rospy.init_node("hwall_view", anonymous=True)
-    map_path = args.map or rospy.get_param("/controller/map_path", "") or None
-    scene_path = args.scene or rospy.get_param("/vr/scene", "") or None
-    _load_building(scene, scene_path)
-    ros_source.connect(scene, _slicer(map_path))
-    print(f"hwall view: live (map slice: {map_path or 'none (no map)'}; scene: {scene_path or 'none'})", flush=True)
     try:
+        import rospy
+
+        from hwall_py.view import ros_source
+
+        rospy.init_node("hwall_view", anonymous=True)
+        map_path = args.map or rospy.get_param("/controller/map_path", "") or None
+        scene_path = args.scene or rospy.get_param("/vr/scene", "") or None
+        _load_building(scene, scene_path)
+        ros_source.connect(scene, _slicer(map_path))
+        print(f"hwall view: live (map slice: {map_path or 'none (no map)'}; scene: {scene_path or 'none'})",
+              flush=True)
         rospy.spin()
     finally:
         scene.close()
