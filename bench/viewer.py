@@ -267,7 +267,8 @@ def measure(who: str, pythonpath: str, env: dict, args, out_dir: Path) -> dict:
         span_s = (b[3] - a[3]) / 1000
         draws, changes = b[1] - a[1], b[2] - a[2]
         driver.save_screenshot(str(out_dir / f"{who}.png"))
-        return {"browser_start_s": browser_s, "url_s": url_s, "url_line": url_line, "first_frame_s": first_s, "first_load": first_load,
+        return {"browser_start_s": browser_s, "url_s": url_s, "url_line": url_line, "first_frame_s": first_s,
+                "first_load": first_load,
                 "update_hz": changes / span_s, "draw_hz": draws / span_s, "changes": changes, "span_s": span_s,
                 "browser_cpu_ms_per_draw": 1000 * (cpu_b[0] - cpu_a[0]) / max(draws, 1),
                 "viewer_cpu_pct": 100 * (cpu_b[1] - cpu_a[1]) / span_s, "rate_load": load()}

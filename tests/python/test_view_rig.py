@@ -96,7 +96,8 @@ def test_unsupported_joints_are_refused_by_name(tmp_path):
     from hwall_py.view.rig_model import load_model
 
     urdf = tmp_path / "rig.urdf"
-    urdf.write_text(URDF.read_text().replace('name="iiwa_joint_3" type="revolute"', 'name="iiwa_joint_3" type="floating"'))
+    urdf.write_text(URDF.read_text().replace('name="iiwa_joint_3" type="revolute"',
+                                             'name="iiwa_joint_3" type="floating"'))
     with pytest.raises(ValueError, match="iiwa_joint_3.*floating"):
         load_model(urdf, tmp_path / "cache")
 
