@@ -41,6 +41,7 @@ BOARD_PREFIX = "x "  # the panel's board position reads "x +0.805 y +0.000 z +0.
 WALL_THICKNESS_M = 0.02
 UPDATE_HZ = 60.0  # drawing turns per second (a browser shows no more)
 TEXT_HZ = 10.0    # panel text updates per second at most
+RIG_MATERIALS = ("standard", "toon3", "toon5")  # viser's mesh materials
 POSE_EPS = 1e-7   # a link transform closer than this (m, and rotation-matrix entries) is unchanged
 
 
@@ -50,14 +51,19 @@ def _quat_wxyz_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
 
 class SessionScene:
     def __init__(self, urdf_path: str, host: str = "127.0.0.1", port: int = 8080, light_rendering: bool = True,
-                 update_hz: float = UPDATE_HZ, cache_dir=None, draw_thread: bool = True):
+                 update_hz: float = UPDATE_HZ, cache_dir=None, draw_thread: bool = True,
+                 rig_material: str = "standard"):
         """Starts the web server on host:port (127.0.0.1 unless asked: docs/architecture.md,
         network inputs). Raises OSError if the port is taken. light_rendering: no environment
         map and no shadows (software WebGL draws a frame several times faster; docs/viewer.md).
         cache_dir: the rig cache (rig_model.default_cache_dir() if None). draw_thread False:
-        nothing is sent until flush() is called (tests)."""
+        nothing is sent until flush() is called (tests). rig_material: viser's mesh material for
+        the rig ("standard", "toon3" or "toon5"; bench/viewer_draw.py compares them)."""
         if not update_hz > 0:
             raise ValueError(f"SessionScene: update_hz must be > 0, got {update_hz!r}")
+        if rig_material not in RIG_MATERIALS:
+            raise ValueError(f"SessionScene: rig_material must be one of {RIG_MATERIALS}, got {rig_material!r}")
+        self._rig_material = rig_material
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self._lock = threading.Lock()        # guards _pending
         self._draw_lock = threading.RLock()  # one drawer at a time (the thread, flush(), set_building)
@@ -116,7 +122,7 @@ class SessionScene:
             self._frames.append(scene.add_frame(name, show_axes=False, wxyz=wxyz, position=position))
         for name, v, f, rgb, opacity in zip(rig.mesh_nodes, rig.mesh_vertices, rig.mesh_faces, rig.mesh_rgb,
                                            rig.mesh_opacity):
-            scene.add_mesh_simple(name, v, f, color=tuple(int(c) for c in rgb),
+            scene.add_mesh_simple(name, v, f, color=tuple(int(c) for c in rgb), material=self._rig_material,
                                   opacity=None if opacity >= 1.0 else float(opacity))
         self._moving = np.flatnonzero(rig.actuated >= 0)
 
