@@ -158,3 +158,14 @@ def test_bad_values_are_refused_at_the_setter(scene):
     with pytest.raises(ValueError, match="finite x, y, yaw"):
         scene.place_building(0.0, math.inf, 0.0)
     assert scene.flush()["kinds"] == 0
+
+
+def test_the_rig_material_is_one_of_visers(tmp_path):
+    from hwall_py.view.scene import RIG_MATERIALS, SessionScene
+
+    with pytest.raises(ValueError, match="rig_material must be one of.*toon3.*'phong'"):
+        SessionScene(str(URDF), port=free_port(), cache_dir=tmp_path / "cache", draw_thread=False,
+                     rig_material="phong")
+    s = SessionScene(str(URDF), port=free_port(), cache_dir=tmp_path / "cache", draw_thread=False,
+                     rig_material=RIG_MATERIALS[1])
+    s.close()
