@@ -59,7 +59,9 @@ NO_MSAA_JS = r"""
 
 GL_STATE_JS = ("const c = window.__viserMutable && window.__viserMutable.canvas; if (!c) return null; "
                "const g = c.getContext('webgl2'); if (!g) return null; const a = g.getContextAttributes(); "
-               "return [c.width, c.height, a.antialias, window.devicePixelRatio];")
+               "const d = g.getExtension('WEBGL_debug_renderer_info'); "
+               "return [c.width, c.height, a.antialias, window.devicePixelRatio, "
+               "d ? g.getParameter(d.UNMASKED_RENDERER_WEBGL) : '?'];")
 
 # The page's start, from its navigation (s): the HTML received, its scripts run (viser's client
 # unpacked and started: DOMContentLoaded), the board first drawn (the probe).
@@ -178,7 +180,7 @@ def main(argv=None) -> int:
         kinds = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["per_kind"].items()) if v >= 0.05)
         print(f"{variant}_draw_hz: {r['draw_hz']:.1f}  ({r['load']})")
         print(f"{variant}_update_hz: {r['update_hz']:.1f}")
-        print(f"{variant}_browser_cpu_ms_per_draw: {r['cpu_ms']:.1f}  ({kinds}; canvas w,h,antialias,dpr {r['gl']})")
+        print(f"{variant}_browser_cpu_ms_per_draw: {r['cpu_ms']:.1f}  ({kinds}; canvas w,h,antialias,dpr,renderer {r['gl']})")
         html_s, scripts_s, drawn_s = r["page"]
         print(f"{variant}_page_start_s: {drawn_s:.2f}  (page opened -> board drawn; HTML received {html_s:.2f}, "
               f"scripts run {scripts_s:.2f})")
