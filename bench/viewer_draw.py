@@ -10,6 +10,8 @@ Variants (each a fresh viewer and a fresh browser, in the order given; `current`
 baseline of the run):
 
   current       the viewer as it ships (hwall_py.view.scene.SessionScene defaults)
+  idle          the same with the rig still (no joint states after the first): what the page
+                draws when nothing changes (viser renders on demand, plus a heartbeat)
   viser-default viser's own lighting: environment map and shadows on (what the viewer turned off)
   no-msaa       the page's WebGL context made without antialiasing (a wrapper of getContext
                 registered before the page's scripts; measures what MSAA costs SwiftShader)
@@ -69,7 +71,7 @@ PAGE_START_JS = ("const n = performance.getEntriesByType('navigation')[0]; const
                  "return [n.responseEnd / 1000, n.domContentLoadedEventEnd / 1000, "
                  "p && p.firstDrawMs ? (p.firstDrawMs - performance.timeOrigin) / 1000 : null];")
 
-VARIANTS = ("current", "toon", "no-msaa", "dpr-half", "gpu-flags", "viser-default")
+VARIANTS = ("current", "idle", "toon", "no-msaa", "dpr-half", "gpu-flags", "viser-default")
 DEFAULT_VARIANTS = VARIANTS[:-1]  # viser-default: over a second per draw here; asked for by name
 
 
@@ -130,7 +132,8 @@ def run_variant(variant: str, args) -> dict:
         driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": PROBE_JS})
         if variant == "no-msaa":
             driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": NO_MSAA_JS})
-        feeder.start()
+        if variant != "idle":
+            feeder.start()
         driver.get(f"{scene.url}/?fixedDpr={0.5 if variant == 'dpr-half' else args.dpr:g}")
         deadline = time.monotonic() + 180
         while not ((s := probe_state(driver)) and s[0]):
