@@ -8,6 +8,7 @@ import importlib.util
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -38,6 +39,8 @@ def test_process_kind_reads_a_rewritten_command_line(tmp_path):
     child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)",
                               "/usr/lib/chromium/chromium --type=gpu-process --foo"])
     try:
+        while not Path(f"/proc/{child.pid}/cmdline").read_bytes():  # Popen may return before the exec
+            time.sleep(0.01)
         assert bench.process_kind(child.pid) == "gpu-process"
         assert bench.process_kind(os.getpid()) == "other"
     finally:
