@@ -15,7 +15,8 @@ baseline of the run):
   viser-default viser's own lighting: environment map and shadows on (what the viewer turned off)
   no-msaa       the page's WebGL context made without antialiasing (a wrapper of getContext
                 registered before the page's scripts; measures what MSAA costs SwiftShader)
-  toon          the rig drawn with viser's "toon3" material instead of "standard" (physically based)
+  standard      the rig drawn with viser's "standard" material (physically based) instead of the
+                viewer's "toon3"
   dpr-half      the canvas at half resolution (viser's URL parameter fixedDpr=0.5)
   gpu-flags     Chromium without --disable-gpu (the GPU process runs ANGLE on SwiftShader: the
                 same software rasterizer a machine without GPU uses)
@@ -71,7 +72,7 @@ PAGE_START_JS = ("const n = performance.getEntriesByType('navigation')[0]; const
                  "return [n.responseEnd / 1000, n.domContentLoadedEventEnd / 1000, "
                  "p && p.firstDrawMs ? (p.firstDrawMs - performance.timeOrigin) / 1000 : null];")
 
-VARIANTS = ("current", "idle", "toon", "no-msaa", "dpr-half", "gpu-flags", "viser-default")
+VARIANTS = ("current", "idle", "standard", "no-msaa", "dpr-half", "gpu-flags", "viser-default")
 DEFAULT_VARIANTS = VARIANTS[:-1]  # viser-default: over a second per draw here; asked for by name
 
 
@@ -104,7 +105,7 @@ def run_variant(variant: str, args) -> dict:
 
     urdf = str(ROOT / "description" / "hwall_rig.urdf")
     scene = SessionScene(urdf, port=free_port(), light_rendering=variant != "viser-default",
-                         rig_material="toon3" if variant == "toon" else "standard")
+                         **({"rig_material": "standard"} if variant == "standard" else {}))
     profile = tempfile.mkdtemp(prefix="hwall-bench-draw-")
     stop = threading.Event()
     driver = None

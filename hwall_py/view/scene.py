@@ -52,13 +52,14 @@ def _quat_wxyz_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
 class SessionScene:
     def __init__(self, urdf_path: str, host: str = "127.0.0.1", port: int = 8080, light_rendering: bool = True,
                  update_hz: float = UPDATE_HZ, cache_dir=None, draw_thread: bool = True,
-                 rig_material: str = "standard"):
+                 rig_material: str = "toon3"):
         """Starts the web server on host:port (127.0.0.1 unless asked: docs/architecture.md,
         network inputs). Raises OSError if the port is taken. light_rendering: no environment
         map and no shadows (software WebGL draws a frame several times faster; docs/viewer.md).
         cache_dir: the rig cache (rig_model.default_cache_dir() if None). draw_thread False:
         nothing is sent until flush() is called (tests). rig_material: viser's mesh material for
-        the rig ("standard", "toon3" or "toon5"; bench/viewer_draw.py compares them)."""
+        the rig ("toon3", "toon5" or "standard"; toon3 is cheaper per software draw and reads
+        without an environment map; bench/viewer_draw.py compares them)."""
         if not update_hz > 0:
             raise ValueError(f"SessionScene: update_hz must be > 0, got {update_hz!r}")
         if rig_material not in RIG_MATERIALS:

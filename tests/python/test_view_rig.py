@@ -167,5 +167,5 @@ def test_the_rig_material_is_one_of_visers(tmp_path):
         SessionScene(str(URDF), port=free_port(), cache_dir=tmp_path / "cache", draw_thread=False,
                      rig_material="phong")
     s = SessionScene(str(URDF), port=free_port(), cache_dir=tmp_path / "cache", draw_thread=False,
-                     rig_material=RIG_MATERIALS[1])
+                     rig_material="standard")
     s.close()
