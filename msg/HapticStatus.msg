@@ -33,6 +33,8 @@ uint32 deadline_misses                # ticks whose work exceeded the deadline, 
 bool goal_stalled                     # the board has not reached its goal and is not moving toward it
 float64 hand_separation_m             # distance board to tracked hand, m; -1 if the hand is not tracked
 float64 ssm_speed_limit_mps           # the board's speed limit toward the hand from that separation, m/s
+bool hand_first_brake                 # the board stopped: the tracked hand will reach the wall before it (waits until the hand stops)
+bool hand_lost_hold                   # the board stopped: the hand was lost (confidence 0) while the board was slowed for it
 # The node's state watchdog (hwall_controller_node ~state_timeout_s) and its hand-overs.
 bool state_stream_lost                # no /iiwa/joint_states for longer than ~state_timeout_s
 float64 state_gap_s                   # how long the stream has been silent when lost, s; else 0

@@ -654,6 +654,8 @@ class ControllerNode {
     m.goal_stalled = status.goal_stalled;
     m.hand_separation_m = std::isfinite(status.separation_m) ? status.separation_m : -1.0;  // -1: hand unknown
     m.ssm_speed_limit_mps = std::isfinite(status.approach_speed_limit_mps) ? status.approach_speed_limit_mps : -1.0;
+    m.hand_first_brake = status.hand_first_brake;
+    m.hand_lost_hold = status.hand_lost_hold;
     m.state_stream_lost = gap_s > 0.0;
     m.state_gap_s = gap_s;
     m.targets_dropped = static_cast<std::uint32_t>(std::min<std::uint64_t>(snapshot.targets_dropped, UINT32_MAX));

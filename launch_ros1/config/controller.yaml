@@ -136,6 +136,12 @@ ssm_board_half_width_m: 0.2         # the board (description/hwall_rig.urdf: 0.4
 ssm_board_half_height_m: 0.15
 ssm_hand_timeout_s: 0.1             # a hand measured longer ago is unknown (3 frames at 30 Hz): no limit
 ssm_forearm_length_m: 0.3           # the hand's ball swept toward the user (the forearm): a board that comes late does not slide in front of the hand
+# Hand-aware braking (docs/controller.md, "Hand-aware braking"): a tracked hand that will reach the
+# wall before the board stops the board (status hand_first_brake); a hand lost near the board holds it.
+hand_first_brake: 1                 # 0: off
+hand_first_margin_s: 0.05           # the hand reaches the wall's plane this much before the board's reference arrives
+hand_first_min_speed_mps: 0.2       # ... moving toward it at least this fast (slower: not reaching)
+hand_lost_hold_s: 1.0               # a hand lost while the board was slowed for it: hold up to this long (or until it is back)
 
 # Stalled goal: out of contact, short of its goal, slower than stall_speed_mps and no closer
 # by stall_progress_m / _rad for stall_window_s: status.goal_stalled (issue 11: within 0.5 s).

@@ -620,7 +620,8 @@ void fillStatus(const ControllerConfig& c, const Eigen::Isometry3d& X_BasePanel,
   st.door_angle_rad = d.door ? d.door->state().angle_rad : 0.0;
   st.door_displacement_m = d.door ? d.door->state().displacement_m : 0.0;
   // A board a collision stopped (its reference at rest where it met something) is not at its goal.
-  st.board_arrived = !d.collision.active &&
+  // Nor is one stopped for the hand (hand_braking.hpp).
+  st.board_arrived = !d.collision.active && !d.hand_brake.holding() &&
                      boardArrived(c, st.board_arrived, d.trajectory.arrived(), d.mode, d.ref.X_BasePanel, X_BasePanel, V);
 }
 

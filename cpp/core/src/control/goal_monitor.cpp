@@ -70,7 +70,7 @@ void watchGoal(const ControllerConfig& c, double t_s, ControllerData& d) noexcep
   g.in_contact = d.in_contact;
   const bool going = d.mode == Mode::kApproach || (d.mode == Mode::kDoor && !d.door_engaged);
   // Held back on purpose by the speed and separation monitoring: not a stall.
-  const bool held_for_hand = d.separation_scale < 1.0;
+  const bool held_for_hand = d.separation_scale < 1.0 || d.hand_brake.holding();
   const bool free_and_going = going && !d.in_contact && !held_for_hand;
   // Held short of the goal by what it met on its way (HOLD since a contact there): the goal
   // stays the one it was going to (the HOLD's trajectory ends where it stopped).

@@ -220,7 +220,8 @@ struct HapticController::Impl {
     d.mode = is_door ? Mode::kDoor : Mode::kApproach;
     d.following = true;
     if (new_target) d.door_engaged = false;
-    d.trajectory.setGoal(t.p_BaseContact_m, prepared.sample_yaw_rad);
+    // Stopped for the hand (hand_braking.hpp): the stage re-aims the board when it lets go.
+    if (!d.hand_brake.holding()) d.trajectory.setGoal(t.p_BaseContact_m, prepared.sample_yaw_rad);
   }
 
   // One tick: the stages of controller_stages.hpp in order.
@@ -272,6 +273,7 @@ struct HapticController::Impl {
     stages::detectContact(m, s.t_s, d.f_perp_N, d.status.wrench.valid ? d.status.wrench.onset_normal_force_N : 0.0, d);
     stages::reactToCollision(config, s.t_s, d);
     stages::monitorSeparation(config, s.t_s, d);
+    stages::brakeForHand(config, s.t_s, d);
     stages::limitPathLead(config, d);
     stages::stepReference(m, d.f_perp_N, d);
     stages::applyForceLimit(config, d.dt_s, d.in_contact, d.f_perp_N, d.yield_m, d.ref.X_BasePanel);
@@ -378,6 +380,7 @@ struct HapticController::Impl {
     d.goal = GoalMonitor{};
     d.collision = CollisionState{};
     d.separation_scale = 1.0;
+    d.hand_brake = HandBraking{};
     d.lead_scale = 1.0;
     d.status = ControllerStatus{};
     stages::fillStatus(config, d.kin.X_BasePanel, stages::Vector6d::Zero(), d);
@@ -392,6 +395,7 @@ struct HapticController::Impl {
     d.mode = Mode::kIdle;
     d.fault = Fault::kNone;
     stages::endCollision(d);
+    d.hand_brake = HandBraking{};
     d.target_active = false;
     d.following = false;
     d.door.reset();

@@ -298,6 +298,21 @@ struct ControllerConfig {
   double ssm_board_half_height_m = 0.15;
   double ssm_hand_timeout_s = 0.1;
   double ssm_forearm_length_m = 0.3;
+  // Hand-aware braking (hand_braking.hpp). Out of contact in APPROACH, a tracked hand that will
+  // reach the target wall's plane (constant velocity, at least hand_first_min_speed_mps toward
+  // it, crossing within the board's rectangle grown by the hand's ball) more than
+  // hand_first_margin_s before the board's reference arrives there: the board stops (the
+  // trajectory's jerk-limited stop) and waits until the hand no longer comes (it stopped, went
+  // back or is past the plane); status.hand_first_brake says so (hand_first_brake 0: off). A hand
+  // lost (confidence 0 or older than ssm_hand_timeout_s) while the separation monitoring was
+  // slowing the board for it: the board stops where it is and holds for up to hand_lost_hold_s
+  // or until the hand is tracked again (status.hand_lost_hold); no braking decision is taken on
+  // the stale hand. A hand lost far from the board, or never seen, leaves the board free (no
+  // limit), as before.
+  int hand_first_brake = 1;
+  double hand_first_margin_s = 0.05;
+  double hand_first_min_speed_mps = 0.2;
+  double hand_lost_hold_s = 1.0;
   // Stalled goal (goal_monitor.hpp): out of contact, short of its goal (beyond the arrived_*_leave
   // bounds), slower than stall_speed_mps and with neither the distance nor the angle to the
   // goal shrinking by stall_progress_m / _rad for stall_window_s, the board is stalled
@@ -478,6 +493,10 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"ssm_board_half_height_m", openClosed(0.0, 0.5), "the board's half height (panel y)"}, c.ssm_board_half_height_m);
   visit(FieldSpec{"ssm_hand_timeout_s", openClosed(0.0, 0.5), "a hand measured longer ago than this is unknown"}, c.ssm_hand_timeout_s);
   visit(FieldSpec{"ssm_forearm_length_m", FieldRange{0.0, 0.6}, "the hand's ball swept this far toward the user (the forearm; 0: a ball)"}, c.ssm_forearm_length_m);
+  visit(FieldSpec{"hand_first_brake", FieldRange{0.0, 1.0, false, false}, "1: a tracked hand that will reach the wall before the board stops the board (hand_braking.hpp); 0: off"}, c.hand_first_brake);
+  visit(FieldSpec{"hand_first_margin_s", FieldRange{0.0, 1.0}, "... when it reaches the wall's plane this much before the board's reference arrives"}, c.hand_first_margin_s);
+  visit(FieldSpec{"hand_first_min_speed_mps", openClosed(0.0, 2.0), "... moving toward the plane at least this fast (slower: not reaching)"}, c.hand_first_min_speed_mps);
+  visit(FieldSpec{"hand_lost_hold_s", FieldRange{0.0, 10.0}, "a hand lost while the board was slowed for it: the board holds up to this long (or until the hand is back; 0: no hold)"}, c.hand_lost_hold_s);
   visit(FieldSpec{"path_lead_slow_m", openClosed(0.0, 0.05), "the path slows while the board lags it by more than this ..."}, c.path_lead_slow_m);
   visit(FieldSpec{"path_lead_stop_m", openClosed(0.0, 0.05), "... and stops at this lag (approach stiffness times it: the push on an obstacle)"}, c.path_lead_stop_m);
   visit(FieldSpec{"stall_window_s", openClosed(0.0, 0.5), "no progress to the goal for this long: stalled (issue 11: report within 0.5 s)"}, c.stall_window_s);

@@ -11,6 +11,7 @@
 //   detectContact         contact onset and release, and the mode changes they cause
 //   reactToCollision      a force in any other direction stops the board (collision_reaction.hpp)
 //   monitorSeparation     the hand's speed and separation limit (separation_monitor.hpp)
+//   brakeForHand          a hand that comes first or is lost near the board stops it (hand_braking.hpp)
 //   limitPathLead         the path pauses while the board cannot follow (goal_monitor.hpp)
 //   stepReference         the board's reference: the path (slowed for the joints and the hand) or the door
 //   applyForceLimit       past force_limit_N the reference backs off along the normal
@@ -39,6 +40,7 @@
 #include "hwall/control/door.hpp"
 #include "hwall/control/force_estimation.hpp"
 #include "hwall/control/goal_monitor.hpp"
+#include "hwall/control/hand_braking.hpp"
 #include "hwall/control/separation_monitor.hpp"
 #include "hwall/control/state_time.hpp"
 #include "hwall/map/map_lookup.hpp"
@@ -117,6 +119,7 @@ struct ControllerData {
   StateTimeOutliers state_time;
   SeparationLimit separation;
   double separation_scale = 1.0;
+  HandBraking hand_brake;  // hand-aware braking (hand_braking.hpp)
   double lead_scale = 1.0;  // the path's pause while the board cannot follow (goal_monitor.hpp)
   GoalMonitor goal;
   CollisionState collision;  // the collision reaction (collision_reaction.hpp)

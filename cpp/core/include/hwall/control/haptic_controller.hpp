@@ -122,9 +122,11 @@ struct HapticTarget {
 };
 
 // The user's tracked hand (UserState.msg of /hwall/user), base frame. The controller's speed
-// and separation monitoring keeps the board slow near it. In the simulated rig it comes from
-// the simulator's truth until the depth-camera tracker exists; on the real rig from the
-// tracker. tracked = false (or no message for a while) means "unknown".
+// and separation monitoring keeps the board slow near it, and its hand-aware braking stops the
+// board for a hand that comes first or is lost near it (hand_braking.hpp). In the simulated rig
+// it comes from the depth-camera tracker (tracking:=camera) or the simulator's truth
+// (tracking:=truth); on the real rig from the tracker. tracked = false (confidence 0, or no
+// message for a while) means "unknown".
 struct UserHand {
   double t_s = 0.0;  // time of the measurement (state time base)
   bool tracked = false;
@@ -176,6 +178,11 @@ struct ControllerStatus {
   // and the board's speed limit toward it now (+inf: none).
   double separation_m = std::numeric_limits<double>::infinity();
   double approach_speed_limit_mps = std::numeric_limits<double>::infinity();
+  // Hand-aware braking (hand_braking.hpp): the board stopped because the tracked hand will reach
+  // the wall before it (it waits until the hand no longer comes), or because the hand was lost
+  // while the board was slowed for it (it holds until the hand is back or hand_lost_hold_s).
+  bool hand_first_brake = false;
+  bool hand_lost_hold = false;
   // Stalled goal (goal_monitor.hpp): the board's distance to its goal, and whether it has
   // stopped short of it (Fault::kGoalStalled while the fault slot is free) since stalled_since_s.
   double goal_error_m = 0.0;
