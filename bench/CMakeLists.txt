@@ -7,7 +7,7 @@ foreach(bench_source ${HWALL_CPP_BENCHES})
   if(TARGET hwall_sim)
     target_link_libraries(bench_${bench_name} PRIVATE hwall_sim)
   endif()
-  if(bench_name STREQUAL "tracker" AND TARGET hwall_tracking)
+  if((bench_name STREQUAL "tracker" OR bench_name STREQUAL "tracked_loop") AND TARGET hwall_tracking)
     target_link_libraries(bench_${bench_name} PRIVATE hwall_tracking)
   endif()
   # Test support shared by tests and benchmarks (hwall/testing/...).

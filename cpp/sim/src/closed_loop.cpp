@@ -237,9 +237,9 @@ void ClosedLoop::tick(const std::function<void(hwall::control::RobotState&)>& co
     sendTarget(noisy, t_target_s);
     ++counters_.targets_flooded;
   }
-  if (user_) {
-    // The hand from the simulator's truth of this step (the simulated rig's /hwall/user
-    // until the depth-camera tracker exists).
+  if (user_ && config_.hand_from_truth) {
+    // The hand from the simulator's truth of this step (the simulated rig's /hwall/user with
+    // tracking:=truth).
     hwall::control::UserHand hand;
     hand.t_s = t_seen_s;
     hand.tracked = true;

@@ -9,7 +9,8 @@
 // One tick is one cycle of the real robot's 1 kHz loop:
 //   user.preStep(t); rig.setJointTorqueCommand(tau); rig.step(); user.postStep(world);
 //   state -> (the streamed target, if due) -> the palm from DART's truth (setUserHand, as the
-//   simulated rig's /hwall/user until the tracker exists) -> controller.update(state) -> tau
+//   simulated rig's /hwall/user with tracking:=truth; config.hand_from_truth false: the caller's
+//   hand instead) -> controller.update(state) -> tau
 // so the torque computed from the state after step k acts during step k + 1 (one tick of
 // command delay, like the robot's). Only the controller's control-thread calls are timed
 // (the node's control thread makes the same ones: applyTarget() of the targets that arrived
@@ -97,6 +98,11 @@ struct ClosedLoopConfig {
   int realtime_calls_priority = 0;
   // Scripted faults (fault_injection.hpp; none by default). Validated by the constructor.
   FaultSchedule faults;
+  // true: every tick hands the controller the palm from DART's truth (setUserHand), as
+  // hwall_sim_node's /hwall/user with tracking:=truth. false: the loop hands it nothing and
+  // the caller does (controller().setUserHand between ticks: a tracker's output when its
+  // latency is over, bench/tracked_loop.cpp).
+  bool hand_from_truth = true;
 };
 
 // Ground truth after a tick, in the robot base frame (iiwa_link_0), from DART.
