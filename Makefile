@@ -49,7 +49,7 @@ build: $(VENV_STAMP)
 # make demo VIEW=1: the web viewer too (docs/viewer.md); it prints its URL.
 # make demo WALK=1: the walk through the virtual gym instead (the VR side and the virtual user, docs/vr.md).
 demo: build
-	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) $(if $(filter 1 true yes,$(WALK)),--targets vr)
+	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) $(if $(filter 1 true yes,$(WALK)),--targets vr) $(if $(TRACKING),--tracking $(TRACKING))
 
 test: build
 	@scripts/run-tests $(BUILD) $(PY)

@@ -138,6 +138,10 @@ DEFAULT_TOUR = REPO / "tours" / "gym.yaml"
 STATION_IN_WORLD = "[1.3, 0.0, 180.0]"  # scenarios/gym_walk.yaml's start: the user stands there
 VR_END_S = 74.0  # the walk's cap (sim s), inside scenarios/gym_walk.yaml's 75 s stand
 VR_TOUCHES = "vr_touches.json"
+# Where the session's /hwall/user comes from (session.launch tracking:=): truth until the demo's
+# checks pass on the tracker (docs/tracking.md, "The loop on the tracker"); --tracking camera
+# runs hwall_tracker_node on the simulated Kinect.
+DEFAULT_TRACKING = "truth"
 
 
 def describe_setup(urdf_path: Path, map_path: Path) -> None:
@@ -175,6 +179,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="--targets vr: the virtual user's tour (tours/*.yaml)")
     parser.add_argument("--real-time-factor", type=float, default=1.0,
                         help="simulation speed: 1 = real time, 0 = as fast as the machine allows")
+    parser.add_argument("--tracking", choices=("camera", "truth"), default=DEFAULT_TRACKING,
+                        help="where /hwall/user (the controller's and the target source's hand) comes from: camera = "
+                        "hwall_tracker_node on the simulated Kinect, truth = the simulator's (session.launch tracking:=; "
+                        f"default {DEFAULT_TRACKING}; make demo TRACKING=...)")
     parser.add_argument("--view", action="store_true", help="also show the session in the web viewer (prints its URL)")
     parser.add_argument("--view-port", type=int, default=8080, help="--view: the viewer's port")
     parser.add_argument("--tour", action="store_true", help="the rig-and-map tour instead of a session (no ROS)")
@@ -202,6 +210,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"hwall demo: a walk through the virtual {args.scene.stem} ({_short(args.vr_tour)}) on the simulated rig")
     else:
         print("hwall demo: one scripted haptic session of the simulated rig")
+    launch_args.append(f"tracking:={args.tracking}")
+    print(f"hwall demo: the user's hand from {'the depth-camera tracker' if args.tracking == 'camera' else 'the simulator truth'} "
+          f"(tracking:={args.tracking})")
     describe_setup(Path(args.urdf), args.map)
     try:
         code = run_session(session, args.report_dir, args.real_time_factor, args.map, record_bag=True,

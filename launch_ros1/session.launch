@@ -52,6 +52,8 @@
   <arg name="touch_log" default="" doc="with a tour: write its per-touch figures (JSON) here"/>
 
   <param name="/use_sim_time" value="true"/>
+  <!-- For the session's report (hwall_py/session/run.py): where /hwall/user came from. -->
+  <param name="/hwall/session/tracking" value="$(arg tracking)"/>
 
   <node pkg="hwall" type="hwall_sim_node" name="sim" output="screen" required="true">
     <rosparam command="load" file="$(arg sim_config)"/>
@@ -81,6 +83,9 @@
   <node if="$(eval targets == 'script')" pkg="hwall" type="hwall_target_source_node" name="target_source"
         output="screen" required="$(arg required)">
     <param name="session_path" value="$(arg session)"/>
+    <!-- The palm the targets are predicted from: /hwall/user (the tracker's with tracking:=camera),
+         or with tracking:=truth the simulator's 1 kHz truth as before. -->
+    <param name="hand_source" value="$(eval 'truth' if arg('tracking') == 'truth' else 'user')"/>
   </node>
 
   <node if="$(eval targets == 'vr')" pkg="hwall" type="hwall_vr_node" name="vr" output="screen"

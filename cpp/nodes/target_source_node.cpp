@@ -1,20 +1,29 @@
 // hwall_target_source_node: the scripted VR side of a simulated session. Reads a session
 // (sessions/*.yaml: which virtual walls and doors the simulated user touches, and when) and
-// turns the simulator's true palm and gaze into haptic targets (hwall::sim::ScriptedTargetSource).
+// turns the user's palm and gaze into haptic targets (hwall::sim::ScriptedTargetSource).
 //   ~session_path (string, required)     the session file; it names the scenario (resolved
 //                                        against its folder), which the simulator reads from
 //                                        the same file (one timeline for both nodes)
 //   ~rate_hz (double, 100)               /hwall/target this often (sim time), and at once
 //                                        whenever the target changes
-//   ~velocity_window_s (double, 0.02)    palm velocity: backward difference over this window
-// Subscribes /hwall/sim/truth (hwall/SimTruth, in the robot base frame). Publishes
+//   ~velocity_window_s (double, 0.02)    truth's palm velocity: backward difference over this window
+//   ~hand_source (string, "user")        where the palm comes from: "user" = /hwall/user
+//                                        (hwall/UserState: the tracker's palm and velocity, the
+//                                        last tracked one held at confidence 0), "truth" = the
+//                                        simulator's palm on /hwall/sim/truth (session.launch
+//                                        tracking:=truth)
+// Subscribes /hwall/sim/truth (hwall/SimTruth, in the robot base frame): the session's clock
+// and the head's pose and gaze (the headset's, which a VR rig has from the HMD, not from the
+// depth camera: the camera gives no gaze), and with hand_source "truth" the palm; with "user"
+// /hwall/user too (base frame). Until /hwall/user has tracked a palm the palm is unknown: the
+// head's position stands in, at rest (no palm extrapolation; the gaze decides). Publishes
 // /hwall/target (hwall/HapticTarget, frame iiwa_link_0; kind NONE between targets).
 // Sets /hwall/session/{name, scenario_path, duration_s, end_s, targets} (duration_s: the
 // scenario's length; end_s: when this node ends, duration_s + the session's end margin;
 // targets: per target id, kind, yaw_rad, d_m and the sim-time window start_s..end_s in which
 // it is active) for the tools that evaluate the session. Shuts down at end_s of sim time,
 // so that a launch with required="true" on this node ends with the session.
-// Evaluation-only input: the truth stands in for the VR side's hand and head tracking.
+// Evaluation-only input: with hand_source "truth" the truth stands in for the hand tracking.
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -28,6 +37,7 @@
 
 #include "hwall/HapticTarget.h"
 #include "hwall/SimTruth.h"
+#include "hwall/UserState.h"
 #include "hwall/sim/scenario.hpp"
 #include "hwall/sim/scripted_targets.hpp"
 
@@ -38,17 +48,41 @@ constexpr const char* kBaseFrame = "iiwa_link_0";
 class TargetSourceNode {
  public:
   TargetSourceNode(ros::NodeHandle& nh, hwall::sim::Session session, const hwall::sim::Scenario& scenario,
-                   double rate_hz, double velocity_window_s)
-      : source_(std::move(session), scenario), period_s_(1.0 / rate_hz), velocity_(velocity_window_s) {
+                   double rate_hz, double velocity_window_s, bool hand_from_user)
+      : source_(std::move(session), scenario),
+        period_s_(1.0 / rate_hz),
+        velocity_(velocity_window_s),
+        hand_from_user_(hand_from_user) {
     msg_.header.frame_id = kBaseFrame;
     target_pub_ = nh.advertise<hwall::HapticTarget>("/hwall/target", 10);
     truth_sub_ = nh.subscribe("/hwall/sim/truth", 100, &TargetSourceNode::onTruth, this,
                               ros::TransportHints().tcpNoDelay());
+    if (hand_from_user_)
+      user_sub_ = nh.subscribe("/hwall/user", 10, &TargetSourceNode::onUser, this, ros::TransportHints().tcpNoDelay());
     end_timer_ = nh.createTimer(ros::Duration(0.05), &TargetSourceNode::onEndCheck, this);
     silence_timer_ = nh.createWallTimer(ros::WallDuration(10.0), &TargetSourceNode::onSilence, this, /*oneshot=*/true);
   }
 
  private:
+  // The tracked palm (base frame); confidence 0 keeps the last one, at rest.
+  void onUser(const hwall::UserState::ConstPtr& msg) {
+    if (msg->header.frame_id != kBaseFrame) {
+      ROS_ERROR_THROTTLE(5.0, "hwall_target_source_node: /hwall/user is in frame '%s', not the robot base '%s'; "
+                         "ignoring it (the tracker publishes it in the base frame)",
+                         msg->header.frame_id.c_str(), kBaseFrame);
+      return;
+    }
+    const Eigen::Vector3d p(msg->palm_m.x, msg->palm_m.y, msg->palm_m.z);
+    const Eigen::Vector3d v(msg->palm_velocity_mps.x, msg->palm_velocity_mps.y, msg->palm_velocity_mps.z);
+    if (msg->confidence > 0.0f && p.allFinite() && v.allFinite()) {
+      p_user_palm_ = p;
+      v_user_palm_ = v;
+      have_user_palm_ = true;
+    } else {
+      v_user_palm_.setZero();
+    }
+  }
+
   void onTruth(const hwall::SimTruth::ConstPtr& msg) {
     if (msg->header.frame_id != kBaseFrame) {
       ROS_ERROR_ONCE("hwall_target_source_node: /hwall/sim/truth is in frame '%s', not the robot base '%s'; "
@@ -59,11 +93,19 @@ class TargetSourceNode {
     ++truth_count_;
     hwall::sim::UserObservation user;
     user.t_s = msg->header.stamp.toSec();
-    user.p_BasePalm_m = Eigen::Vector3d(msg->palm.position.x, msg->palm.position.y, msg->palm.position.z);
-    user.v_BasePalm_mps = velocity_.update(user.t_s, user.p_BasePalm_m);
     // The head frame's x axis is the gaze.
     const geometry_msgs::Pose& head = msg->head;
     user.p_BaseHead_m = Eigen::Vector3d(head.position.x, head.position.y, head.position.z);
+    if (!hand_from_user_) {
+      user.p_BasePalm_m = Eigen::Vector3d(msg->palm.position.x, msg->palm.position.y, msg->palm.position.z);
+      user.v_BasePalm_mps = velocity_.update(user.t_s, user.p_BasePalm_m);
+    } else if (have_user_palm_) {
+      user.p_BasePalm_m = p_user_palm_;
+      user.v_BasePalm_mps = v_user_palm_;
+    } else {
+      user.p_BasePalm_m = user.p_BaseHead_m;  // no palm yet: at rest at the head
+      user.v_BasePalm_mps.setZero();
+    }
     const Eigen::Quaterniond q_BaseHead(head.orientation.w, head.orientation.x, head.orientation.y, head.orientation.z);
     user.gaze_Base = q_BaseHead.norm() > 0.5 ? Eigen::Vector3d(q_BaseHead.normalized() * Eigen::Vector3d::UnitX())
                                              : Eigen::Vector3d::Zero();
@@ -124,9 +166,12 @@ class TargetSourceNode {
   hwall::control::TargetKind last_kind_ = hwall::control::TargetKind::kNone;
   std::uint32_t last_id_ = 0;
   int truth_count_ = 0;
+  bool hand_from_user_ = true;
+  bool have_user_palm_ = false;
+  Eigen::Vector3d p_user_palm_ = Eigen::Vector3d::Zero(), v_user_palm_ = Eigen::Vector3d::Zero();
   hwall::HapticTarget msg_;
   ros::Publisher target_pub_;
-  ros::Subscriber truth_sub_;
+  ros::Subscriber truth_sub_, user_sub_;
   ros::Timer end_timer_;
   ros::WallTimer silence_timer_;
 };
@@ -170,6 +215,13 @@ int main(int argc, char** argv) {
   }
   const double rate_hz = pnh.param("rate_hz", 100.0);
   const double velocity_window_s = pnh.param("velocity_window_s", 0.02);
+  const std::string hand_source = pnh.param<std::string>("hand_source", "user");
+  if (hand_source != "user" && hand_source != "truth") {
+    ROS_FATAL("hwall_target_source_node: ~hand_source must be \"user\" (/hwall/user, the tracker's) or \"truth\" "
+              "(/hwall/sim/truth), got \"%s\"",
+              hand_source.c_str());
+    return EXIT_FAILURE;
+  }
   if (!(std::isfinite(rate_hz) && rate_hz > 0.0) || !(std::isfinite(velocity_window_s) && velocity_window_s > 0.0)) {
     ROS_FATAL("hwall_target_source_node: ~rate_hz and ~velocity_window_s must be > 0 (100 Hz, 0.02 s), got %g and %g",
               rate_hz, velocity_window_s);
@@ -184,7 +236,9 @@ int main(int argc, char** argv) {
     ROS_INFO("hwall_target_source_node: session '%s' (%s): %zu targets over %.2f s of scenario %s",
              session.name.c_str(), session_path.c_str(), session.targets.size(), scenario.duration_s(),
              session.scenario_path.c_str());
-    node = std::make_unique<TargetSourceNode>(nh, std::move(session), scenario, rate_hz, velocity_window_s);
+    node = std::make_unique<TargetSourceNode>(nh, std::move(session), scenario, rate_hz, velocity_window_s,
+                                              hand_source == "user");
+    ROS_INFO("hwall_target_source_node: the palm from %s", hand_source == "user" ? "/hwall/user" : "/hwall/sim/truth");
   } catch (const std::exception& error) {
     ROS_FATAL("hwall_target_source_node: %s", error.what());
     return EXIT_FAILURE;

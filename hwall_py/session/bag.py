@@ -20,13 +20,14 @@ from typing import Any
 
 import numpy as np
 
-from hwall_py.session.record import STATUS_TOPIC, STREAMS, TARGET_TOPIC, TRUTH_TOPIC, MessageRows, Recording
+from hwall_py.session.record import STATUS_TOPIC, STREAMS, TARGET_TOPIC, TRUTH_TOPIC, USER_TOPIC, MessageRows, Recording
 
 META_TOPIC = "/hwall/session/meta"
 # The report's streams by topic, with the message type each must have.
 REPORT_TOPICS = {STATUS_TOPIC: ("status", "hwall/HapticStatus"),
                  TRUTH_TOPIC: ("truth", "hwall/SimTruth"),
-                 TARGET_TOPIC: ("target", "hwall/HapticTarget")}
+                 TARGET_TOPIC: ("target", "hwall/HapticTarget"),
+                 USER_TOPIC: ("user", "hwall/UserState")}
 class BagError(ValueError):
     """A bag that cannot be reported, with what to do."""
 

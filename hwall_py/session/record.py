@@ -6,7 +6,10 @@ the messages' header stamps, i.e. sim time) and a JSON-able meta dict:
   measured and reference panel position and normal (base frame), speed, door state;
 - truth (hwall/SimTruth, ~1 kHz): the palm's true force on the board (panel frame), the
   true palm position (base frame), the true contact flag;
-- target (hwall/HapticTarget, ~100 Hz): kind, id, contact point, door parameters.
+- target (hwall/HapticTarget, ~100 Hz): kind, id, contact point, door parameters;
+- user (hwall/UserState, 30 Hz; optional: recordings from before it, or without a user, have
+  none): the tracked palm the controller and the target source were given, and its confidence
+  (with tracking:=camera the tracker's, beside the truth's palm in `truth`).
 It is saved as one .npz file (keys "<stream>.<column>" plus "meta", a JSON string) so that
 the report can be re-run on it without ROS (`python -m hwall_py.session.report`).
 
@@ -30,6 +33,7 @@ import numpy as np
 STATUS_TOPIC = "/hwall/status"
 TRUTH_TOPIC = "/hwall/sim/truth"
 TARGET_TOPIC = "/hwall/target"
+USER_TOPIC = "/hwall/user"
 
 # Column name -> number of values per row (1: a plain column, 3: an (N, 3) array).
 STATUS_COLUMNS: dict[str, int] = {
@@ -44,6 +48,9 @@ TARGET_COLUMNS: dict[str, int] = {
     "p_contact_m": 3, "p_hinge_m": 3, "door_width_m": 1, "door_k_n_per_m": 1, "door_b_n_s_per_m": 1,
 }
 STREAMS: dict[str, dict[str, int]] = {"status": STATUS_COLUMNS, "truth": TRUTH_COLUMNS, "target": TARGET_COLUMNS}
+# The optional stream (not in STREAMS: the report's required three, which the benchmark's
+# LoopRecording writes too): empty when absent.
+USER_COLUMNS: dict[str, int] = {"t_s": 1, "seq": 1, "p_palm_m": 3, "confidence": 1}
 # Columns stored as integers or booleans (the rest are float64).
 _INT_COLUMNS = {"seq", "mode", "target_id", "sample_index", "kind"}
 _BOOL_COLUMNS = {"reachable", "in_contact", "board_arrived"}
@@ -59,15 +66,19 @@ def _column_dtype(name: str):
 
 @dataclass
 class Recording:
-    """Three streams of columns, each sorted by t_s, and the session's meta data."""
+    """Three streams of columns (and the optional user stream), each sorted by t_s, and the
+    session's meta data."""
 
     status: dict[str, np.ndarray]
     truth: dict[str, np.ndarray]
     target: dict[str, np.ndarray]
     meta: dict[str, Any] = field(default_factory=dict)
+    user: dict[str, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
-        for stream, columns in STREAMS.items():
+        if not self.user:
+            self.user = {name: np.zeros((0,) if w == 1 else (0, w)) for name, w in USER_COLUMNS.items()}
+        for stream, columns in [*STREAMS.items(), ("user", USER_COLUMNS)]:
             data = getattr(self, stream)
             missing = [name for name in columns if name not in data]
             if missing:
@@ -111,6 +122,7 @@ class Recording:
 
     def save(self, path: Path) -> None:
         arrays = {f"{stream}.{name}": getattr(self, stream)[name] for stream in STREAMS for name in STREAMS[stream]}
+        arrays.update({f"user.{name}": self.user[name] for name in USER_COLUMNS})
         arrays["meta"] = np.array(json.dumps(self.meta))
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -124,7 +136,7 @@ class Recording:
             raise FileNotFoundError(f"recording: no such file {path}; `python -m hwall_py.session.run` writes "
                                     f"recording.npz into its report folder")
         with np.load(path, allow_pickle=False) as data:
-            streams = {s: {} for s in STREAMS}
+            streams = {s: {} for s in [*STREAMS, "user"]}
             for key in data.files:
                 if key == "meta":
                     continue
@@ -136,9 +148,10 @@ class Recording:
 
     @classmethod
     def from_rows(cls, rows: dict[str, list[tuple]], meta: dict[str, Any]) -> "Recording":
-        """From one flat tuple per message per stream, values in STREAMS' column order."""
+        """From one flat tuple per message per stream, values in STREAMS' (and USER_COLUMNS')
+        column order."""
         streams = {}
-        for stream, columns in STREAMS.items():
+        for stream, columns in [*STREAMS.items(), ("user", USER_COLUMNS)]:
             width = sum(columns.values())
             table = np.array(rows.get(stream, []), dtype=np.float64).reshape(-1, width)
             data, col = {}, 0
@@ -219,12 +232,12 @@ class MessageRows:
     message. Appending is atomic (list.append), so subscriber threads need no lock."""
 
     def __init__(self) -> None:
-        self.rows: dict[str, list[tuple]] = {s: [] for s in STREAMS}
+        self.rows: dict[str, list[tuple]] = {s: [] for s in [*STREAMS, "user"]}
         self.faults: list[tuple[float, str]] = []  # (time, text) whenever status.fault changes
         self._last_fault = ""
 
     def add(self, stream: str, m) -> None:
-        """Appends one message of the named stream ("status", "truth" or "target")."""
+        """Appends one message of the named stream ("status", "truth", "target" or "user")."""
         getattr(self, f"_add_{stream}")(m)
 
     def counts(self) -> dict[str, int]:
@@ -252,6 +265,9 @@ class MessageRows:
         self.rows["truth"].append((_stamp_s(m.header), m.header.seq, f.x, f.y, f.z,
                                    *_xyz(m.palm.position), m.in_contact))
 
+    def _add_user(self, m) -> None:
+        self.rows["user"].append((_stamp_s(m.header), m.header.seq, *_xyz(m.palm_m), m.confidence))
+
     def _add_target(self, m) -> None:
         self.rows["target"].append((
             _stamp_s(m.header), m.header.seq, m.kind, m.target_id, m.wall_yaw_rad, m.sample_index,
@@ -260,7 +276,7 @@ class MessageRows:
 
 
 class Recorder:
-    """Subscribes status, truth and target (rospy.init_node must have been called)."""
+    """Subscribes status, truth, target and user (rospy.init_node must have been called)."""
 
     def __init__(self, queue_size: int = 100_000):
         self._queue_size = queue_size
@@ -271,6 +287,7 @@ class Recorder:
         import rospy
 
         HapticStatus, HapticTarget, SimTruth = message_classes()
+        from hwall.msg import UserState
         # A large receive buffer and queue: the 1 kHz truth must not be dropped while Python
         # is busy; tcp_nodelay keeps the small messages from being batched late.
         options = dict(queue_size=self._queue_size, buff_size=1 << 24, tcp_nodelay=True)
@@ -278,6 +295,7 @@ class Recorder:
             rospy.Subscriber(STATUS_TOPIC, HapticStatus, partial(self._rows.add, "status"), **options),
             rospy.Subscriber(TRUTH_TOPIC, SimTruth, partial(self._rows.add, "truth"), **options),
             rospy.Subscriber(TARGET_TOPIC, HapticTarget, partial(self._rows.add, "target"), **options),
+            rospy.Subscriber(USER_TOPIC, UserState, partial(self._rows.add, "user"), **options),
         ]
 
     def stop(self) -> None:

@@ -86,6 +86,9 @@ class Touch:
     detected_s: float = math.nan
     detection_delay_ms: float = math.nan
     palm_to_contact_point_mm: float = math.nan  # closest approach of the true palm
+    # The last /hwall/user palm before the true onset (what the controller and the target source
+    # had) against the true palm at that message's stamp; nan: no user stream, or confidence 0 then.
+    palm_tracked_error_mm: float = math.nan
     # Doors only.
     door_stiffness_n_per_m: float = math.nan
     door_final_deg: float = math.nan   # at the end of the last true contact
@@ -97,7 +100,7 @@ class Touch:
 
 
 # The Touch fields copied from the binding's TouchMetrics (all but kind, a name here).
-_FIGURES = [name for name in Touch.__dataclass_fields__ if name not in ("kind",)]
+_FIGURES = [name for name in Touch.__dataclass_fields__ if name not in ("kind", "palm_tracked_error_mm")]
 
 
 @dataclass
@@ -110,6 +113,7 @@ class SessionSummary:
     dropped: dict[str, int | None]
     longest_gap_s: dict[str, float]
     contact_speed_p99_mps: float
+    palm_tracked_error_max_mm: float  # over the touches (nan: none has one)
     detection_delay_max_ms: float
     force_rms_observer_n: float
     force_rms_static_n: float
@@ -178,12 +182,33 @@ def contact_threshold(recording: Recording) -> tuple[float, str]:
     return DEFAULT_CONTACT_THRESHOLD_N, f"default {DEFAULT_CONTACT_THRESHOLD_N:g} N (not in the recording)"
 
 
+def palm_tracked_error_mm(recording: Recording, t_s: float) -> float:
+    """The last user-stream palm at or before t_s against the truth's palm at that message's
+    stamp (linear between the truth's samples), in mm; nan when there is no such message, its
+    confidence is 0 (no hand: the positions are held) or the truth does not cover its stamp."""
+    user, truth = recording.user, recording.truth
+    i = int(np.searchsorted(user["t_s"], t_s, side="right")) - 1
+    if i < 0 or not user["confidence"][i] > 0.0 or len(truth["t_s"]) < 2:
+        return math.nan
+    t_u = float(user["t_s"][i])
+    if not truth["t_s"][0] <= t_u <= truth["t_s"][-1]:
+        return math.nan
+    p_true = np.array([np.interp(t_u, truth["t_s"], truth["p_palm_m"][:, k]) for k in range(3)])
+    return float(1e3 * np.linalg.norm(user["p_palm_m"][i] - p_true))
+
+
 def analyse(recording: Recording) -> SessionSummary:
     threshold_n, source = contact_threshold(recording)
     metrics = _core.eval.analyse_session(session_series(recording), metrics_params(threshold_n))
     t0, t1 = recording.time_span_s()
+    touches = [_touch_of(m) for m in metrics.touches]
+    for t in touches:
+        if math.isfinite(t.contact_onset_s):
+            t.palm_tracked_error_mm = palm_tracked_error_mm(recording, t.contact_onset_s)
+    errors = [t.palm_tracked_error_mm for t in touches if math.isfinite(t.palm_tracked_error_mm)]
     return SessionSummary(
-        touches=[_touch_of(m) for m in metrics.touches], contact_threshold_n=threshold_n, threshold_source=source,
+        touches=touches, contact_threshold_n=threshold_n, threshold_source=source,
+        palm_tracked_error_max_mm=max(errors) if errors else math.nan,
         duration_s=t1 - t0,
         counts={s: recording.rows(s) for s in ("status", "truth", "target")},
         dropped={s: recording.dropped(s) for s in ("status", "truth", "target")},
@@ -225,6 +250,7 @@ _COLUMNS = [
     ("k fit", "kN/m", lambda t: _num(t.stiffness_n_per_m / 1e3, ".1f")),
     ("delay", "ms", lambda t: _num(t.detection_delay_ms, ".1f")),
     ("palm gap", "mm", lambda t: _num(t.palm_to_contact_point_mm, ".0f")),
+    ("palm trk", "mm", lambda t: _num(t.palm_tracked_error_mm, ".0f")),
     ("door", "deg", lambda t: _num(t.door_final_deg, ".1f")),
     ("door err", "N", lambda t: _num(t.door_error_max_n, ".2f")),
     ("door err", "%", lambda t: _num(t.door_error_pct, ".1f")),
@@ -259,6 +285,8 @@ def format_summary(summary: SessionSummary) -> str:
         format_table(summary),
         "",
         f"contact_speed_p99_mps: {_num(summary.contact_speed_p99_mps, '.4f')}",
+        f"palm_tracked_contact_error_mm (max): {_num(summary.palm_tracked_error_max_mm, '.1f')}  "
+        f"(/hwall/user's palm at the true onset vs the true palm; {summary.meta.get('tracking', '?')} tracking)",
         f"contact_detect_ms (max): {_num(summary.detection_delay_max_ms, '.1f')}",
         f"force_rms_n_observer: {_num(summary.force_rms_observer_n, '.3f')}  "
         f"force_rms_n_static: {_num(summary.force_rms_static_n, '.3f')}  "

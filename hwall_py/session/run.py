@@ -47,6 +47,7 @@ DEFAULT_LAUNCH = ("hwall", "session.launch")
 DURATION_PARAM = "/hwall/session/duration_s"  # the scenario's length, sim time
 END_PARAM = "/hwall/session/end_s"            # when the session ends (duration + a margin), if given
 SCENARIO_PARAM = "/hwall/session/scenario_path"  # the scenario the target source resolved
+TRACKING_PARAM = "/hwall/session/tracking"  # session.launch's tracking argument: camera or truth
 THRESHOLD_PARAM_SUFFIX = "/contact_threshold_n"  # matched case-insensitively
 MASTER_START_TIMEOUT_S = 30.0
 PARAM_WAIT_TIMEOUT_S = 60.0   # wall time for the launch to load its parameters
@@ -387,6 +388,7 @@ def _wait_for_launch(launch: Child, recorder, real_time_factor: float, meta: dic
         end_s = rospy.get_param(END_PARAM, None)
         # The scenario the launch's target source resolved from the session file.
         meta["launch_scenario"] = rospy.get_param(SCENARIO_PARAM, None)
+        meta["tracking"] = rospy.get_param(TRACKING_PARAM, None)
     meta["duration_s"] = duration_s
     session_s = float(end_s) if isinstance(end_s, (int, float)) else duration_s
     timeout_s = wall_timeout_override_s or wall_timeout_s(session_s, real_time_factor)

@@ -302,6 +302,40 @@ def test_report_files_and_round_trip(tmp_path):
     assert {len(line) for line in table[3:]} == {len(table[0])}
 
 
+def _with_user(recording: Recording, offset_m: float, confidence: float = 1.0) -> Recording:
+    """The recording with a 30 Hz user stream: the truth's palm shifted by offset_m along y."""
+    t = np.round(np.arange(0.0, END_S, 1.0 / 30.0), 6)
+    palm = np.stack([np.interp(t, recording.truth["t_s"], recording.truth["p_palm_m"][:, k]) for k in range(3)], axis=1)
+    palm[:, 1] += offset_m
+    user = {"t_s": t, "seq": np.arange(len(t)), "p_palm_m": palm, "confidence": np.full(len(t), confidence)}
+    return Recording(status=recording.status, truth=recording.truth, target=recording.target, meta=recording.meta,
+                     user=user)
+
+
+def test_the_tracked_palm_error_at_first_contact_is_the_user_stream_against_the_truth(tmp_path):
+    # No user stream (an older recording): no figure.
+    plain = rp.analyse(synthetic_session())
+    assert all(math.isnan(t.palm_tracked_error_mm) for t in plain.touches)
+    assert math.isnan(plain.palm_tracked_error_max_mm)
+    # A palm tracked 25 mm off along y: 25 mm at every touch that has a contact onset.
+    summary = rp.analyse(_with_user(synthetic_session(), 0.025))
+    touched = [t for t in summary.touches if math.isfinite(t.contact_onset_s)]
+    assert touched
+    for t in touched:
+        assert t.palm_tracked_error_mm == pytest.approx(25.0, abs=1e-6)
+    assert summary.palm_tracked_error_max_mm == pytest.approx(25.0, abs=1e-6)
+    assert "palm trk" in rp.format_summary(summary)
+    # Confidence 0 (no hand: the positions are held): no figure.
+    untracked = rp.analyse(_with_user(synthetic_session(), 0.025, confidence=0.0))
+    assert math.isnan(untracked.palm_tracked_error_max_mm)
+    # The user stream survives a save and a load.
+    recording = _with_user(synthetic_session(), 0.025)
+    recording.save(tmp_path / "rec.npz")
+    loaded = Recording.load(tmp_path / "rec.npz")
+    for name, value in recording.user.items():
+        np.testing.assert_array_equal(loaded.user[name], value)
+
+
 def test_a_recording_missing_a_column_is_refused():
     recording = synthetic_session()
     status = dict(recording.status)
