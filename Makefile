@@ -49,8 +49,9 @@ build: $(VENV_STAMP)
 # make demo: the walk through the virtual gym (the VR side and the virtual user, docs/vr.md).
 # make demo VIEW=1: the web viewer too (docs/viewer.md); it prints its URL.
 # make demo SCRIPTED=1: the scripted session instead (sessions/demo.yaml, the test tool's targets).
+# make demo TRACKING=camera: the user's hand from the depth-camera tracker instead of the simulator's truth.
 demo: build
-	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) --targets $(if $(filter 1 true yes,$(SCRIPTED)),script,vr)
+	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) --targets $(if $(filter 1 true yes,$(SCRIPTED)),script,vr) $(if $(TRACKING),--tracking $(TRACKING))
 
 test: build
 	@scripts/run-tests $(BUILD) $(PY)
