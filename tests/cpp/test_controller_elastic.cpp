@@ -275,6 +275,66 @@ TEST(ControllerElastic, RealisticRigDoorYieldsToAPushAndClosesWithoutRunningAway
   EXPECT_TRUE(safe_stop) << "the admittance door no longer runs away on the elastic rig: revisit door_impedance";
 }
 
+// The soak's door release (bench_soak seed 4, 120 s: a SAFE_STOP in the touch after a door).
+// After the hand let go, the spring swings the released door shut and the board follows the leaf
+// at the closer's speed (0.15 m/s). The door's 2 N onset threshold took the leaf's motion for a
+// reference at rest: the observer's model error re-started the contact within 50 ms of the release,
+// so the door closed as an impedance, the board free along its normal, and ran 9 mm past the frame;
+// the frame's stop from 0.15 m/s within a tick read 12 to 26 N (a false collision). The next
+// target came while the board was still "in contact" with the closing door and waited for it.
+// Now: one onset per push, the board stays at the frame, no collision, the next wall is served.
+TEST(ControllerElastic, RealisticRigReleasedDoorClosesWithoutANewContactAndHandsOverToAWall) {
+  hwall::sim::ClosedLoopConfig config = demoLoop();
+  using hwall::sim::FaultKind;
+  using hwall::sim::ScriptedFault;
+  config.faults.faults.push_back(ScriptedFault{FaultKind::kBoardPush, 3.0005, 2.5, -1, 14.0});
+  hwall::sim::ClosedLoop loop(config);
+  HapticTarget door;
+  door.kind = TargetKind::kDoor;
+  door.target_id = 7;
+  door.wall_yaw_rad = 0.0;
+  door.p_BaseContact_m = Eigen::Vector3d(0.90, 0.15, 0.40);
+  door.p_BaseHinge_m = Eigen::Vector3d(0.90, -0.25, 0.40);
+  door.door_width_m = 0.8;
+  door.door_stiffness_N_per_m = 150.0;
+  door.door_damping_Ns_per_m = 5.0;
+  loop.streamTarget(door);
+  HapticTarget wall;
+  wall.kind = TargetKind::kStaticWall;
+  wall.target_id = 8;
+  wall.sample_index = -1;
+  wall.wall_yaw_rad = 15.0 * M_PI / 180.0;
+  wall.p_BaseContact_m = Eigen::Vector3d(0.695, 0.186, 0.30);
+  int onsets_after_release = 0, collisions = 0;
+  double last_onset_s = loop.status().contact_time_s, max_open_rad = 0.0, past_frame_max_m = 0.0;
+  bool wall_sent = false;
+  while (loop.time_s() < 11.0) {
+    if (!wall_sent && loop.time_s() >= 8.0) {
+      loop.streamTarget(wall);
+      wall_sent = true;
+    }
+    loop.tick();
+    const auto& st = loop.status();
+    ASSERT_NE(st.mode, Mode::kSafeStop) << "at t = " << loop.time_s();
+    if (st.contact_time_s != last_onset_s) {
+      last_onset_s = st.contact_time_s;
+      if (loop.time_s() > 5.5005) ++onsets_after_release;
+    }
+    if (st.collision) ++collisions;
+    max_open_rad = std::max(max_open_rad, st.door_angle_rad);
+    if (!wall_sent && loop.time_s() > 5.5) {
+      // The board's centre past the closed leaf's plane toward the user.
+      past_frame_max_m = std::max(past_frame_max_m, loop.truth().X_BasePanel.translation().x() - door.p_BaseContact_m.x());
+    }
+  }
+  ASSERT_GT(max_open_rad, 0.1) << "the push did not open the door";
+  EXPECT_EQ(onsets_after_release, 0) << "the released door's swing read as a new contact";
+  EXPECT_EQ(collisions, 0) << "ticks with a collision reaction: the frame stopped the board from the closer's speed";
+  EXPECT_LT(past_frame_max_m, 0.002) << "the closing board ran past the door's frame";
+  EXPECT_EQ(loop.status().mode, Mode::kApproach);
+  EXPECT_LT((loop.truth().X_BasePanel.translation() - wall.p_BaseContact_m).norm(), 2e-3) << "the next wall was not served";
+}
+
 // The elastic-joint path (linkState, lawPose, the damping bound, the gain ramp) allocates
 // nothing in update(), with the demo's controller.yaml.
 TEST(ControllerElastic, UpdateWithTheDemosConfigDoesNotAllocate) {

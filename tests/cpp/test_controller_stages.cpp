@@ -223,7 +223,13 @@ TEST(ControllerStages, DoorEngagesOnlyWithTheBoardAtItsLeaf) {
   f.d.trajectory.reset(f.d.kin.X_BasePanel.translation(), 0.0);
   f.d.trajectory.setGoal(door.p_BaseContact_m, 0.0);
   f.d.following = true;
-  st::detectContact(f.m, 2.0, push_N, 0.0, f.d);
+  // Short of the leaf the door's lower threshold does not apply: the board on its way carries
+  // the dynamic model's error like a wall's (the gym walk: 2 N fired with the hand 0.24 to
+  // 0.34 m away); the wall's threshold does.
+  ASSERT_GT(f.config.contact_threshold_N, push_N);
+  st::detectContact(f.m, 1.9, push_N, 0.0, f.d);
+  EXPECT_FALSE(f.d.in_contact) << "the door's threshold short of the leaf";
+  st::detectContact(f.m, 2.0, 1.01 * f.config.contact_threshold_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
   EXPECT_FALSE(f.d.door_engaged);
   EXPECT_EQ(f.d.mode, Mode::kDoor);
@@ -236,9 +242,30 @@ TEST(ControllerStages, DoorEngagesOnlyWithTheBoardAtItsLeaf) {
   // The board at the leaf (within door_engage_distance_m): the push engages the door.
   f.d.kin.X_BasePanel.translation() =
       door.p_BaseContact_m + Eigen::Vector3d(0.5 * f.config.door_engage_distance_m, 0.0, 0.0);
+  // Still settling onto the leaf (the gate's low-passed speed above contact_onset_board_speed_mps):
+  // the moving threshold.
+  f.d.board_speed_filtered_mps = 2.0 * f.config.contact_onset_board_speed_mps;
+  f.d.kin.V_BasePanel.setZero();
+  f.d.kin.V_BasePanel[0] = 2.0 * f.config.contact_onset_board_speed_mps;
+  st::detectContact(f.m, 3.9, 0.99 * f.config.contact_threshold_moving_N, 0.0, f.d);
+  EXPECT_FALSE(f.d.in_contact) << "the door's threshold on a board still settling";
+  // Settled at the leaf: the door's threshold.
+  f.d.board_speed_filtered_mps = 0.0;
+  f.d.kin.V_BasePanel.setZero();
   st::detectContact(f.m, 4.0, push_N, 0.0, f.d);
   EXPECT_TRUE(f.d.in_contact);
   EXPECT_TRUE(f.d.door_engaged);
+  // An engaged door that its spring swings shut: the leaf's speed is the reference's, above
+  // contact_moving_speed_mps the moving threshold (the soak's re-onsets after each release).
+  for (long i = 0; i < release_ticks; ++i) st::detectContact(f.m, 5.0, 0.0, 0.0, f.d);
+  ASSERT_FALSE(f.d.in_contact);
+  ASSERT_TRUE(f.d.door_engaged);
+  for (int i = 0; i < 400; ++i) f.d.door->step(1e-3, 20.0);
+  for (int i = 0; i < 50; ++i) f.d.door->step(1e-3, 0.0);
+  ASSERT_LT(f.d.door->state().speed_mps, -f.config.contact_moving_speed_mps);
+  f.d.kin.X_BasePanel.translation() = f.d.door->X_BasePanel().translation();
+  st::detectContact(f.m, 6.0, 0.99 * f.config.contact_threshold_moving_N, 0.0, f.d);
+  EXPECT_FALSE(f.d.in_contact) << "the closing leaf's motion read as a hand";
 }
 
 TEST(ControllerStages, ContactOnsetHoldsAndReleaseComesAfterTheReleaseTime) {

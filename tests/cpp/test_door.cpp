@@ -415,18 +415,29 @@ TEST(DoorDynamics, TheCloserLimitsTheClosingSpeedOnly) {
     fastest_opening_mps = std::max(fastest_opening_mps, model.step(kTick_s, 60.0).speed_mps);
   }
   EXPECT_GT(fastest_opening_mps, 0.1) << "the closer must not slow the hand's push";
-  double slowest_mps = 0.0;
+  double slowest_mps = 0.0, fastest_in_latch_zone_mps = 0.0;
   const double x0_m = model.state().displacement_m;
+  const double zone_m = 0.1 * 0.1 / (2.0 * params.closing_decel_mps2);  // the latch zone: v^2 / 2a
+  ASSERT_GT(x0_m, 2.0 * zone_m);
   int ticks = 0;
   while (model.state().displacement_m > 0.0 && ticks < 100000) {
+    const double x_m = model.state().displacement_m;
     slowest_mps = std::min(slowest_mps, model.step(kTick_s, 0.0).speed_mps);
+    if (x_m < 0.25 * zone_m) fastest_in_latch_zone_mps = std::min(fastest_in_latch_zone_mps, model.state().speed_mps);
     ++ticks;
   }
   EXPECT_GE(slowest_mps, -0.1 - 1e-12);
   EXPECT_LT(slowest_mps, -0.09) << "the spring still closes it, at the closer's speed";
-  EXPECT_NEAR(ticks * kTick_s, x0_m / 0.1, 0.05 * x0_m / 0.1 + 0.05);
+  // The latch zone: in its last quarter the leaf is at most half the closer's speed
+  // (sqrt(2 a x) at x = zone / 4), so it reaches the frame at rest, not with a stop from 0.1 m/s.
+  EXPECT_GE(fastest_in_latch_zone_mps, -0.5 * 0.1 - 1e-9);
+  // At the closer's speed, then slowing at a over the zone (twice the time the zone takes at v).
+  EXPECT_NEAR(ticks * kTick_s, x0_m / 0.1 + zone_m / 0.1, 0.05 * x0_m / 0.1 + 0.05);
   params.max_closing_speed_mps = 0.0;
   EXPECT_NE(validateDoorParams(params).find("max_closing_speed_mps"), std::string::npos);
+  params.max_closing_speed_mps = 0.1;
+  params.closing_decel_mps2 = 0.0;
+  EXPECT_NE(validateDoorParams(params).find("closing_decel_mps2"), std::string::npos);
 }
 
 // A tap on the closed door (3 N for 20 ms, then nothing): with impact damping the leaf

@@ -220,8 +220,16 @@ double contactThreshold(const ControllerConfig& c, Mode mode, double reference_s
 
 void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double f_onset_N, ControllerData& d) {
   const ControllerConfig& c = m.config;
-  const double reference_speed_mps = d.trajectory.state().vel.head<3>().norm();
-  const double threshold_N = contactThreshold(c, d.mode, reference_speed_mps);
+  // An engaged door's reference is its leaf (stepReference resets the path onto it every tick,
+  // at rest): the leaf's speed is the reference's. A released door that its spring swings shut
+  // moves the board at up to door_max_closing_speed_mps, and the observer's model error then
+  // (the soak: 2 to 3 N at 0.15 m/s) is no hand: without it the door's 2 N threshold re-started
+  // the contact a few ticks after each release and the door closed as an impedance, its board
+  // free along the leaf's normal (bench_soak seed 4: a SAFE_STOP after the next target came).
+  double reference_speed_mps = d.trajectory.state().vel.head<3>().norm();
+  if (d.mode == Mode::kDoor && d.door && d.door_engaged)
+    reference_speed_mps = std::max(reference_speed_mps, std::abs(d.door->state().speed_mps));
+  double threshold_N = contactThreshold(c, d.mode, reference_speed_mps);
   // The onset channel (observer.onset_gain_per_s): a wall's board at rest only (where the
   // low threshold applies: the dynamic model's error while the reference moves is larger in
   // the faster channel too), confirmed by the main estimate above contact_onset_confirm_N.
@@ -233,6 +241,18 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
   d.board_speed_filtered_mps += alpha * (d.kin.V_BasePanel.head<3>().norm() - d.board_speed_filtered_mps);
   const bool board_settled =
       !(c.contact_onset_board_speed_mps > 0.0) || !(d.board_speed_filtered_mps > c.contact_onset_board_speed_mps);
+  // A door engages only with the board at its leaf (door_engage_distance_m).
+  const bool at_leaf = d.mode == Mode::kDoor && d.door &&
+                       (d.kin.X_BasePanel.translation() - d.door->X_BasePanel().translation()).norm() <=
+                           c.door_engage_distance_m;
+  // The door's lower threshold (door_contact_threshold_N) is for a hand on the door: the board
+  // at the leaf and settled there (the onset gate's speed, as the wall's onset channel). A board
+  // still on its way to the door or settling onto it carries the dynamic model's error like a
+  // wall's board: the wall's thresholds apply (the moving one while it settles). In the gym walk
+  // the door's 2 N fired on a board still settling 0.10 m short of the leaf with the hand 0.24 to
+  // 0.34 m away: the board stopped there as a wall's and the push met it at 112.9 N.
+  if (d.mode == Mode::kDoor && !d.door_engaged && !(at_leaf && board_settled))
+    threshold_N = board_settled ? contactThreshold(c, Mode::kApproach, reference_speed_mps) : c.contact_threshold_moving_N;
   const bool onset_watched = c.observer.onset_gain_per_s > 0.0 && d.mode == Mode::kApproach &&
                              !(reference_speed_mps > c.contact_moving_speed_mps) && board_settled;
   const bool fast_onset =
@@ -243,11 +263,8 @@ void detectContact(const ControllerModel& m, double t_s, double f_perp_N, double
     d.status.contact_time_s = t_s;
     d.below_release_s = 0.0;
     d.release_force_N = f_perp_N;
-    // A door engages only with the board at its leaf (door_engage_distance_m); a contact
-    // short of it is met as a wall's, and the board goes on to the door after the release.
-    const bool at_leaf = d.mode == Mode::kDoor && d.door &&
-                         (d.kin.X_BasePanel.translation() - d.door->X_BasePanel().translation()).norm() <=
-                             c.door_engage_distance_m;
+    // A contact short of the door's leaf (at_leaf above) is met as a wall's, and the board goes
+    // on to the door after the release.
     if (d.mode == Mode::kApproach || !at_leaf) {
       // The wall stays where the hand met it; a board still moving slowly stops as fast as its
       // jerk limit allows (freezing the reference at once would jerk the wrist). One met while
@@ -380,6 +397,13 @@ void stepReference(const ControllerModel& m, double f_perp_N, ControllerData& d)
       const double closing_excess_mps = -door.state().speed_mps - c.door_max_closing_speed_mps;
       if (closing_excess_mps > 0.0)
         force_N -= 2.0 * c.damping_ratio * std::sqrt(c.hold_stiffness_N_per_m * c.effective_mass_kg) * closing_excess_mps;
+      // The door's frame: a board that the spring has swung past the closed leaf (toward the user)
+      // meets the hold's stiffness there, as a wall's board does. Free along the normal, the
+      // board closing at the closer's speed after the hand had gone ran 9 mm past the frame
+      // (bench_soak seed 4), the door clamped at 0 deg and its law giving nothing back.
+      const Eigen::Isometry3d X_closed = door.X_BasePanelAt(0.0);
+      const double past_frame_m = (p - X_closed.translation()).dot(X_closed.linear().col(2));
+      if (past_frame_m > 0.0) force_N -= c.hold_stiffness_N_per_m * past_frame_m;
       // Along the leaf's normal at this angle, toward the user: it closes the door.
       const double yaw = door.yawAt(door.state().angle_rad);
       d.door_free_axis = Eigen::Vector3d(std::cos(yaw), std::sin(yaw), 0.0);

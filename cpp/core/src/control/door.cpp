@@ -72,6 +72,10 @@ std::string validateDoorParams(const DoorParams& params) {
     problem("DoorParams.max_closing_speed_mps = " + std::to_string(params.max_closing_speed_mps) +
             " must be finite and > 0 (m/s at the contact point; e.g. 0.15 for a door closer)");
   }
+  if (!std::isfinite(params.closing_decel_mps2) || params.closing_decel_mps2 <= 0.0) {
+    problem("DoorParams.closing_decel_mps2 = " + std::to_string(params.closing_decel_mps2) +
+            " must be finite and > 0 (m/s^2 at the contact point: the closer's latch zone; e.g. 0.5)");
+  }
   if (!std::isfinite(params.impact_damping_Ns_per_m) || params.impact_damping_Ns_per_m < 0.0) {
     problem("DoorParams.impact_damping_Ns_per_m = " + std::to_string(params.impact_damping_Ns_per_m) +
             " must be finite and >= 0 (0: no extra damping when the door leaves its frame)");
@@ -150,7 +154,8 @@ const DoorState& DoorModel::step(double dt_s, double f_perp_N) {
   // of critical, is small against b at 1 kHz.
   double v_next_mps =
       (v_mps + dt_s / m * (push_N - k * x_m)) / (1.0 + dt_s * b / m + dt_s * dt_s * k / m);
-  v_next_mps = std::max(v_next_mps, -params_.max_closing_speed_mps);
+  v_next_mps = std::max(v_next_mps, -std::min(params_.max_closing_speed_mps,
+                                               std::sqrt(2.0 * params_.closing_decel_mps2 * std::max(0.0, x_m))));
   double x_next_m = x_m + dt_s * v_next_mps;
   const double x_max_m = radius_m_ * params_.max_angle_rad;
   if (x_next_m <= 0.0) {

@@ -36,6 +36,13 @@ struct DoorParams {
   // at the contact point (the board follows the leaf, and an unregulated spring slams it
   // shut at release faster than the arm's joints may move).
   double max_closing_speed_mps = 0.15;
+  // ... and, like a closer's latch zone, slows the leaf as it nears the frame: the closing speed
+  // is at most sqrt(2 a dx), so the leaf arrives at the frame at rest instead of stopping there
+  // from max_closing_speed_mps within a tick. The board follows the leaf, and that stop from
+  // 0.15 m/s read 12 to 26 N in the arm's observer, each a false collision in the soak (bench_soak
+  // seed 4, five doors in 120 s). 0.5 m/s^2: the arm's 4 kg at the board feel 2 N of it; from
+  // 0.15 m/s the zone is the last 22.5 mm.
+  double closing_decel_mps2 = 0.5;
   double max_angle_rad = 1.2;
   // Impact damping: when the door leaves its frame, its damping is b + b_i exp(-t / t_i),
   // t the time since it left. A hand that taps the closed door and stops at its surface would
