@@ -23,7 +23,10 @@
 // hold amplifies that), with every mode, fault and flag the same. Regenerated again on
 // purpose (branch elastic): the delay-bounded damping acts on qdot - J^+ V_ref instead of a
 // feed-forward D V_ref beside it, and effective_inertia_kg_m2 is 0.8 (was 0.15): torques
-// differed by up to 11.9 N m, every mode, fault and flag the same. Regenerate only for a
+// differed by up to 11.9 N m, every mode, fault and flag the same. Regenerated again on purpose
+// (branch door, session 10): the door closer's latch zone (DoorParams::closing_decel_mps2) slows
+// the released door near its frame: torques differed by up to 5.69 N m (at 3.416 s, the door
+// closing), every mode, fault and flag the same. Regenerate only for a
 // change of the torques made on purpose, said in its commit:
 //   HWALL_GOLDEN_REGENERATE=/tmp/new.bin build/tests/test_controller_golden; cp /tmp/new.bin tests/cpp/data/...
 //
