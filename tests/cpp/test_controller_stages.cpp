@@ -623,8 +623,34 @@ TEST(ControllerStages, JointLimitTorquesBrakeSpringAndDamper) {
   tau.setZero();
   st::addJointLimitTorques(c, lim, s, tau);
   EXPECT_NEAR(tau[0], -c.joint_speed_brake_Nm_s_per_rad * (0.8 - c.joint_speed_brake_fraction) * lim.velocity_rad_s[0], 1e-9);
-  EXPECT_NEAR(tau[2], c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - 0.05) + c.joint_limit_damping_Nm_s_per_rad * 0.1, 1e-9);
+  EXPECT_NEAR(tau[2], c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - 0.05) +
+                         (c.joint_limit_zone_rad - 0.05) / c.joint_limit_zone_rad * c.joint_limit_damping_Nm_s_per_rad * 0.1, 1e-9)
+      << "the damper grows with the depth into the zone";
   EXPECT_NEAR(tau[6], -c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - 0.1), 1e-9) << "no damper moving away";
+}
+
+// A joint that enters a limit's zone fast (A4 at 0.9 rad/s, bench_quick_users seed 14 user 8)
+// must not get a step in its command at the zone's edge: a step of 45 N m in one tick was
+// rate-limited by the drives and read by the observer as a 24 N push, a false collision stop.
+TEST(ControllerStages, JointLimitDamperHasNoStepAtTheZonesEdge) {
+  ControllerConfig c;
+  const hwall::model::JointLimits& lim = rigModel().limits();
+  RobotState s = restingAt(home());
+  const int j = 3;
+  s.qdot_rad_s[j] = 0.9;
+  const auto tauAt = [&](double to_upper_rad) {
+    s.q_rad[j] = lim.upper_rad[j] - to_upper_rad;
+    Eigen::VectorXd tau = Eigen::VectorXd::Zero(7);
+    st::addJointLimitTorques(c, lim, s, tau);
+    return tau[j];
+  };
+  // One tick at 0.9 rad/s moves the joint 0.9 mrad: across the edge, the command may change
+  // by no more than the spring's and a ramped damper's share of that (well under 1 N m).
+  const double step_Nm = std::abs(tauAt(c.joint_limit_zone_rad - 0.0009) - tauAt(c.joint_limit_zone_rad + 0.0009));
+  EXPECT_LT(step_Nm, 2.0) << "the damper switched on at the zone's edge";
+  // At the limit the damper brakes in full (the joint must not run past it).
+  EXPECT_NEAR(tauAt(0.0), -c.joint_limit_stiffness_Nm_per_rad * c.joint_limit_zone_rad - c.joint_limit_damping_Nm_s_per_rad * 0.9,
+              1e-9);
 }
 
 TEST(ControllerStages, ClampTorqueSaysWhetherItClamped) {

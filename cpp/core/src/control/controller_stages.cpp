@@ -560,7 +560,15 @@ void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& l
   // A joint past joint_speed_brake_fraction of its speed limit is braked. In the zone next
   // to a position limit a spring pushes the joint back out, and a damper brakes it while it
   // still moves toward the limit (the spring alone lets a joint that arrives fast, pulled by
-  // the Cartesian reference, run past its limit).
+  // the Cartesian reference, run past its limit). The damper grows with the depth into the
+  // zone (zero at its edge, full at the limit), as the spring does: switched on at once at the
+  // edge it stepped a joint's command by joint_limit_damping_Nm_s_per_rad times its speed in
+  // one tick (A4 at 0.9 rad/s: 45 N m), which the drives' torque rate limit spread over 4 ms
+  // and the momentum observer read as a 24 N push on a free board (a false collision stop at
+  // 0.9 m/s, then a false contact in the hard brake: bench_quick_users seed 14 user 8). Ramped
+  // over the zone's first third only, the 45 N m in 50 ms still read as an 8 N push on the
+  // face (a false contact, HOLD, the same hard brake).
+  const double ramp_rad = c.joint_limit_zone_rad;
   for (int i = 0; i < tau.size(); ++i) {
     const double too_fast_rad_s = std::abs(s.qdot_rad_s[i]) - c.joint_speed_brake_fraction * lim.velocity_rad_s[i];
     if (too_fast_rad_s > 0.0) tau[i] -= std::copysign(c.joint_speed_brake_Nm_s_per_rad * too_fast_rad_s, s.qdot_rad_s[i]);
@@ -568,11 +576,13 @@ void addJointLimitTorques(const ControllerConfig& c, const model::JointLimits& l
     const double to_upper = lim.upper_rad[i] - s.q_rad[i];
     if (to_lower < c.joint_limit_zone_rad) {
       tau[i] += c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - to_lower);
-      if (s.qdot_rad_s[i] < 0.0) tau[i] -= c.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
+      if (s.qdot_rad_s[i] < 0.0)
+        tau[i] -= std::min(1.0, (c.joint_limit_zone_rad - to_lower) / ramp_rad) * c.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
     }
     if (to_upper < c.joint_limit_zone_rad) {
       tau[i] -= c.joint_limit_stiffness_Nm_per_rad * (c.joint_limit_zone_rad - to_upper);
-      if (s.qdot_rad_s[i] > 0.0) tau[i] -= c.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
+      if (s.qdot_rad_s[i] > 0.0)
+        tau[i] -= std::min(1.0, (c.joint_limit_zone_rad - to_upper) / ramp_rad) * c.joint_limit_damping_Nm_s_per_rad * s.qdot_rad_s[i];
     }
   }
 }
