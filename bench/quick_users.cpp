@@ -36,6 +36,12 @@
 #include <string>
 #include <vector>
 
+#include <dart/collision/CollisionObject.hpp>
+#include <dart/collision/CollisionResult.hpp>
+#include <dart/dynamics/BodyNode.hpp>
+#include <dart/dynamics/ShapeNode.hpp>
+#include <dart/simulation/World.hpp>
+
 #include "hwall/testing/demo_rig.hpp"
 #include "hwall/map/map_file.hpp"
 #include "hwall/sim/user_population.hpp"
@@ -87,7 +93,36 @@ struct UserResult {
   // the fastest joint (rad/s) and the mode.
   double free_moving_t_s = kNaN, free_moving_board_mps = kNaN, free_moving_ref_mps = kNaN, free_moving_qdot_rad_s = kNaN;
   Mode free_moving_mode = Mode::kIdle;
+  // At the at-rest maximum: when (after the target; negative: before it), the mode, the board's
+  // speed, whether the collision reaction held the board, and every contact DART reported on a
+  // rig body in that step (the bodies' names).
+  double free_rest_t_s = kNaN, free_rest_board_mps = kNaN;
+  Mode free_rest_mode = Mode::kIdle;
+  bool free_rest_collision = false;
+  std::string free_rest_contacts;
+  bool free_collision = false;  // the collision reaction held the board while nothing touched it
+  // Onsets with nothing on the board (no palm, no forearm for 0.1 s), from the run's start: the
+  // collision reaction's (a false collision stop) and the contact logic's (a false HOLD).
+  int false_collisions = 0, false_contacts = 0;
+  double first_false_s = kNaN;  // the first one's time after the target (negative: before it)
 };
+
+// Every contact DART reported in the last step on a body of the rig's arm ("a-b" names).
+std::string rigContacts(const hwall::sim::ClosedLoop& loop) {
+  std::string out;
+  const auto& skel = loop.rig().skeleton();
+  for (const auto& c : loop.rig().world()->getLastCollisionResult().getContacts()) {
+    const auto* s1 = c.collisionObject1->getShapeFrame()->asShapeNode();
+    const auto* s2 = c.collisionObject2->getShapeFrame()->asShapeNode();
+    if (!s1 || !s2) continue;
+    const auto* b1 = s1->getBodyNodePtr().get();
+    const auto* b2 = s2->getBodyNodePtr().get();
+    if (b1->getSkeleton() != skel && b2->getSkeleton() != skel) continue;
+    const std::string pair = b1->getName() + "-" + b2->getName();
+    if (out.find(pair) == std::string::npos) out += (out.empty() ? "" : " ") + pair;
+  }
+  return out.empty() ? "none" : out;
+}
 
 int g_trace_user = -1;  // --trace ID: a 10 ms trace of that user's approach
 
@@ -145,7 +180,8 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
       }
     }
     // The trace runs on for 0.6 s after the first touch (what the touch led to: a SAFE_STOP?).
-    if (u.id == g_trace_user && (!r.touched || truth.t_s < touch_s + 0.6) && truth.t_s >= script.target_s &&
+    if (u.id == g_trace_user && (!r.touched || truth.t_s < touch_s + 0.6) &&
+        truth.t_s >= (std::getenv("HWALL_TRACE_SETTLE") ? 0.0 : script.target_s) &&
         std::fmod(truth.t_s - script.target_s + 1e-9, 0.01) < dt) {
       const Eigen::Vector3d p_PanelPalm = truth.X_BasePanel.inverse() * truth.p_BasePalm_m;
       std::printf("# trace %d t %.3f mode %-8s sep %7.1f lim %7.1f board_n %7.1f ref_n %7.1f |v| %6.1f hand_n %7.1f palm_P "
@@ -160,6 +196,22 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
       if (r.touched)
         std::printf("#   after the touch: f_perp %.1f N, contact %d, palm on board %d, qdot max %.2f of its limit\n",
                     st.wrench.normal_force_N, st.in_contact ? 1 : 0, truth.palm_on_board ? 1 : 0, qdot_fraction);
+      if (std::getenv("HWALL_TRACE_SETTLE"))
+        std::printf("#   observer |F| %.1f N, f_perp %.1f N, contact %d, collision %d, palm on board %d, forearm on board %d, "
+                    "rig contacts: %s\n", st.wrench.F_Base.head<3>().norm(), st.wrench.normal_force_N, st.in_contact ? 1 : 0,
+                    st.collision ? 1 : 0, truth.palm_on_board ? 1 : 0, truth.forearm_on_board ? 1 : 0, rigContacts(loop).c_str());
+      if (std::getenv("HWALL_TRACE_SETTLE")) {
+        const hwall::sim::RigState& rs = loop.rig().state();
+        std::printf("#   rig: age %.4f held %d lost %llu clamped %d rate_limited %d stale %d brakes %d, tau_applied - tau_measured max %.2f N m\n",
+                    rs.command_age_s, rs.command_held ? 1 : 0, static_cast<unsigned long long>(rs.commands_lost),
+                    rs.command_clamped ? 1 : 0, rs.command_rate_limited ? 1 : 0, rs.command_stale ? 1 : 0, rs.brakes_engaged ? 1 : 0,
+                    (rs.tau_applied_Nm - rs.tau_measured_Nm).cwiseAbs().maxCoeff());
+        const Eigen::VectorXd& c = loop.torqueCommand_Nm();
+        std::printf("#   tau_cmd %.2f %.2f %.2f %.2f %.2f %.2f %.2f | applied %.2f %.2f %.2f %.2f %.2f %.2f %.2f | qdot_max %.2f\n",
+                    c[0], c[1], c[2], c[3], c[4], c[5], c[6], rs.tau_applied_Nm[0], rs.tau_applied_Nm[1], rs.tau_applied_Nm[2],
+                    rs.tau_applied_Nm[3], rs.tau_applied_Nm[4], rs.tau_applied_Nm[5], rs.tau_applied_Nm[6],
+                    loop.state().qdot_rad_s.cwiseAbs().maxCoeff());
+      }
       if (std::getenv("HWALL_TRACE_BASE"))
         std::printf("#   base: palm %.3f %.3f %.3f board %.3f %.3f %.3f contact %.3f %.3f %.3f on %d\n", truth.p_BasePalm_m.x(),
                     truth.p_BasePalm_m.y(), truth.p_BasePalm_m.z(), truth.X_BasePanel.translation().x(),
@@ -197,7 +249,15 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
                                                                    : 1e3 * p_PanelPalm.z();
       if (truth.palm_on_board || truth.forearm_on_board) last_touch_s = truth.t_s;
       const double ref_speed_mps = (st.X_BasePanelRef.translation() - prev_st.X_BasePanelRef.translation()).norm() / dt;
-      if (st.wrench.valid && truth.t_s - last_touch_s > 0.1 && truth.t_s > 0.5) {
+      const bool free_now = truth.t_s - last_touch_s > 0.1;
+      const bool collision_onset = st.collision && !prev_st.collision;
+      const bool contact_onset = st.in_contact && !prev_st.in_contact;
+      if (free_now && (collision_onset || contact_onset)) {
+        r.false_collisions += collision_onset ? 1 : 0;
+        r.false_contacts += contact_onset ? 1 : 0;
+        if (!std::isfinite(r.first_false_s)) r.first_false_s = truth.t_s - script.target_s;
+      }
+      if (st.wrench.valid && free_now && truth.t_s > 0.5) {
         const double f_N = st.wrench.F_Base.head<3>().norm();
         double& slot = ref_speed_mps > loop.config().controller.contact_moving_speed_mps ? r.free_force_moving_max_N
                                                                                          : r.free_force_rest_max_N;
@@ -208,7 +268,15 @@ UserResult runUser(const hwall::sim::QuickUser& u, const hwall::sim::QuickUser& 
           r.free_moving_qdot_rad_s = loop.state().qdot_rad_s.cwiseAbs().maxCoeff();
           r.free_moving_mode = st.mode;
         }
+        if (&slot == &r.free_force_rest_max_N && f_N > slot) {
+          r.free_rest_t_s = truth.t_s - script.target_s;
+          r.free_rest_board_mps = truth.v_BasePanel_mps.norm();
+          r.free_rest_mode = st.mode;
+          r.free_rest_collision = st.collision;
+          r.free_rest_contacts = rigContacts(loop);
+        }
         slot = std::max(slot, f_N);
+        r.free_collision = r.free_collision || st.collision;
       }
     }
     prev = truth;
@@ -273,6 +341,14 @@ void printFigures(const char* prefix, const char* label, const PopulationResult&
     rest_max = std::max(rest_max, r.free_force_rest_max_N);
     moving_max = std::max(moving_max, r.free_force_moving_max_N);
   }
+  int false_collisions = 0, false_contacts = 0;
+  for (const UserResult& r : res.users) {
+    false_collisions += r.false_collisions;
+    false_contacts += r.false_contacts;
+  }
+  std::printf("%squick_false_collisions: %d   (collision reaction onsets with no palm or forearm on the board for 0.1 s)\n",
+              prefix, false_collisions);
+  std::printf("%squick_false_contacts: %d   (contact onsets, the same)\n", prefix, false_contacts);
   std::printf("%squick_observer_free_force_rest_max_N: %.2f   (|F_Base| with nothing on the board, reference at rest; "
               "collision_threshold_N %.1f)\n", prefix, rest_max, res.collision_threshold_N);
   std::printf("%squick_observer_free_force_moving_max_N: %.2f   (the same, reference moving; collision_threshold_moving_N "
@@ -345,6 +421,14 @@ void printUsers(const std::vector<hwall::sim::QuickUser>& users, const Populatio
                   hwall::control::toString(v[i].free_moving_mode));
   };
   forces("real ", real_res.users);
+  for (std::size_t i = 0; i < real_res.users.size(); ++i) {
+    const UserResult& v = real_res.users[i];
+    std::printf("# real  %3zu at-rest max %.2f N at %.3f s after the target, %s, board %.3f m/s, collision %s (any while free: %s), "
+                "rig contacts: %s; false collisions %d, false contacts %d (first at %.3f s after the target)\n", i,
+                v.free_force_rest_max_N, v.free_rest_t_s, hwall::control::toString(v.free_rest_mode), v.free_rest_board_mps,
+                v.free_rest_collision ? "y" : "n", v.free_collision ? "y" : "n", v.free_rest_contacts.c_str(), v.false_collisions,
+                v.false_contacts, v.first_false_s);
+  }
   forces("ideal", ideal_res.users);
   diag("real ", real_res.users);
   diag("ideal", ideal_res.users);

@@ -188,6 +188,7 @@ class RigWorld {
 
   // For the simulated user, camera, tests: the DART objects themselves.
   dart::simulation::WorldPtr& world() { return world_; }
+  const dart::simulation::WorldPtr& world() const { return world_; }
   const dart::dynamics::SkeletonPtr& skeleton() const { return skeleton_; }
   // The static room (floor and walls); null when config.room.enabled is false.
   const dart::dynamics::SkeletonPtr& room() const { return room_; }
