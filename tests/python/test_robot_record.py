@@ -90,4 +90,6 @@ def test_robot_launch_records_a_bag_that_hwall_report_reports(tmp_path):
     assert summary["counts"]["status"] == topics["/hwall/status"].message_count
     assert summary["counts"]["target"] == topics["/hwall/target"].message_count
     assert summary["counts"]["truth"] == 0
-    assert set(REPORT_TOPICS) - {"/hwall/sim/truth"} <= set(topics)
+    # Every report stream the robot's launch has: no simulator truth, and with camera:=none no
+    # tracker publishes /hwall/user (the launch records it when a camera runs).
+    assert set(REPORT_TOPICS) - {"/hwall/sim/truth", "/hwall/user"} <= set(topics)
