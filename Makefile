@@ -46,12 +46,11 @@ build: $(VENV_STAMP)
 	@cmake --build $(BUILD) -j $(JOBS) > $(BUILD)/build.log 2>&1 \
 	    || { grep -E "error|Error" -A3 $(BUILD)/build.log | head -n 80; echo "build failed: full log in $(BUILD)/build.log"; exit 1; }
 
-# make demo: the walk through the virtual gym (the VR side and the virtual user, docs/vr.md).
 # make demo VIEW=1: the web viewer too (docs/viewer.md); it prints its URL.
-# make demo SCRIPTED=1: the scripted session instead (sessions/demo.yaml, the test tool's targets).
+# make demo WALK=1: the walk through the virtual gym instead (the VR side and the virtual user, docs/vr.md).
 # make demo TRACKING=camera: the user's hand from the depth-camera tracker instead of the simulator's truth.
 demo: build
-	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) --targets $(if $(filter 1 true yes,$(SCRIPTED)),script,vr) $(if $(TRACKING),--tracking $(TRACKING))
+	@source $(BUILD)/devel/setup.bash && $(PY) -m hwall_py.demo --report-dir $(BUILD)/demo $(if $(filter 1 true yes,$(VIEW)),--view) --targets $(if $(filter 1 true yes,$(WALK)),vr,script) $(if $(TRACKING),--tracking $(TRACKING))
 
 test: build
 	@scripts/run-tests $(BUILD) $(PY)

@@ -14,8 +14,9 @@ rosbag (session.bag) and checks that the bag's report equals the live one
 (`bag_report_matches`). Needs the build's ROS environment (source build/devel/setup.bash, as
 `make demo` does).
 
---targets script (make demo SCRIPTED=1) runs a scripted session instead (the test tool:
-sessions/demo.yaml, its walls and door listed in the session file, no VR side).
+--targets vr (make demo WALK=1) runs the walk through the virtual gym instead (sessions/gym.yaml,
+the VR side and the virtual user); --targets script (the default) is the scripted session
+(sessions/demo.yaml, its walls and door listed in the session file, no VR side).
 --tour prints the older tour instead (no ROS): the rig's frames, limits and home pose, and
 answers from the reachability map (named touches and a batch of random points), with a
 copy in REPORT_DIR/summary.txt.
@@ -167,10 +168,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--map", type=Path, default=DEFAULT_MAP, help="reachability map (.hwmap)")
     parser.add_argument("--report-dir", type=Path, default=REPO / "build" / "demo", help="where the report goes")
     parser.add_argument("--session", type=Path, help="the session to run (sessions/*.yaml; default "
-                        "sessions/gym.yaml, with --targets script sessions/demo.yaml)")
-    parser.add_argument("--targets", choices=("vr", "script"), default="vr",
-                        help="vr: the gym walk, the VR side and the virtual user (default, make demo); script: the "
-                        "session's scripted targets (the test tool, make demo SCRIPTED=1: sessions/demo.yaml)")
+                        "sessions/demo.yaml, with --targets vr sessions/gym.yaml)")
+    # The scripted session stays the default until the gym walk is reliable: at the session 10
+    # merge the walk's door was not served (its target refused as invalid door geometry, the
+    # door never swung) and tests/ros/experimental/gym_walk.test failed on it (docs/vr.md).
+    parser.add_argument("--targets", choices=("vr", "script"), default="script",
+                        help="script: the session's scripted targets (default, make demo: sessions/demo.yaml); vr: "
+                        "the gym walk, the VR side and the virtual user (make demo WALK=1; not yet reliable, docs/vr.md)")
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE, help="--targets vr: the scene (scenes/*.yaml)")
     parser.add_argument("--vr-tour", type=Path, default=DEFAULT_TOUR,
                         help="--targets vr: the virtual user's tour (tours/*.yaml)")
