@@ -75,7 +75,11 @@
   <arg name="bag" default="$(optenv ROS_HOME /tmp)/hwall_robot.bag" doc="the bag record:=true writes; the report goes to its folder"/>
   <arg name="record_topics" default="/hwall/status /hwall/target /hwall/user $(arg state_topic) $(arg command_topic) /tf /tf_static"/>
 
-  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
+  <!-- rosbag record's subscriber queues hold 100 messages (0.1 s of the 1 kHz truth and joint
+       states): a recorder the scheduler starves for longer drops messages and the bag's report
+       no longer equals the live one. nice -n -10 gives it the CPU first where that is allowed
+       (root); elsewhere nice says it cannot and runs it at the normal priority. -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log" launch-prefix="nice -n -10"
         args="--tcpnodelay --buffsize=1024 --output-name=$(arg bag) $(arg record_topics)"/>
 
   <!-- The robot's clock, not a simulator's. -->

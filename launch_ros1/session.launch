@@ -110,7 +110,11 @@
 
   <!-- tcpnodelay: the 1 kHz truth is not batched late; a large buffer: nothing is dropped while
        the disk is busy. On roslaunch's SIGINT rosbag closes the bag (no .active file left). -->
-  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
+  <!-- rosbag record's subscriber queues hold 100 messages (0.1 s of the 1 kHz truth and joint
+       states): a recorder the scheduler starves for longer drops messages and the bag's report
+       no longer equals the live one. nice -n -10 gives it the CPU first where that is allowed
+       (root); elsewhere nice says it cannot and runs it at the normal priority. -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log" launch-prefix="nice -n -10"
         args="--tcpnodelay --buffsize=1024 --output-name=$(arg bag) $(arg record_topics)"/>
   <!-- targets:=unity, a Unity scene instead of the script: the bridge takes the controller's rules and map
        from /controller (docs/unity_bridge.md). The session then ends with Ctrl-C. -->
