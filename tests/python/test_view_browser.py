@@ -228,9 +228,7 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
     view = subprocess.Popen([sys.executable, "-m", "hwall_py.cli", "view", "--port", str(port), "--map", str(MAP),
                              "--scene", str(SCENE)], env=ros_master, stdout=log, stderr=subprocess.STDOUT,
                             start_new_session=True)
-    publisher_log = open(tmp_path / "publisher.log", "w")
-    publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=ros_master, stdout=publisher_log,
-                                 stderr=subprocess.STDOUT, stdin=subprocess.PIPE, text=True, start_new_session=True)
+    publisher = None
     try:
         url = wait_until(lambda: next((line.split("open ", 1)[1].split()[0] for line in
                                        (tmp_path / "view.log").read_text().splitlines() if "hwall view: open" in line),
@@ -238,6 +236,12 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
                                           f"hwall view ended: {(tmp_path / 'view.log').read_text()}")),
                          "hwall view's URL line")
         assert url == f"http://127.0.0.1:{port}"
+        # The publisher starts once the viewer has its port: started beside it, its outgoing
+        # connections could take the free port first (the kernel hands out the same ephemeral
+        # ports) and viser would serve on the next one.
+        publisher_log = open(tmp_path / "publisher.log", "w")
+        publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=ros_master, stdout=publisher_log,
+                                     stderr=subprocess.STDOUT, stdin=subprocess.PIPE, text=True, start_new_session=True)
         browser.get(url)
         # The scripted session's phases, in the panel one after the other.
         for mode, force in (("APPROACH", "0.5"), ("HOLD", "11.5"), ("DOOR", "6.5"), ("IDLE", "0.0")):
@@ -250,16 +254,18 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
         wait_until(lambda: (board_shown(browser) or first) != first, "the board's position moving with the joints")
         assert_not_blank(browser, tmp_path / "viewer_live.png")
     finally:
-        for process in (publisher, view):
+        started = [process for process in (publisher, view) if process is not None]
+        for process in started:
             os.killpg(process.pid, 2)
-        for process in (publisher, view):
+        for process in started:
             try:
                 process.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 os.killpg(process.pid, 9)
                 process.wait()
         log.close()
-        publisher_log.close()
+        if publisher is not None:
+            publisher_log.close()
 
 
 # ---- replay ---------------------------------------------------------------------------------
