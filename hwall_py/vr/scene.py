@@ -24,9 +24,9 @@ import os
 from typing import Any
 
 import numpy as np
-import yaml
 
 from hwall_py.vr.geometry import Pose2, convex_polygons_overlap
+from hwall_py.vr.yaml_file import read_yaml
 
 FRAME = "vr_world"
 MIN_WALL_LENGTH_M = 0.01
@@ -296,15 +296,7 @@ def parse_scene(data: Any, source: str = "<scene>") -> Scene:
 
 def load_scene(path: str | os.PathLike) -> Scene:
     """Reads and validates scenes/*.yaml; raises SceneError (also for a missing file or bad YAML)."""
-    p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise SceneError(f"{p}: no such scene file; give a path to scenes/*.yaml") from None
-    except yaml.YAMLError as error:
-        raise SceneError(f"{p}: not valid YAML ({error}); fix the syntax") from None
-    return parse_scene(data, p)
+    return parse_scene(read_yaml(path, "scene", "scenes", SceneError), os.fspath(path))
 
 
 def shipped_scene_path(name: str) -> str:

@@ -26,10 +26,10 @@ import os
 from typing import Any
 
 import numpy as np
-import yaml
 
 from hwall_py.vr.geometry import closest_point_on_segment
 from hwall_py.vr.scene import Door, Scene
+from hwall_py.vr.yaml_file import read_yaml
 
 FACE_TOLERANCE_M = 0.05
 
@@ -158,12 +158,4 @@ def parse_tour(data: Any, scene: Scene, source: str = "<tour>") -> Tour:
 
 
 def load_tour(path: str | os.PathLike, scene: Scene) -> Tour:
-    p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise TourError(f"{p}: no such tour file; give a path to tours/*.yaml") from None
-    except yaml.YAMLError as error:
-        raise TourError(f"{p}: not valid YAML ({error}); fix the syntax") from None
-    return parse_tour(data, scene, p)
+    return parse_tour(read_yaml(path, "tour", "tours", TourError), scene, os.fspath(path))

@@ -51,6 +51,15 @@ def test_bad_tours_are_refused_with_the_key(scene, change, words):
         parse_tour({"scene": "gym", "touches": [{"object": "front", "at_m": [2, 0, 1.2], "push_N": 1}]}, scene)
 
 
+def test_a_missing_or_broken_tour_file_is_refused_with_the_fix(scene, tmp_path):
+    with pytest.raises(TourError, match="no such tour file; give a path to tours/"):
+        load_tour(tmp_path / "nope.yaml", scene)
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("scene: test\ntouches: [\n")
+    with pytest.raises(TourError, match="(?s)not valid YAML .*fix the syntax"):
+        load_tour(broken, scene)
+
+
 def _goal(command):
     m = re.search(r"reach: \{to: \[([^\]]+)\]", command)
     return None if m is None else np.array([float(v) for v in m.group(1).split(",")])
