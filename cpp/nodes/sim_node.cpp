@@ -221,7 +221,9 @@ class SimNode {
     if (!scenario_path.empty()) {
       user_ = std::make_unique<hwall::sim::SimulatedUser>(hwall::sim::parseScenarioFile(scenario_path));
       user_->addTo(*rig_.world());
-      truth_pub_ = nh.advertise<hwall::SimTruth>("/hwall/sim/truth", 100);
+      // 1 s of the 1 kHz truth per subscriber link: a recorder (rosbag's queue is 100) that the
+      // scheduler holds back for longer than 0.1 s would otherwise lose messages at this end.
+      truth_pub_ = nh.advertise<hwall::SimTruth>("/hwall/sim/truth", 1000);
       if (publish_user_truth) user_pub_ = nh.advertise<hwall::UserState>("/hwall/user", 10);
       user_command_sub_ = nh.subscribe("/hwall/sim/user_command", 100, &SimNode::onUserCommand, this,
                                        ros::TransportHints().tcpNoDelay());
