@@ -1160,15 +1160,7 @@ int main(int argc, char** argv) {
     hwall::bench::matchControllerToRig(config);
     // The controller's calls as the node's control thread runs them: SCHED_FIFO when permitted.
     config.realtime_calls_priority = g_fifo_priority;
-    for (const std::string& o : g_overrides) {
-      const std::size_t eq = o.find('=');
-      if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
-      const std::string name = o.substr(0, eq);
-      const std::string before = hwall::control::controllerConfigFieldText(config.controller, name);
-      hwall::control::setControllerConfigField(config.controller, name, o.substr(eq + 1));
-      std::printf("# MODIFIED ControllerConfig: %s = %s (controller.yaml: %s)\n", name.c_str(),
-                  hwall::control::controllerConfigFieldText(config.controller, name).c_str(), before.c_str());
-    }
+    hwall::bench::applyControllerOverrides(g_overrides, {&config.controller});
     // The ideal rig (sim_ideal.yaml) with the same controller: its figures beside the realistic ones.
     ClosedLoopConfig ideal_config = config;
     ideal_config.rig = hwall::bench::idealRigConfig();

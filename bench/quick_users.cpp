@@ -475,16 +475,7 @@ int main(int argc, char** argv) {
   try {
     hwall::sim::ClosedLoopConfig real = hwall::bench::demoLoopConfig();
     hwall::sim::ClosedLoopConfig ideal = hwall::bench::idealLoopConfig();
-    for (const std::string& o : overrides) {
-      const std::size_t eq = o.find('=');
-      if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
-      const std::string name = o.substr(0, eq);
-      const std::string before = hwall::control::controllerConfigFieldText(real.controller, name);
-      hwall::control::setControllerConfigField(real.controller, name, o.substr(eq + 1));
-      hwall::control::setControllerConfigField(ideal.controller, name, o.substr(eq + 1));
-      std::printf("# MODIFIED ControllerConfig (both rigs): %s = %s (controller.yaml: %s)\n", name.c_str(),
-                  hwall::control::controllerConfigFieldText(real.controller, name).c_str(), before.c_str());
-    }
+    hwall::bench::applyControllerOverrides(overrides, {&real.controller, &ideal.controller}, " (both rigs)");
     if (rig_only != "ideal") hwall::bench::printRig("quick users, realistic", real.rig);
     if (rig_only != "real") hwall::bench::printIdealRig("quick users, ideal", ideal.rig);
     PopulationResult real_all, ideal_all;

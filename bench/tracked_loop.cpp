@@ -259,15 +259,7 @@ int main(int argc, char** argv) {
   if (seeds.empty()) seeds.push_back(13);
   try {
     hs::ClosedLoopConfig config = hwall::bench::demoLoopConfig();
-    for (const std::string& o : overrides) {
-      const std::size_t eq = o.find('=');
-      if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
-      const std::string name = o.substr(0, eq);
-      const std::string before = hwall::control::controllerConfigFieldText(config.controller, name);
-      hwall::control::setControllerConfigField(config.controller, name, o.substr(eq + 1));
-      std::printf("# MODIFIED ControllerConfig: %s = %s (controller.yaml: %s)\n", name.c_str(),
-                  hwall::control::controllerConfigFieldText(config.controller, name).c_str(), before.c_str());
-    }
+    hwall::bench::applyControllerOverrides(overrides, {&config.controller});
     hwall::bench::printRig("bench_tracked_loop", config.rig);
     const hwall::model::RobotModel model = hwall::model::RobotModel::fromUrdfFile(config.rig.urdf_path);
     auto map = std::make_shared<const hwall::map::ReachabilityLookup>(hwall::map::readMapFile(config.map_path));

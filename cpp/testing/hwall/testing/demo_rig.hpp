@@ -9,8 +9,12 @@
 #pragma once
 
 #include <cstdio>
+#include <initializer_list>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
+#include "hwall/control/controller_config.hpp"
 #include "hwall/sim/closed_loop.hpp"
 #include "hwall/sim/controller_config_yaml.hpp"
 #include "hwall/sim/rig_world.hpp"
@@ -84,6 +88,24 @@ inline void printIdealRig(const char* label, const hwall::sim::RigWorldConfig& u
   std::printf("# rig (%s): %s%s\n", label, idealRigConfigPath().c_str(),
               differences.empty() ? " (the ideal rig, unchanged)" : " with the changes below (a VARIANT of the ideal rig)");
   for (const std::string& d : differences) std::printf("# MODIFIED rig field (%s): %s\n", label, d.c_str());
+}
+
+// The benchmarks' --set FIELD=VALUE: each override set on every controller given (the first
+// one's value before it is what the line names as controller.yaml's), one line per override:
+// "# MODIFIED ControllerConfig<label>: name = used (controller.yaml: before)".
+inline void applyControllerOverrides(const std::vector<std::string>& overrides,
+                                     std::initializer_list<hwall::control::ControllerConfig*> controllers,
+                                     const char* label = "") {
+  for (const std::string& o : overrides) {
+    const std::size_t eq = o.find('=');
+    if (eq == std::string::npos) throw std::invalid_argument("--set wants FIELD=VALUE, got '" + o + "'");
+    const std::string name = o.substr(0, eq);
+    hwall::control::ControllerConfig& first = **controllers.begin();
+    const std::string before = hwall::control::controllerConfigFieldText(first, name);
+    for (hwall::control::ControllerConfig* c : controllers) hwall::control::setControllerConfigField(*c, name, o.substr(eq + 1));
+    std::printf("# MODIFIED ControllerConfig%s: %s = %s (controller.yaml: %s)\n", label, name.c_str(),
+                hwall::control::controllerConfigFieldText(first, name).c_str(), before.c_str());
+  }
 }
 
 }  // namespace hwall::bench
