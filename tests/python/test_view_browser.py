@@ -13,6 +13,7 @@ Every screenshot lands in the test's output folder (pytest's tmp_path)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import shutil
@@ -169,8 +170,20 @@ def ros_master(tmp_path):
     env["PYTHONPATH"] = os.pathsep.join(p for p in (_devel_python_path(), str(ROOT), env.get("PYTHONPATH")) if p)
     master = subprocess.Popen(["roscore", "-p", env["ROS_MASTER_URI"].rsplit(":", 1)[1]], env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    # roscore takes seconds to answer on a loaded machine; a viewer started before it answers
+    # rightly refuses ("no ROS master"), so the fixture hands out the master only once it is up.
+    import rosgraph
+
+    deadline = time.monotonic() + 60.0
+    while not rosgraph.is_master_online(env["ROS_MASTER_URI"]):
+        if master.poll() is not None or time.monotonic() > deadline:
+            if master.poll() is None:
+                os.killpg(master.pid, 9)
+            pytest.fail(f"roscore on {env['ROS_MASTER_URI']} did not come up (exit {master.poll()})")
+        time.sleep(0.1)
     yield env
-    os.killpg(master.pid, 2)
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(master.pid, 2)
     master.wait(timeout=30)
 
 
@@ -256,12 +269,15 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
     finally:
         started = [process for process in (publisher, view) if process is not None]
         for process in started:
-            os.killpg(process.pid, 2)
+            if process.poll() is None:  # one that already ended (and failed the test) has no group left
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(process.pid, 2)
         for process in started:
             try:
                 process.wait(timeout=30)
             except subprocess.TimeoutExpired:
-                os.killpg(process.pid, 9)
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(process.pid, 9)
                 process.wait()
         log.close()
         if publisher is not None:
