@@ -11,6 +11,8 @@
     hwall urdf [options]                    (re)generate the rig's URDF (see `hwall urdf -h`)
     hwall view [--port 8080] [--bag BAG]    a web viewer of the running session, or a recorded one
                                             (docs/viewer.md)
+    hwall calibrate camera -o FILE          the depth camera's pose from the robot's own shape
+                                            (docs/tracking.md, "Camera calibration")
 """
 from __future__ import annotations
 
@@ -187,6 +189,17 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--speed", type=float, default=1.0, help="--bag: replay speed (0.25, 0.5, 1, 2, 4)")
     view.add_argument("--play", action="store_true", help="--bag: start playing at once")
     view.set_defaults(run=_view)
+
+    from hwall_py.calibration import cli as calibrate_cli
+
+    calibrate = commands.add_parser("calibrate", help="calibrations of the rig")
+    calibrate_commands = calibrate.add_subparsers(dest="calibrate_command", required=True)
+    camera = calibrate_commands.add_parser("camera", help="the depth camera's pose in the base frame, from the robot's "
+                                                          "shape (no markers)",
+                                           description=calibrate_cli.__doc__,
+                                           formatter_class=argparse.RawDescriptionHelpFormatter)
+    calibrate_cli.add_arguments(camera)
+    camera.set_defaults(run=calibrate_cli.run)
     return parser
 
 

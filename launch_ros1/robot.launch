@@ -10,6 +10,7 @@
          roslaunch hwall robot.launch dry_run:=false targets:=vr     # the VR side (docs/vr.md)
          roslaunch hwall robot.launch camera:=kinect2                # or kinect1 (default), realsense, none
          roslaunch hwall robot.launch camera_pose:="1.2 0.9 1.1 -2.3 0.35 0"   # the camera in iiwa_link_0
+         roslaunch hwall robot.launch camera_calibration:=$HOME/camera.yaml  # ... as `hwall calibrate camera` found it
          roslaunch hwall robot.launch rviz:=true                     # and RViz; `hwall view` for the browser
          roslaunch hwall robot.launch record:=true bag:=$HOME/runs/s1.bag  # and a rosbag, which hwall report reads
 
@@ -41,6 +42,7 @@
   <arg name="camera_driver" default="true" doc="start the camera's driver here"/>
   <arg name="kinect1_driver" default="openni" doc="camera:=kinect1 only: openni (openni_launch) or freenect (freenect_launch)"/>
   <arg name="camera_pose" default="" doc="'x y z yaw pitch roll' (m, rad) of camera_root in the base frame iiwa_link_0: a static tf; empty: another node publishes it (a calibration)"/>
+  <arg name="camera_calibration" default="" doc="a file of `hwall calibrate camera -o FILE`: its camera_root in iiwa_link_0 as a static tf (camera_pose is then not used)"/>
   <arg name="points_topic" default="$(eval {'kinect1': '/camera/depth/points', 'kinect2': '/kinect2/sd/points', 'realsense': '/camera/depth/points', 'none': ''}[camera])"
        doc="the organised sensor_msgs/PointCloud2 the tracker reads"/>
   <arg name="camera_frame" default="$(eval {'kinect1': 'camera_depth_optical_frame', 'kinect2': 'kinect2_ir_optical_frame', 'realsense': 'camera_depth_optical_frame', 'none': ''}[camera])"
@@ -129,8 +131,10 @@
   </group>
 
   <!-- Where the camera is: its tf root in the robot base (measured, or a calibration's). -->
-  <node if="$(eval camera != 'none' and camera_pose != '')" pkg="tf2_ros" type="static_transform_publisher"
-        name="camera_pose" args="$(arg camera_pose) iiwa_link_0 $(arg camera_root)"/>
+  <node if="$(eval camera != 'none' and camera_pose != '' and camera_calibration == '')" pkg="tf2_ros"
+        type="static_transform_publisher" name="camera_pose" args="$(arg camera_pose) iiwa_link_0 $(arg camera_root)"/>
+  <node if="$(eval camera != 'none' and camera_calibration != '')" pkg="hwall" type="hwall_camera_pose"
+        name="camera_pose" args="$(arg camera_calibration)" required="true"/>
 
   <node if="$(eval camera != 'none')" pkg="hwall" type="hwall_tracker_node" name="tracker" output="screen">
     <rosparam command="load" file="$(arg tracker_config)"/>

@@ -16,6 +16,9 @@
   <arg name="tracking" default="truth"
        doc="where /hwall/user comes from: truth (the simulator's, as before) or camera (hwall_tracker_node on the simulated Kinect; the camera is switched on and the truth moves to /hwall/sim/user_truth)"/>
   <arg name="tracker_config" default="$(find hwall)/launch_ros1/config/tracker.yaml"/>
+  <arg name="camera_pose_error_m" default="" doc="the simulated camera's mounting error, [x, y, z] m in its optical frame (empty: sim.yaml's, zero): it renders from the nominal pose times the error, tf carries the nominal one"/>
+  <arg name="camera_pose_error_rad" default="" doc="... and its rotation, a rotation vector [rx, ry, rz] rad (empty: sim.yaml's, zero)"/>
+  <arg name="camera_calibration" default="" doc="a file of `hwall calibrate camera -o FILE`: the camera's pose on tf from it instead of the simulator's nominal one"/>
   <arg name="real_time_factor" default="1.0" doc="1 = real time, 0 = as fast as possible"/>
   <param name="/use_sim_time" value="true"/>
   <node pkg="hwall" type="hwall_sim_node" name="sim" output="screen" required="true">
@@ -23,6 +26,9 @@
     <param name="urdf_path" value="$(arg urdf)"/>
     <param name="scenario_path" value="$(arg scenario)"/>
     <param name="camera/enabled" value="$(eval str(arg('camera')).lower() == 'true' or arg('tracking') == 'camera')"/>
+    <rosparam if="$(eval camera_pose_error_m != '')" param="camera/pose_error_m" subst_value="true">$(arg camera_pose_error_m)</rosparam>
+    <rosparam if="$(eval camera_pose_error_rad != '')" param="camera/pose_error_rad" subst_value="true">$(arg camera_pose_error_rad)</rosparam>
+    <param name="camera/publish_tf" value="$(eval camera_calibration == '')"/>
     <!-- tracking:=camera: the tracker publishes /hwall/user; the simulator's truth goes aside. -->
     <remap if="$(eval arg('tracking') == 'camera')" from="/hwall/user" to="/hwall/sim/user_truth"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
@@ -32,4 +38,7 @@
     <rosparam command="load" file="$(arg tracker_config)"/>
     <param name="urdf_path" value="$(arg urdf)"/>
   </node>
+  <!-- The camera's pose from a calibration (hwall calibrate camera) instead of the simulator's. -->
+  <node if="$(eval camera_calibration != '')" pkg="hwall" type="hwall_camera_pose" name="camera_pose"
+        args="$(arg camera_calibration)" required="true"/>
 </launch>

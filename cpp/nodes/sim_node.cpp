@@ -45,6 +45,17 @@
 //   ~camera/noise (bool, true), ~camera/seed (int, 1), ~camera/eye_m and ~camera/target_m
 //                                            (3 doubles each, world frame; default: the
 //                                            Kinect pose of hwall::sim::defaultKinectPose)
+//   ~camera/pose_error_m (3 doubles, zeros), ~camera/pose_error_rad (3 doubles, zeros: a
+//                                            rotation vector)  the camera's mounting error, in
+//                                            its optical frame: it renders from the nominal
+//                                            pose (eye/target) times this error, while /tf_static
+//                                            carries the nominal pose (what a tape measured):
+//                                            what `hwall calibrate camera` has to find. The true
+//                                            pose is on /hwall/sim/camera_truth (latched,
+//                                            geometry_msgs/PoseStamped, iiwa_link_0; evaluation only)
+//   ~camera/publish_tf (bool, true)          false: world -> camera_link is left to another node
+//                                            (a calibration's, launch arg camera_calibration);
+//                                            camera_link -> the optical frame is still published
 // Subscribes /iiwa/command/joint_torque (std_msgs/Float64MultiArray, 7 values, N m; a wrong
 // length or a non-finite value is rejected with a throttled error and the arm gets zero
 // torque). With a user, also /hwall/sim/user_command (std_msgs/String): one scenario action in
@@ -74,6 +85,7 @@
 #include <thread>
 #include <vector>
 
+#include <geometry_msgs/PoseStamped.h>
 #include <geometry_msgs/TransformStamped.h>
 #include <ros/callback_queue.h>
 #include <ros/ros.h>
@@ -193,7 +205,9 @@ struct CameraOptions {
   bool enabled = false;
   double rate_hz = 30.0;
   hwall::sim::DepthCameraParams params;
-  Eigen::Isometry3d X_WorldCamera = hwall::sim::defaultKinectPose();
+  Eigen::Isometry3d X_WorldCamera = hwall::sim::defaultKinectPose();  // nominal: what tf says
+  Eigen::Isometry3d X_CameraTrueCamera = Eigen::Isometry3d::Identity();  // the mounting error
+  bool publish_tf = true;
 };
 
 class SimNode {
@@ -230,7 +244,9 @@ class SimNode {
     }
     release_service_ = ros::NodeHandle("~").advertiseService("release_safety_stop", &SimNode::onReleaseSafetyStop, this);
     if (camera.enabled) {
-      camera_ = std::make_unique<hwall::sim::DepthCamera>(camera.params, camera.X_WorldCamera);
+      // It renders from where it really is; tf says where it was meant to be.
+      const Eigen::Isometry3d X_WorldTrueCamera = camera.X_WorldCamera * camera.X_CameraTrueCamera;
+      camera_ = std::make_unique<hwall::sim::DepthCamera>(camera.params, X_WorldTrueCamera);
       camera_period_s_ = 1.0 / camera.rate_hz;
       cloud_pub_ = nh.advertise<sensor_msgs::PointCloud2>("/camera/depth/points", 2);
       tf_static_pub_ = nh.advertise<tf2_msgs::TFMessage>("/tf_static", 1, /*latch=*/true);
@@ -238,10 +254,21 @@ class SimNode {
       // fixed optical rotation (z forward, x right, y down).
       Eigen::Isometry3d X_LinkOptical = Eigen::Isometry3d::Identity();
       X_LinkOptical.linear() = hwall::sim::R_CameraLinkOptical();
+      // Without publish_tf only the driver's part (camera_link -> optical), as a real camera's
+      // driver does: where camera_link is comes from the calibration's node.
       tf2_msgs::TFMessage tf;
-      tf.transforms.push_back(toTransform(camera.X_WorldCamera * X_LinkOptical.inverse(), "world", "camera_link"));
+      if (camera.publish_tf)
+        tf.transforms.push_back(toTransform(camera.X_WorldCamera * X_LinkOptical.inverse(), "world", "camera_link"));
       tf.transforms.push_back(toTransform(X_LinkOptical, "camera_link", "camera_depth_optical_frame"));
       tf_static_pub_.publish(tf);
+      const dart::dynamics::BodyNode* base = rig_.skeleton()->getBodyNode("iiwa_link_0");
+      if (base) {
+        geometry_msgs::PoseStamped truth;
+        truth.header.frame_id = "iiwa_link_0";
+        hwall::nodes::toPoseMsg(base->getWorldTransform().inverse() * X_WorldTrueCamera, truth.pose);
+        camera_truth_pub_ = nh.advertise<geometry_msgs::PoseStamped>("/hwall/sim/camera_truth", 1, /*latch=*/true);
+        camera_truth_pub_.publish(truth);
+      }
       makeCloudMessage(camera.params.width, camera.params.height);
     }
     clock_pub_ = nh.advertise<rosgraph_msgs::Clock>("/clock", 100);  // 0.2 s of steps: a subscriber that stalls briefly loses nothing
@@ -467,7 +494,7 @@ class SimNode {
   double next_frame_s_ = 0.0;
   hwall::sim::DepthCloud cloud_;
   sensor_msgs::PointCloud2 cloud_msg_;
-  ros::Publisher truth_pub_, cloud_pub_, tf_static_pub_;
+  ros::Publisher truth_pub_, cloud_pub_, tf_static_pub_, camera_truth_pub_;
   ros::Publisher clock_pub_, joint_pub_;
   ros::Subscriber command_sub_;
   ros::Subscriber user_command_sub_;
@@ -557,6 +584,22 @@ int main(int argc, char** argv) {
     }
     camera.X_WorldCamera = hwall::sim::cameraLookAt(eye, target);
   }
+  {
+    Eigen::VectorXd error_m, error_rad;
+    if (!readVector(pnh, "camera/pose_error_m", error_m) || !readVector(pnh, "camera/pose_error_rad", error_rad))
+      return EXIT_FAILURE;
+    if ((error_m.size() != 0 && error_m.size() != 3) || (error_rad.size() != 0 && error_rad.size() != 3) ||
+        !error_m.allFinite() || !error_rad.allFinite()) {
+      ROS_FATAL("hwall_sim_node: ~camera/pose_error_m and ~camera/pose_error_rad are 3 finite numbers each "
+                "(a translation in m and a rotation vector in rad, in the camera's optical frame), e.g. "
+                "[0.03, -0.02, 0.01] and [0.0, 0.03, 0.0]");
+      return EXIT_FAILURE;
+    }
+    if (error_m.size() == 3) camera.X_CameraTrueCamera.translation() = error_m;
+    if (error_rad.size() == 3 && error_rad.norm() > 0.0)
+      camera.X_CameraTrueCamera.linear() = Eigen::AngleAxisd(error_rad.norm(), error_rad.normalized()).toRotationMatrix();
+  }
+  camera.publish_tf = pnh.param("camera/publish_tf", true);
 
   const bool publish_user_truth = pnh.param("publish_user_truth", true);
   const double user_period_s = pnh.param("user_period_s", 0.01);

@@ -52,6 +52,8 @@ set(HWALL_HAS_PYTHON_MODULE ON PARENT_SCOPE)
 file(GLOB HWALL_PY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 pybind11_add_module(_core ${HWALL_PY_SOURCES})
 target_link_libraries(_core PRIVATE hwall_core)
+# calibrate_camera (bind_tracking.cpp): the tracker's library, and with it PCL's.
+target_link_libraries(_core PRIVATE hwall_tracking)
 hwall_set_warnings(_core)
 
 if(HWALL_IN_WORKSPACE)

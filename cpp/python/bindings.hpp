@@ -9,5 +9,6 @@ void bindMap(pybind11::module_& m);    // bind_map.cpp: map file reader, reachab
 void bindModel(pybind11::module_& m);  // bind_model.cpp: robot model (KDL)
 void bindEval(pybind11::module_& m);   // bind_eval.cpp: touch metrics of a recorded session
 void bindControl(pybind11::module_& m);  // bind_control.cpp: the controller configuration's schema, target rules
+void bindTracking(pybind11::module_& m);  // bind_tracking.cpp: the markerless camera calibration
 
 }  // namespace hwall::python

@@ -3,9 +3,10 @@
 #include "bindings.hpp"
 
 PYBIND11_MODULE(_core, m) {
-  m.doc() = "hwall core: reachability map lookup, robot model and touch metrics (C++)";
+  m.doc() = "hwall core: reachability map lookup, robot model, touch metrics and camera calibration (C++)";
   hwall::python::bindMap(m);
   hwall::python::bindModel(m);
   hwall::python::bindEval(m);
   hwall::python::bindControl(m);
+  hwall::python::bindTracking(m);
 }

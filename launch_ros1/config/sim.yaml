@@ -63,6 +63,12 @@ camera:
   # pose (behind and beside the robot, 1.9 m up, watching the user area through the board).
   # eye_m: [-0.8, 0.7, 1.9]
   # target_m: [1.3, 0.0, 1.1]
+  # Mounting error, in the camera's optical frame (m; a rotation vector, rad): the camera
+  # renders from the pose above times this error while tf carries the pose above, as a taped
+  # pose would be off; `hwall calibrate camera` finds it (docs/tracking.md, "Camera
+  # calibration"). Zero: none. The launch files' camera_pose_error_m / _rad override these.
+  pose_error_m: [0.0, 0.0, 0.0]
+  pose_error_rad: [0.0, 0.0, 0.0]
 tf_period_s: 0.01           # the rig's links on /tf every 10 ms of sim time (0: off)
 # clock_period_s: 0.001     # /clock at most this often (default: every step)
 publish_user_truth: true    # /hwall/user from the simulated user's TRUTH (until the tracker exists)

@@ -63,7 +63,7 @@ std::vector<tr::CalibrationView> render(const std::vector<Eigen::VectorXd>& qs, 
     if (with_robot) ht::addRobot(rig(), q, scene);
     hs::DepthCloud cloud;
     camera.render(scene, cloud);
-    views.push_back({cloud.points, q});
+    views.push_back({cloud.points, q, {}});
   }
   return views;
 }
@@ -128,6 +128,36 @@ TEST(CameraCalibration, ExactCloudsGiveTheTruePoseToAMillimetre) {
   EXPECT_LT(tr::translationError_m(out.X_BaseCamera, X_true), 0.001);
   EXPECT_LT(tr::rotationError_deg(out.X_BaseCamera, X_true), 0.1);
   EXPECT_LT(out.rms_m, 0.002);
+}
+
+TEST(CameraCalibration, PosesElasticJointsAtTheLinkSideEstimate) {
+  // The camera sees the links where q - tau_J / K puts them; the views carry the motor-side
+  // q and tau_J. Posed at q as given, the arm would be off by the deflection.
+  const Eigen::Isometry3d X_true = trueBaseCamera();
+  Eigen::VectorXd K(7), tau(7);
+  K << 10000, 10000, 6000, 6000, 4000, 2000, 2000;
+  tau << 0.0, -60.0, 0.0, 25.0, 0.0, 6.0, 0.0;  // a sagging arm's gravity torques, of the rig's order
+  std::vector<Eigen::VectorXd> links;
+  for (const Eigen::VectorXd& q : poses()) links.push_back(q - tau.cwiseQuotient(K));
+  std::vector<tr::CalibrationView> views = render(links, hs::defaultKinectPose(), /*noise=*/false);
+  for (std::size_t v = 0; v < views.size(); ++v) {
+    views[v].q_rad = poses()[v];
+    views[v].tau_J_Nm = tau;
+  }
+  const Eigen::Isometry3d X_guess = X_true * offset({0.02, 0.02, -0.02}, {0.0, 1.0, 0.3}, 2.0);
+  tr::CalibrationParams params;
+  params.joint_stiffness_Nm_per_rad = K;
+  const tr::CalibrationOutput out = tr::calibrateCamera(rig(), views, X_guess, params);
+  ASSERT_EQ(out.result, tr::CalibrationResult::kOk) << out.diagnostic;
+  EXPECT_LT(tr::translationError_m(out.X_BaseCamera, X_true), 0.001);
+  EXPECT_LT(tr::rotationError_deg(out.X_BaseCamera, X_true), 0.1);
+  // Without the stiffness the links are posed at the motor side: a worse fit.
+  const tr::CalibrationOutput rigid = tr::calibrateCamera(rig(), views, X_guess);
+  ASSERT_EQ(rigid.result, tr::CalibrationResult::kOk) << rigid.diagnostic;
+  EXPECT_GT(tr::translationError_m(rigid.X_BaseCamera, X_true), 2.0 * tr::translationError_m(out.X_BaseCamera, X_true));
+  // A stiffness without the torques is bad input.
+  views[1].tau_J_Nm.resize(0);
+  EXPECT_EQ(tr::calibrateCamera(rig(), views, X_guess, params).result, tr::CalibrationResult::kBadInput);
 }
 
 TEST(CameraCalibration, RefusesTooFewViews) {

@@ -192,9 +192,21 @@ CalibrationOutput calibrateCamera(const RobotShapes& shapes, const std::vector<C
   std::vector<CloudWithNormals> clouds(views.size());
   std::vector<ViewModel> models(views.size());
   std::vector<SurfacePoints> surfaces(views.size());
+  const Eigen::VectorXd& K = params.joint_stiffness_Nm_per_rad;
   for (std::size_t v = 0; v < views.size(); ++v) {
+    Eigen::VectorXd q = views[v].q_rad;
+    if (K.size() > 0) {
+      const Eigen::VectorXd& tau = views[v].tau_J_Nm;
+      if (K.size() != q.size() || tau.size() != q.size() || !tau.allFinite() || !(K.array() > 0.0).all())
+        return refuse(CalibrationResult::kBadInput,
+                      "view " + std::to_string(v) + ": with a joint stiffness (" + std::to_string(K.size()) +
+                          " values, each > 0) every view needs as many measured joint torques (got " +
+                          std::to_string(tau.size()) + ", finite) as joint positions (" + std::to_string(q.size()) +
+                          "): the joint state's effort field");
+      q -= tau.cwiseQuotient(K);
+    }
     try {
-      surfaces[v] = sampleRobotSurface(shapes, views[v].q_rad, params.surface_spacing_m, params.exclude_links);
+      surfaces[v] = sampleRobotSurface(shapes, q, params.surface_spacing_m, params.exclude_links);
     } catch (const std::invalid_argument& error) {
       return refuse(CalibrationResult::kBadInput, "view " + std::to_string(v) + ": " + error.what() +
                                                       " (give the joint state nearest the cloud's stamp)");

@@ -21,14 +21,20 @@
 namespace hwall::tracking {
 
 // One arm pose: the cloud's points in the camera's optical frame (NaN = no return, any
-// order: an organised cloud's points as they come) and the joint state nearest its stamp.
+// order: an organised cloud's points as they come) and the joint state nearest its stamp:
+// the measured positions and, for elastic joints, the measured joint torques (the arm's
+// links sag under gravity by tau_J / K from where a motor-side position puts them).
 struct CalibrationView {
   std::vector<Eigen::Vector3f> p_Camera_m;
   Eigen::VectorXd q_rad;
+  Eigen::VectorXd tau_J_Nm;  // empty: not given (rigid joints, or positions measured on the link side)
 };
 
 struct CalibrationParams {
   int min_views = 3;                     // fewer arm poses are refused
+  // The joints' stiffness (the controller's joint_stiffness_Nm_per_rad, controller.yaml): the
+  // links are posed at q - tau_J / K, the controller's link-side estimate. Empty: q as given.
+  Eigen::VectorXd joint_stiffness_Nm_per_rad;
   double surface_spacing_m = 0.008;      // model points on the shapes' surfaces
   std::vector<std::string> exclude_links{"board_link"};  // not seen by the camera (the board is transparent)
   double cloud_voxel_m = 0.01;           // the cloud is voxel-downsampled first
@@ -47,7 +53,7 @@ struct CalibrationParams {
 enum class CalibrationResult {
   kOk,
   kTooFewViews,     // fewer than min_views arm poses
-  kBadInput,        // a view without valid points, a joint state of the wrong size or not finite, a non-finite guess, bad params
+  kBadInput,        // a view without valid points, a joint state (or torque) of the wrong size or not finite, a non-finite guess, bad params
   kNoRobotPoints,   // a view's cloud has too few points on the robot's surfaces (not in view, or the guess too far off)
   kNotConverged,    // the last stage did not settle within max_iterations_per_stage
   kPoorFit,         // the residual or the correction is implausible: a wrong match
