@@ -172,7 +172,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.set_defaults(run=report_cli.run)
 
     commands.add_parser("urdf", help="generate the rig's URDF (options: hwall urdf -h)", add_help=False)
-    view = commands.add_parser("view", help="web viewer of the running session (viser; docs/viewer.md)")
+    view = commands.add_parser("view", help="web viewer of the running session (three.js in the browser; docs/viewer.md)")
     view.add_argument("--urdf", default=str(Path(__file__).resolve().parent.parent / "description" / "hwall_rig.urdf"),
                       help="the rig's URDF (default: the shipped one)")
     view.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1: this machine only)")

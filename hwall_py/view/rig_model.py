@@ -3,8 +3,8 @@ the URDF once (yourdfpy + trimesh) and then kept on disk, keyed by the URDF's SH
 a later `hwall view` starts without yourdfpy, trimesh or any tessellation (docs/viewer.md).
 
 A RigModel holds, in the URDF's root frame (the room, `world`):
-  links       viser node names of the links, in the tree's order (a parent before its child),
-              as viser's ViserUrdf names them (/rig/visual/cart/iiwa_link_0/...)
+  links       the scene's node names of the links, in the tree's order (a parent before its
+              child), as viser's ViserUrdf named them (/rig/visual/cart/iiwa_link_0/...)
   joints      per link but the root: its parent's index, type, origin (4x4) and axis, and which
               actuated joint (index into joint_names) moves it, -1 for fixed
   meshes      per geometry: its node name, vertices (in its link's frame), faces, rgb, opacity
@@ -60,7 +60,7 @@ def urdf_key(urdf_path: str | os.PathLike) -> str:
 class RigModel:
     key: str
     joint_names: list[str]       # actuated joints, the order of set_joints' positions
-    links: list[str]             # viser node names, parents first
+    links: list[str]             # the scene's node names, parents first
     link_names: list[str]        # the URDF's link names, same order
     parent: np.ndarray           # (L,) int, -1 for the root
     joint_type: np.ndarray       # (L,) int, JOINT_TYPES index (the root's: fixed)
@@ -141,7 +141,7 @@ def build_model(urdf_path: str | os.PathLike, key: str | None = None) -> RigMode
     scene = urdf.scene
     graph = scene.graph
 
-    def node(frame: str) -> str:  # viser's ViserUrdf naming: the frames from the root, joined
+    def node(frame: str) -> str:  # ViserUrdf's naming (the viewer's first): the frames from the root, joined
         frames = []
         while frame != graph.base_frame:
             frames.append(frame)

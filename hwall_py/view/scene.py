@@ -1,4 +1,4 @@
-"""The web viewer's scene (viser): everything it shows, set through plain methods, so that a
+"""The web viewer's scene: everything it shows, set through plain methods, so that a
 live ROS feed (ros_source), a replay and the tests drive the same code.
 
 Shown: the rig from its URDF (hwall_py.view.rig_model: light meshes, cached on disk) at the
@@ -14,11 +14,11 @@ mounting.
 
 How updates reach the browser: the setters only keep the latest value of each kind (a ROS
 callback at 1 kHz costs a dict write, nothing is sent from it). A drawing thread, update_hz
-(60) times a second, takes what changed since its last turn and sends it in one batch
-(viser's atomic block: one websocket window): the rig's moving joints only where their
+(60) times a second, takes what changed since its last turn and sends it in one batch (one
+websocket message per page, hwall_py.view.web): the rig's moving joints only where their
 transform changed, the markers that moved, and the panel's texts that changed, these at most
-TEXT_HZ (10) times a second (each text change re-renders the browser's panel). flush() is that
-turn, callable directly (the tests).
+TEXT_HZ (10) times a second (no person reads faster). flush() is that turn, callable directly
+(the tests).
 """
 
 from __future__ import annotations
@@ -29,10 +29,9 @@ import threading
 import time
 
 import numpy as np
-import viser
-import viser.transforms as vtf
 
 from hwall_py.view.rig_model import load_model
+from hwall_py.view.web import ViewServer
 
 BASE_FRAME = "iiwa_link_0"
 PANEL_LINK = "panel"
@@ -41,7 +40,6 @@ BOARD_PREFIX = "x "  # the panel's board position reads "x +0.805 y +0.000 z +0.
 WALL_THICKNESS_M = 0.02
 UPDATE_HZ = 60.0  # drawing turns per second (a browser shows no more)
 TEXT_HZ = 10.0    # panel text updates per second at most
-RIG_MATERIALS = ("standard", "toon3", "toon5")  # viser's mesh materials
 POSE_EPS = 1e-7   # a link transform closer than this (m, and rotation-matrix entries) is unchanged
 
 
@@ -49,40 +47,49 @@ def _quat_wxyz_yaw(yaw_rad: float) -> tuple[float, float, float, float]:
     return (math.cos(0.5 * yaw_rad), 0.0, 0.0, math.sin(0.5 * yaw_rad))
 
 
+def wxyz_of_matrix(R) -> tuple[float, float, float, float]:
+    """The unit quaternion (w, x, y, z, w >= 0) of a rotation matrix (Shepperd's method)."""
+    R = np.asarray(R, dtype=float)
+    t = R[0, 0] + R[1, 1] + R[2, 2]
+    if t > 0:
+        s = 2.0 * math.sqrt(1.0 + t)
+        q = (0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s)
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = ((R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s)
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = ((R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = ((R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s)
+    sign = -1.0 if q[0] < 0 else 1.0
+    n = sign / math.sqrt(sum(c * c for c in q))
+    return tuple(float(c * n) for c in q)
+
+
 class SessionScene:
-    def __init__(self, urdf_path: str, host: str = "127.0.0.1", port: int = 8080, light_rendering: bool = True,
-                 update_hz: float = UPDATE_HZ, cache_dir=None, draw_thread: bool = True,
-                 rig_material: str = "toon3"):
+    def __init__(self, urdf_path: str, host: str = "127.0.0.1", port: int = 8080, update_hz: float = UPDATE_HZ,
+                 cache_dir=None, draw_thread: bool = True):
         """Starts the web server on host:port (127.0.0.1 unless asked: docs/architecture.md,
-        network inputs). Raises OSError if the port is taken. light_rendering: no environment
-        map and no shadows (software WebGL draws a frame several times faster; docs/viewer.md).
-        cache_dir: the rig cache (rig_model.default_cache_dir() if None). draw_thread False:
-        nothing is sent until flush() is called (tests). rig_material: viser's mesh material for
-        the rig ("toon3", "toon5" or "standard"; toon3 is cheaper per software draw and reads
-        without an environment map; bench/viewer_draw.py compares them)."""
+        network inputs). Raises OSError if the port is taken. cache_dir: the rig cache
+        (rig_model.default_cache_dir() if None). draw_thread False: nothing is sent until
+        flush() is called (tests)."""
         if not update_hz > 0:
             raise ValueError(f"SessionScene: update_hz must be > 0, got {update_hz!r}")
-        if rig_material not in RIG_MATERIALS:
-            raise ValueError(f"SessionScene: rig_material must be one of {RIG_MATERIALS}, got {rig_material!r}")
-        self._rig_material = rig_material
-        self.server = viser.ViserServer(host=host, port=port, verbose=False)
+        self.rig, self.rig_from_cache = load_model(urdf_path, cache_dir)
+        self.server = ViewServer(host=host, port=port)
         self._lock = threading.Lock()        # guards _pending
         self._draw_lock = threading.RLock()  # one drawer at a time (the thread, flush(), set_building)
         self._pending: dict[str, tuple] = {}
-        if light_rendering:
-            self.server.scene.configure_environment_map(None)
-            self.server.scene.configure_default_lights(enabled=True, cast_shadow=False)
-        self.rig, self.rig_from_cache = load_model(urdf_path, cache_dir)
         self.joint_names = list(self.rig.joint_names)
         self._panel = self.rig.index(PANEL_LINK)
         X = self.rig.world_transforms(np.zeros(len(self.joint_names)))[self.rig.index(BASE_FRAME)]
         self._R_RootBase, self._p_RootBase = X[:3, :3], X[:3, 3]
         self._base_yaw = math.atan2(X[1, 0], X[0, 0])
         self._add_rig()
-        self.server.scene.add_grid("/floor", width=6.0, height=6.0, cell_size=0.5)
-        # The first view: the rig and the space in front of it (the user's side, +x of the base).
-        self.server.initial_camera.position = (3.2, -2.6, 2.4)
-        self.server.initial_camera.look_at = (0.6, 0.0, 0.9)
+        self.server.add_grid("/floor", size_m=6.0, cell_m=0.5)
+        # The first view (the page's camera, viewer.js): the rig and the user's side, +x of the base.
         gui = self.server.gui
         self.mode_text = gui.add_text("Mode", initial_value="no status", disabled=True)
         self.target_text = gui.add_text("Target", initial_value="none", disabled=True)
@@ -115,21 +122,21 @@ class SessionScene:
     # ---- the rig ---------------------------------------------------------------------------
 
     def _add_rig(self) -> None:
-        scene, rig = self.server.scene, self.rig
+        server, rig = self.server, self.rig
         self._local = rig.local_transforms(np.zeros(len(rig.joint_names)))
         self._frames = []
-        for i, name in enumerate(rig.links):
-            wxyz, position = self._pose(self._local[i])
-            self._frames.append(scene.add_frame(name, show_axes=False, wxyz=wxyz, position=position))
-        for name, v, f, rgb, opacity in zip(rig.mesh_nodes, rig.mesh_vertices, rig.mesh_faces, rig.mesh_rgb,
-                                           rig.mesh_opacity):
-            scene.add_mesh_simple(name, v, f, color=tuple(int(c) for c in rgb), material=self._rig_material,
-                                  opacity=None if opacity >= 1.0 else float(opacity))
+        with server.atomic():
+            for i, name in enumerate(rig.links):
+                wxyz, position = self._pose(self._local[i])
+                self._frames.append(server.add_frame(name, wxyz=wxyz, position=position))
+            for name, v, f, rgb, opacity in zip(rig.mesh_nodes, rig.mesh_vertices, rig.mesh_faces, rig.mesh_rgb,
+                                               rig.mesh_opacity):
+                server.add_mesh(name, v, f, rgb=tuple(int(c) for c in rgb), opacity=float(opacity))
         self._moving = np.flatnonzero(rig.actuated >= 0)
 
     @staticmethod
     def _pose(T):
-        return tuple(float(c) for c in vtf.SO3.from_matrix(T[:3, :3]).wxyz), tuple(float(c) for c in T[:3, 3])
+        return wxyz_of_matrix(T[:3, :3]), tuple(float(c) for c in T[:3, 3])
 
     def _root(self, p_Base) -> tuple[float, float, float]:
         return tuple(float(v) for v in self._R_RootBase @ np.asarray(p_Base, dtype=float) + self._p_RootBase)
@@ -279,77 +286,73 @@ class SessionScene:
         self._text(self.force_text, f"{normal_force_n:.1f}")
         self._text(self.door_text, f"{math.degrees(door_angle_rad):.1f}")
         if p_BaseReference is not None:
-            scene = self.server.scene
+            scene = self.server
             self._node("/board_reference", lambda: scene.add_box("/board_reference", dimensions=(0.005, 0.4, 0.3),
-                                                                 color=(240, 230, 90), opacity=0.35),
+                                                                 rgb=(240, 230, 90), opacity=0.35),
                        self._root(p_BaseReference), _quat_wxyz_yaw(self._base_yaw + yaw_reference_rad))
 
     def _draw_target(self, kind, wall_yaw_rad, p_BaseContact, reachable, p_BaseHinge) -> None:
-        scene = self.server.scene
+        scene = self.server
         active = kind != 0
         p = self._root(p_BaseContact) if active else None
         self._node("/target/wall", lambda: scene.add_box("/target/wall", dimensions=(0.005, 0.8, 0.8),
-                                                         color=(200, 200, 210), opacity=0.3),
+                                                         rgb=(200, 200, 210), opacity=0.3),
                    p, _quat_wxyz_yaw(self._base_yaw + wall_yaw_rad) if active else None, active)
-        self._node("/target/reachable", lambda: scene.add_icosphere("/target/reachable", radius=0.02,
-                                                                    color=(30, 220, 60), subdivisions=1),
+        self._node("/target/reachable", lambda: scene.add_sphere("/target/reachable", radius=0.02,
+                                                                 rgb=(30, 220, 60), detail=1),
                    p, None, active and reachable)
-        self._node("/target/unreachable", lambda: scene.add_icosphere("/target/unreachable", radius=0.02,
-                                                                      color=(230, 30, 30), subdivisions=1),
+        self._node("/target/unreachable", lambda: scene.add_sphere("/target/unreachable", radius=0.02,
+                                                                   rgb=(230, 30, 30), detail=1),
                    p, None, active and not reachable)
         door = kind == 2 and p_BaseHinge is not None
         self._node("/target/hinge", lambda: scene.add_cylinder("/target/hinge", radius=0.01, height=0.8,
-                                                               color=(230, 150, 30)),
+                                                               rgb=(230, 150, 30)),
                    self._root(p_BaseHinge) if door else None, None, door)
 
     def _draw_slice(self, points) -> None:
         if len(points) == 0:
-            self.server.scene.add_point_cloud("/map_slice", np.zeros((1, 3), np.float32), (50, 150, 255),
-                                              visible=False)
+            self.server.add_points("/map_slice", np.zeros((0, 3)), (50, 150, 255), size_m=0.015, visible=False)
             return
         p_Root = points @ self._R_RootBase.T + self._p_RootBase
-        self.server.scene.add_point_cloud("/map_slice", p_Root.astype(np.float32), (50, 150, 255),
-                                          point_size=0.015, point_shape="square")
+        self.server.add_points("/map_slice", p_Root, (50, 150, 255), size_m=0.015)
 
     def _draw_user(self, p_BaseHead, p_BasePalm, tracked) -> None:
-        scene = self.server.scene
-        self._node("/user/head", lambda: scene.add_icosphere("/user/head", radius=0.11, color=(250, 205, 160),
-                                                             subdivisions=2),
+        scene = self.server
+        self._node("/user/head", lambda: scene.add_sphere("/user/head", radius=0.11, rgb=(250, 205, 160), detail=2),
                    self._root(p_BaseHead), None, tracked)
-        self._node("/user/palm", lambda: scene.add_icosphere("/user/palm", radius=0.04, color=(250, 130, 80),
-                                                             subdivisions=1),
+        self._node("/user/palm", lambda: scene.add_sphere("/user/palm", radius=0.04, rgb=(250, 130, 80), detail=1),
                    self._root(p_BasePalm), None, tracked)
 
     def _draw_truth(self, p_BaseHead, p_BasePalm) -> None:
-        scene = self.server.scene
-        self._node("/truth/head", lambda: scene.add_icosphere("/truth/head", radius=0.11, color=(40, 200, 90),
-                                                              wireframe=True, subdivisions=1),
+        scene = self.server
+        self._node("/truth/head", lambda: scene.add_sphere("/truth/head", radius=0.11, rgb=(40, 200, 90),
+                                                           wireframe=True, detail=1),
                    self._root(p_BaseHead))
-        self._node("/truth/palm", lambda: scene.add_icosphere("/truth/palm", radius=0.04, color=(40, 200, 90),
-                                                              wireframe=True, subdivisions=1),
+        self._node("/truth/palm", lambda: scene.add_sphere("/truth/palm", radius=0.04, rgb=(40, 200, 90),
+                                                           wireframe=True, detail=1),
                    self._root(p_BasePalm))
 
     def set_building(self, building) -> None:
         """The scene's walls and doors (a hwall_py.vr.scene.Scene, vr_world), drawn once (now)
         under the node /building, hidden until place_building gives X_VrWorldWorld."""
         with self._draw_lock, self.server.atomic():
-            scene = self.server.scene
+            scene = self.server
             self._building = building
-            self._building_frame = scene.add_frame("/building", show_axes=False, visible=False)
+            self._building_frame = scene.add_frame("/building", visible=False)
             for wall in building.walls:
                 mid, d = 0.5 * (wall.a_m + wall.b_m), wall.b_m - wall.a_m
                 scene.add_box(f"/building/wall_{wall.id}", dimensions=(wall.length_m, WALL_THICKNESS_M, wall.height_m),
-                              color=(170, 175, 190), opacity=0.45,
+                              rgb=(170, 175, 190), opacity=0.45,
                               position=(float(mid[0]), float(mid[1]), 0.5 * wall.height_m),
                               wxyz=_quat_wxyz_yaw(math.atan2(d[1], d[0])))
             for door in building.doors:
                 # The leaf turns about its hinge: a frame at the hinge, the leaf along its x.
                 self._door_leaves[door.id] = scene.add_frame(
-                    f"/building/door_{door.id}", show_axes=False,
+                    f"/building/door_{door.id}",
                     position=(float(door.hinge_m[0]), float(door.hinge_m[1]), 0.0),
                     wxyz=_quat_wxyz_yaw(door.closed_toward_rad))
                 scene.add_box(f"/building/door_{door.id}/leaf", dimensions=(door.width_m, 0.04, door.height_m),
-                              color=(190, 120, 60), opacity=0.8,
+                              rgb=(190, 120, 60), opacity=0.8,
                               position=(0.5 * door.width_m, 0.0, 0.5 * door.height_m))
             self._text(self.building_text, f"{building.name}: {len(building.walls)} walls, {len(building.doors)} "
                                            f"doors (waiting for vr_world -> world)")

@@ -88,14 +88,30 @@ def wait_until(predicate, what):
 
 
 def shown_values(driver) -> list[str]:
-    """The panel's values (its text inputs' value properties); [] while the page is too busy to
+    """The panel's values (the text of its rows' values); [] while the page is too busy to
     answer (software WebGL on a loaded machine)."""
     from selenium.common.exceptions import StaleElementReferenceException, TimeoutException, WebDriverException
 
     try:
-        return driver.execute_script("return Array.from(document.querySelectorAll('input')).map(e => e.value || '')")
+        return driver.execute_script(
+            "return Array.from(document.querySelectorAll('#controls .value')).map(e => e.textContent || '')")
     except (TimeoutException, StaleElementReferenceException, WebDriverException):
         return []
+
+
+def wait_for_scene(driver) -> None:
+    """The page connected and has drawn the rig (its board's mesh is in three.js's scene)."""
+    wait_until(lambda: driver.execute_script(
+        "const h = window.__hwallView; return !!(h && h.connected && h.frames > 0 && "
+        "Array.from(h.byName.keys()).some(n => /\\/board_link\\/[^/]+$/.test(n)))"), "the rig drawn in the page")
+
+
+def board_drawn_at(driver) -> str | None:
+    """The board's pose as three.js last drew it (its world matrix's translation, mm)."""
+    return driver.execute_script(
+        "const h = window.__hwallView; const n = h && Array.from(h.byName.keys()).find(n => /\\/board_link$/.test(n));"
+        "if (!n) return null; const e = h.byName.get(n).matrixWorld.elements;"
+        "return [12, 13, 14].map(i => (1000 * e[i]).toFixed(1)).join(',');")
 
 
 def board_shown(driver) -> str | None:
@@ -105,7 +121,12 @@ def board_shown(driver) -> str | None:
 
 
 def assert_not_blank(driver, path: Path) -> None:
-    driver.save_screenshot(str(path))
+    """The canvas alone (the panel's text would pass a colour count by itself) is not blank; the
+    whole page is saved beside it (<name>_page.png)."""
+    from selenium.webdriver.common.by import By
+
+    driver.save_screenshot(str(path.with_name(path.stem + "_page.png")))
+    driver.find_element(By.TAG_NAME, "canvas").screenshot(str(path))
     assert path.is_file(), f"no screenshot at {path}"
     pixels = matplotlib.image.imread(str(path))[..., :3]
     colours = len(np.unique((pixels * 255).astype(np.uint8).reshape(-1, 3), axis=0))
@@ -130,6 +151,7 @@ def test_viewer_in_headless_chromium(scene, browser, tmp_path):
     scene.set_status(1, 5, True, 0.4, 0.0, (0.8047, 0.0, 0.4867))
     browser.get(scene.url)
     wait_until(lambda: browser.find_elements(By.TAG_NAME, "canvas"), "the 3-D canvas")
+    wait_for_scene(browser)
     wait_until(lambda: "APPROACH" in shown_values(browser), "the mode APPROACH in the panel")
     time.sleep(1.0)  # a few frames of the scene
     assert_not_blank(browser, tmp_path / "viewer.png")
@@ -251,7 +273,7 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
         assert url == f"http://127.0.0.1:{port}"
         # The publisher starts once the viewer has its port: started beside it, its outgoing
         # connections could take the free port first (the kernel hands out the same ephemeral
-        # ports) and viser would serve on the next one.
+        # ports) and the viewer could not bind it.
         publisher_log = open(tmp_path / "publisher.log", "w")
         publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER], env=ros_master, stdout=publisher_log,
                                      stderr=subprocess.STDOUT, stdin=subprocess.PIPE, text=True, start_new_session=True)
@@ -265,6 +287,9 @@ def test_viewer_live_from_ros(ros_master, browser, tmp_path):
         wait_until(lambda: "test: 5 walls, 1 doors" in shown_values(browser), "the building placed by the tf")
         first = wait_until(lambda: board_shown(browser), "the board's position")
         wait_until(lambda: (board_shown(browser) or first) != first, "the board's position moving with the joints")
+        wait_for_scene(browser)
+        drawn = wait_until(lambda: board_drawn_at(browser), "the board drawn")
+        wait_until(lambda: (board_drawn_at(browser) or drawn) != drawn, "the board drawn at a new pose")
         assert_not_blank(browser, tmp_path / "viewer_live.png")
     finally:
         started = [process for process in (publisher, view) if process is not None]
@@ -384,6 +409,7 @@ def test_replay_in_headless_chromium(scene, browser, small_bag, tmp_path):
     player = Player(scene, read_tape(small_bag, scene.joint_names), TargetSlicer(ReachabilityMap.load(MAP)))
     try:
         browser.get(scene.url)
+        wait_for_scene(browser)
         wait_until(lambda: "APPROACH" in shown_values(browser), "the replay's first status (APPROACH)")
         assert_not_blank(browser, tmp_path / "replay_start.png")
         play = wait_until(lambda: [b for b in browser.find_elements(By.TAG_NAME, "button") if b.text == "Play"],

@@ -1,5 +1,5 @@
 """The viewer's start with a session: session.launch's view:=true node, and scripts/hwall_view,
-the #!/usr/bin/python3 node that runs `hwall view` in the venv's Python (viser lives there)."""
+the #!/usr/bin/python3 node that runs `hwall view` in the venv's Python (websockets and yourdfpy live there)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,7 @@ def test_the_node_script_runs_hwall_view_in_the_venv():
     assert SCRIPT.read_text().startswith("#!/usr/bin/python3\n")
     if not (ROOT / ".venv" / "bin" / "python").exists():
         pytest.skip("no .venv (make setup)")
-    # Debian's Python has no viser: the script runs itself again in the venv; roslaunch's
+    # Debian's Python has no websockets >= 13 nor yourdfpy: the script runs itself again in the venv; roslaunch's
     # remappings are dropped.
     done = subprocess.run(["/usr/bin/python3", str(SCRIPT), "--help", "__name:=view", "__log:=/tmp/x.log"],
                           capture_output=True, text=True, timeout=120)

@@ -160,12 +160,17 @@ def test_bad_values_are_refused_at_the_setter(scene):
     assert scene.flush()["kinds"] == 0
 
 
-def test_the_rig_material_is_one_of_visers(tmp_path):
-    from hwall_py.view.scene import RIG_MATERIALS, SessionScene
+def test_link_rotations_are_sent_as_their_quaternions():
+    from hwall_py.view.rig_model import _rotation
+    from hwall_py.view.scene import wxyz_of_matrix
 
-    with pytest.raises(ValueError, match="rig_material must be one of.*toon3.*'phong'"):
-        SessionScene(str(URDF), port=free_port(), cache_dir=tmp_path / "cache", draw_thread=False,
-                     rig_material="phong")
-    s = SessionScene(str(URDF), port=free_port(), cache_dir=tmp_path / "cache", draw_thread=False,
-                     rig_material="standard")
-    s.close()
+    rng = np.random.default_rng(15)
+    for _ in range(200):  # every branch of the conversion: angles up to and beyond a half turn
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        angle = rng.uniform(-math.pi, math.pi)
+        w, x, y, z = wxyz_of_matrix(_rotation(axis, angle))
+        expected = np.array([math.cos(angle / 2), *(math.sin(angle / 2) * axis)])
+        expected *= 1.0 if expected[0] >= 0 else -1.0
+        np.testing.assert_allclose((w, x, y, z), expected, atol=1e-9, err_msg=f"axis {axis}, angle {angle}")
+    assert wxyz_of_matrix(np.diag([1.0, -1.0, -1.0]))[:2] == pytest.approx((0.0, 1.0)), "a half turn about x"
