@@ -7,7 +7,8 @@ the board's pose drawn in the page changes per second while the rig moves.
 
 Set-up, the same for the viewer of this tree and for the baseline (the viewer of the git
 revision --baseline-rev, its hwall_py and description taken with `git archive`, run in the
-same venv, in the same run): a private roscore; a publisher process plays a session's
+same venv, in the same run; main's viewer before session 11 is viser's, which needs viser in
+the venv: without it there is no baseline, and the run says so): a private roscore; a publisher process plays a session's
 traffic (/iiwa/joint_states at --rate-hz with the board sweeping sideways, /hwall/status,
 /hwall/user and /hwall/sim/truth at 100 Hz, a target); a fresh headless Chromium (software
 WebGL) is started and waits; then `hwall view` is launched (the clock starts), and the page
@@ -15,7 +16,8 @@ is opened as soon as it prints its URL.
 
 A script in the page (registered before the page's own, through the DevTools protocol)
 wraps three.js's Object3D.onAfterRender, which three.js calls each time it draws an object:
-for the board's mesh (the rig's board_link geometry, found through viser's node table
+for the board's mesh (the rig's board_link geometry: in our page the three.js node named
+.../board_link/<geometry>, window.__hwallView; in viser's, found through its node table
 window.__viserMutable) it records the first draw and, at every draw, whether the drawn pose
 (its world matrix) changed. Figures (times in s, wall clock of this run):
 
@@ -32,6 +34,7 @@ The machine may be loaded by other work: the load average is printed beside each
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import io
 import os
 import shutil
@@ -52,16 +55,21 @@ PROBE_JS = r"""
   if (window.__hwallProbe) return;
   const probe = window.__hwallProbe = {firstDrawMs: null, draws: 0, changes: 0, last: null, patched: false};
   const isBoardOf = new WeakMap();
-  function viserName(obj) {
-    const table = window.__viserMutable.nodeRefFromName;
-    for (let o = obj; o; o = o.parent)
-      for (const name in table) if (table[name] === o) return name;
+  function nodeName(obj) {  // the scene node an object draws: viser's node table, or our page's names
+    const viser = window.__viserMutable;
+    if (viser) {
+      const table = viser.nodeRefFromName;
+      for (let o = obj; o; o = o.parent)
+        for (const name in table) if (table[name] === o) return name;
+      return null;
+    }
+    for (let o = obj; o; o = o.parent) if (o.name) return o.name;
     return null;
   }
   function isBoard(mesh) {
     let v = isBoardOf.get(mesh);
     if (v === undefined) {
-      const name = viserName(mesh);
+      const name = nodeName(mesh);
       if (name === null) return false;
       v = /\/board_link\/[^/]+$/.test(name);
       isBoardOf.set(mesh, v);
@@ -69,7 +77,7 @@ PROBE_JS = r"""
     return v;
   }
   function patch() {
-    const m = window.__viserMutable;
+    const m = window.__viserMutable || window.__hwallView;
     if (!(m && m.scene)) return requestAnimationFrame(patch);
     let proto = m.scene;
     while (proto && !Object.prototype.hasOwnProperty.call(proto, 'onAfterRender')) proto = Object.getPrototypeOf(proto);
@@ -340,11 +348,17 @@ def main(argv: list[str] | None = None) -> int:
         runs = []
         if args.baseline_rev != "none":
             tree = baseline_tree(args.baseline_rev, scratch / "baseline")
+            uses_viser = tree is not None and "import viser" in (tree / "hwall_py/view/scene.py").read_text()
+            if uses_viser and importlib.util.find_spec("viser") is None:
+                print(f"baseline: {args.baseline_rev}'s viewer draws with viser, which this venv does not have "
+                      f"(pip install viser==1.1.1 for it); no baseline", file=sys.stderr)
+                tree = None
             if tree is not None:
                 runs.append((f"baseline ({args.baseline_rev})", "baseline", str(tree)))
         runs.append(("this tree", "viewer", str(ROOT)))
         # Both launches find the libraries in the page cache (the first would pay the disk).
-        subprocess.run([sys.executable, "-c", "import viser, yourdfpy, rospy"], env=env, check=True)
+        subprocess.run([sys.executable, "-c", "import websockets.asyncio.server, yourdfpy, rospy"
+                        + (", viser" if len(runs) > 1 else "")], env=env, check=True)
         # This tree's rig cache, built once as a first `hwall view` would (timed), then read.
         env["HWALL_CACHE_DIR"] = str(scratch / "rig_cache")
         started = time.monotonic()

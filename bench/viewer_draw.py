@@ -7,24 +7,19 @@ of the board's mesh, and whether its drawn pose changed).
     .venv/bin/python bench/viewer_draw.py [--seconds 6] [--window 1280,720] [--variants a,b,..]
 
 Variants (each a fresh viewer and a fresh browser, in the order given; `current` first is the
-baseline of the run):
+baseline of the run), all through the page's URL parameters (hwall_py/view/page/index.html):
 
-  current       the viewer as it ships (hwall_py.view.scene.SessionScene defaults)
+  current       the viewer as it ships (antialias off, no preserveDrawingBuffer)
   idle          the same with the rig still (no joint states after the first): what the page
-                draws when nothing changes (viser renders on demand, plus a heartbeat)
-  viser-default viser's own lighting: environment map and shadows on (what the viewer turned off)
-  no-msaa       the page's WebGL context made without antialiasing (a wrapper of getContext
-                registered before the page's scripts; measures what MSAA costs SwiftShader)
-  standard      the rig drawn with viser's "standard" material (physically based) instead of the
-                viewer's "toon3"
-  dpr-half      the canvas at half resolution (viser's URL parameter fixedDpr=0.5)
+                draws when nothing changes (it renders on demand only)
+  msaa          the renderer made with antialias on (what viser always does)
+  preserve      with preserveDrawingBuffer (what viser always does; a canvas read back needs it)
+  dpr-half      the canvas at half resolution (dpr=0.5)
   gpu-flags     Chromium without --disable-gpu (the GPU process runs ANGLE on SwiftShader: the
                 same software rasterizer a machine without GPU uses)
 
-Every variant but dpr-half opens the page with viser's URL parameter fixedDpr=--dpr (default 1,
-the full-resolution canvas of a 1-DPR screen): without it viser's adaptive resolution lowers the
-canvas by up to a quarter when frames are slow, by an amount that differs from run to run, and
-the cost per draw follows the pixels. The canvas size each variant drew is printed.
+Every variant but dpr-half opens the page with dpr=--dpr (default 1, the full-resolution canvas
+of a 1-DPR screen); the canvas size each variant drew is printed.
 
 Figures per variant: <variant>_page_start_s (the page opened -> the board first drawn; the viewer
 was already running), <variant>_draw_hz (board draws per second), <variant>_update_hz (draws at a
@@ -50,30 +45,21 @@ sys.path.insert(0, str(ROOT))
 
 from viewer import PROBE_JS, PROBE_STATE_JS, browser_flags, cpu_s, free_port, load, probe_state  # noqa: E402
 
-NO_MSAA_JS = r"""
-(() => {
-  const original = HTMLCanvasElement.prototype.getContext;
-  HTMLCanvasElement.prototype.getContext = function (kind, attributes) {
-    if (kind === 'webgl2' || kind === 'webgl') attributes = Object.assign({}, attributes, {antialias: false});
-    return original.call(this, kind, attributes);
-  };
-})();
-"""
-
-GL_STATE_JS = ("const c = window.__viserMutable && window.__viserMutable.canvas; if (!c) return null; "
-               "const g = c.getContext('webgl2'); if (!g) return null; const a = g.getContextAttributes(); "
+GL_STATE_JS = ("const h = window.__hwallView; if (!h) return null; const g = h.renderer.getContext(); "
+               "const c = g.canvas; const a = g.getContextAttributes(); "
                "const d = g.getExtension('WEBGL_debug_renderer_info'); "
                "return [c.width, c.height, a.antialias, window.devicePixelRatio, "
                "d ? g.getParameter(d.UNMASKED_RENDERER_WEBGL) : '?'];")
 
-# The page's start, from its navigation (s): the HTML received, its scripts run (viser's client
-# unpacked and started: DOMContentLoaded), the board first drawn (the probe).
+# The page's start, from its navigation (s): the HTML received, its scripts (three.js and ours)
+# run: DOMContentLoaded), the board first drawn (the probe).
 PAGE_START_JS = ("const n = performance.getEntriesByType('navigation')[0]; const p = window.__hwallProbe; "
+                 "const m = {}; for (const e of performance.getEntriesByType('mark')) m[e.name] = e.startTime / 1000; "
                  "return [n.responseEnd / 1000, n.domContentLoadedEventEnd / 1000, "
-                 "p && p.firstDrawMs ? (p.firstDrawMs - performance.timeOrigin) / 1000 : null];")
+                 "p && p.firstDrawMs ? (p.firstDrawMs - performance.timeOrigin) / 1000 : null, m];")
 
-VARIANTS = ("current", "idle", "standard", "no-msaa", "dpr-half", "gpu-flags", "viser-default")
-DEFAULT_VARIANTS = VARIANTS[:-1]  # viser-default: over a second per draw here; asked for by name
+VARIANTS = ("current", "idle", "msaa", "preserve", "dpr-half", "gpu-flags")
+DEFAULT_VARIANTS = VARIANTS
 
 
 def process_kind(pid: int) -> str:
@@ -104,8 +90,7 @@ def run_variant(variant: str, args) -> dict:
     from hwall_py.view.scene import SessionScene
 
     urdf = str(ROOT / "description" / "hwall_rig.urdf")
-    scene = SessionScene(urdf, port=free_port(), light_rendering=variant != "viser-default",
-                         **({"rig_material": "standard"} if variant == "standard" else {}))
+    scene = SessionScene(urdf, port=free_port())
     profile = tempfile.mkdtemp(prefix="hwall-bench-draw-")
     stop = threading.Event()
     driver = None
@@ -131,11 +116,11 @@ def run_variant(variant: str, args) -> dict:
         driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=options)
         driver.set_script_timeout(120)
         driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": PROBE_JS})
-        if variant == "no-msaa":
-            driver.execute_cdp_cmd("Page.addScriptToEvaluateOnNewDocument", {"source": NO_MSAA_JS})
         if variant != "idle":
             feeder.start()
-        driver.get(f"{scene.url}/?fixedDpr={0.5 if variant == 'dpr-half' else args.dpr:g}")
+        query = f"dpr={0.5 if variant == 'dpr-half' else args.dpr:g}"
+        query += "&antialias=1" if variant == "msaa" else "&preserve=1" if variant == "preserve" else ""
+        driver.get(f"{scene.url}/?{query}")
         deadline = time.monotonic() + 180
         while not ((s := probe_state(driver)) and s[0]):
             if time.monotonic() > deadline:
@@ -150,8 +135,10 @@ def run_variant(variant: str, args) -> dict:
         driver.save_screenshot(str(args.out_dir / f"draw_{variant}.png"))
         span_s, draws = (b[3] - a[3]) / 1000, max(b[1] - a[1], 1)
         per_kind = {k: 1000 * (cpu_b.get(k, 0.0) - cpu_a.get(k, 0.0)) / draws for k in cpu_b}
-        return {"draw_hz": (b[1] - a[1]) / span_s, "update_hz": (b[2] - a[2]) / span_s,
-                "cpu_ms": sum(per_kind.values()), "per_kind": per_kind, "gl": gl, "page": page, "load": load()}
+        idle_ms_per_s = 1000 * sum(cpu_b.get(k, 0.0) - cpu_a.get(k, 0.0) for k in cpu_b) / span_s
+        return {"draw_hz": (b[1] - a[1]) / span_s, "update_hz": (b[2] - a[2]) / span_s, "drawn": b[1] - a[1],
+                "cpu_ms": sum(per_kind.values()), "per_kind": per_kind, "cpu_ms_per_s": idle_ms_per_s, "gl": gl,
+                "page": page, "load": load()}
     finally:
         stop.set()
         if driver is not None:
@@ -166,7 +153,7 @@ def main(argv=None) -> int:
     parser.add_argument("--rate-hz", type=float, default=1000.0)
     parser.add_argument("--window", default="1280,720", help="the browser's window, pixels W,H")
     parser.add_argument("--variants", default=",".join(DEFAULT_VARIANTS), help=f"of {', '.join(VARIANTS)}")
-    parser.add_argument("--dpr", type=float, default=1.0, help="viser's fixedDpr for all variants but dpr-half")
+    parser.add_argument("--dpr", type=float, default=1.0, help="the page's dpr for all variants but dpr-half")
     parser.add_argument("--out-dir", type=Path, default=ROOT / "build" / "bench_viewer")
     args = parser.parse_args(argv)
     variants = [v for v in args.variants.split(",") if v]
@@ -178,16 +165,21 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     args.out_dir.mkdir(parents=True, exist_ok=True)
-    print(f"window {args.window}; fixedDpr {args.dpr:g}; joints at {args.rate_hz:g} Hz; {args.seconds:g} s per variant")
+    print(f"window {args.window}; dpr {args.dpr:g}; joints at {args.rate_hz:g} Hz; {args.seconds:g} s per variant")
     for variant in variants:
         r = run_variant(variant, args)
         kinds = ", ".join(f"{k} {v:.1f}" for k, v in sorted(r["per_kind"].items()) if v >= 0.05)
         print(f"{variant}_draw_hz: {r['draw_hz']:.1f}  ({r['load']})")
         print(f"{variant}_update_hz: {r['update_hz']:.1f}")
-        print(f"{variant}_browser_cpu_ms_per_draw: {r['cpu_ms']:.1f}  ({kinds}; canvas w,h,antialias,dpr,renderer {r['gl']})")
-        html_s, scripts_s, drawn_s = r["page"]
+        if r["drawn"]:
+            print(f"{variant}_browser_cpu_ms_per_draw: {r['cpu_ms']:.1f}  ({kinds}; canvas w,h,antialias,dpr,renderer "
+                  f"{r['gl']})")
+        else:
+            print(f"{variant}_browser_cpu_ms_per_s: {r['cpu_ms_per_s']:.1f}  (no draw; the browser's CPU per second)")
+        html_s, scripts_s, drawn_s, marks = r["page"]
+        steps = ", ".join(f"{name.split(':')[1]} {t:.2f}" for name, t in sorted(marks.items(), key=lambda m: m[1]))
         print(f"{variant}_page_start_s: {drawn_s:.2f}  (page opened -> board drawn; HTML received {html_s:.2f}, "
-              f"scripts run {scripts_s:.2f})")
+              f"DOMContentLoaded {scripts_s:.2f}; the page's marks: {steps})")
         sys.stdout.flush()
     return 0
 

@@ -3,6 +3,10 @@
 // moved, the window changed size), and the panel's rows as plain HTML.
 (() => {
   'use strict';
+  // The page's start, for bench/viewer_draw.py: performance marks hwall:open (the websocket),
+  // hwall:scene (the meshes and the table received), hwall:script (this file runs: three.js
+  // is loaded), hwall:frame (the first frame drawn).
+  performance.mark('hwall:script');
   const params = new URLSearchParams(location.search);
   const view = document.getElementById('view');
   const renderer = new THREE.WebGLRenderer({antialias: params.get('antialias') === '1', stencil: false,
@@ -30,6 +34,7 @@
   function render() {
     queued = false;
     renderer.render(scene, camera);
+    if (hook.frames === 0) performance.mark('hwall:frame');
     hook.frames += 1;
   }
   function requestRender() {
@@ -226,8 +231,13 @@
   // ---- the connection ----------------------------------------------------------------------
   const connection = document.getElementById('connection');
   function connect() {
-    ws = new WebSocket(`ws://${location.host}/ws`);
-    ws.binaryType = 'arraybuffer';
+    const early = window.__hwallEarly;  // index.html's, opened while three.js loaded
+    window.__hwallEarly = null;
+    if (early) ws = early.ws;
+    else {
+      ws = new WebSocket(`ws://${location.host}/ws`);
+      ws.binaryType = 'arraybuffer';
+    }
     ws.onopen = () => { hook.connected = true; connection.textContent = `connected to ${location.host}`; };
     ws.onmessage = (event) => {
       hook.messages += 1;
@@ -248,6 +258,11 @@
       connection.textContent = 'disconnected from the viewer; trying again';
       setTimeout(connect, 2000);
     };
+    if (early) {
+      if (early.open || ws.readyState === WebSocket.OPEN) ws.onopen();
+      for (const event of early.messages) ws.onmessage(event);
+      if (ws.readyState === WebSocket.CLOSED) ws.onclose();
+    }
   }
   connect();
 })();
