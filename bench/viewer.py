@@ -25,7 +25,9 @@ window.__viserMutable) it records the first draw and, at every draw, whether the
   <who>_first_frame_s      launch -> the board first drawn (page opened at the URL line)
   <who>_update_hz          board draws at a new pose per second, over --seconds while moving
   <who>_draw_hz            board draws per second (frames the page rendered)
-  <who>_browser_cpu_ms_per_draw   CPU time of all the browser's processes per board draw
+  <who>_browser_cpu_ms_per_draw   CPU time of all the browser's processes per board draw (the
+                           page's largest canvas beside it: viser's panel floats over its
+                           canvas, ours stands beside it, so the canvases differ in pixels)
   <who>_viewer_cpu_pct     CPU time of the `hwall view` process, % of one core
   viewer_first_frame_s, viewer_update_hz   = this tree's (the issue's figures)
 
@@ -275,7 +277,10 @@ def measure(who: str, pythonpath: str, env: dict, args, out_dir: Path) -> dict:
         span_s = (b[3] - a[3]) / 1000
         draws, changes = b[1] - a[1], b[2] - a[2]
         driver.save_screenshot(str(out_dir / f"{who}.png"))
-        return {"browser_start_s": browser_s, "url_s": url_s, "url_line": url_line, "first_frame_s": first_s,
+        canvas = driver.execute_script("const c = Array.from(document.querySelectorAll('canvas'))"
+                                       ".sort((a, b) => b.width * b.height - a.width * a.height)[0];"
+                                       "return c ? [c.width, c.height] : null;")
+        return {"canvas": canvas, "browser_start_s": browser_s, "url_s": url_s, "url_line": url_line, "first_frame_s": first_s,
                 "first_load": first_load,
                 "update_hz": changes / span_s, "draw_hz": draws / span_s, "changes": changes, "span_s": span_s,
                 "browser_cpu_ms_per_draw": 1000 * (cpu_b[0] - cpu_a[0]) / max(draws, 1),
@@ -374,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{who}_update_hz: {r['update_hz']:.1f}  ({r['changes']} new board poses drawn in "
                   f"{r['span_s']:.1f} s; joints at {args.rate_hz:g} Hz; {r['rate_load']})")
             print(f"{who}_draw_hz: {r['draw_hz']:.1f}")
-            print(f"{who}_browser_cpu_ms_per_draw: {r['browser_cpu_ms_per_draw']:.1f}")
+            print(f"{who}_browser_cpu_ms_per_draw: {r['browser_cpu_ms_per_draw']:.1f}  (canvas w,h {r['canvas']})")
             print(f"{who}_viewer_cpu_pct: {r['viewer_cpu_pct']:.0f}")
         print(f"viewer_rig_cache_build_s: {cache_build_s:.2f}  (a first start's URDF read and tessellation, "
               f"then cached; {load()})")

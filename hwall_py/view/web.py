@@ -8,8 +8,10 @@ its parent (position, wxyz), a visibility and at most one drawable (a mesh of tr
 a sphere, a cylinder, points). The server keeps the table; a page that connects gets it whole
 (the meshes once, as binary arrays, then the rest as one JSON message); after that it gets only
 what changed, one message per batch (`with server.atomic():`), the nodes referred to by number.
-A page that reads slower than batches are made gets them merged (the latest value of each),
-never a growing queue.
+A page acknowledges each JSON message once it has drawn it (or at once when there was nothing
+to draw); until then, or ACK_WAIT_S at most, the batches made meanwhile are merged (the latest
+value of each) and sent as one: a page that draws 3 frames a second gets about 3 messages a
+second, not 60, and never a growing queue.
 
 Wire format, server -> page:
   binary   uint32 (little-endian) n, n bytes of JSON {"meshes": [{"id", "name", "c": rgb 0-255,
@@ -19,7 +21,8 @@ Wire format, server -> page:
   text     JSON {"add": {id: {"n": name, "k": kind, ...geometry}}, "pose": {id: [x, y, z, qw, qx,
            qy, qz]}, "vis": {id: bool}, "ctl": {id: control}, "set": {id: {"value"|"label": ..}}}
            (keys absent when empty)
-page -> server: JSON {"t": "click", "id": id} or {"t": "value", "id": id, "value": v}.
+page -> server: JSON {"t": "ack"} (the last JSON message is drawn), {"t": "click", "id": id}
+           or {"t": "value", "id": id, "value": v}.
 
 The panel (server.gui) mimics the few calls of viser's GUI that the viewer uses (add_text,
 add_button, add_slider, add_dropdown, add_folder; handles with .value, .label, .on_click,
@@ -54,6 +57,7 @@ FILES = {
 }
 WS_PATH = "/ws"
 DIGITS = 5  # poses are sent rounded to 10 um and 1e-5 of a quaternion
+ACK_WAIT_S = 1.0  # a page that does not acknowledge (busy, or of another version) still gets news this often
 
 
 def _rounded(values) -> list[float]:
@@ -222,6 +226,8 @@ class _Client:
         self.meshes: list[int] = []  # mesh ids to send (binary) before the next JSON
         self.delta: dict = {}
         self.ready = asyncio.Event()
+        self.drawn = asyncio.Event()  # the page acknowledged the last JSON message
+        self.drawn.set()
 
 
 def _merge(into: dict, delta: dict) -> None:
@@ -248,6 +254,7 @@ class ViewServer:
                        "or set HWALL_THREE_DIR to its directory") if "three" in path else "a broken install"
                 raise FileNotFoundError(f"hwall view: {file} is missing ({path} of the page): {fix}")
         self._host = host
+        self.ack_wait_s = ACK_WAIT_S
         self._lock = threading.RLock()
         self._nodes: dict[int, dict] = {}    # id -> {"add": spec, "pose": [...], "vis": bool}
         self._meshes: dict[int, tuple] = {}  # id -> (header, vertices bytes, faces bytes)
@@ -316,7 +323,7 @@ class ViewServer:
         writer = asyncio.ensure_future(self._write(client))
         try:
             async for message in connection:
-                self._from_page(client.number, message)
+                self._from_page(client, message)
         except Exception:  # a page closed or broke its connection: it simply leaves
             pass
         finally:
@@ -328,6 +335,10 @@ class ViewServer:
         try:
             while True:
                 await client.ready.wait()
+                try:
+                    await asyncio.wait_for(client.drawn.wait(), self.ack_wait_s)
+                except asyncio.TimeoutError:
+                    pass
                 with self._lock:
                     meshes, delta = client.meshes, client.delta
                     client.meshes, client.delta = [], {}
@@ -335,20 +346,24 @@ class ViewServer:
                 if meshes:
                     await client.connection.send(self._mesh_message(meshes))
                 if delta:
+                    client.drawn.clear()
                     await client.connection.send(json.dumps(delta, separators=(",", ":")))
         except asyncio.CancelledError:
             raise
         except Exception:  # the page went away mid-send
             return
 
-    def _from_page(self, client: int, message) -> None:
+    def _from_page(self, client: _Client, message) -> None:
         try:
             data = json.loads(message)
+            if data.get("t") == "ack":
+                client.drawn.set()
+                return
             control = self.gui._controls[int(data["id"])]
-        except (ValueError, KeyError, TypeError):
+        except (ValueError, KeyError, TypeError, AttributeError):
             return  # not ours: a page of another version, or garbage; ignored
         # A control's callback may take time (a replay's seek): not on the serving loop.
-        self._loop.run_in_executor(None, self._call, control, client, data)
+        self._loop.run_in_executor(None, self._call, control, client.number, data)
 
     @staticmethod
     def _call(control, client, data) -> None:

@@ -52,9 +52,14 @@ class Page:
 
         return await connect(url)
 
-    def recv(self, timeout=10.0):
+    def recv(self, timeout=10.0, ack=True):
+        """The next message; a JSON one is acknowledged as the page does once it has drawn it."""
         message = self._run(asyncio.wait_for(self.connection.recv(), timeout), timeout + 1)
-        return message if isinstance(message, bytes) else json.loads(message)
+        if isinstance(message, bytes):
+            return message
+        if ack:
+            self.send({"t": "ack"})
+        return json.loads(message)
 
     def send(self, message: dict) -> None:
         self._run(self.connection.send(json.dumps(message)))
@@ -140,6 +145,23 @@ def test_a_page_gets_the_scene_once_then_only_changes(scene):
                 break
         assert len(received) == 1, "merged, not queued one message per batch"
         assert received[-1]["pose"][str(wrist.id)][3:] == pytest.approx(list(wrist.wxyz), abs=1e-5)
+        # Not acknowledged (the page still drawing): the next batches wait, merged, and go out
+        # as one once the page says it has drawn (however long that takes here).
+        scene.server.ack_wait_s = 3600.0
+        q[6] = 1.0
+        scene.set_joints(q)
+        scene.flush()
+        held = page.recv(ack=False)
+        for k in range(20):
+            q[6] = 1.1 + 0.01 * k
+            scene.set_joints(q)
+            scene.flush()
+        page.send({"t": "ack"})
+        after = page.recv()
+        assert held["pose"][str(wrist.id)] != after["pose"][str(wrist.id)]
+        assert after["pose"][str(wrist.id)][3:] == pytest.approx(list(wrist.wxyz), abs=1e-5), "the latest"
+        with pytest.raises((asyncio.TimeoutError, TimeoutError)):
+            page.recv(timeout=0.5)  # and nothing more: the 20 batches were one message
     finally:
         page.close()
 

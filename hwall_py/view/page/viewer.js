@@ -30,10 +30,14 @@
   // For the tests and bench/viewer.py: the scene, its nodes by name, frames drawn.
   const hook = window.__hwallView = {scene, camera, renderer, byName, frames: 0, messages: 0, connected: false};
 
-  let queued = false;
+  let queued = false, ackAfterRender = false;
   function render() {
     queued = false;
     renderer.render(scene, camera);
+    if (ackAfterRender) {  // the server holds (and merges) the next batch until this
+      ackAfterRender = false;
+      send({t: 'ack'});
+    }
     if (hook.frames === 0) performance.mark('hwall:frame');
     hook.frames += 1;
   }
@@ -249,9 +253,11 @@
       const message = JSON.parse(event.data);
       if (message.add || message.pose || message.vis) {
         applyScene(message);
+        ackAfterRender = true;
         requestRender();
       }
       if (message.ctl || message.set) applyPanel(message);
+      if (!ackAfterRender) send({t: 'ack'});
     };
     ws.onclose = () => {
       hook.connected = false;
