@@ -350,20 +350,20 @@ def main(argv: list[str] | None = None) -> int:
             time.sleep(0.2)
         publisher = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(args.rate_hz)], env=env,
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-        runs = []
+        runs, uses_viser = [], False
         if args.baseline_rev != "none":
             tree = baseline_tree(args.baseline_rev, scratch / "baseline")
             uses_viser = tree is not None and "import viser" in (tree / "hwall_py/view/scene.py").read_text()
             if uses_viser and importlib.util.find_spec("viser") is None:
                 print(f"baseline: {args.baseline_rev}'s viewer draws with viser, which this venv does not have "
                       f"(pip install viser==1.1.1 for it); no baseline", file=sys.stderr)
-                tree = None
+                tree, uses_viser = None, False
             if tree is not None:
                 runs.append((f"baseline ({args.baseline_rev})", "baseline", str(tree)))
         runs.append(("this tree", "viewer", str(ROOT)))
         # Both launches find the libraries in the page cache (the first would pay the disk).
         subprocess.run([sys.executable, "-c", "import websockets.asyncio.server, yourdfpy, rospy"
-                        + (", viser" if len(runs) > 1 else "")], env=env, check=True)
+                        + (", viser" if uses_viser else "")], env=env, check=True)
         # This tree's rig cache, built once as a first `hwall view` would (timed), then read.
         env["HWALL_CACHE_DIR"] = str(scratch / "rig_cache")
         started = time.monotonic()
