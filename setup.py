@@ -7,4 +7,6 @@ from catkin_pkg.python_setup import generate_distutils_setup
 
 setup(**generate_distutils_setup(
     packages=find_packages(include=["hwall_py", "hwall_py.*"]),
+    # The viewer's page (not Python): without it an install space's `hwall view` has nothing to serve.
+    package_data={"hwall_py.view": ["page/*"]},
 ))
