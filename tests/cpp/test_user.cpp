@@ -10,6 +10,7 @@
 #include <dart/collision/CollisionResult.hpp>
 #include <dart/dynamics/BodyNode.hpp>
 #include <dart/dynamics/BoxShape.hpp>
+#include <dart/dynamics/CapsuleShape.hpp>
 #include <dart/dynamics/PrismaticJoint.hpp>
 #include <dart/dynamics/RevoluteJoint.hpp>
 #include <dart/dynamics/ShapeNode.hpp>
@@ -334,6 +335,63 @@ actions:
   const double D = (target - p0).norm();
   EXPECT_NEAR(peak, 1.875 * D / 0.6, 0.15 * 1.875 * D / 0.6);
   EXPECT_NEAR(t_peak, 0.3 + 0.3, 0.08);
+}
+
+// The forearms the camera sees end at the wrist: the tip of each forearm capsule's cap is the
+// middle of its palm box's wrist-side face, and its cylinder starts where the upper arm's
+// ends (the elbow). Checked along a reach and at rest, for the active (right) palm and the idle
+// (left) one. (The cylinder once ran to the wrist and its cap, the forearm's radius long,
+// stuck through the palm: the depth camera saw forearm where the palm is.)
+TEST(SimulatedUser, EachForearmCapsuleEndsAtItsWristAndStartsAtItsElbow) {
+  const char* yaml = R"(
+start: {x_m: 1.4, y_m: 0.0, yaw_deg: 180}
+actions:
+  - stand: {duration_s: 0.2}
+  - reach: {to: [0.95, 0.15, 1.3], palm_normal: [-1, 0, 0], duration_s: 0.6}
+  - hold: {duration_s: 0.2}
+)";
+  auto world = makeWorld(false);
+  SimulatedUser user(hwall::sim::parseScenarioString(yaml, "reach"));
+  user.addTo(*world);
+  const hwall::sim::UserBodyParams& b = user.scenario().body;
+  // A capsule's points farthest along its axis either way: its cylinder's ends +- its radius.
+  struct Ends {
+    Eigen::Vector3d cylinder_lo, cylinder_hi, tip_hi;
+  };
+  auto ends = [](const dart::dynamics::BodyNode* body) {
+    const auto* node = body->getShapeNode(0);
+    const auto* c = static_cast<const dart::dynamics::CapsuleShape*>(node->getShape().get());
+    const Eigen::Isometry3d X = node->getWorldTransform();
+    const Eigen::Vector3d z = X.linear().col(2);
+    return Ends{X.translation() - 0.5 * c->getHeight() * z, X.translation() + 0.5 * c->getHeight() * z,
+                X.translation() + (0.5 * c->getHeight() + c->getRadius()) * z};
+  };
+  const auto& body = user.bodySkeleton();
+  int checked = 0;
+  double max_along_reach_m = 0.0;
+  while (world->getTime() < user.scenario().duration_s() - 1e-9) {
+    user.preStep(world->getTime());  // poses the body's shapes at the palms as they are now
+    for (const bool right : {true, false}) {
+      // The wrist: the middle of the palm box's wrist-side face (palm y is along the fingers).
+      const Eigen::Isometry3d X_WorldBox = right ? user.palmBody()->getShapeNode(0)->getWorldTransform()
+                                                 : body->getBodyNode("user_palm_l")->getShapeNode(0)->getWorldTransform();
+      const Eigen::Vector3d wrist = X_WorldBox * Eigen::Vector3d(0.0, -0.5 * b.palm_length_m, 0.0);
+      const Ends fore = ends(body->getBodyNode(right ? "user_forearm_r" : "user_forearm_l"));
+      const Ends upper = ends(body->getBodyNode(right ? "user_upper_arm_r" : "user_upper_arm_l"));
+      ASSERT_LT((fore.tip_hi - wrist).norm(), 1e-9) << (right ? "right" : "left") << " at t " << world->getTime();
+      ASSERT_LT((fore.cylinder_lo - upper.cylinder_hi).norm(), 1e-9) << (right ? "right" : "left");
+      // The forearm comes to the wrist from the wrist's side (elbow to wrist is toward the
+      // fingers): its tip is its farthest point that way, on the box's wrist-side face.
+      const Eigen::Vector3d axis_Box = X_WorldBox.linear().transpose() * (fore.tip_hi - fore.cylinder_hi).normalized();
+      ASSERT_GT(axis_Box.y(), 0.0) << (right ? "right" : "left");
+      ++checked;
+    }
+    max_along_reach_m = std::max(max_along_reach_m, 1.4 - user.truth().X_WorldPalm.translation().x());
+    world->step();
+    user.postStep(*world);
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(max_along_reach_m, 0.4);  // the reach happened: the palm went out 0.45 m
 }
 
 TEST(SimulatedUser, WalkTurnAndLookMoveTheBodyAndHead) {

@@ -126,7 +126,10 @@ SimulatedUser::SimulatedUser(Scenario scenario, std::string name_prefix)
         break;
       case kForearmL:
       case kForearmR:
-        shape = std::make_shared<dart::dynamics::CapsuleShape>(0.8 * b.arm_radius_m, b.forearm_length_m);
+        // Its cylinder from the elbow to a radius short of the wrist: the cap ends at the wrist
+        // (poseBodyShapes sets the length each step).
+        shape = std::make_shared<dart::dynamics::CapsuleShape>(0.8 * b.arm_radius_m,
+                                                               std::max(b.forearm_length_m - 0.8 * b.arm_radius_m, 0.01));
         break;
       case kPalmL:
         shape = std::make_shared<dart::dynamics::BoxShape>(
@@ -513,11 +516,18 @@ void SimulatedUser::poseBodyShapes() {
     const Eigen::Vector3d E = elbowPosition(S, W, b.upper_arm_length_m, b.forearm_length_m, swivel);
     set(side > 0 ? kUpperArmL : kUpperArmR, segmentPose(S, E));
     BodyNode* forearm = body_->getBodyNode(side > 0 ? kForearmL : kForearmR);
-    // Beyond arm's length (the user leans in) the forearm stretches to the wrist.
+    // Beyond arm's length (the user leans in) the forearm stretches to the wrist. A capsule's
+    // cap reaches its radius past its cylinder's ends: the cylinder runs from the elbow (where
+    // the upper arm's ends) to a radius short of the wrist, so the forearm's surface ends at the
+    // wrist. (Its cylinder once ran to the wrist, and the cap, 36 mm at the average user's
+    // radius, stuck through the palm box: the depth camera saw forearm where the palm is.)
     auto* capsule = static_cast<dart::dynamics::CapsuleShape*>(forearm->getShapeNode(0)->getShape().get());
-    const double length = std::max((W - E).norm(), 0.01);
+    const double r = capsule->getRadius();
+    const Eigen::Vector3d EW = W - E;
+    const Eigen::Vector3d u = EW.norm() > 1e-9 ? Eigen::Vector3d(EW.normalized()) : Eigen::Vector3d(-Eigen::Vector3d::UnitZ());
+    const double length = std::max(EW.norm() - r, 0.01);
     if (std::abs(capsule->getHeight() - length) > 1e-4) capsule->setHeight(length);
-    set(side > 0 ? kForearmL : kForearmR, segmentPose(E, W));
+    set(side > 0 ? kForearmL : kForearmR, segmentPose(E, E + length * u));
     if (side < 0) {
       elbow_r_ = E;
       wrist_r_ = W;

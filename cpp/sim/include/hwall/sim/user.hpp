@@ -5,6 +5,8 @@
 // - "<prefix>_body": torso, head, legs, upper arms, forearms and the idle (left) palm. Not
 //   mobile, visual shapes only (no collision, no dynamics): the camera sees them; the arm
 //   passes through them (a human gets out of the way; the evaluation reads the truth instead).
+//   Each forearm is a capsule from the elbow whose cap ends at the wrist (the middle of the
+//   palm box's wrist-side face): nothing of it is inside the palm.
 // - "<prefix>_forearm": the active (right) forearm's collision body, a free-floating tapered
 //   capsule (a row of overlapping spheres, half the arm's radius at the wrist, 0.8 of it at the
 //   elbow: DART's FCL detector has no capsule) with collision and dynamics, no visual shape (the body's forearm is the one seen), gravity
