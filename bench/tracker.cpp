@@ -166,11 +166,11 @@ void runUser(const hs::QuickUser& u, const hs::QuickUser& previous, const hs::Cl
                       1e3 * mean.y() / k, 1e3 * mean.z() / k, 1e3 * lo.x(), 1e3 * lo.y(), 1e3 * lo.z(), 1e3 * hi.x(),
                       1e3 * hi.y(), 1e3 * hi.z());
       }
-      std::printf("# trace u %d t %.3f %s%s conf %.2f err %.0f mm cpu %.1f ms | palm_px %d palm@panel (%.0f %.0f %.0f) "
+      std::printf("# trace u %d t %.3f %s%s conf %.2f hidden %.2f err %.0f mm cpu %.1f ms | palm_px %d palm@panel (%.0f %.0f %.0f) "
                   "meas@panel (%.0f %.0f %.0f) mm | valid %zu crop %zu floor %zu vox %zu robot %zu clusters %zu user %zu "
                   "hand %zu | %s\n",
                   f.users, truth.t_s, tr::toString(out.result), first_touch ? " FIRST_TOUCH" : "", out.confidence,
-                  1e3 * (out.p_BasePalm_m - palm).norm(), f.cpu_ms.back(), palm_pixels, 1e3 * p_PanelPalm.x(),
+                  out.palm_hidden_fraction, 1e3 * (out.p_BasePalm_m - palm).norm(), f.cpu_ms.back(), palm_pixels, 1e3 * p_PanelPalm.x(),
                   1e3 * p_PanelPalm.y(), 1e3 * p_PanelPalm.z(), 1e3 * p_PanelMeasured.x(), 1e3 * p_PanelMeasured.y(),
                   1e3 * p_PanelMeasured.z(), out.counts.valid, out.counts.cropped, out.counts.after_floor,
                   out.counts.voxels, out.counts.after_self_filter, out.counts.clusters, out.counts.user, out.counts.hand,

@@ -45,3 +45,6 @@ gate_m: 0.3        # 0.01 .. 2.0 m: measurements farther from the prediction are
 track_timeout_s: 0.3        # 0.01 .. 5.0 s: no accepted measurement this long: track lost
 max_prediction_s: 0.1        # 0.0 .. 0.5 s: longest prediction to the publish time
 warmup_updates: 3          # 1 .. 100 updates: confidence ramps over a new track's first updates
+palm_radius_m: 0.035     # 0.005 .. 0.1 m: the palm's extent tested for the robot hiding it
+hidden_match_m: 0.08      # 0.005 .. 0.5 m: with the expected palm hidden, a hand farther than this is not it
+hidden_hold_s: 2.0        # 0.0 .. 10.0 s: a hidden palm's place is held at most this long

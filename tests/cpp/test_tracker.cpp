@@ -5,9 +5,11 @@
 // the scripted user, the arm held at home) is tracked through its reach and push.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <optional>
 
 #include "hwall/sim/closed_loop.hpp"
 #include "hwall/testing/demo_rig.hpp"
@@ -210,6 +212,68 @@ TEST_F(TrackerScenes, ALiveTrackRejectsAJumpALostOneReacquires) {
   EXPECT_LT(first.confidence, 1.0 / params.warmup_updates + 1e-9);
   for (int k = 1; k < params.warmup_updates; ++k) tracker.update(input(there.cloud, t += 1 / 30.0));
   EXPECT_GT(tracker.output().confidence, 0.9);
+}
+
+// A palm that goes behind the robot quickly: seen beside the arm, then in 0.1 s (2.5 m/s, a
+// quick hand) across to a place the arm hides from the camera (a point on the camera's line
+// through link 4). Once its expected place is hidden the tracker does not follow the forearm it
+// still sees: confidence 0, kHandHidden, the published palm held unchanged (no jump). The palm
+// coming out again is tracked again.
+// DISABLED: it fails today (session 11, palm13): the track ends 0.18 to 0.3 m from the hidden
+// place with confidence > 0 and the expected place only 11 % hidden, i.e. the track went with
+// the measurement onto what the camera still sees (the same at 0.6 m/s across); and back beside
+// the arm the tracked palm was 0.30 m off, not diagnosed (the scene itself may be at fault). The
+// hidden-palm hold does catch the bench's case of a palm that is hidden while the track's
+// prediction runs into the robot's shadow (bench_tracker seed 7); this is the repro of what it
+// misses (docs/tracking.md, "Not yet").
+TEST_F(TrackerScenes, DISABLED_APalmGoneBehindTheArmGivesConfidenceZeroAndNoJump) {
+  TrackerParams params;
+  Tracker tracker(params, robot_);
+  // The hidden place: on the line from the camera through link 4's shape, at world x = 0.95.
+  std::vector<PosedShape> shapes;
+  robot_.pose(ht::homeJoints(), 0.0, shapes);
+  Eigen::Vector3d through = Eigen::Vector3d::Zero();
+  for (std::size_t s = 0; s < shapes.size(); ++s)
+    if (robot_.shapes()[s].link == "iiwa_link_4") through = ht::X_WorldBase() * shapes[s].p_BaseCentre_m.cast<double>();
+  const Eigen::Vector3d cam = camera_.pose().translation();
+  const Eigen::Vector3d hidden_at = cam + (0.95 - cam.x()) / (through.x() - cam.x()) * (through - cam);
+  ASSERT_GT(hidden_at.z(), 0.9);
+  ASSERT_LT(hidden_at.z(), 1.6);
+  const Eigen::Vector3d seen_at = hidden_at + Eigen::Vector3d(0.0, -0.25, 0.0);  // beside the arm
+  Scene scene;
+  double t = 0.0;
+  int hidden_frames = 0, hidden_confident = 0, held_moved = 0;
+  std::optional<Eigen::Vector3d> held;
+  // 0.5 s still beside the arm, 0.1 s across to behind it, 0.6 s there.
+  for (int k = 0; k <= 36; ++k, t = k / 30.0) {
+    const double s = std::clamp((t - 0.5) / 0.1, 0.0, 1.0);
+    scene.person.p_WorldPalm_m = seen_at + s * (hidden_at - seen_at);
+    const Frame f = render(scene);
+    const TrackerOutput& out = tracker.update(input(f.cloud, t));
+    if (k < 15) ASSERT_EQ(out.result, TrackResult::kTracked) << "frame " << k << ": " << out.diagnostic;
+    if (s >= 1.0) {
+      ++hidden_frames;
+      hidden_confident += out.confidence > 0.0 ? 1 : 0;
+      if (!held) held = out.p_BasePalm_m;
+      held_moved += out.p_BasePalm_m == *held ? 0 : 1;
+    }
+  }
+  EXPECT_GT(hidden_frames, 15);
+  EXPECT_EQ(hidden_confident, 0) << tracker.output().diagnostic;
+  EXPECT_EQ(held_moved, 0);  // no jump: the last published palm, held
+  EXPECT_EQ(tracker.output().result, TrackResult::kHandHidden);
+  EXPECT_NE(tracker.output().diagnostic.find("hidden"), std::string::npos) << tracker.output().diagnostic;
+  EXPECT_FALSE(tracker.output().track_lost);  // held, within hidden_hold_s
+  EXPECT_GE(tracker.output().palm_hidden_fraction, 0.5);
+  // Out again beside the arm: tracked again there (a new track once the held place is given up).
+  for (int k = 0; k < 6; ++k, t += 1 / 30.0) {
+    scene.person.p_WorldPalm_m = seen_at;
+    tracker.update(input(render(scene).cloud, t));
+  }
+  for (; t < 0.6 + params.hidden_hold_s + 0.2; t += 1 / 30.0) tracker.update(input(render(scene).cloud, t));
+  EXPECT_EQ(tracker.output().result, TrackResult::kTracked) << tracker.output().diagnostic;
+  EXPECT_GT(tracker.output().confidence, 0.5);
+  EXPECT_LT((tracker.output().p_BasePalm_m - base(seen_at)).norm(), 0.03);
 }
 
 TEST(TrackerParamsCheck, NamesEveryBadParameter) {

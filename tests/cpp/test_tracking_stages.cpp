@@ -665,6 +665,39 @@ TEST(TrackingHandAndHead, AHandAtTheSideOrHiddenIsNoReachingHand) {
   }
 }
 
+// The robot's shadow: a point on the line from the camera through a link's shape, beyond it, is
+// hidden; a point beside the robot is not; a palm about a hidden point is mostly hidden, one
+// beside the robot not at all, one outside the user volume wholly.
+TEST(TrackingHiddenPalm, ThePalmBehindALinkIsHiddenBesideItSeenOutsideTheVolumeNot) {
+  const RobotShapes robot = RobotShapes::fromUrdfFile(ht::rigUrdfPath(), ht::iiwaJointNames());
+  std::vector<PosedShape> shapes;
+  robot.pose(ht::homeJoints(), 0.0, shapes);
+  std::vector<PosedShape> occluders;
+  const PosedShape* link4 = nullptr;
+  for (std::size_t s = 0; s < shapes.size(); ++s) {
+    if (robot.shapes()[s].link == "board_link") continue;
+    occluders.push_back(shapes[s]);
+    if (robot.shapes()[s].link == "iiwa_link_4") link4 = &shapes[s];
+  }
+  ASSERT_NE(link4, nullptr);
+  const hs::DepthCamera camera{hs::DepthCameraParams{}};
+  const Eigen::Vector3f cam = ht::X_BaseCamera(camera).translation().cast<float>();
+  const Eigen::Vector3f through = link4->p_BaseCentre_m;
+  const Eigen::Vector3f behind = cam + 1.6f * (through - cam);  // on past the link, away from the camera
+  EXPECT_TRUE(hiddenFromCamera(occluders, behind, cam));
+  EXPECT_FALSE(hiddenFromCamera(occluders, cam + 0.8f * (through - cam), cam));  // in front of it
+  const Eigen::Vector3f beside = behind + Eigen::Vector3f(0.0f, 0.8f, 0.0f);
+  EXPECT_FALSE(hiddenFromCamera(occluders, beside, cam));
+  const UserVolume volume = UserVolume::fromParams(TrackerParams{});
+  ASSERT_TRUE(volume.contains(behind) && volume.contains(beside));
+  EXPECT_GE(palmHiddenFraction(occluders, behind, cam, 0.035, volume), 0.5);
+  EXPECT_EQ(palmHiddenFraction(occluders, beside, cam, 0.035, volume), 0.0);
+  // Out of the user volume (beyond its far end): not seen by the tracker.
+  EXPECT_EQ(palmHiddenFraction(occluders, Eigen::Vector3f(volume.max_m.x() + 0.5f, 0.0f, 0.3f), cam, 0.035, volume), 1.0);
+  // Without occluders only the volume counts.
+  EXPECT_EQ(palmHiddenFraction({}, behind, cam, 0.035, volume), 0.0);
+}
+
 TEST(TrackingKalman, ConvergesOnAConstantVelocityAndPredicts) {
   ConstantVelocityKalman kf(0.01, 0.006);  // nearly a line fit
   std::mt19937 rng(2);

@@ -350,6 +350,44 @@ TrackResult chooseUser(const Cloud& cloud, const std::vector<ClusterInfo>& clust
   return TrackResult::kTracked;
 }
 
+bool hiddenFromCamera(const std::vector<PosedShape>& occluders, const Eigen::Vector3f& p_Base_m,
+                      const Eigen::Vector3f& p_BaseCamera_m, float skip_m) {
+  const Eigen::Vector3f to_camera = p_BaseCamera_m - p_Base_m;
+  const float length = to_camera.norm();
+  if (!(length > skip_m)) return false;
+  const Eigen::Vector3f u = to_camera / length;
+  constexpr float kStep_m = 0.005f;
+  for (const PosedShape& s : occluders) {
+    // The segment's part inside the shape's bounding sphere.
+    const Eigen::Vector3f w = s.p_BaseCentre_m - p_Base_m;
+    const float along = w.dot(u);
+    const float miss2 = w.squaredNorm() - along * along;
+    const float r2 = s.bound_radius_m * s.bound_radius_m;
+    if (miss2 > r2) continue;
+    const float half = std::sqrt(r2 - miss2);
+    const float t0 = std::max(skip_m, along - half), t1 = std::min(length, along + half);
+    for (float t = t0; t <= t1; t += kStep_m)
+      if (s.contains(p_Base_m + t * u)) return true;
+  }
+  return false;
+}
+
+double palmHiddenFraction(const std::vector<PosedShape>& occluders, const Eigen::Vector3f& p_BasePalm_m,
+                          const Eigen::Vector3f& p_BaseCamera_m, double radius_m, const UserVolume& volume) {
+  const Eigen::Vector3f view = p_BaseCamera_m - p_BasePalm_m;
+  if (!(view.norm() > 1e-6f)) return 1.0;
+  const Eigen::Vector3f a = view.unitOrthogonal(), b = view.normalized().cross(a);
+  int hidden = 0, n = 0;
+  const float r = static_cast<float>(radius_m);
+  for (int k = -1; k < 8; ++k) {
+    const float angle = static_cast<float>(k * kPi / 4.0);
+    const Eigen::Vector3f q = k < 0 ? p_BasePalm_m : Eigen::Vector3f(p_BasePalm_m + r * (std::cos(angle) * a + std::sin(angle) * b));
+    ++n;
+    hidden += !volume.contains(q) || hiddenFromCamera(occluders, q, p_BaseCamera_m) ? 1 : 0;
+  }
+  return static_cast<double>(hidden) / n;
+}
+
 TrackResult findHand(const Cloud& cloud, const std::vector<int>& user_indices, const Eigen::Vector3f& p_BaseHeadTop_m,
                      const Eigen::Vector3f& p_BaseCamera_m, const TrackerParams& params, HandMeasurement& hand,
                      std::string& diagnostic, const std::optional<FrontOfBoard>& board) {

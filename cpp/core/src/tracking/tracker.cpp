@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 namespace hwall::tracking {
@@ -57,6 +58,7 @@ void Tracker::reset() {
   head_kf_.reset();
   last_accept_s_ = -1e300;
   updates_ = 0;
+  hold_ = false;
   out_ = TrackerOutput{};
   user_cloud_.clear();
 }
@@ -69,7 +71,7 @@ const TrackerOutput& Tracker::reject(TrackResult result, std::string diagnostic,
   out_.v_BaseHead_mps.setZero();
   out_.v_BasePalm_mps.setZero();
   out_.confidence = 0.0;
-  out_.track_lost = !(stamp_s - last_accept_s_ <= params_.track_timeout_s);
+  out_.track_lost = !(hold_ || stamp_s - last_accept_s_ <= params_.track_timeout_s);
   return out_;
 }
 
@@ -119,8 +121,12 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   out_.counts.after_self_filter = voxels_.size();
   laps.lap(out_.times.self_filter_ms);
 
-  // The user.
-  const bool live = stamp - last_accept_s_ <= params_.track_timeout_s && palm_kf_.initialised();
+  // The user. A hidden palm's hold keeps the track live, for at most hidden_hold_s.
+  if (hold_ && !(stamp - hold_start_s_ <= params_.hidden_hold_s)) {
+    hold_ = false;
+    last_accept_s_ = -1e300;
+  }
+  const bool live = (hold_ || stamp - last_accept_s_ <= params_.track_timeout_s) && palm_kf_.initialised();
   const std::vector<ClusterInfo> clusters =
       clusterPoints(voxels_, params_.cluster_tolerance_m, params_.cluster_min_points);
   out_.counts.clusters = clusters.size();
@@ -138,6 +144,12 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
 
   const Eigen::Vector3f p_BaseCamera = in.X_BaseCamera.translation().cast<float>();
   const Eigen::Vector3f top = topPoint(voxels_, user_indices_);
+  // What can hide the hand from the camera: the robot's shapes, but not the transparent board.
+  robot_.pose(in.q_rad, 0.0, occluders_);
+  std::size_t kept = 0;
+  for (std::size_t s = 0; s < occluders_.size(); ++s)
+    if (robot_.shapes()[s].link != "board_link") occluders_[kept++] = occluders_[s];
+  occluders_.resize(kept);
   HandMeasurement hand;
   const TrackResult hand_ok = findHand(voxels_, user_indices_, top, p_BaseCamera, params_, hand, why, board);
   out_.counts.hand = hand.indices.size();
@@ -154,12 +166,52 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   // The head keeps its own filter going whatever the hand does.
   if (head_ok && (!head_kf_.initialised() || !live || head_kf_.innovation(stamp, head.cast<double>()) <= params_.gate_m))
     head_kf_.update(stamp, head.cast<double>());
+  const Eigen::Vector3d z = hand.p_BasePalm_m.cast<double>();
+  const bool hand_seen = hand_ok == TrackResult::kTracked && head_ok;
+  // Where the live track expects the palm, and how much of it the robot hides there.
+  out_.palm_hidden_fraction = 0.0;
+  if (live) {
+    const Eigen::Vector3d expected = hold_ ? p_held_ : palm_kf_.positionAt(stamp);
+    out_.palm_hidden_fraction =
+        palmHiddenFraction(occluders_, expected.cast<float>(), p_BaseCamera, params_.palm_radius_m, volume_);
+    if (out_.palm_hidden_fraction >= 0.5) {
+      const double apart_m = hand_seen ? (z - expected).norm() : std::numeric_limits<double>::infinity();
+      if (apart_m > params_.hidden_match_m) {
+        if (!hold_) {
+          hold_ = true;
+          hold_start_s_ = stamp;
+          p_held_ = expected;
+        }
+        if (hand_seen) {
+          out_.p_BasePalmMeasured_m = z;
+          out_.p_BaseHeadMeasured_m = head.cast<double>();
+        }
+        char line[320];
+        std::snprintf(line, sizeof line,
+                      "the palm is hidden: %.0f %% of where the track expects it is hidden from the camera by the robot "
+                      "(or out of the user volume), and %s; held there for up to hidden_hold_s %.1f s",
+                      100.0 * out_.palm_hidden_fraction,
+                      hand_seen ? ("the hand measured is " + std::to_string(static_cast<int>(std::lround(1e3 * apart_m))) +
+                                   " mm from it (> hidden_match_m): not the palm")
+                                      .c_str()
+                                : "no hand is measured",
+                      params_.hidden_hold_s);
+        return reject(TrackResult::kHandHidden, line, stamp);
+      }
+    }
+    if (hold_) {
+      // The palm is out where it was held (or its place is in view again): the filter starts
+      // afresh from this measurement (its velocity from before the hold is stale).
+      hold_ = false;
+      palm_kf_.reset();
+      if (out_.palm_hidden_fraction < 0.5) updates_ = 0;
+    }
+  }
   if (hand_ok != TrackResult::kTracked) return reject(hand_ok, why, stamp);
   if (!head_ok) return reject(TrackResult::kNoUser, "the user's head is not seen (top of the user cut off?)", stamp);
-  const Eigen::Vector3d z = hand.p_BasePalm_m.cast<double>();
   out_.p_BasePalmMeasured_m = z;
   out_.p_BaseHeadMeasured_m = head.cast<double>();
-  if (live && palm_kf_.innovation(stamp, z) > params_.gate_m) {
+  if (live && palm_kf_.initialised() && palm_kf_.innovation(stamp, z) > params_.gate_m) {
     char line[200];
     std::snprintf(line, sizeof line, "palm measured %.2f m from the track's prediction (> gate_m %.2f m): rejected",
                   palm_kf_.innovation(stamp, z), params_.gate_m);
@@ -182,7 +234,10 @@ const TrackerOutput& Tracker::update(const TrackerInput& in) {
   out_.track_lost = false;
   const double points = std::min(1.0, static_cast<double>(hand.face_points) / params_.hand_full_points);
   const double warm = std::min(1.0, static_cast<double>(updates_) / params_.warmup_updates);
-  out_.confidence = std::clamp(points * warm, 0.0, 1.0);
+  // Times the share of the expected palm the camera sees (at least 0.1: a measurement accepted
+  // is a hand).
+  const double seen = std::max(0.1, 1.0 - out_.palm_hidden_fraction);
+  out_.confidence = std::clamp(points * warm * seen, 0.0, 1.0);
   laps.lap(out_.times.kalman_ms);
   return out_;
 }

@@ -56,6 +56,9 @@ std::vector<TrackerField> trackerFields(TrackerParams& p) {
       d("track_timeout_s", p.track_timeout_s, 0.01, 5.0, "s", "no accepted measurement this long: track lost"),
       d("max_prediction_s", p.max_prediction_s, 0.0, 0.5, "s", "longest prediction to the publish time"),
       i("warmup_updates", p.warmup_updates, 1, 100, "updates", "confidence ramps over a new track's first updates"),
+      d("palm_radius_m", p.palm_radius_m, 0.005, 0.1, "m", "the palm's extent tested for the robot hiding it"),
+      d("hidden_match_m", p.hidden_match_m, 0.005, 0.5, "m", "with the expected palm hidden, a hand farther than this is not it"),
+      d("hidden_hold_s", p.hidden_hold_s, 0.0, 10.0, "s", "a hidden palm's place is held at most this long"),
   };
 }
 

@@ -192,6 +192,19 @@ bool findHead(const Cloud& cloud, const std::vector<int>& user_indices, const st
               const std::optional<Eigen::Vector3f>& near, const Eigen::Vector3f& p_BaseCamera_m,
               const TrackerParams& params, Eigen::Vector3f& p_BaseHead_m);
 
+// Whether the camera's view of p_Base_m is blocked by one of `occluders` (the robot's shapes
+// posed, without the transparent board): the segment from p toward the camera, from skip_m off
+// p on, meets a shape (sampled every 5 mm within each shape's bounding sphere).
+bool hiddenFromCamera(const std::vector<PosedShape>& occluders, const Eigen::Vector3f& p_Base_m,
+                      const Eigen::Vector3f& p_BaseCamera_m, float skip_m = 0.01f);
+
+// The share (0 .. 1) of a palm of radius `radius_m` about p_BasePalm_m that the camera cannot
+// see: 9 points (the centre and 8 on the circle, in the plane across the line of sight), each
+// hidden if the robot's `occluders` block it (hiddenFromCamera) or it lies outside the user
+// volume (out of the tracker's view).
+double palmHiddenFraction(const std::vector<PosedShape>& occluders, const Eigen::Vector3f& p_BasePalm_m,
+                          const Eigen::Vector3f& p_BaseCamera_m, double radius_m, const UserVolume& volume);
+
 // The user's top point (robust: the third highest), for findHand's "ahead of the head".
 Eigen::Vector3f topPoint(const Cloud& cloud, const std::vector<int>& indices);
 

@@ -61,6 +61,9 @@ struct TrackerOutput {
   double confidence = 0.0;         // [0, 1]; 0 = not tracked: ignore the positions
   bool track_lost = true;          // no live track (the next measurement re-acquires)
   bool back_of_hand_seen = false;
+  // The share of the palm the robot hides where the live track expects it (palmHiddenFraction;
+  // 0 without a live track). Half or more: see TrackerParams::hidden_match_m.
+  double palm_hidden_fraction = 0.0;
   // This frame's palm and head as measured (before the filters; valid when result is
   // kTracked or kOutlier): for evaluation.
   Eigen::Vector3d p_BasePalmMeasured_m = Eigen::Vector3d::Zero();
@@ -100,6 +103,11 @@ class Tracker {
   Cloud cropped_, voxels_, user_cloud_;
   VoxelAccumulator voxel_sums_;
   std::vector<PosedShape> shapes_;
+  std::vector<PosedShape> occluders_;  // the robot's shapes unpadded, without the (transparent) board
+  // A hidden palm's hold: its expected place when it went out of sight, and since when.
+  bool hold_ = false;
+  Eigen::Vector3d p_held_ = Eigen::Vector3d::Zero();
+  double hold_start_s_ = 0.0;
   std::vector<int> user_indices_;
 };
 

@@ -72,6 +72,16 @@ struct TrackerParams {
   double track_timeout_s = 0.3;      // no accepted measurement this long: the track is lost
   double max_prediction_s = 0.1;     // prediction to the publish time at most this far ahead
   int warmup_updates = 3;            // confidence ramps up over the first updates of a track
+  // The palm hidden by the robot (or out of the volume): where a live track expects the palm,
+  // palmHiddenFraction of a palm of palm_radius_m about it. Half of it or more hidden: a hand
+  // measured farther than hidden_match_m from that place is not the palm (the forearm beside
+  // the arm or the tool that hides it): confidence 0, the palm held where it was (no jump), and
+  // the expected place kept while it stays hidden, for at most hidden_hold_s (then the track is
+  // lost and the next measurement starts a new one). A measurement near it is accepted, its
+  // confidence times the share seen.
+  double palm_radius_m = 0.035;
+  double hidden_match_m = 0.08;
+  double hidden_hold_s = 2.0;
 };
 
 // One field of TrackerParams: its key in tracker.yaml, valid range (inclusive), unit, meaning.
