@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "bindings.hpp"
+#include "hwall/model/chain_kinematics.hpp"
 #include "hwall/model/robot_dynamics.hpp"
 #include "hwall/model/robot_model.hpp"
 
@@ -100,8 +101,8 @@ class PyRobotModel {
 
   // Per row of Q: X_BaseTip (R, p); with_axes: each moving joint's axis and a point on it
   // (its origin), base frame; with sphere_frames (S,) and sphere_centers (S, 3): each point
-  // sphere_centers[m], given in chain frame sphere_frames[m], in the base frame. The same
-  // products as KDL's ChainFkSolverPos_recursive (X = X * segment.pose(q)), one pass per row.
+  // sphere_centers[m], given in chain frame sphere_frames[m], in the base frame
+  // (model::computeChainKinematics: KDL's segment products, one pass per row).
   py::tuple chainKinematicsBatch(const DoubleArray& Q, bool with_axes, const std::optional<py::array_t<int>>& sphere_frames,
                                  const std::optional<DoubleArray>& sphere_centers) const {
     const int n = model_.numJoints();
@@ -148,33 +149,20 @@ class PyRobotModel {
     auto axes_view = axes_out.mutable_unchecked<3>();
     auto points_view = points_out.mutable_unchecked<3>();
     auto centers_view = centers_out.mutable_unchecked<3>();
-    std::vector<KDL::Frame> X_BaseFrame(static_cast<std::size_t>(segments) + 1);  // once per call, not per row
+    model::ChainKinematics kinematics(chain);  // once per call, not per row
     for (py::ssize_t k = 0; k < rows; ++k) {
-      KDL::Frame X;  // identity: the base frame
-      X_BaseFrame[0] = X;
-      int j = 0;
-      for (int s = 0; s < segments; ++s) {
-        const KDL::Segment& segment = chain.getSegment(static_cast<unsigned int>(s));
-        const KDL::Joint& joint = segment.getJoint();
-        double q = 0.0;
-        if (joint.getType() != KDL::Joint::Fixed) {
-          q = Q_view(k, j);
-          if (!std::isfinite(q)) {
-            throw py::value_error("Q[" + std::to_string(k) + "] has a NaN or infinite entry");
-          }
-          if (with_axes) {
-            const KDL::Vector axis_Base = X.M * joint.JointAxis();
-            const KDL::Vector point_Base = X * joint.JointOrigin();
-            for (int i = 0; i < 3; ++i) {
-              axes_view(k, j, i) = axis_Base(i);
-              points_view(k, j, i) = point_Base(i);
-            }
-          }
-          ++j;
-        }
-        X = X * segment.pose(q);
-        X_BaseFrame[static_cast<std::size_t>(s) + 1] = X;
+      if (!model::computeChainKinematics(chain, &Q_view(k, 0), with_axes, kinematics)) {
+        throw py::value_error("Q[" + std::to_string(k) + "] has a NaN or infinite entry");
       }
+      if (with_axes) {
+        for (int j = 0; j < n; ++j) {
+          for (int i = 0; i < 3; ++i) {
+            axes_view(k, j, i) = kinematics.axis_Base(i, j);
+            points_view(k, j, i) = kinematics.point_Base_m(i, j);
+          }
+        }
+      }
+      const KDL::Frame& X = kinematics.X_BaseFrame.back();
       for (int r = 0; r < 3; ++r) {
         p_view(k, r) = X.p(r);
         for (int c = 0; c < 3; ++c) R_view(k, r, c) = X.M(r, c);
@@ -182,7 +170,7 @@ class PyRobotModel {
       if (spheres) {
         for (py::ssize_t m = 0; m < spheres; ++m) {
           const KDL::Vector c_Base =
-              X_BaseFrame[static_cast<std::size_t>((*frames)(m))] * KDL::Vector((*centers)(m, 0), (*centers)(m, 1), (*centers)(m, 2));
+              kinematics.X_BaseFrame[static_cast<std::size_t>((*frames)(m))] * KDL::Vector((*centers)(m, 0), (*centers)(m, 1), (*centers)(m, 2));
           for (int i = 0; i < 3; ++i) centers_view(k, m, i) = c_Base(i);
         }
       }
@@ -319,6 +307,13 @@ py::dict urdfGeometry(const std::string& urdf_path) {
 }
 
 }  // namespace
+
+std::shared_ptr<const KDL::Chain> robotModelChain(const py::handle& robot_model) {
+  if (!py::isinstance<PyRobotModel>(robot_model)) {
+    throw py::type_error("expected an hwall_py._core.RobotModel, got " + std::string(py::str(py::type::of(robot_model))));
+  }
+  return robot_model.cast<const PyRobotModel&>().model().sharedChain();
+}
 
 void bindModel(py::module_& m) {
   py::class_<PyRobotModel>(m, "RobotModel",

@@ -6,6 +6,7 @@ PYBIND11_MODULE(_core, m) {
   m.doc() = "hwall core: reachability map lookup, robot model and touch metrics (C++)";
   hwall::python::bindMap(m);
   hwall::python::bindModel(m);
+  hwall::python::bindMapBuild(m);
   hwall::python::bindEval(m);
   hwall::python::bindControl(m);
 }

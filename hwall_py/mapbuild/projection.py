@@ -1,4 +1,4 @@
-"""Batched Gauss-Newton projection of configurations onto map lines (numpy, on KDL's kinematics).
+"""Batched Gauss-Newton projection of configurations onto map lines (C++, on KDL's kinematics).
 
 The builder's cheap workhorse: it moves many configurations at once onto the set of
 configurations that put the panel on a line (g, d, z) with the board normal n(g) (and, roll
@@ -14,6 +14,14 @@ t = (-sin g, cos g, 0), up = (0, 0, 1), panel axes x_P, y_P, z_P:
     n . p - d,   p_z - z,   z_P . t,   z_P . up,   [roll fixed] x_P . up,   [s given] t . p - s
 and the inequalities z_P . n > 0, [roll fixed] y_P . up > 0 (the other solutions of the
 equalities face the wrong way), [behind wall] n . c_m + r_m <= d - margin for every sphere.
+
+`project` runs the C++ projector (`_core.LineProjector`, cpp/core/include/hwall/mapbuild/
+line_projection.hpp: the loop over rows and iterations without numpy's temporaries);
+`project_numpy` is the same algorithm on numpy arrays, kept as the reference the C++ one is
+tested against (tests/python/test_line_projection.py) and for `_rows`, which the IPOPT
+problem's check uses. The two agree to rounding: a row both call feasible ends within about
+1e-9 rad of the other's, and a row near a threshold (the give-up rule, a joint limit) can
+fall on either side.
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import dataclasses
 
 import numpy as np
 
+from hwall_py import _core
 from hwall_py.mapbuild.kinematics import ArmModel
 
 FEASIBLE_TOL = 1e-9  # max |constraint| of a feasible point (m, or unitless for directions)
@@ -133,7 +142,55 @@ def project(
     points (every equality within FEASIBLE_TOL, every inequality met, limits held).
     local: the starts are near their targets (a few cm), so a row still far off after a few
     iterations is given up early (Gauss-Newton converges quadratically from there, or not at
-    all); the answer for such a row is "not feasible"."""
+    all); the answer for such a row is "not feasible". Runs in C++ (`_core.LineProjector`)."""
+    Q0 = np.ascontiguousarray(np.atleast_2d(np.asarray(Q0, dtype=float)))
+    N = Q0.shape[0]
+
+    def rows(values) -> np.ndarray:
+        return np.ascontiguousarray(np.broadcast_to(np.asarray(values, dtype=float), (N,)))
+
+    return _projector(spec).project(Q0, rows(yaw_rad), rows(d_m), rows(z_m),
+                                    None if s_target_m is None else rows(s_target_m), int(iterations),
+                                    bool(orientation_only), bool(local))
+
+
+# The C++ projector of each LineSpec (a LineSpec is frozen and holds numpy arrays, so it is
+# neither hashable nor a place for a compiled object that must not be pickled): keyed by id,
+# with the spec kept alive beside it so that the id cannot be reused; the last few only.
+_PROJECTORS: dict[int, tuple[LineSpec, object]] = {}
+_MAX_PROJECTORS = 8
+
+
+def _projector(spec: LineSpec):
+    hit = _PROJECTORS.get(id(spec))
+    if hit is not None and hit[0] is spec:
+        return hit[1]
+    arm = spec.arm
+    wall = spec.behind_wall_margin_m
+    spheres = wall is not None and len(arm.collision_spheres) > 0
+    projector = _core.LineProjector(
+        arm.kdl, np.asarray(spec.lower_rad, dtype=float), np.asarray(spec.upper_rad, dtype=float), bool(spec.roll_free),
+        None if wall is None else float(wall),
+        arm._sphere_frames if spheres else None, arm._sphere_centers if spheres else None,
+        spec.sphere_radii if spheres else None)
+    while len(_PROJECTORS) >= _MAX_PROJECTORS:
+        _PROJECTORS.pop(next(iter(_PROJECTORS)))
+    _PROJECTORS[id(spec)] = (spec, projector)
+    return projector
+
+
+def project_numpy(
+    spec: LineSpec,
+    Q0: np.ndarray,
+    yaw_rad: np.ndarray,
+    d_m: np.ndarray,
+    z_m: np.ndarray,
+    s_target_m: np.ndarray | None = None,
+    iterations: int = 10,
+    orientation_only: bool = False,
+    local: bool = False,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`project` on numpy arrays (the reference of the C++ projector; see the module docstring)."""
     Q0 = np.atleast_2d(np.asarray(Q0, dtype=float))
     N = Q0.shape[0]
     yaw = np.broadcast_to(np.asarray(yaw_rad, dtype=float), (N,))
