@@ -4,6 +4,8 @@ the collision filter (the shipped maps' settings).
     .venv/bin/python bench/map_build.py                        # roll fixed and roll free
     .venv/bin/python bench/map_build.py --fine                 # also the fine map (37 yaws at 2.5 deg, 20 mm)
     .venv/bin/python bench/map_build.py --baseline-rev main    # also the same builds by another revision's builder
+    .venv/bin/python bench/map_build.py --no-paper-grid --fine-part-yaw-deg=-45:-37.5:2.5 --baseline-rev main
+                                                               # one chain (4 yaws) of the fine map, both builders
 
 Prints (the last lines, one figure each):
     map_build_seconds: wall time of the default map (roll fixed), jobs = os.cpu_count()
@@ -11,6 +13,9 @@ Prints (the last lines, one figure each):
     map_build_paper_ratio: 25200 s (the paper's ~7 hours) / map_build_seconds
     map_build_roll_free_seconds, map_build_roll_free_cpu_seconds: the same grid with the board's roll free
     map_build_fine_seconds, map_build_fine_cpu_seconds: (with --fine) the fine map
+    map_build_fine_part_seconds, map_build_fine_part_cpu_seconds: (with --fine-part-yaw-deg Y) the fine
+        map's grid (20 mm) for the yaws Y only, e.g. one chain of four: where the whole fine map
+        cannot be built in the time there is (a loaded machine); map_build_fine_part_yaws says how many
     ..._baseline: (with --baseline-rev REV) the same build by the builder of git revision REV
         (its hwall_py from `git archive`, with this tree's compiled _core), in the same run;
         or (--baseline-tree DIR) by the builder of another tree
@@ -91,10 +96,22 @@ def _export(rev: str, directory: str) -> str:
     return tree
 
 
+def _yaw_values(text: str) -> list[float]:
+    """The yaws of a --yaw-deg value (LO:HI:STEP or a comma list), for the printed count."""
+    from hwall_py.mapbuild.grid import parse_yaw_deg
+
+    return list(parse_yaw_deg(text))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--fine", action="store_true", help="also build the fine map (takes many minutes)")
     parser.add_argument("--no-roll-free", action="store_true", help="skip the roll-free build")
+    parser.add_argument("--no-paper-grid", action="store_true",
+                        help="skip the paper grid's builds (both rolls): only --fine / --fine-part-yaw-deg")
+    parser.add_argument("--fine-part-yaw-deg", default=None, metavar="YAWS",
+                        help="also build the fine map's 20 mm grid for these yaws only (hwall map build's --yaw-deg "
+                             "syntax; a value starting with a minus needs =)")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes (default os.cpu_count())")
     parser.add_argument("--baseline-rev", default=None, help="also build with the builder of this git revision")
     parser.add_argument("--baseline-tree", default=None, metavar="DIR",
@@ -107,11 +124,14 @@ def main() -> int:
         directory = scratch if args.keep is None else os.path.abspath(args.keep)
         os.makedirs(directory, exist_ok=True)
         base = args.baseline_tree if args.baseline_rev is None else _export(args.baseline_rev, scratch)
-        builds = [("roll_fixed", "map_build", [])]
-        if not args.no_roll_free:
+        builds = [] if args.no_paper_grid else [("roll_fixed", "map_build", [])]
+        if not (args.no_roll_free or args.no_paper_grid):
             builds.append(("roll_free", "map_build_roll_free", ["--roll", "free"]))
         if args.fine:
             builds.append(("fine", "map_build_fine", FINE_ARGS))
+        if args.fine_part_yaw_deg is not None:
+            builds.append(("fine_part", "map_build_fine_part", [f"--yaw-deg={args.fine_part_yaw_deg}", *FINE_ARGS[1:]]))
+            figures.append(("map_build_fine_part_yaws", str(len(_yaw_values(args.fine_part_yaw_deg)))))
         # This tree's builds first (their maps are done soonest), then the baseline's.
         for label, name, extra in builds:
             seconds, cpu = _build(label, extra, directory, args.jobs)

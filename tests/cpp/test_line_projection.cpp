@@ -86,7 +86,9 @@ class LineProjectionTest : public ::testing::Test {
       EXPECT_GT(r.y_up, 0.0);
     }
     EXPECT_NEAR(outcome.s_m, r.s, 1e-12);
-    if (target.s_m) EXPECT_LE(std::abs(r.s - *target.s_m), kTol);
+    if (target.s_m) {
+      EXPECT_LE(std::abs(r.s - *target.s_m), kTol);
+    }
     for (int j = 0; j < q.size(); ++j) {
       EXPECT_GE(q[j], settings.lower_rad[j]);
       EXPECT_LE(q[j], settings.upper_rad[j]);
@@ -185,37 +187,45 @@ TEST_F(LineProjectionTest, KeepBehindTheWallHoldsEverySphereBehindThePlane) {
   LineProjectionSettings settings = limitsOf(model_);
   settings.behind_wall_margin_m = 0.05;
   const double radius_m = 0.07;
-  for (const std::string& link : {"iiwa_link_4", "iiwa_link_5", "iiwa_link_6"}) {
+  for (const char* link : {"iiwa_link_4", "iiwa_link_5", "iiwa_link_6"}) {
     settings.spheres.push_back({model_.frameIndex(link), Eigen::Vector3d::Zero(), radius_m});
   }
   LineProjector projector(model_.sharedChain(), settings);
   LineProjectionSettings no_wall = limitsOf(model_);
   LineProjector free_projector(model_.sharedChain(), no_wall);
   std::mt19937 rng(29);
-  int feasible = 0, feasible_without_wall = 0, active = 0;
-  for (int k = 0; k < 400; ++k) {
-    Eigen::VectorXd q0;
-    LineTarget target;
-    randomCase(rng, q0, target, false);
-    target.d_m += 0.3;
-    Eigen::VectorXd q_free = q0;
-    feasible_without_wall += free_projector.project(q_free, target, ProjectionOptions{12, false, false}).feasible;
-    Eigen::VectorXd q = q0;
-    const ProjectionOutcome outcome = projector.project(q, target, ProjectionOptions{12, false, false});
-    if (!outcome.feasible) continue;
-    ++feasible;
-    expectFeasible(q, target, outcome, settings);
+  // The spheres' worst distance past the wall's limit (> 0: some sphere is in front).
+  auto worstSphere = [&](const Eigen::VectorXd& q, const LineTarget& target) {
     const Eigen::Vector3d n(std::cos(target.yaw_rad), std::sin(target.yaw_rad), 0.0);
     double worst = -1.0;
     for (const LineSphere& sphere : settings.spheres) {
       const Eigen::Vector3d c = hwall::model::frameForwardKinematics(model_, data_, q, sphere.frame).translation();
       worst = std::max(worst, n.dot(c) + sphere.radius_m - (target.d_m - *settings.behind_wall_margin_m));
     }
+    return worst;
+  };
+  int feasible = 0, through_the_wall_without_it = 0, active = 0;
+  for (int k = 0; k < 400; ++k) {
+    Eigen::VectorXd q0;
+    LineTarget target;
+    randomCase(rng, q0, target, false);
+    target.d_m += 0.3;
+    Eigen::VectorXd q_free = q0;
+    if (free_projector.project(q_free, target, ProjectionOptions{12, false, false}).feasible) {
+      through_the_wall_without_it += worstSphere(q_free, target) > 1e-6;
+    }
+    Eigen::VectorXd q = q0;
+    const ProjectionOutcome outcome = projector.project(q, target, ProjectionOptions{12, false, false});
+    if (!outcome.feasible) continue;
+    ++feasible;
+    expectFeasible(q, target, outcome, settings);
+    const double worst = worstSphere(q, target);
     EXPECT_LE(worst, kTol);
     active += worst > -1e-6;  // a sphere held at the wall: its row was active
   }
   EXPECT_GT(feasible, 10);
-  EXPECT_LT(feasible, feasible_without_wall);
+  // Without the rule the same starts often end with a sphere in front of the wall: the rule had work.
+  EXPECT_GT(through_the_wall_without_it, 0);
   EXPECT_GT(active, 0);
 }
 
