@@ -19,9 +19,12 @@ equalities face the wrong way), [behind wall] n . c_m + r_m <= d - margin for ev
 line_projection.hpp: the loop over rows and iterations without numpy's temporaries);
 `project_numpy` is the same algorithm on numpy arrays, kept as the reference the C++ one is
 tested against (tests/python/test_line_projection.py) and for `_rows`, which the IPOPT
-problem's check uses. The two agree to rounding: a row both call feasible ends within about
-1e-9 rad of the other's, and a row near a threshold (the give-up rule, a joint limit) can
-fall on either side.
+problem's check uses. The two differ in rounding only (numpy's einsum and cos/sin against
+plain C++ sums and libm): on 4 x 20 000 random rows their verdicts agreed on every row and
+the final configurations to a median of 1e-15 to 1e-10 rad, but the arm is redundant, so an
+ulp can send a row along its self-motion to another point of the same line (99th percentile
+1e-8 to 2e-6 rad, largest 1e-4 rad), and a row near a threshold (the give-up rule, a joint
+limit) can fall on either side.
 """
 
 from __future__ import annotations
