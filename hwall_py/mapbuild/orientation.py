@@ -127,12 +127,15 @@ class OrientationBuilder:
         progress: Callable[[str, float], None] | None = None,
         previous: "OrientationBuilder | None" = None,
         base_turn_sign: float | None = None,
+        node_mask: np.ndarray | None = None,
     ):
         """previous: the builder of a neighbouring yaw sample on the same grid, whose points
         seed this one; base_turn_sign: +1 or -1 if the first joint turns the whole arm about
         the base z axis (through the origin), so that a configuration of yaw g becomes one of
         yaw g' with q_1 + sign (g' - g) (exactly, unless the joint limit is in the way);
-        None: the previous points are used as they are."""
+        None: the previous points are used as they are. node_mask: a bool per (j, k) node
+        (row-major, k fastest); only the lines where it is True are built, the others are
+        left empty as if the ring missed them (the refinement's patches on a fine grid)."""
         self.spec = spec
         self.solver = solver
         self.yaw = float(yaw_rad)
@@ -146,13 +149,16 @@ class OrientationBuilder:
         self.stats = OrientationStats()
         self.previous = previous
         self.base_turn_sign = base_turn_sign
+        self.node_mask = None if node_mask is None else np.asarray(node_mask, dtype=bool).ravel()
+        if self.node_mask is not None and self.node_mask.size != len(self.d_nodes) * len(self.z_nodes):
+            raise ValueError(f"node_mask has {self.node_mask.size} entries for {len(self.d_nodes) * len(self.z_nodes)} nodes")
         self._lines(ring, reach_ball)
 
     # ---- stage 1: lines and ring pieces ------------------------------------------------------
 
     def _lines(self, ring: RingBound | None, reach_ball) -> None:
         nd, nz = len(self.d_nodes), len(self.z_nodes)
-        self.stats.lines = nd * nz
+        self.stats.lines = nd * nz if self.node_mask is None else int(np.count_nonzero(self.node_mask))
         J, K = np.meshgrid(np.arange(nd), np.arange(nz), indexing="ij")
         J, K = J.ravel(), K.ravel()
         D, Z = self.d_nodes[J], self.z_nodes[K]
@@ -160,6 +166,8 @@ class OrientationBuilder:
         keep = []
         up = np.array([0.0, 0.0, 1.0])
         for li in range(J.size):
+            if self.node_mask is not None and not self.node_mask[li]:
+                continue
             if ring is not None:
                 # Wrist centre w = p + R w_panel; with the roll fixed R = [t, up, n], so w
                 # lies on the line (d + w_z, z + w_y) shifted by w_x along t. With the roll

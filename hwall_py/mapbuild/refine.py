@@ -8,9 +8,10 @@ A map built by `hwall map build` is read back, every cell (the square between fo
 one orientation) is scored by how much of its corners' reachable length the runtime lookup
 refuses inside it (`cell_losses`: where the rim, a collision face or a topology change passes
 between the nodes, or an end steps), and the worst cells are cut into r x r sub-cells whose
-(r + 1)^2 - 4 new lines are solved by the builder's own stages, unchanged: the kinematic
-stages (`OrientationBuilder` on the patch's sub-grid) and the collision filter
-(`filter_orientation`), with the map's own settings (`settings_from_map`). The lookup then
+(r + 1)^2 - 4 new lines are solved by the builder's own stages: the kinematic stages
+(`OrientationBuilder` on the orientation's grid cut r ways, built only on the refined cells'
+sub-nodes) and the collision filter (`filter_orientation`), one run per orientation for all
+of its patches, with the map's own settings (`settings_from_map`). The lookup then
 answers in a refined cell from the sub-cell's nodes with the same rule (map_lookup.hpp,
 step 5), so the safety argument is the one of the lookup between nodes at the finer spacing.
 
@@ -202,6 +203,67 @@ def settings_from_map(contents: MapContents, urdf_path: str | None = None, keep_
     )
 
 
+def fine_nodes(grid, subdivisions: int) -> np.ndarray:
+    """The nodes of `grid` with every step cut `subdivisions` ways: node(j) + spacing a / r
+    for j < count - 1 and a < r, then the last node: patch_nodes' values, except that a cell's
+    far edge is the next node itself (node(j + 1), not node(j) + spacing: they can differ in
+    the last bit)."""
+    r = int(subdivisions)
+    m = np.arange((grid.count - 1) * r + 1)
+    j, a = m // r, m % r
+    out = np.array([grid.node(int(jj)) for jj in j]) + grid.spacing_m * a / r
+    out[-1] = grid.node(grid.count - 1)
+    return out
+
+
+def _orientation_seed(seed: int, yaw_rad: float) -> np.random.SeedSequence:
+    # From the seed and the orientation's yaw (micro-degrees): any order, any jobs.
+    return np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0x5EF1, int(round(math.degrees(yaw_rad) * 1e6)) & 0xFFFFFFFF])
+
+
+def solve_orientation_patches(settings, contents: MapContents, i: int, cells: Sequence[int],
+                              subdivisions: int) -> dict[int, list[np.ndarray]]:
+    """The builder's kinematic stages and collision filter on all of orientation i's patches
+    at once: one OrientationBuilder on the orientation's fine grid (spacing h / r), built only
+    on the refined cells' sub-nodes (node_mask), then filter_orientation on its lines. A
+    sub-line shared by two neighbouring patches is solved once, and the patches seed each
+    other across their edges as the lines of a map do. Returns per cell the (r + 1)^2 lines
+    of its sub-nodes, in order a (r + 1) + b (the corners included: the map keeps its own)."""
+    from hwall_py.mapbuild.builder import _worker_context
+    from hwall_py.mapbuild.collision_filter import filter_orientation
+    from hwall_py.mapbuild.orientation import OrientationBuilder
+
+    r = int(subdivisions)
+    spec, solver, ring, ball, _, _, _, collision = _worker_context(settings)
+    yaw = float(contents.yaw_samples_rad[i])
+    d_fine = fine_nodes(contents.d_grid, r)
+    z_fine = fine_nodes(contents.z_grid, r)
+    nzf = z_fine.size
+    mask = np.zeros((d_fine.size, nzf), dtype=bool)
+    ijk = [cell_ijk(contents, int(cell)) for cell in cells]
+    for ci, j, k in ijk:
+        if ci != i:
+            raise RefineError(f"cell {ci, j, k} is not of orientation {i}")
+        mask[j * r : j * r + r + 1, k * r : k * r + r + 1] = True
+    seq = _orientation_seed(settings.seed, yaw)
+    builder = OrientationBuilder(spec, solver, ring, ball, yaw, d_fine, z_fine, settings.params,
+                                 np.random.default_rng(seq), node_mask=mask)
+    intervals = builder.run()
+    if collision is not None:
+        crng = np.random.default_rng([*seq.entropy, 12])
+        intervals, _ = filter_orientation(builder, intervals, collision, crng, settings.collision_step_m,
+                                          settings.collision_random_starts)
+    out: dict[int, list[np.ndarray]] = {}
+    for cell, (_, j, k) in zip(cells, ijk):
+        lines = []
+        for a in range(r + 1):
+            for b in range(r + 1):
+                iv = intervals[(j * r + a) * nzf + (k * r + b)]
+                lines.append(merge_intervals(iv) if np.asarray(iv).shape[0] else np.zeros((0, 2)))
+        out[int(cell)] = lines
+    return out
+
+
 def _patch_seed(seed: int, yaw_rad: float, d0: float, z0: float) -> np.random.SeedSequence:
     # From the seed and the patch's place (micro-degrees, micrometres): any order, any jobs.
     return np.random.SeedSequence([int(seed) & 0xFFFFFFFF, 0x5EF1, int(round(math.degrees(yaw_rad) * 1e6)) & 0xFFFFFFFF,
@@ -209,7 +271,10 @@ def _patch_seed(seed: int, yaw_rad: float, d0: float, z0: float) -> np.random.Se
 
 
 def solve_patch_with_builder(settings, i: int, yaw_rad: float, d_nodes: np.ndarray, z_nodes: np.ndarray) -> list[np.ndarray]:
-    """The builder's kinematic stages and collision filter on one patch's sub-grid."""
+    """The builder's kinematic stages and collision filter on one patch's sub-grid alone (a
+    PatchSolver for refine_contents): the first version's way, which pays a builder run per
+    cell and solves a shared edge once per cell; bench/map_refine.py measures it beside
+    solve_orientation_patches."""
     from hwall_py.mapbuild.builder import _worker_context
     from hwall_py.mapbuild.collision_filter import filter_orientation
     from hwall_py.mapbuild.orientation import OrientationBuilder
@@ -227,57 +292,74 @@ def solve_patch_with_builder(settings, i: int, yaw_rad: float, d_nodes: np.ndarr
 
 
 def _pool_task(payload):
-    settings, cell, i, yaw, d, z = payload
-    return cell, solve_patch_with_builder(settings, i, yaw, d, z)
+    settings, contents, i, cells, r = payload
+    return i, solve_orientation_patches(settings, contents, i, cells, r)
 
 
 def refine_with_builder(contents: MapContents, cells: Sequence[int], subdivisions: int, settings,
                         jobs: int = 1, progress: Callable[[int, int], None] | None = None,
                         budget_s: float | None = None) -> MapContents:
-    """refine_contents with the builder's stages, in `jobs` worker processes, the cells in the
-    order given (the worst first). With budget_s, no patch is started after that many
-    seconds and the cells solved by then are the refinement (any subset is a valid one)."""
+    """refine_contents with the builder's stages: one task per orientation holding all of its
+    cells (solve_orientation_patches), in `jobs` worker processes (fork, the builder's context
+    built once before), the orientations with the most cells first. With budget_s, no
+    orientation is started after that many seconds and those solved by then are the
+    refinement (any subset of cells is a valid one). progress(cells done, cells)."""
     t0 = time.perf_counter()
-    tasks = []
+    by_orientation: dict[int, list[int]] = {}
     for cell in cells:
-        i, d, z = patch_nodes(contents, int(cell), subdivisions)
-        tasks.append((settings, int(cell), i, float(contents.yaw_samples_rad[i]), d, z))
+        by_orientation.setdefault(cell_ijk(contents, int(cell))[0], []).append(int(cell))
+    order = sorted(by_orientation, key=lambda i: (-len(by_orientation[i]), i))
+    tasks = [(settings, contents, i, sorted(by_orientation[i]), int(subdivisions)) for i in order]
+    total = sum(len(c) for c in by_orientation.values())
     solved: dict[int, list[np.ndarray]] = {}
+
     def over_budget() -> bool:
         return budget_s is not None and time.perf_counter() - t0 > budget_s
 
+    def take(lines_by_cell) -> None:
+        solved.update(lines_by_cell)
+        if progress is not None:
+            progress(len(solved), total)
+
+    jobs = max(1, min(int(jobs), len(tasks)))
     if jobs <= 1:
-        for n, task in enumerate(tasks):
+        for task in tasks:
             if over_budget():
                 break
-            cell, lines = _pool_task(task)
-            solved[cell] = lines
-            if progress is not None:
-                progress(n + 1, len(tasks))
+            take(_pool_task(task)[1])
     else:
         import multiprocessing
 
-        from hwall_py.mapbuild.builder import _worker_init
+        from hwall_py.mapbuild.builder import _worker_context, _worker_init
 
-        context = multiprocessing.get_context("spawn")
-        with context.Pool(jobs, initializer=_worker_init, initargs=(settings, None)) as pool:
-            # At most two patches per worker in flight, the worst first; past the budget no new
-            # one starts and those in flight finish (no worker is killed mid-write).
+        # As the builder does (_run_in_pool): the context (the NLP, the collision model) is
+        # built here once and inherited by the forked workers.
+        _worker_context(settings)
+        context = multiprocessing.get_context("fork")
+        pool = context.Pool(jobs, initializer=_worker_init, initargs=(settings, None))
+        try:
+            # One orientation per worker in flight; past the budget no new one starts and those
+            # in flight finish (no worker is killed mid-write).
             pending: list = []
             queue = list(reversed(tasks))
-            done = 0
             while queue or pending:
-                while queue and len(pending) < 2 * jobs and not over_budget():
+                while queue and len(pending) < jobs and not over_budget():
                     pending.append(pool.apply_async(_pool_task, (queue.pop(),)))
                 if over_budget():
                     queue.clear()
                 if not pending:
                     break
-                cell, lines = pending.pop(0).get()
-                solved[cell] = lines
-                done += 1
-                if progress is not None:
-                    progress(done, len(tasks))
+                while not any(p.ready() for p in pending):
+                    time.sleep(0.05)
+                ready = next(p for p in pending if p.ready())
+                pending.remove(ready)
+                take(ready.get()[1])
+            pool.close()
+            pool.join()
+        except BaseException:
+            pool.terminate()
+            pool.join()
+            raise
 
     def from_solved(i, yaw, d, z):
         return solved[_cell_of(contents, i, float(d[0]), float(z[0]))]
@@ -335,7 +417,7 @@ def run_refine(input_path: str, output_path: str, subdivisions: int = DEFAULT_SU
               f"{len(cells) * ((subdivisions + 1) ** 2 - 4)} sub-lines)", file=stream)
 
     def progress(done: int, total: int) -> None:
-        if stream is not None and (done == total or done % 50 == 0):
+        if stream is not None:
             print(f"  {done} / {total} cells ({time.perf_counter() - t0:.0f} s)", file=stream)
 
     refined = refine_with_builder(contents, cells, subdivisions, settings, jobs=max(1, int(jobs)), progress=progress,
@@ -367,9 +449,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--min-lost-mm", type=float, default=DEFAULT_MIN_LOST_M * 1000,
                         help="refine cells where the lookup refuses more than this much of the corners' length (default 4)")
     parser.add_argument("--max-cells", type=int, default=None, help="refine at most this many cells, the worst first")
-    parser.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    parser.add_argument("--jobs", type=int, default=1,
+                        help="worker processes, each refining one orientation at a time (default 1)")
     parser.add_argument("--budget-s", type=float, default=None,
-                        help="start no patch after this many seconds; the cells solved by then (the worst first) are kept")
+                        help="start no orientation after this many seconds; the cells of the orientations solved by then are kept")
     parser.add_argument("--orientations", default=None,
                         help="refine only cells of these yaw sample indices, a comma list (default: all)")
     parser.add_argument("--urdf", default=None, help="the map's URDF (default: description/hwall_rig.urdf)")

@@ -180,8 +180,7 @@ def test_builder_patch_lines_are_reached_by_ik_at_their_ends():
                              z_grid=Grid1D(0.34, 0.05, 2), jobs=1, reproducible=True, collision=None)
     base, _ = build_map(settings)
     assert base.cell_count == 1
-    solve = lambda i, yaw, d, z: refine.solve_patch_with_builder(settings, i, yaw, d, z)  # noqa: E731
-    refined = refine.refine_contents(base, [0], 2, solve)
+    refined = refine.refine_with_builder(base, [0], 2, settings, jobs=1)
     ref = refined.refinement
     assert ref.subdivisions == 2 and len(ref.cells) == 1
     corners = [base.intervals(0, j, k) for j in (0, 1) for k in (0, 1)]
@@ -204,9 +203,6 @@ def test_builder_patch_lines_are_reached_by_ik_at_their_ends():
             pts = node_line_points(0.0, np.full(s.size, d_nodes[a]), s, np.full(s.size, z_nodes[b]))
             reached, _ = oracle.query(0.0, pts)
             assert reached.all(), (a, b, line, s[~reached])
-    # Two worker processes give the same sub-lines (seeds from the patch's place, not the order).
-    pooled = refine.refine_with_builder(base, [0], 2, settings, jobs=2)
-    assert pooled.refinement == refined.refinement
     before = ReachabilityMap.from_contents(base)
     after = ReachabilityMap.from_contents(refined)
     s = np.linspace(-0.8, 0.8, 801)
@@ -248,3 +244,54 @@ def test_check_reports_the_unrefined_lookup_on_the_same_points():
     assert after["map_recall_lookup_unrefined"] == before["map_recall_lookup"]
     assert after["map_precision_unrefined"] == before["map_precision"] == 1.0
     assert after["map_precision"] == 1.0 and after["map_recall_lookup"] > before["map_recall_lookup"] + 0.02
+
+
+def test_builder_refines_each_orientation_in_one_run():
+    """All of an orientation's patches are solved by one builder run on the orientation's
+    grid cut r ways (only the patches' sub-nodes built): two orientations, two neighbouring
+    cells each, kinematic stages only. The sub-nodes are patch_nodes'; the line the two
+    neighbouring patches share is stored alike in both; lines outside the patches are not
+    built; and two worker processes give the same section as one (seeds from the map's seed
+    and the orientation's yaw, not from the order)."""
+    pytest.importorskip("casadi")
+    from hwall_py.description import DEFAULT_URDF_PATH
+    from hwall_py.mapbuild.builder import BuildSettings, _worker_context, build_map
+    from hwall_py.mapbuild.orientation import OrientationBuilder
+
+    settings = BuildSettings(urdf_path=str(DEFAULT_URDF_PATH), yaw_samples_deg=(0.0, 15.0), d_grid=Grid1D(0.46, 0.05, 3),
+                             z_grid=Grid1D(0.34, 0.05, 2), jobs=1, reproducible=True, collision=None)
+    base, _ = build_map(settings)
+    assert base.cell_count == 4
+    r = 2
+    d_fine, z_fine = refine.fine_nodes(base.d_grid, r), refine.fine_nodes(base.z_grid, r)
+    assert d_fine.size == 5 and z_fine.size == 3
+    for cell in range(4):
+        _, d, z = refine.patch_nodes(base, cell, r)
+        _, j, k = refine.cell_ijk(base, cell)
+        # The same lines (a cell's far edge is the next node itself: at most a last-bit difference).
+        assert np.allclose(d, d_fine[j * r : j * r + r + 1], rtol=0, atol=1e-12)
+        assert np.allclose(z, z_fine[k * r : k * r + r + 1], rtol=0, atol=1e-12)
+    one = refine.refine_with_builder(base, [0, 1, 2, 3], r, settings, jobs=1)
+    two = refine.refine_with_builder(base, [0, 1, 2, 3], r, settings, jobs=2)
+    assert two.refinement == one.refinement
+    ref = one.refinement
+    assert list(ref.cells) == [0, 1, 2, 3]
+    for i in (0, 1):
+        # Cells (i, 0, 0) and (i, 1, 0) share the line d = d_fine[2], z = z_fine[1]: sub-node
+        # (r, 1) of the first, (0, 1) of the second.
+        left = ref.line_intervals(2 * i, sub_line_slot(r, 1, r))
+        right = ref.line_intervals(2 * i + 1, sub_line_slot(0, 1, r))
+        assert left.shape[0] >= 1 and np.array_equal(left, right), (i, left, right)
+    # Only masked lines are built.
+    spec, solver, ring, ball, *_ = _worker_context(settings)
+    mask = np.zeros((5, 3), dtype=bool)
+    mask[0:3, 0:3] = True
+    builder = OrientationBuilder(spec, solver, ring, ball, 0.0, d_fine, z_fine, settings.params,
+                                 np.random.default_rng(0), node_mask=mask)
+    lines = builder.run()
+    assert builder.stats.lines == 9
+    assert all(lines[n].shape[0] == 0 for n in range(15) if not mask.ravel()[n])
+    assert any(lines[n].shape[0] > 0 for n in range(15) if mask.ravel()[n])
+    with pytest.raises(ValueError, match="node_mask has 3 entries for 15 nodes"):
+        OrientationBuilder(spec, solver, ring, ball, 0.0, d_fine, z_fine, settings.params, np.random.default_rng(0),
+                           node_mask=np.ones(3, dtype=bool))
