@@ -65,6 +65,7 @@ class CheckSettings:
     s_pad_m: float = 0.10
     lookup_margin_m: float | None = None  # None: the map's lookup_margin_m
     jobs: int = 1
+    orientations: tuple[int, ...] | None = None  # yaw sample indices to check (None: all)
 
     def validate(self) -> None:
         problems = []
@@ -803,6 +804,12 @@ def run_check(contents: MapContents, spec, settings: CheckSettings = CheckSettin
     contents.validate()
     start = time.perf_counter()
     indices = list(range(contents.orientation_count))
+    if settings.orientations is not None:
+        bad = [i for i in settings.orientations if not 0 <= int(i) < contents.orientation_count]
+        if bad or not settings.orientations:
+            raise ValueError(f"orientations {list(settings.orientations)}: each must be a yaw sample index 0 .. "
+                             f"{contents.orientation_count - 1} (at least one)")
+        indices = sorted({int(i) for i in settings.orientations})
     reports: dict[int, OrientationReport] = {}
     jobs = min(int(settings.jobs), len(indices))
     if jobs <= 1:

@@ -47,6 +47,9 @@ def add_check_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--boundary-lines", type=int, default=32,
                         help="node lines per orientation whose interval ends are bisected (default 32)")
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0); same seed, same result")
+    parser.add_argument("--orientations", default=None,
+                        help="check only these yaw sample indices, a comma list (default: all); each orientation "
+                             "draws the same points as in a check of all")
     parser.add_argument("--jobs", type=_positive_int, default=_default_jobs(),
                         help="worker processes (default: the CPUs available)")
     parser.add_argument("--restarts", type=_positive_int, default=48, help="IK starts per point (default 48)")
@@ -74,7 +77,9 @@ def run_check(args: argparse.Namespace) -> int:
                           allow_urdf_mismatch=args.allow_urdf_mismatch, collision_check=not args.no_collision_check,
                           claims_margin_m=args.collision_margin_m)
     settings = CheckSettings(samples=args.samples, boundary_lines=args.boundary_lines, seed=args.seed,
-                             lookup_margin_m=args.margin_m, jobs=args.jobs)
+                             lookup_margin_m=args.margin_m, jobs=args.jobs,
+                             orientations=None if args.orientations is None
+                             else tuple(int(v) for v in args.orientations.split(",")))
 
     def progress(i, report):
         print(f"check: orientation {i} ({report.yaw_rad * 57.29577951308232:.2f} deg) done in {report.seconds:.1f} s",

@@ -263,6 +263,20 @@ def test_check_is_deterministic_and_parallel_safe():
     assert other["map_recall"] != a["map_recall"]
 
 
+def test_check_of_some_orientations_draws_their_points_as_a_full_check_does():
+    """--orientations: the chosen orientations' reports are those of a check of all (each
+    orientation draws its points from the seed and its index), and a bad index is refused."""
+    oracle = BallOracle.of([(CENTER, 0.31)])
+    full = run_check(_ball_map(0.3), oracle, CheckSettings(samples=600, boundary_lines=4, seed=3))
+    some = run_check(_ball_map(0.3), oracle, CheckSettings(samples=600, boundary_lines=4, seed=3, orientations=(2, 0)))
+    assert [round(r.yaw_rad, 12) for r in some.orientations] == [round(float(YAWS[i]), 12) for i in (0, 2)]
+    for mine, theirs in zip(some.orientations, [full.orientations[0], full.orientations[2]]):
+        assert (mine.claimed, mine.claimed_reached, mine.reached, mine.node_reached) == \
+            (theirs.claimed, theirs.claimed_reached, theirs.reached, theirs.node_reached)
+    with pytest.raises(ValueError, match="yaw sample index 0 .. 2"):
+        run_check(_ball_map(0.3), oracle, CheckSettings(samples=10, boundary_lines=0, orientations=(3,)))
+
+
 # ---- check with IK on a small brute-force map ---------------------------------------------------
 
 
