@@ -269,6 +269,24 @@ Queries randomQueries(const ReachabilityLookup& lookup, std::size_t count, doubl
   return q;
 }
 
+// "# ... cells by piece count: 0: n0, 1: n1, ...": how the cell table's pieces spread, and the
+// size of the table a lookup reads (10 doubles per piece; each query reads a window of the
+// padded-slots count from its cell's first piece).
+void printPieceCounts(const char* label, const ReachabilityLookup& lookup) {
+  const auto& begin = lookup.cellBegin();
+  std::vector<std::size_t> histogram;
+  for (std::size_t c = 0; c + 1 < begin.size(); ++c) {
+    const std::size_t n = begin[c + 1] - begin[c];
+    if (histogram.size() <= n) histogram.resize(n + 1, 0);
+    ++histogram[n];
+  }
+  std::printf("# %s: %zu table cells, %zu pieces (%.2f MB), window %d pieces; cells by piece count:", label,
+              begin.size() - 1, lookup.cellPieces().size(),
+              static_cast<double>(lookup.cellPieces().size()) * 10 * sizeof(double) / 1e6, lookup.paddedSlots());
+  for (std::size_t n = 0; n < histogram.size(); ++n) std::printf(" %zu: %zu", n, histogram[n]);
+  std::printf("\n");
+}
+
 // Mean ns of one single lookup over all queries (minimum over repeats). The harness adds no
 // branch of its own on the answer (that would be mispredicted like one in the lookup): it
 // counts and sums the finite coordinates.
@@ -363,6 +381,7 @@ int main(int argc, char** argv) {
               count, reachable_count, four_corner_count, repeats, lookup.cellBegin().size() - 1,
               lookup.cellPieces().size(), lookup.paddedSlots(), four_corner.cellPieces().size(),
               four_corner.paddedSlots());
+  printPieceCounts("two-ball map", lookup);
   std::printf("lookup_single_ns: %.2f\n", single_ns);
   std::printf("lookup_single_four_corner_ns: %.2f\n", four_corner_ns);
   std::printf("lookup_single_naive_ns: %.2f\n", naive_ns);
@@ -387,6 +406,7 @@ int main(int argc, char** argv) {
     }
     std::printf("# refined two-ball map: %zu of %zu cells refined 5 x 5, %zu reachable (unrefined %zu)\n",
                 refined_map.refinement.cells.size(), refined_map.cell_count(), refined_count, reachable_count);
+    printPieceCounts("refined two-ball map", refined);
     std::printf("lookup_single_refined_ns: %.2f\n", singleNs(refined, q, margin_m, repeats));
   }
 
@@ -430,6 +450,8 @@ int main(int argc, char** argv) {
     const Queries rq = randomQueries(base_lookup, count, -0.9, 0.9, 44);
     std::printf("# refined map %s: %zu refined cells of %zu\n", argv[1], refined_real.refinement.cells.size(),
                 refined_real.cell_count());
+    printPieceCounts("refined map", refined_lookup);
+    printPieceCounts("its base", base_lookup);
     std::printf("lookup_single_refined_map_ns: %.2f\n", singleNs(refined_lookup, rq, refined_real.lookup_margin_m, repeats));
     std::printf("lookup_single_refined_map_base_ns: %.2f\n", singleNs(base_lookup, rq, base_real.lookup_margin_m, repeats));
   }

@@ -764,6 +764,32 @@ TEST(ReachabilityLookup, ManyPiecesPerCellTakeTheCsrPathWithTheSameAnswers) {
   EXPECT_EQ(ReachabilityLookup(twoBallMap(), LookupRule::kFourCorner).paddedSlots(), 2);
 }
 
+// Every query reads a window of paddedSlots() pieces from its cell's first: a cell with
+// fewer pieces must not claim what the next cell's pieces (read into its window) claim.
+TEST(ReachabilityLookup, AWindowReachingIntoTheNextCellClaimsOnlyItsOwnCellsPieces) {
+  const auto nodes = [](std::size_t, std::int32_t j, std::int32_t) {
+    if (j == 0) return std::vector<Interval>{{0.0, 0.1}};
+    if (j == 1) return std::vector<Interval>{{0.0, 0.1}, {0.5, 0.6}, {0.8, 0.9}};
+    return std::vector<Interval>{{0.5, 0.6}, {0.8, 0.9}};
+  };
+  // Cells (0, 0, 0) and (0, 1, 0): one piece [0, 0.1], then two pieces [0.5, 0.6], [0.8, 0.9].
+  const MapData map = buildMap({0.0}, grid(0.0, 0.1, 3), grid(0.0, 0.1, 2), nodes);
+  for (const LookupRule rule : {LookupRule::kFourCorner, LookupRule::kInterpolated}) {
+    const ReachabilityLookup lookup(map, rule);
+    ASSERT_EQ(lookup.paddedSlots(), 2);
+    ASSERT_EQ(lookup.cellBegin()[1] - lookup.cellBegin()[0], 1u);
+    // In the first cell (d < 0.1): only [0, 0.1]; in the second: the two pieces.
+    EXPECT_TRUE(lookup.lookup(0.0, Eigen::Vector3d(0.05, 0.05, 0.05)).reachable);
+    EXPECT_FALSE(lookup.lookup(0.0, Eigen::Vector3d(0.05, 0.55, 0.05)).reachable);
+    EXPECT_FALSE(lookup.lookup(0.0, Eigen::Vector3d(0.05, 0.85, 0.05)).reachable);
+    EXPECT_TRUE(lookup.lookup(0.0, Eigen::Vector3d(0.15, 0.55, 0.05)).reachable);
+    EXPECT_TRUE(lookup.lookup(0.0, Eigen::Vector3d(0.15, 0.85, 0.05)).reachable);
+    EXPECT_FALSE(lookup.lookup(0.0, Eigen::Vector3d(0.15, 0.05, 0.05)).reachable);
+    // The last cell's window reaches past the table's last piece: nothing beyond is claimed.
+    EXPECT_FALSE(lookup.lookup(0.0, Eigen::Vector3d(0.15, 0.7, 0.05)).reachable);
+  }
+}
+
 TEST(ReachabilityLookup, UnreachableDistanceIsTheGapToTheNearestShrunkPiece) {
   const ReachabilityLookup lookup(twoBallMap());
   std::mt19937_64 rng(23);

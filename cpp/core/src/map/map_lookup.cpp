@@ -49,7 +49,8 @@ LookupResult invalidResult() noexcept {
   return result;
 }
 
-// A piece that claims nothing under any margin (the padding of short cells).
+// A piece that claims nothing under any margin (the table's end, where a query's window
+// reaches past the last piece).
 CellPiece emptyPiece() noexcept {
   CellPiece piece;
   piece.lo_const_m = kInf;
@@ -174,7 +175,8 @@ ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
   refined_slot_.assign(cell_count, -1);
   base_cell_count_ = cell_count;
   const MapRefinement& refinement = map_.refinement;
-  refine_r_ = refinement.subdivisions;
+  // 0 without refined cells: the lookup then skips the refinement step altogether.
+  refine_r_ = refinement.cells.empty() || dg.count < 2 || zg.count < 2 ? 0 : refinement.subdivisions;
   if (!refinement.cells.empty() && dg.count >= 2 && zg.count >= 2) {
     const std::int32_t r = refinement.subdivisions;
     const std::size_t per_cell = refinement.linesPerCell();
@@ -221,7 +223,7 @@ ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
   }
   const std::size_t table_cells = cell_begin_.size() - 1;
   cell_intervals_m_.reserve(2 * cell_pieces_.size());
-  cell_pieces_flat_m_.reserve(kSlotDoubles * cell_pieces_.size());
+  cell_pieces_flat_m_.reserve(kSlotDoubles * (cell_pieces_.size() + kMaxPaddedSlots));
   for (const CellPiece& piece : cell_pieces_) {
     cell_intervals_m_.push_back(piece.lo_const_m);
     cell_intervals_m_.push_back(piece.hi_const_m);
@@ -235,17 +237,11 @@ ReachabilityLookup::ReachabilityLookup(MapData map, LookupRule rule)
   padded_slots_ = most_pieces <= static_cast<std::uint32_t>(kMaxPaddedSlots)
                       ? std::max<std::int32_t>(static_cast<std::int32_t>(most_pieces), 1)
                       : 0;
-  cell_slots_m_.clear();
-  if (padded_slots_ > 0) {
-    const std::size_t slots = static_cast<std::size_t>(padded_slots_);
-    cell_slots_m_.reserve(kSlotDoubles * slots * table_cells);
-    for (std::size_t c = 0; c < table_cells; ++c) {
-      const std::uint32_t begin = cell_begin_[c];
-      const std::uint32_t count = cell_begin_[c + 1] - begin;
-      for (std::size_t m = 0; m < slots; ++m) {
-        appendSlot(m < count ? cell_pieces_[begin + m] : emptyPiece(), cell_slots_m_);
-      }
-    }
+  // The window a query reads starts at its cell's first piece (for a cell without pieces,
+  // the next cell's first, or the end) and is padded_slots_ pieces long, so it may reach past
+  // the last piece: that many pieces that claim nothing follow.
+  for (std::int32_t m = 0; m < padded_slots_; ++m) {
+    appendSlot(emptyPiece(), cell_pieces_flat_m_);
   }
 }
 
@@ -410,21 +406,28 @@ HWALL_LOOKUP_INLINE LookupResult ReachabilityLookup::lookupImpl(double wall_yaw_
   // Cell coordinates in [0, 1] (clamped against rounding at the cell's far edge).
   double u = std::min(std::max(d_cells - static_cast<double>(j), 0.0), 1.0);
   double v = std::min(std::max(z_cells - static_cast<double>(k), 0.0), 1.0);
-  const std::int32_t refined = refined_slot_[cell];
-  if (refined >= 0) {
-    // A refined cell: the sub-cell (a, b) of its r x r patch, with its own coordinates.
-    const std::int32_t r = refine_r_;
-    const double ur = u * r;
-    const double vr = v * r;
+  if (refine_r_ > 0) {
+    // A map with refined cells (the same branch for every query of the map). In a refined
+    // cell, the sub-cell (a, b) of its r x r patch with its own coordinates. Which cells are
+    // refined is as random as the queries, so both cases run the same arithmetic and the
+    // answer is a select, not a branch: an unrefined cell takes r = 1, where a = b = 0 and
+    // u * 1 - 0, v * 1 - 0 are u, v exactly (the cell and its coordinates unchanged).
+    const std::int32_t refined = refined_slot_[cell];
+    const bool is_refined = refined >= 0;
+    const std::int32_t r = is_refined ? refine_r_ : 1;
+    const double ur = u * static_cast<double>(r);
+    const double vr = v * static_cast<double>(r);
     std::int32_t a = static_cast<std::int32_t>(ur);
     std::int32_t b = static_cast<std::int32_t>(vr);
     a = a < r ? a : r - 1;
     b = b < r ? b : r - 1;
     u = std::min(std::max(ur - static_cast<double>(a), 0.0), 1.0);
     v = std::min(std::max(vr - static_cast<double>(b), 0.0), 1.0);
-    cell = base_cell_count_ + (static_cast<std::size_t>(refined) * static_cast<std::size_t>(r) +
-                               static_cast<std::size_t>(a)) * static_cast<std::size_t>(r) +
-           static_cast<std::size_t>(b);
+    const std::size_t sub_cell =
+        base_cell_count_ + (static_cast<std::size_t>(is_refined ? refined : 0) * static_cast<std::size_t>(r) +
+                            static_cast<std::size_t>(a)) * static_cast<std::size_t>(r) +
+        static_cast<std::size_t>(b);
+    cell = is_refined ? sub_cell : cell;
   }
 
   // For one piece [lo, hi] at (u, v), shrunk by the margin, min(s - lo, hi - s) is the
@@ -432,16 +435,17 @@ HWALL_LOOKUP_INLINE LookupResult ReachabilityLookup::lookupImpl(double wall_yaw_
   // nearer end outside. Over disjoint pieces the answer is the largest of these; a piece
   // the margin erased (lo > hi) counts as -inf. Written with min/max and a select, so it
   // compiles without branches.
-  const double* pieces;
-  std::size_t piece_count;
-  if (padded_slots_ > 0) {
-    piece_count = static_cast<std::size_t>(padded_slots_);
-    pieces = cell_slots_m_.data() + kSlotDoubles * piece_count * cell;
-  } else {
-    const std::uint32_t begin = cell_begin_[cell];
-    piece_count = cell_begin_[cell + 1] - begin;
-    pieces = cell_pieces_flat_m_.data() + kSlotDoubles * static_cast<std::size_t>(begin);
-  }
+  // The cell's pieces are contiguous (cell_pieces_flat_m_ from cell_begin_[cell]); with
+  // padded_slots_ > 0 every query reads a window of that many pieces, its cell's first and
+  // then whatever follows (the next cells' pieces, or the trailing empty ones), and a piece
+  // beyond its cell's count is masked to -inf: a loop of the same length for every cell, no
+  // data-dependent branch, and a table no larger than the pieces themselves (padding every
+  // cell to the largest count made the refined maps' tables several times larger, and a
+  // query's cache misses with them).
+  const std::uint32_t begin = cell_begin_[cell];
+  const std::size_t own_count = cell_begin_[cell + 1] - begin;
+  const double* pieces = cell_pieces_flat_m_.data() + kSlotDoubles * static_cast<std::size_t>(begin);
+  const std::size_t piece_count = padded_slots_ > 0 ? static_cast<std::size_t>(padded_slots_) : own_count;
   const double uv = u * v;
   double signed_distance_m = -kInf;
   for (std::size_t m = 0; m < piece_count; ++m) {
@@ -451,7 +455,7 @@ HWALL_LOOKUP_INLINE LookupResult ReachabilityLookup::lookupImpl(double wall_yaw_
     const double lo = std::max(p[0], lo_interp) + margin_m;
     const double hi = std::min(p[5], hi_interp) - margin_m;
     const double piece_distance_m = std::min(s_m - lo, hi - s_m);
-    signed_distance_m = std::max(signed_distance_m, lo <= hi ? piece_distance_m : -kInf);
+    signed_distance_m = std::max(signed_distance_m, (m < own_count && lo <= hi) ? piece_distance_m : -kInf);
   }
   result.reachable = signed_distance_m >= 0.0;
   result.status = result.reachable ? LookupStatus::kReachable : LookupStatus::kUnreachable;

@@ -235,9 +235,9 @@ class ReachabilityLookup {
                                   static_cast<std::size_t>(refine_r_) +
            static_cast<std::size_t>(b);
   }
-  // Pieces per cell in the padded hot-path table (every cell padded to the map's largest
-  // piece count, at most kMaxPaddedSlots); 0 when some cell has more and the lookups read
-  // the CSR arrays above instead.
+  // Pieces a lookup reads per query (the map's largest piece count per cell, at most
+  // kMaxPaddedSlots: a fixed-length window over the cell's pieces, those beyond the cell
+  // masked); 0 when some cell has more, and the lookups loop over each cell's own count.
   std::int32_t paddedSlots() const noexcept { return padded_slots_; }
   static constexpr std::int32_t kMaxPaddedSlots = 4;
 
@@ -264,14 +264,14 @@ class ReachabilityLookup {
   std::vector<std::uint32_t> cell_begin_;  // size cell count + 1
   std::vector<double> cell_intervals_m_;   // pairs [lo_const, hi_const]
   std::vector<CellPiece> cell_pieces_;
-  std::vector<double> cell_pieces_flat_m_;  // the same, kSlotDoubles each (the CSR path)
   // The same pieces, kSlotDoubles doubles each (lo_const, lo_bilinear[4], hi_const,
-  // hi_bilinear[4]), padded_slots_ per cell (unused slots claim nothing), so that a query
-  // reads one contiguous block and runs a loop of the same length for every cell: no
-  // data-dependent branch for the branch predictor to miss.
+  // hi_bilinear[4]), cell after cell, then padded_slots_ pieces that claim nothing. A
+  // query reads padded_slots_ of them from its cell's first and masks those beyond its cell:
+  // a loop of the same length for every cell, no data-dependent branch for the branch
+  // predictor to miss, and no padding per cell.
+  std::vector<double> cell_pieces_flat_m_;
   static constexpr std::size_t kSlotDoubles = 10;
   std::int32_t padded_slots_ = 0;
-  std::vector<double> cell_slots_m_;
   // Refinement (format version 2): per base cell, its index among the map's refined cells
   // (-1: not refined); refined cell c's sub-cell (a, b) is table cell
   // base_cell_count_ + (c r + a) r + b.
