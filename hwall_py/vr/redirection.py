@@ -116,6 +116,10 @@ class Redirector:
         order = np.argsort(np.hypot(a[keep], b[keep]), kind="stable")
         self._shift_grid = np.stack([a[keep][order], b[keep][order]], axis=1)  # (K, 2) along t, n; nearest first
         self._held: dict[str, int] = {}  # the face being redirected -> its sample (the hysteresis)
+        samples = np.sort(np.asarray(reachability.yaw_samples_rad, dtype=np.float64))
+        # Half the widest sample gap: the farthest a yaw lies from its nearest sample, and the
+        # controller's bound between a target's yaw and its sample (redirectionBound_rad).
+        self.half_gap_rad = 0.5 * float(np.max(np.diff(samples))) if len(samples) > 1 else 0.0
         self._injected_for_face_rad = 0.0  # the avatar turns injected since that face came up
 
     def snap(self, yaw_base_rad: float, object_id: str | None = None) -> tuple[int, float, float]:
@@ -124,20 +128,31 @@ class Redirector:
         stays within the middle between the two samples plus `sample_hysteresis_rad`. The face's
         yaw judged so is the one it would have without the turns injected for it (the injected
         turns move it toward the held sample: judged on the yaw with them, a hold would lock in
-        and fight the user's own drift toward the other sample)."""
+        and fight the user's own drift toward the other sample).
+        The sample is always one the face can be shown with as it stands (yaw_base_rad): at most
+        half the widest sample gap from it (the held sample: plus the hysteresis), else the
+        nearest to it. The yaw without the injected turns can be far from the one the user sees
+        (a turn injected toward one sample, then the natural yaw drifted past the middle): its
+        sample, up to 15 deg from the face as shown, rendered the wall that far off and put a
+        door's hinge off the board's plane (the controller refused the walk's door, session 10)."""
         if object_id is not None and object_id not in self._held:
             self._injected_for_face_rad = 0.0
         natural = wrap_angle(yaw_base_rad + self._injected_for_face_rad) if object_id is not None else yaw_base_rad
+        samples = np.asarray(self.map.yaw_samples_rad, dtype=np.float64)
         snap = self.map.snap(natural)
         index, sample = int(snap.sample_index), float(snap.sample_yaw_rad)
         held = self._held.get(object_id) if object_id is not None else None
         if held is not None and held != index:
-            held_yaw = float(np.asarray(self.map.yaw_samples_rad, dtype=np.float64)[held])
+            held_yaw = float(samples[held])
             # Past the middle by x, the held sample is 2 x farther than the nearest (a neighbour;
             # one farther off is a whole gap farther and is dropped).
             excess = abs(wrap_angle(held_yaw - natural)) - abs(wrap_angle(sample - natural))
             if excess <= 2.0 * self.config.sample_hysteresis_rad:
                 index, sample = held, held_yaw
+        bound = self.half_gap_rad + (self.config.sample_hysteresis_rad if index == held else 0.0)
+        if abs(wrap_angle(sample - yaw_base_rad)) > bound + 1e-12:
+            shown = self.map.snap(yaw_base_rad)
+            index, sample = int(shown.sample_index), float(shown.sample_yaw_rad)
         if object_id is not None:
             self._held = {object_id: index}  # one face at a time: another face starts afresh
         return index, sample, wrap_angle(sample - yaw_base_rad)

@@ -101,8 +101,7 @@ class VrSide:
         # the board followed a goal that never stood still and was never at rest before the hand
         # (board_arrived). Our choice: well under the board's size and the hand's own scatter.
         self.target_deadband_m = float(target_deadband_m)
-        samples = np.sort(np.asarray(reachability.yaw_samples_rad, dtype=np.float64))
-        self._half_gap_rad = 0.5 * float(np.max(np.diff(samples))) if len(samples) > 1 else math.pi
+        self._half_gap_rad = self.redirector.half_gap_rad if len(reachability.yaw_samples_rad) > 1 else math.pi
         self.command = StickCommand(0.0, 0.0, 0.0)
         self.injected_rad_total = 0.0  # the avatar's injected turn, summed over the steps (signed)
         self._last_t_s: float | None = None

@@ -250,3 +250,53 @@ def test_a_target_that_moved_less_than_the_deadband_is_not_sent_again(ball_map):
     moved = _walk(vr, 0.3, gaze_World=(-1.0, 0.15, -0.3), t0=0.8).target  # ~5 cm aside
     assert moved.target_id == first.target_id
     assert float(np.linalg.norm(moved.contact_point_m - first.contact_point_m)) > 0.04
+
+
+def test_a_door_target_is_one_the_controller_accepts_in_a_walk_whose_sample_was_chosen_off_the_shown_yaw():
+    """The walk's door target (session 10: "door parameters invalid", the door never swung): the
+    redirection chose the door's sample on the yaw without its injected turns, 7 deg of them toward
+    one sample, then the natural yaw drifted past the middle to the next: the sample stood 15 deg
+    from the door as shown, the published yaw was clamped to the middle (validateTarget passed it),
+    and the hinge on the shown leaf lay 15.2 deg off the board's plane, where the controller's door
+    is refused. One walk of the benchmark's population (seed 14, doors only, the 25th), written out:
+    every door target it sends must pass the controller's own rules (hwall::control::validateTarget
+    through _core, which judges the door's geometry at the sample) and its sample stay within half
+    the sample gap plus the hysteresis of the door as shown."""
+    import yaml
+
+    from hwall_py.bridge.controller_rules import controller_validator
+    from hwall_py.vr.walk_sim import Episode
+
+    path = os.path.join(ROOT, "maps", "iiwa7_board_roll_fixed.hwmap")
+    with open(os.path.join(ROOT, "launch_ros1", "config", "controller.yaml")) as f:
+        validator = controller_validator(yaml.safe_load(f), path)
+    reach_map = ReachabilityMap.load(path)
+    scene = load_scene(shipped_scene_path("gym"))
+    vr = VrSide(scene, reach_map)
+    samples = np.asarray(reach_map.yaw_samples_rad)
+    bound_deg = math.degrees(vr.redirector.half_gap_rad + vr.redirector.config.sample_hysteresis_rad)
+    ep = Episode("door_north", IntentKind.DOOR, np.array([0.0, 6.196621560645021, 1.2862612355873961]),
+                 np.array([1.0, 0.0]), Pose2(3.389371359524171, 5.300212177330536, -2.913384802262714),
+                 0.359367748848544, True, 0.3665831739746478, 0.6052426043848244, None)
+    doors, problems = [], []
+    step = vr.step
+
+    def checked(user):
+        s = step(user)
+        t = s.target
+        if t.kind == IntentKind.DOOR:
+            c, h = t.contact_point_m, t.hinge_point_m
+            verdict = validator.validate(int(t.kind), t.wall_yaw_rad, t.sample_index, *c, *h, t.door_width_m,
+                                         t.door_stiffness_n_per_m, t.door_damping_n_s_per_m)
+            r = (c - h)[:2]
+            n = np.array([math.cos(samples[t.sample_index]), math.sin(samples[t.sample_index])])
+            off_deg = math.degrees(math.asin(min(1.0, abs(float(r @ n)) / float(np.hypot(*r)))))
+            doors.append(off_deg)
+            if verdict[0] != 0 or off_deg > bound_deg + 1e-6:
+                problems.append((round(user.t_s, 2), round(off_deg, 2), verdict[2]))
+        return s
+
+    vr.step = checked
+    out = run_episode(vr, ep, np.random.default_rng(471576291))
+    assert out.served and doors
+    assert not problems, problems[:3]
