@@ -154,6 +154,45 @@ TEST(TargetValidation, DoorParametersOutsideTheirRangesAreRejected) {
   EXPECT_NE(message(v).find("door_width_m"), std::string::npos) << message(v);
 }
 
+// The door's geometry is part of the target's contract: the walk's door target (session 10)
+// passed validateTarget, its wall yaw clamped within the bound of its sample, while its hinge,
+// on the leaf the user sees, stood 15.2 deg off the plane of that sample; the controller then
+// refused it where it built the door, "door parameters invalid", and a VR side checking its
+// targets with validateTarget (the Unity bridge's TargetValidator) could not know.
+HapticTarget doorWithHingeOffPlane(double off_deg, double wall_yaw_deg) {
+  HapticTarget t = door();  // the sample at yaw 0 (the shipped map has one)
+  const double a = off_deg * kDeg, r = 0.35;
+  t.p_BaseHinge_m = t.p_BaseContact_m + Eigen::Vector3d(r * std::sin(a), -r * std::cos(a), 0.0);
+  t.wall_yaw_rad = wall_yaw_deg * kDeg;
+  return t;
+}
+
+TEST(TargetValidation, ADoorWhoseHingeIsOffTheSamplesPlaneIsRejectedNamingTheAngle) {
+  const ControllerConfig c;
+  ASSERT_EQ(rigMap()->snap(0.0).sample_yaw_rad, 0.0);
+  // Within the bound: the board's plane turned 14 deg from the leaf is still a door.
+  auto v = validateTarget(c, *rigMap(), doorWithHingeOffPlane(14.0, 7.0));
+  EXPECT_EQ(v.fault, Fault::kNone) << message(v);
+  v = validateTarget(c, *rigMap(), doorWithHingeOffPlane(15.2, 7.5));
+  EXPECT_EQ(v.fault, Fault::kTargetBadDoor);
+  EXPECT_NE(message(v).find("p_BaseHinge_m is 15.2 deg off the board's plane at sample"), std::string::npos)
+      << message(v);
+}
+
+TEST(TargetValidation, ADoorContactOffTheLeafIsRejected) {
+  const ControllerConfig c;
+  HapticTarget t = door();
+  t.door_width_m = 0.30;  // the contact is 0.35 m from the hinge
+  auto v = validateTarget(c, *rigMap(), t);
+  EXPECT_EQ(v.fault, Fault::kTargetBadDoor);
+  EXPECT_NE(message(v).find("0.350 m from the hinge axis, beyond door_width_m 0.300"), std::string::npos) << message(v);
+  t = door();
+  t.p_BaseHinge_m = t.p_BaseContact_m + Eigen::Vector3d(0.0, -0.03, 0.0);
+  v = validateTarget(c, *rigMap(), t);
+  EXPECT_EQ(v.fault, Fault::kTargetBadDoor);
+  EXPECT_NE(message(v).find("nearer than 0.05 m"), std::string::npos) << message(v);
+}
+
 TEST(TargetValidation, AContactPointOutsideTheMapIsRejected) {
   const ControllerConfig c;
   HapticTarget t = wall();
@@ -191,6 +230,7 @@ TEST_P(HostileTarget, IsRejectedAndTheBoardHolds) {
             expected = Fault::kTargetSampleMismatch; break;
     case 2: t.door_width_m = kNaN; expected = Fault::kTargetNotFinite; break;
     case 3: t = door(); t.door_stiffness_N_per_m = 1e12; expected = Fault::kTargetBadDoor; break;
+    case 4: t = doorWithHingeOffPlane(15.2, 7.5); expected = Fault::kTargetBadDoor; break;
   }
   hwall::sim::ClosedLoop loop(hwall::testing::codeRigLoopConfig());
   for (int i = 0; i < 50; ++i) loop.tick();
@@ -210,10 +250,10 @@ TEST_P(HostileTarget, IsRejectedAndTheBoardHolds) {
 }
 
 std::string hostileName(const ::testing::TestParamInfo<int>& p) {
-  static const char* const kNames[] = {"YawPi", "SampleIndexContradictsYaw", "NanDoorFieldOnAWall", "DoorStiffness1e12"};
+  static const char* const kNames[] = {"YawPi", "SampleIndexContradictsYaw", "NanDoorFieldOnAWall", "DoorStiffness1e12", "DoorHingeOffTheSamplesPlane"};
   return kNames[p.param];
 }
 
-INSTANTIATE_TEST_SUITE_P(Issue11, HostileTarget, ::testing::Range(0, 4), hostileName);
+INSTANTIATE_TEST_SUITE_P(Issue11, HostileTarget, ::testing::Range(0, 5), hostileName);
 
 }  // namespace

@@ -12,15 +12,15 @@ namespace hwall::control {
 
 namespace {
 
-// Closer than this to the hinge, a push of a few newtons turns the door by tens of degrees
-// per millimetre: not a door one can render with a board.
-constexpr double kMinRadius_m = 0.05;
-// The leaf contains the hinge axis, so the hinge lies in the closed board's plane, up to the
-// redirection: the board shows the wall at the map's nearest yaw sample (at most half the
-// 15 deg sample spacing away), turning the plane but not the VR side's hinge. Off the plane by
-// an angle a (seen from the contact), the contact starts off along -n turned by a and a push
-// along n does cos(a) of the work: 3.4 % less at 15 deg. A hinge farther off is a mistake.
-constexpr double kMaxHingeOffPlane_rad = geometry::degToRad(15.0);
+// Closer than kDoorMinRadius_m to the hinge, a push of a few newtons turns the door by tens
+// of degrees per millimetre: not a door one can render with a board.
+// kDoorMaxHingeOffPlane_deg: the leaf contains the hinge axis, so the hinge lies in the closed
+// board's plane, up to the redirection: the board shows the wall at the map's sample (the VR
+// side keeps it within half the 15 deg sample spacing of the wall, plus its hysteresis), turning
+// the plane but not the VR side's hinge. Off the plane by an angle a (seen from the contact),
+// the contact starts off along -n turned by a and a push along n does cos(a) of the work: 3.4 %
+// less at 15 deg. A hinge farther off is a mistake.
+constexpr double kMaxHingeOffPlane_rad = geometry::degToRad(kDoorMaxHingeOffPlane_deg);
 
 // Horizontal offset hinge axis -> contact (the axis is vertical, so heights do not matter).
 Eigen::Vector3d hingeToContact(const DoorParams& params) {
@@ -34,6 +34,31 @@ Eigen::Vector3d closedNormal(const DoorParams& params) {
 }
 
 }  // namespace
+
+DoorGeometryCheck checkDoorGeometry(const Eigen::Vector3d& p_BaseHinge_m, const Eigen::Vector3d& p_BaseContact_m,
+                                    double closed_yaw_rad, double width_m) noexcept {
+  DoorGeometryCheck c;
+  if (!p_BaseHinge_m.allFinite() || !p_BaseContact_m.allFinite() || !std::isfinite(closed_yaw_rad) ||
+      !std::isfinite(width_m)) {
+    c.problem = DoorGeometryProblem::kNotFinite;
+    return c;
+  }
+  Eigen::Vector3d r_m = p_BaseContact_m - p_BaseHinge_m;
+  r_m.z() = 0.0;
+  c.radius_m = r_m.norm();
+  if (c.radius_m > 0.0) {
+    const Eigen::Vector3d n(std::cos(closed_yaw_rad), std::sin(closed_yaw_rad), 0.0);
+    c.hinge_off_plane_rad = std::asin(std::min(1.0, std::fabs(r_m.dot(n)) / c.radius_m));
+  }
+  if (width_m > 0.0 && c.radius_m > width_m) {
+    c.problem = DoorGeometryProblem::kBeyondWidth;
+  } else if (c.radius_m < kDoorMinRadius_m) {
+    c.problem = DoorGeometryProblem::kTooNearTheHinge;
+  } else if (c.hinge_off_plane_rad > kMaxHingeOffPlane_rad) {
+    c.problem = DoorGeometryProblem::kHingeOffPlane;
+  }
+  return c;
+}
 
 std::string validateDoorParams(const DoorParams& params) {
   std::ostringstream problems;
@@ -90,28 +115,25 @@ std::string validateDoorParams(const DoorParams& params) {
             " must be in (0, pi/2]: the door opens at most a quarter turn");
   }
   if (points_finite && std::isfinite(params.closed_yaw_rad)) {
-    const Eigen::Vector3d r_m = hingeToContact(params);
-    const double radius_m = r_m.norm();
-    if (width_ok && radius_m > params.width_m) {
-      problem("DoorParams.p_BaseContact_m is " + std::to_string(radius_m) +
+    // The same geometry as checkDoorGeometry, every problem listed (it reports the first).
+    const DoorGeometryCheck g = checkDoorGeometry(params.p_BaseHinge_m, params.p_BaseContact_m,
+                                                  params.closed_yaw_rad, width_ok ? params.width_m : 0.0);
+    if (width_ok && g.radius_m > params.width_m) {
+      problem("DoorParams.p_BaseContact_m is " + std::to_string(g.radius_m) +
               " m from the hinge axis, beyond width_m = " + std::to_string(params.width_m) +
               ": put the contact on the leaf or widen the door");
     }
-    if (radius_m < kMinRadius_m) {
-      problem("DoorParams.p_BaseContact_m is " + std::to_string(radius_m) +
-              " m from the hinge axis, closer than " + std::to_string(kMinRadius_m) +
+    if (g.radius_m < kDoorMinRadius_m) {
+      problem("DoorParams.p_BaseContact_m is " + std::to_string(g.radius_m) +
+              " m from the hinge axis, closer than " + std::to_string(kDoorMinRadius_m) +
               " m: move the contact away from the hinge");
     }
-    if (radius_m > 0.0) {
-      const double off_plane_rad =
-          std::asin(std::min(1.0, std::fabs(r_m.dot(closedNormal(params))) / radius_m));
-      if (off_plane_rad > kMaxHingeOffPlane_rad) {
-        problem("DoorParams.p_BaseHinge_m is " + std::to_string(geometry::radToDeg(off_plane_rad)) +
-                " deg off the closed door's plane (the plane through p_BaseContact_m normal to "
-                "closed_yaw_rad; at most " +
-                std::to_string(geometry::radToDeg(kMaxHingeOffPlane_rad)) +
-                " deg): put the hinge axis on the leaf");
-      }
+    if (g.hinge_off_plane_rad > kMaxHingeOffPlane_rad) {
+      problem("DoorParams.p_BaseHinge_m is " + std::to_string(geometry::radToDeg(g.hinge_off_plane_rad)) +
+              " deg off the closed door's plane (the plane through p_BaseContact_m normal to "
+              "closed_yaw_rad; at most " +
+              std::to_string(kDoorMaxHingeOffPlane_deg) +
+              " deg): put the hinge axis on the leaf");
     }
   }
   std::string text = problems.str();

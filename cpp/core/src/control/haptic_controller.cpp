@@ -157,8 +157,8 @@ struct HapticController::Impl {
       if (!out.door) {
         out.rejected = Fault::kTargetBadDoor;
         std::snprintf(out.problem.data(), out.problem.size(), "%s",
-                      "door geometry invalid (validateDoorParams): the contact must lie within door_width_m of the "
-                      "hinge and at least 5 cm from it, the hinge in the closed board's plane");
+                      "the door of this target and the controller's door_* configuration is invalid "
+                      "(validateDoorParams; the target's own geometry passed validateTarget)");
         return out;
       }
     }

@@ -5,6 +5,7 @@
 #include <cstdarg>
 #include <cstdio>
 
+#include "hwall/control/door.hpp"
 #include "hwall/geometry/angles.hpp"
 
 namespace hwall::control {
@@ -100,6 +101,30 @@ TargetVerdict validateTarget(const ControllerConfig& c, const map::ReachabilityL
     if (!(t.door_damping_Ns_per_m >= 0.0 && t.door_damping_Ns_per_m <= c.door_max_damping_Ns_per_m))
       return reject(Fault::kTargetBadDoor, "door_damping_Ns_per_m %g must be in [0, %g] (door_max_damping_Ns_per_m)",
                     t.door_damping_Ns_per_m, c.door_max_damping_Ns_per_m);
+    // The door the controller builds (DoorModel) turns about this hinge with the board at the
+    // sample's yaw: the geometry is judged at that yaw, as the door will be.
+    const DoorGeometryCheck g = checkDoorGeometry(t.p_BaseHinge_m, t.p_BaseContact_m, sample_yaw, t.door_width_m);
+    switch (g.problem) {
+      case DoorGeometryProblem::kNone:
+      case DoorGeometryProblem::kNotFinite:  // checked above
+        break;
+      case DoorGeometryProblem::kBeyondWidth:
+        return reject(Fault::kTargetBadDoor,
+                      "p_BaseContact_m is %.3f m from the hinge axis, beyond door_width_m %.3f: put the contact on "
+                      "the leaf or send the leaf's width",
+                      g.radius_m, t.door_width_m);
+      case DoorGeometryProblem::kTooNearTheHinge:
+        return reject(Fault::kTargetBadDoor,
+                      "p_BaseContact_m is %.3f m from the hinge axis, nearer than %.2f m: move the contact along "
+                      "the leaf",
+                      g.radius_m, kDoorMinRadius_m);
+      case DoorGeometryProblem::kHingeOffPlane:
+        return reject(Fault::kTargetBadDoor,
+                      "p_BaseHinge_m is %.1f deg off the board's plane at sample %d (%.1f deg; at most %.0f): send "
+                      "a sample nearer the door's yaw",
+                      geometry::radToDeg(g.hinge_off_plane_rad), static_cast<int>(sample), sample_yaw * kRadToDeg,
+                      kDoorMaxHingeOffPlane_deg);
+    }
   }
   const double margin = c.map_margin_m >= 0.0 ? c.map_margin_m : lookup.defaultMarginM();
   const map::LookupResult r = lookup.lookup(sample_yaw, t.p_BaseContact_m, margin);

@@ -61,6 +61,21 @@ struct DoorParams {
 // (0, pi/2]).
 std::string validateDoorParams(const DoorParams& params);
 
+// The door's geometry alone (the part of validateDoorParams a door target's fields decide):
+// the contact within width_m of the hinge axis and at least 5 cm from it, the hinge at most
+// 15 deg off the closed board's plane (normal closed_yaw_rad) as seen from the contact. No
+// allocation, no throw (validateTarget calls it on the control thread's behalf).
+enum class DoorGeometryProblem { kNone, kNotFinite, kBeyondWidth, kTooNearTheHinge, kHingeOffPlane };
+struct DoorGeometryCheck {
+  DoorGeometryProblem problem = DoorGeometryProblem::kNone;
+  double radius_m = 0.0;             // horizontal distance hinge axis -> contact
+  double hinge_off_plane_rad = 0.0;  // the hinge's angle off the closed board's plane
+};
+DoorGeometryCheck checkDoorGeometry(const Eigen::Vector3d& p_BaseHinge_m, const Eigen::Vector3d& p_BaseContact_m,
+                                    double closed_yaw_rad, double width_m) noexcept;
+inline constexpr double kDoorMinRadius_m = 0.05;
+inline constexpr double kDoorMaxHingeOffPlane_deg = 15.0;
+
 struct DoorState {
   double angle_rad = 0.0;
   double rate_rad_s = 0.0;

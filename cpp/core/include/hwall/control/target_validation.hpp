@@ -14,8 +14,9 @@
 //                 -45..45 deg is no wall the map can show; a VR sample_index farther than the
 //                 bound from the yaw contradicts it                 kTargetBadYaw / kTargetSampleMismatch
 //   door          width in (0, 2 max_target_distance_m], stiffness in (0, door_max_stiffness_N_per_m],
-//                 damping in [0, door_max_damping_Ns_per_m]                        kTargetBadDoor
-//                 (the door's geometry, validateDoorParams, is checked where the door is built)
+//                 damping in [0, door_max_damping_Ns_per_m]; its geometry at the sample's yaw
+//                 (checkDoorGeometry, door.hpp: the contact on the leaf, >= 5 cm from the hinge,
+//                 the hinge <= 15 deg off the board's plane)                      kTargetBadDoor
 //   map           the contact point inside the map's grid for the sample            kTargetOutsideMap
 // Inside the grid but unreachable is no fault: the mode says UNREACHABLE.
 #pragma once
