@@ -20,6 +20,10 @@ Prints `name: value` lines:
   no_redirection_residual_deg_p95 the same without redirection (the baseline: the full snap)
   rotation_gain_violations        steps whose injected turn left Steinicke et al. 2010's thresholds,
                                   checked from the avatar's yaw independently of the redirector (0)
+  targets_refused / door_targets_refused   steps whose target (any / a door's) the controller would
+                                  refuse: hwall::control::validateTarget through _core with
+                                  launch_ros1/config/controller.yaml and the map (0); and the door
+                                  episodes with at least one (door_episodes_refused, of door_episodes)
   touches_servable_pct            touches whose redirected point is in the map
   touches_served_pct              of those, touches with the right target at contact (>= 95)
   unservable_announced_pct        of the unservable ones, said before contact
@@ -51,7 +55,7 @@ sys.path.insert(0, ROOT)
 from hwall_py.maps import Grid1D, sphere_map  # noqa: E402
 from hwall_py.maps.reachability import ReachabilityMap  # noqa: E402
 from hwall_py.vr.geometry import wrap_angle  # noqa: E402
-from hwall_py.vr.intent import IntentConfig  # noqa: E402
+from hwall_py.vr.intent import IntentConfig, IntentKind  # noqa: E402
 from hwall_py.vr.scene import load_scene, shipped_scene_path  # noqa: E402
 from hwall_py.vr.vr_side import VrSide  # noqa: E402
 from hwall_py.vr.walk_sim import make_episode, run_episode  # noqa: E402
@@ -59,13 +63,34 @@ from hwall_py.vr.walk_sim import make_episode, run_episode  # noqa: E402
 MAP = os.path.join(ROOT, "maps", "iiwa7_board_roll_fixed.hwmap")
 
 
-def population(reach_map, scene, seed: int, episodes: int, **vr_kwargs):
+CONTROLLER_YAML = os.path.join(ROOT, "launch_ros1", "config", "controller.yaml")
+
+
+def controller_check():
+    """A target -> bool: does the controller take it (its own validateTarget, through _core)?"""
+    import yaml
+
+    from hwall_py.bridge.controller_rules import controller_validator
+
+    with open(CONTROLLER_YAML, encoding="utf-8") as f:
+        validator = controller_validator(yaml.safe_load(f), MAP)
+
+    def check(t) -> bool:
+        verdict = validator.validate(int(t.kind), t.wall_yaw_rad, t.sample_index, *t.contact_point_m,
+                                     *t.hinge_point_m, t.door_width_m, t.door_stiffness_n_per_m,
+                                     t.door_damping_n_s_per_m)
+        return verdict[0] == 0
+
+    return check
+
+
+def population(reach_map, scene, seed: int, episodes: int, target_check=None, **vr_kwargs):
     rng = np.random.default_rng(seed)
     outcomes = []
     for _ in range(episodes):
         vr = VrSide(scene, reach_map, **vr_kwargs)
         ep = make_episode(vr, rng)
-        outcomes.append(run_episode(vr, ep, np.random.default_rng(rng.integers(1 << 31))))
+        outcomes.append(run_episode(vr, ep, np.random.default_rng(rng.integers(1 << 31)), target_check=target_check))
     return outcomes
 
 
@@ -84,7 +109,7 @@ def main() -> int:
     reach_map = ReachabilityMap.load(MAP)
     scene = load_scene(shipped_scene_path("gym"))
 
-    full = population(reach_map, scene, args.seed, args.episodes)
+    full = population(reach_map, scene, args.seed, args.episodes, target_check=controller_check())
     palm = population(reach_map, scene, args.seed, args.episodes, intent_config=IntentConfig(use_gaze=False))
     fixed = population(reach_map, scene, args.seed, args.episodes, redirect=False)
 
@@ -137,6 +162,10 @@ def main() -> int:
     print(f"no_redirection_residual_deg_p95: {np.percentile(residual_fixed, 95):.2f}" if len(residual_fixed) else
           "no_redirection_residual_deg_p95: nan")
     print(f"rotation_gain_violations: {sum(o.gain_violations for o in full)}")
+    doors = [o for o in full if o.episode.kind == IntentKind.DOOR]
+    print(f"targets_refused: {sum(o.refused_targets for o in full)}")
+    print(f"door_targets_refused: {sum(o.refused_targets for o in doors)}")
+    print(f"door_episodes_refused: {sum(o.refused_targets > 0 for o in doors)}  (of door_episodes {len(doors)})")
     print(f"touches_servable_pct: {pct([o.servable for o in contacts]):.1f}")
     print(f"touches_served_pct: {pct([o.served for o in servable]):.1f}")
     print(f"no_redirection_touches_served_pct: {pct([o.served for o in fixed if not math.isnan(o.contact_t_s)]):.1f}")

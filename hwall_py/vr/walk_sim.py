@@ -61,6 +61,7 @@ class Outcome:
     residual_deg: float  # |wall yaw - sample| in the base frame at contact
     gain_violations: int  # steps whose injected turn left the thresholds (checked independently)
     steps: int
+    refused_targets: int = 0  # steps whose target the given check refused (run_episode's target_check)
 
 
 def _min_jerk(s: float) -> float:
@@ -130,8 +131,10 @@ def _inside(scene, xy) -> bool:
 
 
 def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float = 0.02,
-                timeout_s: float = 15.0) -> Outcome:
-    """Runs one episode on a fresh VrSide state (the caller makes a new VrSide per episode)."""
+                timeout_s: float = 15.0, target_check=None) -> Outcome:
+    """Runs one episode on a fresh VrSide state (the caller makes a new VrSide per episode).
+    target_check: None, or a callable(Target) -> bool (True: the controller would take it, e.g.
+    its validateTarget through _core); the steps it refuses are counted (Outcome.refused_targets)."""
     av = vr.avatar
     av.pose = ep.start
     thresholds = vr.redirector.thresholds
@@ -154,6 +157,7 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
     injected_total = 0.0
     violations = 0
     steps = 0
+    refused = 0
     contact_t = math.nan
     last_step = None
     previous_gaze = None
@@ -219,6 +223,8 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
         yaw_before = av.pose.yaw_rad
         step = vr.step(user)
         steps += 1
+        if target_check is not None and step.target.kind != IntentKind.NONE and not target_check(step.target):
+            refused += 1
         last_step = step
         # Independent check of the injected turn against the thresholds: the avatar's yaw change
         # minus its own (commanded) turn over the step.
@@ -279,7 +285,7 @@ def run_episode(vr: VrSide, ep: Episode, rng: np.random.Generator, dt_s: float =
     lead = (contact_t - run_start) if (served and not math.isnan(run_start)) else 0.0
     intent_lead = (contact_t - intent_run_start) if not (math.isnan(contact_t) or math.isnan(intent_run_start)) else 0.0
     return Outcome(ep, contact_t, first_target, first_intent, intent_lead, lead, served, bool(plan is not None and plan.servable), announced,
-                   abs(math.degrees(injected_total)), contact_yaw, residual, violations, steps)
+                   abs(math.degrees(injected_total)), contact_yaw, residual, violations, steps, refused)
 
 
 def _yaw_rate(gaze, previous, dt_s: float) -> float:
