@@ -241,9 +241,10 @@ class Translator:
         kind = KIND_DOOR if is_door else KIND_STATIC_WALL
         cx, cy, cz = contact
         door = self._door if is_door else _NO_DOOR
-        # The hinge is none of validateTarget's rules beyond finiteness: it is placed below.
+        # First the wall's rules (they give the sample the hinge is placed by, below); a door is then
+        # checked whole, its hinge included (validateTarget judges the door's geometry at the sample).
         fault, fault_text, message, sample, sample_yaw, redirection, reachable, _status = self._validator.validate(
-            kind, yaw_rad, -1, cx, cy, cz, 0.0, 0.0, 0.0, *door)
+            KIND_STATIC_WALL if is_door else kind, yaw_rad, -1, cx, cy, cz, 0.0, 0.0, 0.0, *_NO_DOOR)
         if fault != 0:
             return self._reject(Rejection.CONTROLLER_RULE, f"{fault_text}: {message}", now_s)
         prev = self._target
@@ -256,16 +257,21 @@ class Translator:
             and abs(math.cos(sample_yaw) * (cx - prev.p_BaseContact_m[0])
                     + math.sin(sample_yaw) * (cy - prev.p_BaseContact_m[1])) <= c.new_wall_distance_m
         )
+        hinge = (0.0, 0.0, 0.0)
+        if same_wall:
+            hinge = prev.p_BaseHinge_m
+        elif is_door:  # on the board's plane, along t = (-sin g, cos g, 0)
+            offset = c.door_hinge_offset_m
+            hinge = (cx - offset * math.sin(sample_yaw), cy + offset * math.cos(sample_yaw), cz)
+        if is_door:
+            fault, fault_text, message, *_ = self._validator.validate(kind, yaw_rad, sample, cx, cy, cz, *hinge, *door)
+            if fault != 0:
+                return self._reject(Rejection.CONTROLLER_RULE, f"{fault_text}: {message}", now_s)
         if same_wall:
             target_id = prev.target_id
-            hinge = prev.p_BaseHinge_m
         else:
             target_id = self._next_id
             self._next_id = self._next_id + 1 if self._next_id < 0xFFFFFFFF else 1
-            hinge = (0.0, 0.0, 0.0)
-            if is_door:  # on the board's plane, along t = (-sin g, cos g, 0)
-                offset = c.door_hinge_offset_m
-                hinge = (cx - offset * math.sin(sample_yaw), cy + offset * math.cos(sample_yaw), cz)
         self._target = target = Target(kind, target_id, yaw_rad, sample, contact, hinge, door[0], door[1], door[2],
                                        sample_yaw, redirection, reachable)
         self._last_accept_s = now_s
