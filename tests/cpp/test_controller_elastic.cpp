@@ -11,6 +11,7 @@
 
 #include "hwall/control/controller_stages.hpp"
 #include "hwall/map/map_file.hpp"
+#include "hwall/model/robot_dynamics.hpp"
 #include "hwall/model/robot_model.hpp"
 #include "hwall/testing/count_allocations.hpp"
 #include "hwall/sim/closed_loop.hpp"
@@ -44,6 +45,7 @@ RobotState state(const Eigen::VectorXd& theta, const Eigen::VectorXd& thetadot, 
 TEST(ControllerElastic, LinkStateIsMotorPositionLessTheSpringDeflection) {
   ControllerConfig c;
   c.joint_stiffness_Nm_per_rad = stiffness();
+  c.link_velocity_observer_rad_s = 0.0;  // the filtered derivative (the observer: the next test)
   st::ControllerData d(c);
   d.resize(7);
   const Eigen::VectorXd theta = Eigen::VectorXd::LinSpaced(7, 0.1, 0.7);
@@ -63,6 +65,67 @@ TEST(ControllerElastic, LinkStateIsMotorPositionLessTheSpringDeflection) {
     EXPECT_NEAR(d.link.qdot_rad_s[i], 0.2 - 100.0 / c.joint_stiffness_Nm_per_rad[i], 1e-9);
   // Motor damping (the default) acts on the motor velocity.
   EXPECT_TRUE(d.qdot_damped_rad_s.isApprox(thetadot));
+}
+
+// The links oscillate on their springs (every joint 2 mrad at 12 Hz about a pose, the elastic
+// arm's own modes are 5 to 30 Hz) with no external force: the sensors read exactly the links'
+// dynamics, tau_J = M qdd + C qdot + g. The link-side state observer (driven by tau_J,
+// corrected by theta - K^-1 tau_J) follows the true link velocity; the filtered derivative
+// thetadot - K^-1 d(tau_J)/dt lags it, and the momentum observer read that lag as a push on a
+// free board (bench_observer_free: up to 7 N at rest, 19 N in the onset channel).
+TEST(ControllerElastic, TheLinkObserverFollowsTheLinksOscillationWhereTheFilteredDerivativeLags) {
+  const auto model = hwall::model::RobotModel::fromUrdfFile(std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf");
+  hwall::model::TickDynamicsSolver truth(model);
+  hwall::model::TickDynamics at;
+  at.resize(7);
+  Eigen::VectorXd q0(7);
+  q0 << 0.1, 0.5, -0.1, -1.4, 0.1, 0.8, 0.0;
+  const double omega = 2.0 * M_PI * 12.0, amplitude = 2e-3;
+  // The true link at t: q, qdot and the sensors' tau_J.
+  const auto link = [&](double t, Eigen::VectorXd& q, Eigen::VectorXd& qdot, Eigen::VectorXd& tau) {
+    q = q0 + Eigen::VectorXd::Constant(7, amplitude * std::sin(omega * t));
+    qdot = Eigen::VectorXd::Constant(7, amplitude * omega * std::cos(omega * t));
+    const Eigen::VectorXd qdd = Eigen::VectorXd::Constant(7, -amplitude * omega * omega * std::sin(omega * t));
+    ASSERT_TRUE(truth.compute(q, qdot, at));
+    tau = at.M_kg_m2 * qdd + at.coriolis_Nm + at.gravity_Nm;
+  };
+  const auto worstError = [&](double w_rad_s) {
+    ControllerConfig c;
+    c.joint_stiffness_Nm_per_rad = stiffness();
+    c.link_rate_filter_s = 0.003;  // controller.yaml's
+    c.link_velocity_observer_rad_s = w_rad_s;
+    st::ControllerData d(c);
+    d.resize(7);
+    hwall::model::TickDynamicsSolver solver(model);
+    const double dt = 1e-3, h = 1e-6;
+    double worst = 0.0;
+    for (int k = 0; k <= 600; ++k) {
+      const double t = k * dt;
+      Eigen::VectorXd q, qdot, tau, q_a, qdot_a, tau_a, q_b, qdot_b, tau_b;
+      link(t, q, qdot, tau);
+      link(t + h, q_a, qdot_a, tau_a);
+      link(t - h, q_b, qdot_b, tau_b);
+      const Eigen::VectorXd K = c.joint_stiffness_Nm_per_rad;
+      const Eigen::VectorXd theta = q + tau.cwiseQuotient(K);
+      const Eigen::VectorXd thetadot = qdot + ((tau_a - tau_b) / (2.0 * h)).cwiseQuotient(K);
+      RobotState s = state(theta, thetadot, tau);
+      s.t_s = t;
+      st::linkState(c, s, dt, k == 0, d);
+      // The tick's dynamics at the link state (computeKinematics does this in update()).
+      EXPECT_TRUE(solver.compute(d.link.q_rad, d.link.qdot_rad_s, d.kin.rigid));
+      EXPECT_LT((d.link.q_rad - q).cwiseAbs().maxCoeff(), 1e-12);
+      if (t >= 0.2) worst = std::max(worst, (d.link.qdot_rad_s - qdot).cwiseAbs().maxCoeff());
+    }
+    return worst;
+  };
+  const double link_speed_rad_s = amplitude * omega;  // 0.15 rad/s
+  const double observer_error = worstError(150.0);
+  const double derivative_error = worstError(0.0);
+  // The observer's error is its explicit step's (the acceleration of this sample over the last
+  // period: about omega dt / 2 of the speed, 4 % at 12 Hz); the derivative's is its lag, half
+  // the speed.
+  EXPECT_LT(observer_error, 0.06 * link_speed_rad_s) << "derivative's " << derivative_error;
+  EXPECT_GT(derivative_error, 5.0 * observer_error);
 }
 
 TEST(ControllerElastic, RigidJointsUseTheStateAsReported) {

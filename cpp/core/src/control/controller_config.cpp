@@ -114,6 +114,9 @@ void checkRelations(std::ostringstream& out, const ControllerConfig& c) {
   if (c.observer.gain_per_s * c.max_period_s >= 1.0)
     out << "max_period_s times observer.gain_per_s must be < 1 (got " << c.max_period_s << " s at "
         << c.observer.gain_per_s << " per s): the observer's longest step must stay monotone\n";
+  if (c.link_velocity_observer_rad_s * c.max_period_s >= 0.5)
+    out << "max_period_s times link_velocity_observer_rad_s must be < 0.5 (got " << c.max_period_s << " s at "
+        << c.link_velocity_observer_rad_s << " rad/s): the link observer's longest step must stay well damped\n";
   if (c.observer.onset_gain_per_s * c.max_period_s >= 1.0)
     out << "max_period_s times observer.onset_gain_per_s must be < 1 (got " << c.max_period_s << " s at "
         << c.observer.onset_gain_per_s << " per s): the onset channel's longest step must stay monotone\n";

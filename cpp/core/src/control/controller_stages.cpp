@@ -26,6 +26,10 @@ void ControllerData::resize(int n) {
   link.tau_measured_Nm.setZero(n);
   tau_J_previous.setZero(n);
   deflection_rate_rad_s.setZero(n);
+  link_q_hat_rad.setZero(n);
+  link_v_hat_rad_s.setZero(n);
+  link_work.setZero(n);
+  link_mass_ldlt = Eigen::LDLT<Eigen::MatrixXd>(n);
   qdot_damped_rad_s.setZero(n);
   qdot_leaf_rad_s.setZero(n);
   qdot_relative_rad_s.setZero(n);
@@ -100,6 +104,48 @@ void safeStopTorque(const ControllerModel& m, ControllerData& d, const RobotStat
   d.tau += d.kin.g_Nm + d.kin.rigid.coriolis_Nm;
 }
 
+namespace {
+
+// linkState's link-side state observer (link_velocity_observer_rad_s): the links' model driven
+// by the measured joint torque, corrected by the measured link position, one step of dt_s
+// (symplectic: velocity, then position, then the correction).
+void linkObserver(const ControllerConfig& c, const RobotState& s, double dt_s, bool restart, ControllerData& d) {
+  RobotState& l = d.link;
+  const Eigen::VectorXd& K = c.joint_stiffness_Nm_per_rad;
+  l.q_rad = s.q_rad - s.tau_measured_Nm.cwiseQuotient(K);
+  const Eigen::MatrixXd& M = d.kin.rigid.M_kg_m2;
+  bool model_usable = !restart && M.rows() == K.size() && M.allFinite() && d.kin.rigid.coriolis_Nm.allFinite() &&
+                      d.kin.rigid.gravity_Nm.allFinite();
+  if (model_usable) {
+    d.link_mass_ldlt.compute(M);
+    model_usable = d.link_mass_ldlt.info() == Eigen::Success;
+  }
+  if (model_usable) {
+    d.link_work = s.tau_measured_Nm - d.kin.rigid.coriolis_Nm - d.kin.rigid.gravity_Nm;
+    d.link_work = d.link_mass_ldlt.solve(d.link_work);  // the links' acceleration
+    d.link_v_hat_rad_s += dt_s * d.link_work;
+    d.link_q_hat_rad += dt_s * d.link_v_hat_rad_s;
+    const double w = c.link_velocity_observer_rad_s;
+    d.link_work = l.q_rad - d.link_q_hat_rad;  // the measured position's correction
+    d.link_q_hat_rad += (2.0 * w * dt_s) * d.link_work;
+    d.link_v_hat_rad_s += (w * w * dt_s) * d.link_work;
+    model_usable = d.link_v_hat_rad_s.allFinite() && d.link_q_hat_rad.allFinite();
+  }
+  if (!model_usable) {
+    // A restart (start, a gap) or no model to predict with: the link at the measured position
+    // with the motor's velocity (the joint springs at rest relative to it).
+    d.link_q_hat_rad = l.q_rad;
+    d.link_v_hat_rad_s = s.qdot_rad_s;
+  }
+  d.tau_J_previous = s.tau_measured_Nm;
+  d.deflection_rate_rad_s = s.qdot_rad_s - d.link_v_hat_rad_s;
+  d.link_started = true;
+  l.qdot_rad_s = d.link_v_hat_rad_s;
+  d.qdot_damped_rad_s = c.damp_motor_velocity != 0 ? s.qdot_rad_s : l.qdot_rad_s;
+}
+
+}  // namespace
+
 void linkState(const ControllerConfig& c, const RobotState& s, double dt_s, bool restart, ControllerData& d) {
   RobotState& l = d.link;
   l.t_s = s.t_s;
@@ -111,7 +157,12 @@ void linkState(const ControllerConfig& c, const RobotState& s, double dt_s, bool
     d.qdot_damped_rad_s = s.qdot_rad_s;
     return;
   }
-  if (restart || !d.link_started) {
+  const bool restarting = restart || !d.link_started;
+  if (c.link_velocity_observer_rad_s > 0.0) {
+    linkObserver(c, s, dt_s, restarting, d);
+    return;
+  }
+  if (restarting) {
     d.deflection_rate_rad_s.setZero();
   } else {
     // First-order low-pass of the sensor's finite difference (its noise over one period

@@ -71,6 +71,17 @@ struct ControllerConfig {
   // the iiwa 7 exists, the values in controller.yaml are the simulated rig's (sim.yaml).
   Eigen::VectorXd joint_stiffness_Nm_per_rad;
   double link_rate_filter_s = 2e-3;
+  // The link-side velocity from a state observer of the links instead of the filtered
+  // derivative (> 0; 0: thetadot - K^-1 d(tau_J)/dt low-passed with link_rate_filter_s). The
+  // measured joint torque tau_J is the links' own input, so their model predicts the link
+  // velocity, vhat' = M^-1 (tau_J - C vhat - g) + w^2 e, and the link position measured as
+  // theta - K^-1 tau_J corrects it, qhat' = vhat + 2 w e, e = q - qhat (critically damped at
+  // this bandwidth, rad/s). The filtered derivative lags the elastic arm's own joint
+  // oscillation (its error grows with the third derivative of tau_J), and the momentum observer
+  // read that lag as a push: up to 7 N on a free board at rest, 19 N in its onset channel
+  // (bench_observer_free); the state observer's error comes only from the external force
+  // (a second-order lag at w) and the model's. Higher w: faster, noisier (bench_observer_free).
+  double link_velocity_observer_rad_s = 150.0;
   // The impedance law's position feeds the measured torque back: q = theta - K^-1 tau_J puts
   // K^-1 times the law's joint stiffness k_ii = (J^T K_Cart J)_ii on tau_J, a positive torque
   // feedback that oscillates at the Nyquist rate once k_ii / K_i reaches 1 (the hold's 20 kN/m
@@ -414,6 +425,7 @@ void visitFields(Config&& c, Visitor&& visit) {
   visit(FieldSpec{"damp_motor_velocity", FieldRange{0.0, 1.0, false, false}, "1: the joint damping acts on the motor velocity (collocated); 0: on the link-side velocity"}, c.damp_motor_velocity);
   visit(FieldSpec{"link_torque_feedback_max", openClosed(0.0, 1.0), "the law's gain on the measured joint torque, K^-1 k_ii b_i, at most this"}, c.link_torque_feedback_max);
   visit(FieldSpec{"link_rate_filter_s", openClosed(0.0, 0.05), "low-pass time constant of d(tau_J)/dt in the link-side velocity"}, c.link_rate_filter_s);
+  visit(FieldSpec{"link_velocity_observer_rad_s", FieldRange{0.0, 500.0}, "bandwidth of the link-side state observer that gives the link velocity (driven by tau_J, corrected by theta - tau_J / K); 0: the filtered derivative (link_rate_filter_s)"}, c.link_velocity_observer_rad_s);
   visit(FieldSpec{"motor_inertia_kg_m2", openClosed(0.0, 20.0), "apparent motor inertia behind the torque loop, one per joint: the delay bound's inertia for motor damping; empty: M_ii"}, c.motor_inertia_kg_m2);
   visit(FieldSpec{"gain_transition_s", FieldRange{0.0, 0.5}, "approach <-> hold gains ramp over this time; 0: a step"}, c.gain_transition_s);
   visit(FieldSpec{"loop_delay_s", FieldRange{0.0, 0.01}, "command path delay the damping must tolerate (state age + link + half a period); 0: no bound"}, c.loop_delay_s);

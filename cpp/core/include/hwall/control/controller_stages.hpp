@@ -156,6 +156,10 @@ struct ControllerData {
   // deflection rate K^-1 d(tau_J)/dt.
   RobotState link;
   Eigen::VectorXd tau_J_previous, deflection_rate_rad_s;
+  // The link-side state observer (link_velocity_observer_rad_s): its position and velocity,
+  // and workspaces (M^-1 of the last tick by LDLT, sized once).
+  Eigen::VectorXd link_q_hat_rad, link_v_hat_rad_s, link_work;
+  Eigen::LDLT<Eigen::MatrixXd> link_mass_ldlt;
   Eigen::VectorXd qdot_damped_rad_s;  // the velocity the joint-space damping acts on
   bool link_started = false;
   // The joint-space damping J^T D J (+ joint damping) and its delay bound's row scales.
@@ -185,7 +189,9 @@ void enterSafeStop(ControllerData& d, Fault why);
 void safeStopTorque(const ControllerModel& m, ControllerData& d, const RobotState& s, bool state_usable);
 
 // The state the law works on into d.link: with joint_stiffness_Nm_per_rad the link side of
-// the elastic joints, q = theta - K^-1 tau_J and qdot = thetadot - K^-1 d(tau_J)/dt (the
+// the elastic joints, q = theta - K^-1 tau_J and qdot from the link-side state observer
+// (link_velocity_observer_rad_s > 0: driven by tau_J through last tick's M, C qdot and g in
+// d.kin, corrected by q; restarted at qdot = thetadot) or thetadot - K^-1 d(tau_J)/dt (the
 // derivative low-passed with link_rate_filter_s; 0 at a restart, after a gap), else the state
 // as reported. dt_s: the tick's step.
 void linkState(const ControllerConfig& c, const RobotState& s, double dt_s, bool restart, ControllerData& d);
