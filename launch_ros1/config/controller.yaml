@@ -34,9 +34,10 @@ state_jump_confirm_states: 5        # 5 ms of a consistent new clock at 1 kHz
 # with an instant command path (the unit tests' rig); on a rigid robot leave K and the inertia out.
 joint_stiffness_Nm_per_rad: [10000.0, 10000.0, 6000.0, 6000.0, 4000.0, 2000.0, 2000.0]
 link_rate_filter_s: 0.003           # low-pass of d(tau_J)/dt in the link-side velocity (only with link_velocity_observer_rad_s 0)
-link_velocity_observer_rad_s: 150.0 # the link velocity from a state observer of the links (driven by tau_J, corrected by
-                                    #   theta - tau_J / K) at this bandwidth: the filtered derivative lagged the arm's joint
-                                    #   oscillation and the momentum observer read it as up to 7 N on a free board (bench_observer_free)
+link_velocity_observer_rad_s: 0.0   # > 0: the link velocity from a state observer of the links (driven by tau_J, corrected by
+                                    #   theta - tau_J / K) at this bandwidth. 150 removed the false contacts (the filtered derivative's
+                                    #   lag of the joint oscillation, read as up to 7 N on a free board: bench_observer_free) but
+                                    #   detected a push 9 to 186 ms late (bench_haptic_controller): off until that is solved
 link_torque_feedback_max: 0.5       # the law's gain on tau_J (K^-1 k_ii b_i) at most this: 1 oscillated at 500 Hz in HOLD
 damp_motor_velocity: 1              # the joint-space damping acts on the motor velocity (collocated)
 motor_inertia_kg_m2: [0.325, 0.325, 0.2, 0.2, 0.2, 0.075, 0.075]  # apparent: sim.yaml's motor_inertia / (1 + torque_feedback_gain) (ASSUMPTION, as K)

@@ -81,7 +81,11 @@ struct ControllerConfig {
   // read that lag as a push: up to 7 N on a free board at rest, 19 N in its onset channel
   // (bench_observer_free); the state observer's error comes only from the external force
   // (a second-order lag at w) and the model's. Higher w: faster, noisier (bench_observer_free).
-  double link_velocity_observer_rad_s = 150.0;
+  // Off (0) by default and in controller.yaml: at 150 rad/s the realistic rig's false contacts
+  // went (bench_quick_users seeds 11-15: 42 -> 0) but a push on the board reached the estimate
+  // through that lag, 9 to 186 ms late (bench_haptic_controller real touches; 2 to 4 ms with the
+  // filtered derivative), and one hard hit on a late board's edge ended in a joint-speed SAFE_STOP.
+  double link_velocity_observer_rad_s = 0.0;
   // The impedance law's position feeds the measured torque back: q = theta - K^-1 tau_J puts
   // K^-1 times the law's joint stiffness k_ii = (J^T K_Cart J)_ii on tau_J, a positive torque
   // feedback that oscillates at the Nyquist rate once k_ii / K_i reaches 1 (the hold's 20 kN/m
