@@ -36,3 +36,33 @@ else()
                  "lacks pytest or the packages of pyproject.toml (pip install -e '.[dev]'; "
                  "`make test` runs it in the project's .venv)")
 endif()
+
+# The rostests one at a time and after the gtests and the pytest suite, as scripts/run-tests
+# runs them in the Makefile's build. Each rostest runs the simulator and the nodes on wall-clock
+# deadlines (the simulated Kinect at real time, the tracker's 0.3 s track timeout): beside
+# another rostest or the gtests on a small machine they starve. `catkin_make run_tests` and
+# `catkin test` run catkin's run_tests targets with make -j<cores>, so each rostest's hidden
+# run target (what run_tests builds) waits for the one before; under ctest (`colcon test`, with
+# or without -j) the rostests run alone (RUN_SERIAL). A rostest run on its own
+# (run_tests_hwall_rostest_<name>) is not chained.
+get_property(_hwall_targets DIRECTORY PROPERTY BUILDSYSTEM_TARGETS)
+set(_hwall_before "")
+foreach(_hwall_group gtest pytest)
+  if(TARGET _run_tests_${PROJECT_NAME}_${_hwall_group})
+    list(APPEND _hwall_before _run_tests_${PROJECT_NAME}_${_hwall_group})
+  endif()
+endforeach()
+foreach(_hwall_target ${_hwall_targets})
+  if(_hwall_target MATCHES "^_run_tests_${PROJECT_NAME}_rostest_.")
+    if(_hwall_before)
+      add_dependencies(${_hwall_target} ${_hwall_before})
+    endif()
+    set(_hwall_before ${_hwall_target})
+  endif()
+endforeach()
+get_property(_hwall_ctests DIRECTORY PROPERTY TESTS)
+foreach(_hwall_ctest ${_hwall_ctests})
+  if(_hwall_ctest MATCHES "^_ctest_${PROJECT_NAME}_rostest_")
+    set_tests_properties(${_hwall_ctest} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+endforeach()
