@@ -68,7 +68,15 @@ class TrackerNodeTest(unittest.TestCase):
             self.assertEqual(msg.header.frame_id, "iiwa_link_0")
             self.assertTrue(0.0 <= msg.confidence <= 1.0)
         # At most one message per camera frame (a busy machine drops clouds: no rate asserted).
-        self.assertLessEqual(len(users), len(clouds) + 1)
+        # Counted against the frames the camera published over the messages' span, from its
+        # period (the smallest gap between the clouds this test received), not against the
+        # clouds this test's own subscriber happened to receive: it connects later than the
+        # tracker and can miss one (colcon test: 131 messages for 130 clouds seen).
+        self.assertGreater(len(clouds), 2, "too few camera clouds received")
+        cloud_period_s = min(b - a for a, b in zip(clouds, clouds[1:]) if b > a)
+        user_stamps = sorted(msg.header.stamp.to_sec() for msg, _ in users)
+        frames = (user_stamps[-1] - user_stamps[0]) / cloud_period_s + 2  # + the first frame and stamp jitter
+        self.assertLessEqual(len(users), frames, "more /hwall/user messages than camera frames")
         # During the reach's second half, the push and the hold the hand is out: tracked, and
         # where the truth is (the truth's stamp nearest the message's).
         stamps = [t.header.stamp.to_sec() for t in truths]
