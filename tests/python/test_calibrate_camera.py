@@ -3,13 +3,10 @@ refusals: each exits 2 with the reason and writes nothing. Views are synthetic: 
 surfaces (hwall_py._core.sample_robot_surface) facing a known camera, in its optical frame."""
 from __future__ import annotations
 
-import contextlib
 import os
-import shutil
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -154,45 +151,13 @@ def test_the_calibration_file_reader_names_what_is_missing(tmp_path):
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture
-def real_robot_master(tmp_path):
-    """A private roscore without /use_sim_time: what the command sees beside a real arm."""
-    found = sorted((ROOT / "build" / "devel" / "lib").glob("python3*/dist-packages"))
-    if shutil.which("roscore") is None or not found:
-        pytest.skip("needs roscore and the built hwall messages (make build)")
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{_free_port()}", ROS_HOSTNAME="localhost",
-               ROS_HOME=str(tmp_path / "ros_home"), ROS_LOG_DIR=str(tmp_path / "ros_home" / "log"))
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(found[0]), str(ROOT), env.get("PYTHONPATH")) if p)
-    master = subprocess.Popen(["roscore", "-p", env["ROS_MASTER_URI"].rsplit(":", 1)[1]], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    import rosgraph
-
-    deadline = time.monotonic() + 60.0
-    while not rosgraph.is_master_online(env["ROS_MASTER_URI"]):
-        if master.poll() is not None or time.monotonic() > deadline:
-            if master.poll() is None:
-                os.killpg(master.pid, 9)
-            pytest.fail(f"roscore on {env['ROS_MASTER_URI']} did not come up (exit {master.poll()})")
-        time.sleep(0.1)
-    yield env
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(master.pid, 2)
-    master.wait(timeout=30)
-
-
-def test_a_real_arm_is_not_moved_without_the_explicit_option(tmp_path, real_robot_master):
+def test_a_real_arm_is_not_moved_without_the_explicit_option(tmp_path, ros_master):
     r = subprocess.run([sys.executable, "-m", "hwall_py.cli", "calibrate", "camera", "-o", str(tmp_path / "c.yaml")],
-                       capture_output=True, text=True, timeout=120, env=real_robot_master)
+                       capture_output=True, text=True, timeout=120, env=ros_master)
     assert r.returncode == 2, r.stderr
     assert "MOVE THE REAL ARM" in r.stderr and "--move-real-robot" in r.stderr and "--no-move" in r.stderr
     assert not (tmp_path / "c.yaml").exists()
     import rosgraph
 
-    publishers = rosgraph.Master("/check", master_uri=real_robot_master["ROS_MASTER_URI"]).getSystemState()[0]
+    publishers = rosgraph.Master("/check", master_uri=ros_master["ROS_MASTER_URI"]).getSystemState()[0]
     assert not [topic for topic, _ in publishers if topic == "/hwall/target"], "a target was advertised"

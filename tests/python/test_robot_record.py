@@ -11,12 +11,13 @@ import json
 import os
 import shlex
 import signal
-import socket
 import subprocess
 import time
 from pathlib import Path
 
 import pytest
+
+from hwall_py.session.run import free_port
 
 REPO = Path(__file__).resolve().parents[2]
 DEVEL_SETUP = REPO / "build" / "devel" / "setup.bash"
@@ -37,12 +38,6 @@ RECORD_S = 15.0     # of recording once the bag is open: a few targets of the br
 START_WAIT_S = 120.0  # wall time the launch may take to open the bag on a busy machine
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.skipif(not DEVEL_SETUP.is_file(), reason="needs the build's devel space (make build)")
 def test_robot_launch_records_a_bag_that_hwall_report_reports(tmp_path):
     from hwall_py.session.bag import REPORT_TOPICS, open_bag
@@ -51,7 +46,7 @@ def test_robot_launch_records_a_bag_that_hwall_report_reports(tmp_path):
     launch = tmp_path / "robot_record.launch"
     launch.write_text(LAUNCH.format(bag=bag))
     ros_home = tmp_path / "ros_home"
-    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{_free_port()}", ROS_HOME=str(ros_home),
+    env = dict(os.environ, ROS_MASTER_URI=f"http://127.0.0.1:{free_port()}", ROS_HOME=str(ros_home),
                ROS_LOG_DIR=str(ros_home / "log"), PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env.pop("ROS_IP", None)
     command = f"source {shlex.quote(str(DEVEL_SETUP))} && exec roslaunch {shlex.quote(str(launch))}"

@@ -17,7 +17,6 @@ import contextlib
 import math
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
@@ -27,6 +26,8 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 import pytest
+
+from hwall_py.session.run import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 URDF = str(ROOT / "description" / "hwall_rig.urdf")
@@ -39,12 +40,6 @@ CHROMEDRIVER = shutil.which("chromedriver")
 pytestmark = pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER),
                                 reason="Debian's chromium and chromium-driver are not installed (deps/apt-packages.txt)")
 WAIT_S = 120.0  # software WebGL on a loaded machine: a wait for an event, not a timing check
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture
@@ -176,38 +171,6 @@ def test_viewer_in_headless_chromium(scene, browser, tmp_path):
 
 
 # ---- live from ROS ---------------------------------------------------------------------------
-
-def _devel_python_path() -> str | None:
-    found = sorted((ROOT / "build" / "devel" / "lib").glob("python3*/dist-packages"))
-    return str(found[0]) if found and (found[0] / "hwall" / "msg").is_dir() else None
-
-
-@pytest.fixture
-def ros_master(tmp_path):
-    """A private roscore on a free port; the environment that reaches it."""
-    if shutil.which("roscore") is None or _devel_python_path() is None:
-        pytest.skip("needs roscore and the built hwall messages (make build)")
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{free_port()}", ROS_HOSTNAME="localhost",
-               ROS_HOME=str(tmp_path / "ros_home"), ROS_LOG_DIR=str(tmp_path / "ros_home" / "log"))
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (_devel_python_path(), str(ROOT), env.get("PYTHONPATH")) if p)
-    master = subprocess.Popen(["roscore", "-p", env["ROS_MASTER_URI"].rsplit(":", 1)[1]], env=env,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    # roscore takes seconds to answer on a loaded machine; a viewer started before it answers
-    # rightly refuses ("no ROS master"), so the fixture hands out the master only once it is up.
-    import rosgraph
-
-    deadline = time.monotonic() + 60.0
-    while not rosgraph.is_master_online(env["ROS_MASTER_URI"]):
-        if master.poll() is not None or time.monotonic() > deadline:
-            if master.poll() is None:
-                os.killpg(master.pid, 9)
-            pytest.fail(f"roscore on {env['ROS_MASTER_URI']} did not come up (exit {master.poll()})")
-        time.sleep(0.1)
-    yield env
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(master.pid, 2)
-    master.wait(timeout=30)
-
 
 PUBLISHER = r'''
 import math, select, sys, time
@@ -357,9 +320,7 @@ def write_small_bag(path: Path) -> None:
 
 
 @pytest.fixture
-def small_bag(tmp_path):
-    if _devel_python_path() is None:
-        pytest.skip("needs the built hwall messages (make build)")
+def small_bag(tmp_path, hwall_messages):
     path = tmp_path / "small.bag"
     write_small_bag(path)
     return path
@@ -379,11 +340,9 @@ def test_tape_reads_the_bag_and_shows_the_last_message(small_bag):
     assert tape.placement.at(102.0) == pytest.approx((0.5, 0.0, 0.0))
 
 
-def test_tape_refuses_a_bag_without_joint_states(tmp_path):
+def test_tape_refuses_a_bag_without_joint_states(tmp_path, hwall_messages):
     rosbag = pytest.importorskip("rosbag")
     genpy = pytest.importorskip("genpy")
-    if _devel_python_path() is None:
-        pytest.skip("needs the built hwall messages (make build)")
     from hwall_py.session.bag import BagError
     from hwall_py.session.record import message_module
     from hwall_py.view.replay import read_tape

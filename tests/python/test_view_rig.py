@@ -6,22 +6,17 @@ sends only what changed since the last one."""
 from __future__ import annotations
 
 import math
-import socket
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from hwall_py.session.run import free_port
+
 ROOT = Path(__file__).resolve().parents[2]
 URDF = ROOT / "description" / "hwall_rig.urdf"
 HOME_RAD = [0.0, math.radians(30), 0.0, math.radians(-90), 0.0, math.radians(-30), 0.0]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def test_the_model_moves_like_yourdfpy(tmp_path):
