@@ -11,7 +11,7 @@ endforeach()
 # catkin_install_python points the shebang at the build's Python (the system's python3).
 catkin_install_python(PROGRAMS scripts/hwall_rviz_markers scripts/hwall_unity_bridge
                                scripts/hwall_vr_node scripts/hwall_virtual_user
-                               scripts/hwall_target_script scripts/hwall_camera_pose
+                               scripts/hwall_target_script scripts/hwall_camera_pose scripts/hwall_view
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY launch_ros1 description maps scenarios scenes sessions tours
         DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
