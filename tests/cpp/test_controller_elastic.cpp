@@ -175,6 +175,21 @@ TEST(ControllerElastic, DelayedDampingIsBoundedPerJointAndStaysPassive) {
 }
 
 // The closed loop of the demo: sim.yaml's realistic rig, controller.yaml, the shipped map.
+// The door both door tests push: hinge 0.4 m to the right of the contact, in the plane of the
+// front wall (yaw 0), a soft 150 N/m closer.
+HapticTarget doorAtTheFrontWall() {
+  HapticTarget door;
+  door.kind = TargetKind::kDoor;
+  door.target_id = 7;
+  door.wall_yaw_rad = 0.0;
+  door.p_BaseContact_m = Eigen::Vector3d(0.90, 0.15, 0.40);
+  door.p_BaseHinge_m = Eigen::Vector3d(0.90, -0.25, 0.40);
+  door.door_width_m = 0.8;
+  door.door_stiffness_N_per_m = 150.0;
+  door.door_damping_Ns_per_m = 5.0;
+  return door;
+}
+
 hwall::sim::ClosedLoopConfig demoLoop() {
   hwall::sim::RigWorldConfig base;
   base.urdf_path = std::string(HWALL_SOURCE_DIR) + "/description/hwall_rig.urdf";
@@ -274,15 +289,7 @@ void runDoorPushes(hwall::sim::ClosedLoopConfig config, double& max_angle_after_
   config.faults.faults.push_back(ScriptedFault{FaultKind::kBoardPush, 3.0005, 0.02, -1, 15.0});
   config.faults.faults.push_back(ScriptedFault{FaultKind::kBoardPush, 4.5005, 6.0, -1, 12.0});
   hwall::sim::ClosedLoop loop(config);
-  HapticTarget door;
-  door.kind = TargetKind::kDoor;
-  door.target_id = 7;
-  door.wall_yaw_rad = 0.0;
-  door.p_BaseContact_m = Eigen::Vector3d(0.90, 0.15, 0.40);
-  door.p_BaseHinge_m = Eigen::Vector3d(0.90, -0.25, 0.40);
-  door.door_width_m = 0.8;
-  door.door_stiffness_N_per_m = 150.0;
-  door.door_damping_Ns_per_m = 5.0;
+  const HapticTarget door = doorAtTheFrontWall();
   loop.streamTarget(door);
   max_angle_after_tap_rad = 0.0;
   push_dx_m = 0.0;
@@ -352,15 +359,7 @@ TEST(ControllerElastic, RealisticRigReleasedDoorClosesWithoutANewContactAndHands
   using hwall::sim::ScriptedFault;
   config.faults.faults.push_back(ScriptedFault{FaultKind::kBoardPush, 3.0005, 2.5, -1, 14.0});
   hwall::sim::ClosedLoop loop(config);
-  HapticTarget door;
-  door.kind = TargetKind::kDoor;
-  door.target_id = 7;
-  door.wall_yaw_rad = 0.0;
-  door.p_BaseContact_m = Eigen::Vector3d(0.90, 0.15, 0.40);
-  door.p_BaseHinge_m = Eigen::Vector3d(0.90, -0.25, 0.40);
-  door.door_width_m = 0.8;
-  door.door_stiffness_N_per_m = 150.0;
-  door.door_damping_Ns_per_m = 5.0;
+  const HapticTarget door = doorAtTheFrontWall();
   loop.streamTarget(door);
   HapticTarget wall;
   wall.kind = TargetKind::kStaticWall;
